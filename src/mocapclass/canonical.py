@@ -1,0 +1,297 @@
+"""Canonical joints: map any skeleton's joints to one shared set of names.
+
+The tree's shape finds the body parts (the joint where the legs and the spine branch is the hips,
+the joint where the arms and the neck branch is the chest); names decide, along each limb, which
+joint is which (``LeftUpLeg``, ``UpperLeg_L``, ``LThigh``, ``lfemur``, ``l_hip`` all say thigh),
+and where a name says nothing, bone lengths do. Left and right come from the names, or from the
+posed geometry (the body's left is up x forward, forward being where the feet point). Joints that
+get no canonical name are reported, never guessed.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinematics import forward_kinematics, up_axis
+from .scene import Motion, Scene, Skeleton
+
+ARM_ROLES = ("shoulder", "upper_arm", "forearm", "hand")
+LEG_ROLES = ("thigh", "shin", "foot", "toe")
+SIDES = ("left", "right")
+CANONICAL_JOINTS = ("hips", "spine", "chest", "neck", "head") + tuple(
+    f"{side}_{role}" for side in SIDES for role in ARM_ROLES + LEG_ROLES)
+CORE_JOINTS = ("hips", "chest", "head") + tuple(
+    f"{side}_{role}" for side in SIDES for role in ("thigh", "shin", "foot", "upper_arm", "forearm", "hand"))
+
+# Patterns on a joint's stem (its name lower-cased, without side, namespace, separators, digits).
+# Along a limb, roles are taken in order, so "shoulder" after a "collar" is the upper arm (CMU).
+_ROLE_PATTERNS = {
+    "shoulder": r"collar|clavicle|shoulder|scapula",
+    "upper_arm": r"upperarm|uparm|^arm$|humerus|shoulder",
+    "forearm": r"forearm|lowerarm|lowarm|elbow|radius|ulna",
+    "hand": r"hand|wrist|palm",
+    "thigh": r"upleg|upperleg|thigh|femur|^hip$",
+    "shin": r"^leg$|lowerleg|lowleg|knee|shin|tibia|calf",
+    "foot": r"foot|ankle",
+    "toe": r"toe",
+}
+_BODY_WORDS = re.compile(r"(thigh|femur|hip|upleg|leg|knee|shin|tibia|foot|ankle|toe|collar|clavicle|"
+                         r"shoulder|humerus|uparm|arm|forearm|elbow|radius|hand|wrist|finger|thumb)")
+
+
+def name_side(name: str) -> str | None:
+    """'left', 'right' or None, from a joint name's side token (Left, _L, L prefix, l_, lhand)."""
+    tokens = _tokens(name)
+    for token in tokens:
+        low = token.lower()
+        if low in ("left", "l"):
+            return "left"
+        if low in ("right", "r"):
+            return "right"
+    first = tokens[0] if tokens else ""
+    if first[:1] in ("l", "r") and first[1:] and _BODY_WORDS.fullmatch(first[1:]):
+        return "left" if first[0] == "l" else "right"
+    return None
+
+
+def name_stem(name: str) -> str:
+    """A joint name reduced to its body-part words: ``mixamorig:LeftUpLeg`` -> ``upleg``."""
+    tokens = _tokens(name)
+    kept = [t for t in tokens if t.lower() not in ("left", "right", "l", "r") and not t.isdigit()]
+    stem = "".join(kept).lower()
+    if name_side(name) and tokens and tokens == kept and stem[:1] in "lr" and _BODY_WORDS.fullmatch(stem[1:]):
+        stem = stem[1:]  # lhand, rfemur
+    return stem
+
+
+def _tokens(name: str) -> list[str]:
+    base = name.split(":")[-1]
+    return re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+", base)
+
+
+@dataclass
+class JointMapping:
+    """Canonical name -> joint name, with how each was found and what stayed unmapped."""
+
+    joints: dict[str, str]
+    unmapped: list[str] = field(default_factory=list)
+    methods: dict[str, str] = field(default_factory=dict)  # canonical -> "name", "topology" or "annotation"
+
+    @property
+    def missing(self) -> list[str]:
+        return [c for c in CANONICAL_JOINTS if c not in self.joints]
+
+    @property
+    def missing_core(self) -> list[str]:
+        return [c for c in CORE_JOINTS if c not in self.joints]
+
+    def indices(self, skeleton: Skeleton) -> dict[str, int]:
+        return {c: skeleton.index(j) for c, j in self.joints.items()}
+
+
+def reference_positions(scene: Scene, max_frames: int = 64) -> np.ndarray:
+    """FK positions (F, J + E, 3) on up to ``max_frames`` evenly spread frames of the take."""
+    frames = scene.motion.frame_count
+    if frames == 0:
+        raise ValueError(f"{scene.source_path}: the take has no frames to map joints from")
+    picked = np.unique(np.linspace(0, frames - 1, min(frames, max_frames)).astype(int))
+    sub = Motion(scene.motion.frame_time_s, scene.motion.values[picked])
+    return forward_kinematics(scene.skeleton, sub)
+
+
+class _Tree:
+    def __init__(self, skeleton: Skeleton, positions: np.ndarray):
+        self.skeleton = skeleton
+        self.positions = positions
+        joints = skeleton.joint_count
+        self.children = [[] for _ in range(joints)]
+        for j, p in enumerate(skeleton.parents):
+            if p >= 0:
+                self.children[p].append(j)
+        self.ends = [[] for _ in range(joints)]
+        for e, p in enumerate(skeleton.end_site_parents):
+            self.ends[p].append(joints + e)
+        self.size = np.ones(joints, dtype=int)
+        for j in range(joints - 1, -1, -1):
+            if skeleton.parents[j] >= 0:
+                self.size[skeleton.parents[j]] += self.size[j]
+
+    def bone_length(self, a: int, b: int) -> float:
+        return float(np.median(np.linalg.norm(self.positions[:, b] - self.positions[:, a], axis=1)))
+
+    def chain(self, start: int) -> tuple[list[int], int]:
+        """The longest path (by bone length) from ``start`` to a leaf: its joints and its end point."""
+        best: dict[int, tuple[float, list[int], int]] = {}
+
+        def walk(j: int) -> tuple[float, list[int], int]:
+            if j in best:
+                return best[j]
+            options = [(self.bone_length(j, e), [j], e) for e in self.ends[j]] or [(0.0, [j], j)]
+            for c in self.children[j]:
+                length, path, end = walk(c)
+                options.append((length + self.bone_length(j, c), [j] + path, end))
+            best[j] = max(options, key=lambda o: o[0])
+            return best[j]
+
+        _, path, end = walk(start)
+        return path, end
+
+    def subtree_points(self, j: int) -> list[int]:
+        out, todo = [], [j]
+        while todo:
+            k = todo.pop()
+            out.append(k)
+            out.extend(self.ends[k])
+            todo.extend(self.children[k])
+        return out
+
+
+def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMapping:
+    """Map a scene's joints to :data:`CANONICAL_JOINTS` (see the module docstring for how)."""
+    skeleton = scene.skeleton
+    if positions is None:
+        positions = reference_positions(scene)
+    tree = _Tree(skeleton, positions)
+    joints: dict[str, int] = {}
+    methods: dict[str, str] = {}
+
+    hips = next((j for j in range(skeleton.joint_count) if len(tree.children[j]) >= 3), None)
+    if hips is None:
+        return _finish(skeleton, joints, methods)
+    branches = sorted(tree.children[hips], key=lambda c: -tree.size[c])
+    spine_branch, leg_branches = branches[0], branches[1:3]
+    if len(leg_branches) < 2:
+        return _finish(skeleton, joints, methods)
+    joints["hips"], methods["hips"] = hips, "topology"
+    legs = [tree.chain(b) for b in leg_branches]
+    axis, sign = up_axis(positions, np.array(tree.subtree_points(spine_branch)),
+                         np.array([end for _, end in legs]))
+    up = np.zeros(3)
+    up[axis] = sign
+
+    chest = None
+    spine_path, _ = tree.chain(spine_branch)
+    for j in spine_path:
+        if len(tree.children[j]) >= 3:
+            chest = j
+            break
+    arms: list[tuple[list[int], int]] = []
+    if chest is not None:
+        joints["chest"], methods["chest"] = chest, "topology"
+        if spine_branch != chest:
+            joints["spine"], methods["spine"] = spine_branch, "topology"
+        kids = tree.children[chest]
+        chains = {c: tree.chain(c) for c in kids}
+        named = [c for c in kids if any(re.search("neck|head", name_stem(skeleton.names[k])) for k in chains[c][0])]
+        if len(named) == 1:
+            neck_branch = named[0]
+        else:  # the arms are the most alike pair of branches; the neck is the branch left over
+            length = {c: tree.bone_length(c, chains[c][1]) + 1e-9 for c in kids}
+            pairs = [(a, b) for i, a in enumerate(kids) for b in kids[i + 1:]]
+            a, b = min(pairs, key=lambda p: abs(tree.size[p[0]] - tree.size[p[1]])
+                       + abs(length[p[0]] - length[p[1]]) / max(length[p[0]], length[p[1]]))
+            rest = [c for c in kids if c not in (a, b)]
+            neck_branch = max(rest, key=lambda c: float(np.mean(positions[:, chains[c][1]] @ up)))
+        arm_branches = sorted((c for c in kids if c != neck_branch), key=lambda c: -tree.size[c])[:2]
+        arms = [tree.chain(b) for b in arm_branches]
+        _map_neck(skeleton, chains[neck_branch][0], joints, methods)
+
+    # Roles along each limb, then sides.
+    leg_roles = [_limb_roles(skeleton, tree, path, end, LEG_ROLES) for path, end in legs]
+    arm_roles = [_limb_roles(skeleton, tree, path, end, ARM_ROLES) for path, end in arms]
+    forward = _forward_direction(positions, leg_roles, legs, up)
+    for limbs, anchor in ((leg_roles, "thigh"), (arm_roles, "upper_arm")):
+        if len(limbs) != 2:
+            continue
+        sides = _sides(skeleton, positions, limbs, anchor, up, forward)
+        for roles, side in zip(limbs, sides):
+            for role, (j, method) in roles.items():
+                joints[f"{side}_{role}"], methods[f"{side}_{role}"] = j, method
+    return _finish(skeleton, joints, methods)
+
+
+def _map_neck(skeleton, path, joints, methods):
+    stems = [name_stem(skeleton.names[j]) for j in path]
+    head = next((j for j, s in zip(path, stems) if "head" in s), None)
+    method = "name"
+    if head is None:
+        head, method = path[-1], "topology"
+    joints["head"], methods["head"] = head, method
+    before = path[:path.index(head)]
+    neck = next((j for j in before if "neck" in name_stem(skeleton.names[j])), None)
+    if neck is not None:
+        joints["neck"], methods["neck"] = neck, "name"
+    elif before:
+        joints["neck"], methods["neck"] = before[0], "topology"
+
+
+def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
+    """Assign ``roles`` (in body order) to joints of one limb chain: by name, then by bone length."""
+    found: dict[str, tuple[int, str]] = {}
+    next_role = 0
+    for j in path:
+        stem = name_stem(skeleton.names[j])
+        for r in range(next_role, len(roles)):
+            if re.search(_ROLE_PATTERNS[roles[r]], stem):
+                found[roles[r]] = (j, "name")
+                next_role = r + 1
+                break
+    points = path + [end] if end != path[-1] else path
+    lengths = [tree.bone_length(a, b) for a, b in zip(points, points[1:])]
+    if len(lengths) >= 2:
+        if roles is LEG_ROLES:  # the two long bones together: thigh and shin
+            first = int(np.argmax([a + b for a, b in zip(lengths, lengths[1:])]))
+        else:  # the upper arm is the longest bone; a clavicle may be nearly as long as the forearm
+            first = int(np.argmax(lengths[:-1])) if len(lengths) > 2 else 0
+        anchor = 1  # roles[1] is upper_arm / shin; for legs roles[0] (thigh) is the anchor
+        start = first - anchor if roles is ARM_ROLES else first
+        for r, role in enumerate(roles):
+            k = start + r
+            if role not in found and 0 <= k < len(path) and path[k] not in {j for j, _ in found.values()}:
+                found[role] = (path[k], "topology")
+    return found
+
+
+def _forward_direction(positions, leg_roles, legs, up) -> np.ndarray:
+    """Where the body faces, averaged over the take, flattened onto the ground plane.
+
+    Knees bend forward and feet point forward; the knee alone is the steadier cue (Bandai-Namco's
+    foot bones point down when the actor is on their toes), the feet help when legs are straight.
+    """
+    vectors = []
+    for roles, (path, end) in zip(leg_roles, legs):
+        if {"thigh", "shin", "foot"} <= roles.keys():
+            hip, knee, ankle = (positions[:, roles[r][0]] for r in ("thigh", "shin", "foot"))
+            vectors.append(knee - (hip + ankle) / 2)
+            vectors.append(positions[:, end] - ankle)
+    if not vectors:
+        return np.zeros(3)
+    forward = np.mean(vectors, axis=(0, 1))
+    return forward - up * (forward @ up)
+
+
+def _sides(skeleton, positions, limbs, anchor, up, forward) -> list[str]:
+    """Left/right for a pair of limbs: from names if they agree on opposite sides, else geometry."""
+    votes = []
+    for roles in limbs:
+        sides = [name_side(skeleton.names[j]) for j, _ in roles.values()]
+        sides = [s for s in sides if s]
+        votes.append(max(set(sides), key=sides.count) if sides else None)
+    if set(votes) == {"left", "right"}:
+        return votes
+    left = np.cross(up, forward)
+    a, b = (roles.get(anchor, next(iter(roles.values())))[0] for roles in limbs)
+    lateral = float(np.mean((positions[:, a] - positions[:, b]) @ left))
+    return ["left", "right"] if lateral >= 0 else ["right", "left"]
+
+
+def _finish(skeleton, joints, methods) -> JointMapping:
+    used = set(joints.values())
+    return JointMapping(
+        joints={c: skeleton.names[joints[c]] for c in CANONICAL_JOINTS if c in joints},
+        unmapped=[n for j, n in enumerate(skeleton.names) if j not in used],
+        methods={c: methods[c] for c in CANONICAL_JOINTS if c in methods},
+    )
