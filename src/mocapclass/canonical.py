@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import forward_kinematics, up_axis
+from .kinematics import axis_label, forward_kinematics, up_axis
 from .scene import Motion, Scene, Skeleton
 
 ARM_ROLES = ("shoulder", "upper_arm", "forearm", "hand")
@@ -79,6 +79,7 @@ class JointMapping:
     joints: dict[str, str]
     unmapped: list[str] = field(default_factory=list)
     methods: dict[str, str] = field(default_factory=dict)  # canonical -> "name", "topology" or "annotation"
+    up_axis: str | None = None  # "+Y", "-Z", ...: head above feet over the take
 
     @property
     def missing(self) -> list[str]:
@@ -171,6 +172,7 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
                          np.array([end for _, end in legs]))
     up = np.zeros(3)
     up[axis] = sign
+    up_label = axis_label(axis, sign)
 
     chest = None
     spine_path, _ = tree.chain(spine_branch)
@@ -210,7 +212,7 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
         for roles, side in zip(limbs, sides):
             for role, (j, method) in roles.items():
                 joints[f"{side}_{role}"], methods[f"{side}_{role}"] = j, method
-    return _finish(skeleton, joints, methods)
+    return _finish(skeleton, joints, methods, up_label)
 
 
 def _map_neck(skeleton, path, joints, methods):
@@ -288,10 +290,11 @@ def _sides(skeleton, positions, limbs, anchor, up, forward) -> list[str]:
     return ["left", "right"] if lateral >= 0 else ["right", "left"]
 
 
-def _finish(skeleton, joints, methods) -> JointMapping:
+def _finish(skeleton, joints, methods, up_label=None) -> JointMapping:
     used = set(joints.values())
     return JointMapping(
         joints={c: skeleton.names[joints[c]] for c in CANONICAL_JOINTS if c in joints},
         unmapped=[n for j, n in enumerate(skeleton.names) if j not in used],
         methods={c: methods[c] for c in CANONICAL_JOINTS if c in methods},
+        up_axis=up_label,
     )

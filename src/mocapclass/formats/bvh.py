@@ -299,8 +299,8 @@ def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
         for c in children.get(j, []):
             emit(c, depth + 1)
         for e in ends.get(j, []):
-            out += [f"{pad}\tEnd Site", pad + "\t{", f"{pad}\t\tOFFSET {vec(skeleton.end_site_offsets[e])}",
-                    pad + "\t}"]
+            out.extend([f"{pad}\tEnd Site", pad + "\t{", f"{pad}\t\tOFFSET {vec(skeleton.end_site_offsets[e])}",
+                    pad + "\t}"])
         out.append(pad + "}")
 
     for root in children.get(-1, []):

@@ -1,0 +1,88 @@
+"""Rebuild data/samples/ from ../shared/data: copy whole takes, cut labelled clips out of long ones.
+
+Usage: python scripts/make_samples.py [SHARED_DATA_DIR]   (default: ../shared/data)
+Writes the takes, labels.csv (file,class,detail,source,license,origin,frames) and ATTRIBUTION.md.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import sys
+from pathlib import Path
+
+from mocapclass.formats import read_bvh, write_bvh
+from mocapclass.scene import Motion, Scene
+
+# (origin relative to the shared data folder, class, frame range to cut [start, stop) or None = whole take)
+SAMPLES = [
+    ("bandai1/dataset-1_walk_normal_001.bvh", "walk", None),
+    ("cmu/m21_walk.bvh", "walk", None),
+    ("cmu/m21_female-walk.bvh", "walk", None),
+    ("cmu/xia_neutral_01_000.bvh", "walk", None),
+    ("extra/snu_wd2_WalkForwardNormal00.bvh", "walk", None),
+    ("extra/snu_wd2_WalkForwardFast00.bvh", "walk", None),
+    ("bandai1/dataset-1_run_active_001.bvh", "run", None),
+    ("bandai1/dataset-1_run_masculinity_001.bvh", "run", None),
+    ("cmu/xia_angry_13_000.bvh", "run", None),
+    ("cmu/xia_old_13_000.bvh", "run", None),
+    ("extra/snu_wd2_1foot_contact_run.bvh", "run", None),
+    ("extra/snu_wd2_1foot_contact_run2.bvh", "run", None),
+    ("cmu/m21_jump-across.bvh", "jump", None),
+    ("cmu/xia_neutral_16_000.bvh", "jump", None),
+    ("extra/snu_wd2_long_broad_jump.bvh", "jump", None),
+    ("extra/snu_wd2_short_broad_jump.bvh", "jump", None),
+    # CMU 01_01 holds ten forward jumps between turns; each cut is crouch, flight and landing.
+    ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "jump", (160, 320)),
+    ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "jump", (720, 880)),
+]
+
+
+def main(shared: Path, out: Path) -> None:
+    with open(shared / "labels.csv", newline="", encoding="utf-8") as f:
+        shared_labels = {row["file"]: row for row in csv.DictReader(f)}
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for origin, label, frames in SAMPLES:
+        meta = shared_labels[origin]
+        source = shared / origin
+        if frames is None:
+            name = source.name
+            shutil.copyfile(source, out / name)
+            frame_text = "all"
+        else:
+            start, stop = frames
+            name = f"{source.stem}_frames{start}-{stop - 1}.bvh"
+            scene = read_bvh(source)
+            clip = Motion(scene.motion.frame_time_s, scene.motion.values[start:stop])
+            write_bvh(Scene(scene.skeleton, clip, str(source)), out / name)
+            frame_text = f"{start}-{stop - 1} (0-based, inclusive)"
+        rows.append({"file": name, "class": label, "detail": meta["detail"], "source": meta["source"],
+                     "license": meta["license"], "origin": origin, "frames": frame_text})
+    with open(out / "labels.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = ["# Sample takes: sources and licences", "",
+             "Real motion-capture takes copied from the project's shared data (`../shared/data`), or cut",
+             "out of a longer take there (the frame range is given). Rebuild with",
+             "`python scripts/make_samples.py`. Licences are those of the original databases:", "",
+             "- Bandai-Namco-Research-Motiondataset-1: CC BY-NC 4.0 (non-commercial use, attribution),",
+             "  https://github.com/BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset",
+             "- CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu): free for research and",
+             "  commercial use; the database asks to be acknowledged. `m21_*` are CMU clips retargeted",
+             "  by zzzark/Semi-Motion-Style-Transfer (MIT).",
+             "- Xia et al. 2015 style dataset (retargeted to the CMU skeleton, from the",
+             "  DeepMotionEditing/deep-motion-editing test set): research data, cite Xia et al. 2015.",
+             "- SNU Movement Research Lab \"woody2\" takes, via hpgit/HumanFoot (Apache-2.0).", "",
+             "| file | class | detail | source | licence | taken from | frames |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | "
+              f"`{r['origin']}` | {r['frames']} |" for r in rows]
+    (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"{len(rows)} takes written to {out}")
+
+
+if __name__ == "__main__":
+    root = Path(__file__).resolve().parent.parent
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else root.parent / "shared" / "data", root / "data" / "samples")
