@@ -124,8 +124,9 @@ def read_annotation(path: str | os.PathLike) -> Annotation:
     dtd = etree.DTD(resources.files(__package__).joinpath(DTD_NAME).open("rb"))
     if not dtd.validate(tree):
         error = dtd.error_log.filter_from_errors()[0] if dtd.error_log.filter_from_errors() else None
+        message = error.message if error else "invalid"
         raise MocapFormatError(path, error.line if error else None,
-                               f"does not match {DTD_NAME}: {error.message if error else 'invalid'}")
+                               f"does not match {DTD_NAME}: {message[:160]}{'...' if len(message) > 160 else ''}")
     root = tree.getroot()
     structure_names = [n.get("name") for n in root.find("structure").iter("node")]
     joints: dict[str, str] = {}

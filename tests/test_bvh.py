@@ -1,0 +1,237 @@
+"""BVH reader and writer: real takes, round trips, layouts, and every malformed-input case."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bvh import Bvh
+
+from conftest import SAMPLES, run_cli, sample, shared_bvh_files
+from mocapclass import MocapFormatError, read_bvh, write_bvh
+from mocapclass.formats import load_scene
+
+SMALL = sample("snu_wd2_long_broad_jump.bvh")  # 20 joints, 6 + 19 x 3 channels, 79 frames
+
+
+def test_every_sample_loads_with_header_frame_count():
+    for path in SAMPLES.glob("*.bvh"):
+        scene = read_bvh(path)
+        header = next(line for line in path.read_text().splitlines() if line.startswith("Frames:"))
+        assert scene.motion.frame_count == int(header.split()[1])
+        assert scene.motion.values.shape == (scene.motion.frame_count, scene.skeleton.channel_count)
+
+
+def test_values_and_hierarchy_match_the_bvh_package():
+    """The `bvh` package (a slow but independent parser) is the oracle for one take per layout."""
+    for name in ("dataset-1_walk_normal_001.bvh", "xia_angry_13_000.bvh", "m21_walk.bvh"):
+        path = sample(name)
+        scene = read_bvh(path)
+        oracle = Bvh(path.read_text())
+        assert scene.skeleton.names == oracle.get_joints_names()
+        assert scene.motion.frame_count == oracle.nframes
+        assert scene.motion.frame_time_s == pytest.approx(oracle.frame_time)
+        for j, name_j in enumerate(scene.skeleton.names):
+            assert scene.skeleton.channels[j] == tuple(oracle.joint_channels(name_j))
+            assert np.allclose(scene.skeleton.offsets[j], oracle.joint_offset(name_j))
+        expected = np.array([[float(v) for v in frame] for frame in oracle.frames])
+        assert np.array_equal(scene.motion.values, expected)
+
+
+def test_round_trip_keeps_skeleton_and_values(tmp_path):
+    for name in ("dataset-1_walk_normal_001.bvh", "xia_angry_13_000.bvh", "snu_wd2_long_broad_jump.bvh"):
+        scene = read_bvh(sample(name))
+        write_bvh(scene, tmp_path / name)
+        again = read_bvh(tmp_path / name)
+        a, b = scene.skeleton, again.skeleton
+        assert a.names == b.names and a.channels == b.channels
+        assert np.array_equal(a.parents, b.parents) and np.array_equal(a.end_site_parents, b.end_site_parents)
+        assert np.allclose(a.offsets, b.offsets, atol=1e-4)
+        assert np.allclose(a.end_site_offsets, b.end_site_offsets, atol=1e-4)
+        assert np.allclose(scene.motion.values, again.motion.values, atol=1e-4)
+        assert again.motion.frame_time_s == pytest.approx(scene.motion.frame_time_s, rel=1e-6)
+
+
+def test_tabs_crlf_exponents_and_negative_zero(tmp_path):
+    text = SMALL.read_text()
+    lines = text.splitlines()
+    motion_at = lines.index("MOTION")
+    # exponents and -0.0000 in the first frame row
+    row = lines[motion_at + 3].split()
+    row[0], row[1] = "1e-05", "-0.0000"
+    lines[motion_at + 3] = "\t".join(row)
+    variant = tmp_path / "variant.bvh"
+    variant.write_bytes(("\r\n".join(line.replace("  ", "\t") for line in lines) + "\r\n").encode())
+    scene = read_bvh(variant)
+    original = read_bvh(SMALL)
+    assert scene.skeleton.names == original.skeleton.names
+    assert scene.motion.values[0, 0] == 1e-05 and scene.motion.values[0, 1] == 0.0
+    assert np.array_equal(scene.motion.values[1:], original.motion.values[1:])
+
+
+def test_any_channel_layout_and_rotation_order(tmp_path):
+    text = """HIERARCHY
+ROOT root
+{
+  OFFSET 0 0 0
+  CHANNELS 3 Yrotation Xposition Zrotation
+  JOINT a
+  {
+    OFFSET 1 0 0
+    CHANNELS 6 Zrotation Xposition Yposition Zposition Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 1 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.01
+1 2 3 4 5 6 7 8 9
+-1 -2 -3 -4 -5 -6 -7 -8 -9
+"""
+    path = tmp_path / "layout.bvh"
+    path.write_text(text)
+    scene = read_bvh(path)
+    assert scene.skeleton.channels[0] == ("Yrotation", "Xposition", "Zrotation")
+    assert scene.skeleton.channels[1][0] == "Zrotation"
+    assert list(scene.skeleton.channel_starts) == [0, 3]
+    assert scene.skeleton.end_site_offsets.tolist() == [[0, 1, 0]]
+    write_bvh(scene, tmp_path / "again.bvh")
+    assert read_bvh(tmp_path / "again.bvh").skeleton.channels == scene.skeleton.channels
+
+
+@pytest.mark.parametrize("path", shared_bvh_files(), ids=lambda p: p.name)
+def test_every_shared_take_loads(path, shared):
+    scene = read_bvh(path)
+    header = next(line for line in path.read_text(errors="replace").splitlines() if line.startswith("Frames:"))
+    assert scene.motion.frame_count == int(header.split()[1])
+
+
+# --- malformed input: one exception type, naming file and line; the CLI exits 2 without a traceback
+
+
+def _lines():
+    return SMALL.read_text().splitlines()
+
+
+def _motion_index(lines):
+    return lines.index("MOTION")
+
+
+def _case_missing_motion():
+    lines = _lines()
+    return lines[:_motion_index(lines)], len(_lines()[:_motion_index(lines)]), "missing MOTION"
+
+
+def _case_frames_mismatch():
+    lines = _lines()
+    m = _motion_index(lines)
+    return lines[:-3], m + 2, "Frames: 79 in the header but 76 frame rows follow"
+
+
+def _case_row_too_short():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines[m + 7] = " ".join(lines[m + 7].split()[:-1])
+    return lines, m + 8, "frame 5 has 62 values, expected 63"
+
+
+def _case_row_too_long():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines[m + 3] += " 1.0"
+    return lines, m + 4, "frame 1 has 64 values, expected 63"
+
+
+def _case_non_numeric():
+    lines = _lines()
+    m = _motion_index(lines)
+    row = lines[m + 10].split()
+    row[4] = "abc"
+    lines[m + 10] = " ".join(row)
+    return lines, m + 11, "non-numeric token 'abc' in frame 8, value 5"
+
+
+def _case_frame_time_zero():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines[m + 2] = "Frame Time:\t0"
+    return lines, m + 3, "Frame Time must be > 0"
+
+
+def _case_frame_time_negative():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines[m + 2] = "Frame Time: -0.03"
+    return lines, m + 3, "Frame Time must be > 0"
+
+
+def _case_unclosed_brace():
+    lines = _lines()
+    m = _motion_index(lines)
+    del lines[m - 1]  # the root's closing brace
+    return lines, 2, "unbalanced braces: 1 '{' not closed before MOTION"
+
+
+def _case_extra_closing_brace():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines.insert(m, "}")
+    return lines, m + 1, "unbalanced braces: '}' without a matching '{'"
+
+
+def _case_duplicate_name():
+    lines = _lines()
+    at = next(i for i, line in enumerate(lines) if line.strip() == "JOINT LeftLeg")
+    lines[at] = lines[at].replace("LeftLeg", "LeftUpLeg")
+    first = next(i for i, line in enumerate(lines) if line.strip() == "JOINT LeftUpLeg")
+    return lines, at + 1, f"duplicate joint name 'LeftUpLeg' (first at line {first + 1})"
+
+
+def _case_no_channels():
+    lines = _lines()
+    at = next(i for i, line in enumerate(lines) if line.strip() == "JOINT LeftLeg")
+    channels = next(i for i in range(at, len(lines)) if lines[i].strip().startswith("CHANNELS"))
+    del lines[channels]
+    return lines, at + 1, "joint 'LeftLeg' has no CHANNELS"
+
+
+def _case_zero_channels():
+    lines = _lines()
+    at = next(i for i, line in enumerate(lines) if line.strip() == "JOINT LeftLeg")
+    channels = next(i for i in range(at, len(lines)) if lines[i].strip().startswith("CHANNELS"))
+    lines[channels] = "    CHANNELS 0"
+    return lines, channels + 1, "joint 'LeftLeg' has no channels"
+
+
+MALFORMED = {name[6:]: case for name, case in globals().items() if name.startswith("_case_")}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_input_names_file_and_line(case, tmp_path):
+    lines, line_no, what = MALFORMED[case]()
+    path = tmp_path / f"{case}.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MocapFormatError) as info:
+        load_scene(path)
+    error = info.value
+    assert error.path == str(path)
+    assert error.line == line_no, str(error)
+    assert what in error.what
+    assert str(error).startswith(f"{path}:{line_no}: ")
+
+    result = run_cli("info", path)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"mocapclass: error: {error}"
+    assert "Traceback" not in result.stderr + result.stdout
+
+
+def test_missing_file_and_unknown_extension(tmp_path):
+    with pytest.raises(MocapFormatError, match="cannot read"):
+        load_scene(tmp_path / "nope.bvh")
+    (tmp_path / "take.c3d").write_bytes(b"\0")
+    with pytest.raises(MocapFormatError, match="unsupported file type '.c3d'"):
+        load_scene(tmp_path / "take.c3d")
+    result = run_cli("info", tmp_path / "nope.bvh")
+    assert result.returncode == 2 and "Traceback" not in result.stderr

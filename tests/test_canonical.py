@@ -1,0 +1,136 @@
+"""Canonical joint mapping: name patterns, one real take per skeleton family, the topology fallback."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from scipy.spatial.transform import Rotation
+
+from conftest import SAMPLES, sample, shared_bvh_files
+from mocapclass import Scene, read_bvh
+from mocapclass.canonical import CORE_JOINTS, map_joints, name_side, name_stem
+
+
+@pytest.mark.parametrize("name, side, stem", [
+    ("LeftUpLeg", "left", "upleg"), ("UpperLeg_L", "left", "upperleg"), ("mixamorig:LeftUpLeg", "left", "upleg"),
+    ("LThigh", "left", "thigh"), ("l_hip", "left", "hip"), ("lfemur", "left", "femur"),
+    ("RightForeArm", "right", "forearm"), ("rhand", "right", "hand"), ("Hand_R", "right", "hand"),
+    ("LeftShoulder1", "left", "shoulder"), ("LHipJoint", "left", "hipjoint"),
+    ("lowerback", None, "lowerback"), ("Hips", None, "hips"), ("joint_Root", None, "jointroot"),
+])
+def test_name_side_and_stem(name, side, stem):
+    assert name_side(name) == side
+    assert name_stem(name) == stem
+
+
+def _core(prefix_pairs):
+    """Expand {role: (left name, right name)} plus centre joints into a canonical -> joint dict."""
+    out = {}
+    for role, value in prefix_pairs.items():
+        if isinstance(value, tuple):
+            out[f"left_{role}"], out[f"right_{role}"] = value
+        else:
+            out[role] = value
+    return out
+
+
+FAMILIES = {
+    "bandai": ("dataset-1_walk_normal_001.bvh", _core({
+        "hips": "Hips", "chest": "Chest", "head": "Head", "thigh": ("UpperLeg_L", "UpperLeg_R"),
+        "shin": ("LowerLeg_L", "LowerLeg_R"), "foot": ("Foot_L", "Foot_R"),
+        "upper_arm": ("UpperArm_L", "UpperArm_R"), "forearm": ("LowerArm_L", "LowerArm_R"),
+        "hand": ("Hand_L", "Hand_R")})),
+    "cmu": ("cmu_01_01_forward_jumps_turn_around_frames160-319.bvh", _core({
+        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
+        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
+        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
+        "hand": ("LeftHand", "RightHand")})),
+    "m21": ("m21_walk.bvh", _core({
+        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
+        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
+        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
+        "hand": ("LeftHand", "RightHand")})),
+    "xia": ("xia_angry_13_000.bvh", _core({
+        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
+        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
+        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
+        "hand": ("LeftHand", "RightHand")})),
+    "woody2": ("snu_wd2_WalkForwardNormal00.bvh", _core({
+        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
+        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
+        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
+        "hand": ("LeftHand", "RightHand")})),
+}
+
+# CMU 131: "LeftShoulder" is the upper arm (after "LeftCollar"), "LeftHip" the thigh, "LeftWrist" the hand.
+CMU_131 = _core({
+    "hips": "Hips", "chest": "Chest2", "head": "Head", "thigh": ("LeftHip", "RightHip"),
+    "shin": ("LeftKnee", "RightKnee"), "foot": ("LeftAnkle", "RightAnkle"),
+    "upper_arm": ("LeftShoulder", "RightShoulder"), "forearm": ("LeftElbow", "RightElbow"),
+    "hand": ("LeftWrist", "RightWrist")})
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_core_joints_of_each_family(family):
+    take, expected = FAMILIES[family]
+    mapping = map_joints(read_bvh(sample(take)))
+    assert {c: mapping.joints.get(c) for c in CORE_JOINTS} == expected
+    assert mapping.up_axis == "+Y"
+
+
+def test_core_joints_of_cmu_131(shared):
+    mapping = map_joints(read_bvh(shared / "cmu" / "cmu_131_01_start_walk_stop.bvh"))
+    assert {c: mapping.joints.get(c) for c in CORE_JOINTS} == CMU_131
+    assert {"LHipJoint", "lhand", "LFingers"} <= set(mapping.unmapped)
+
+
+def test_unmapped_joints_are_reported_not_guessed():
+    mapping = map_joints(read_bvh(sample("xia_angry_13_000.bvh")))
+    assert {"LHipJoint", "RHipJoint", "LeftFingerBase", "LThumb"} <= set(mapping.unmapped)
+    assert not set(mapping.unmapped) & set(mapping.joints.values())
+
+
+def _anonymised(scene: Scene) -> Scene:
+    names = [f"joint{i}" for i in range(scene.skeleton.joint_count)]
+    return Scene(dataclasses.replace(scene.skeleton, names=names), scene.motion, scene.source_path)
+
+
+def _by_index(scene, mapping):
+    return {c: scene.skeleton.index(j) for c, j in mapping.joints.items()}
+
+
+@pytest.mark.parametrize("path", sorted(SAMPLES.glob("*.bvh")), ids=lambda p: p.name)
+def test_topology_alone_finds_the_same_joints_and_sides(path):
+    """With every name replaced by 'jointN', shape and geometry must still give the same mapping."""
+    scene = read_bvh(path)
+    anonymous = _anonymised(scene)
+    named, blind = map_joints(scene), map_joints(anonymous)
+    assert _by_index(anonymous, blind) == _by_index(scene, named)
+    assert all(method == "topology" for method in blind.methods.values())
+
+
+def test_z_up_take_maps_the_same():
+    """Turn a real take onto its back (Y-up to Z-up) through its root channels."""
+    scene = read_bvh(sample("xia_angry_13_000.bvh"))
+    values = scene.motion.values.copy()
+    turn = Rotation.from_euler("X", 90, degrees=True)
+    values[:, 0:3] = turn.apply(values[:, 0:3])
+    root = Rotation.from_euler("ZYX", values[:, 3:6], degrees=True)
+    values[:, 3:6] = (turn * root).as_euler("ZYX", degrees=True)
+    z_up = Scene(scene.skeleton, dataclasses.replace(scene.motion, values=values), scene.source_path)
+    mapping, original = map_joints(z_up), map_joints(scene)
+    assert mapping.up_axis == "+Z"
+    assert mapping.joints == original.joints
+
+
+@pytest.mark.parametrize("path", shared_bvh_files(), ids=lambda p: p.name)
+def test_all_core_joints_on_every_shared_take(path, shared):
+    scene = read_bvh(path)
+    mapping = map_joints(scene)
+    assert mapping.missing_core == []
+    # sides: a left joint's name never carries a right side token, and vice versa
+    for canonical, joint in mapping.joints.items():
+        side = canonical.split("_")[0]
+        if side in ("left", "right"):
+            assert name_side(joint) in (side, None), (canonical, joint)

@@ -1,0 +1,88 @@
+"""End to end: the `mocapclass` command on real takes, as a user runs it."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from lxml import etree
+
+from conftest import SAMPLES, run_cli, sample
+from mocapclass.annotation import DTD_NAME
+
+
+def _check_export(out_dir, take, nodes, min_annotated=15):
+    xml_path = out_dir / (take.name + ".xml")
+    tree = etree.parse(str(xml_path))
+    assert etree.DTD(str(out_dir / DTD_NAME)).validate(tree)
+    assert len(tree.find("structure").findall(".//node")) == nodes
+    assert len(tree.find("annotation").findall("node")) >= min_annotated
+
+
+def test_export_into_out_dir(tmp_path):
+    takes = [sample("dataset-1_walk_normal_001.bvh"), sample("m21_walk.bvh"), sample("xia_angry_13_000.bvh"),
+             sample("snu_wd2_WalkForwardNormal00.bvh")]
+    result = run_cli("export", "--out", tmp_path, *takes)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == [str(tmp_path / (t.name + ".xml")) for t in takes]
+    for take, nodes in zip(takes, (22, 21, 31, 20)):
+        _check_export(tmp_path, take, nodes)
+
+
+@pytest.mark.parametrize("relative, nodes", [
+    ("bandai1/dataset-1_walk_normal_001.bvh", 22), ("cmu/cmu_131_01_start_walk_stop.bvh", 31),
+    ("cmu/m21_walk.bvh", 21), ("cmu/xia_neutral_01_000.bvh", 31), ("extra/snu_wd2_Physics_Jump00.bvh", 20),
+])
+def test_export_acceptance_on_shared_takes(shared, tmp_path, relative, nodes):
+    result = run_cli("export", "--out", tmp_path, shared / relative)
+    assert result.returncode == 0, result.stderr
+    _check_export(tmp_path, shared / relative, nodes)
+
+
+def test_export_beside_the_take_and_keeps_edits_unless_forced(tmp_path):
+    take = tmp_path / "walk.bvh"
+    take.write_bytes(sample("m21_walk.bvh").read_bytes())
+    assert run_cli("export", take).returncode == 0
+    xml_path = tmp_path / "walk.bvh.xml"
+    assert xml_path.exists() and (tmp_path / DTD_NAME).exists()
+    edited = xml_path.read_text().replace('annotation="hips"', 'annotation="pelvis"')
+    xml_path.write_text(edited)
+    again = run_cli("export", take)
+    assert again.returncode == 0 and "exists, kept" in again.stderr
+    assert xml_path.read_text() == edited
+    assert run_cli("export", "--force", "--empty", take).returncode == 0
+    assert "<annotation/>" in xml_path.read_text()
+
+
+def test_info_text_and_json():
+    take = sample("dataset-1_walk_normal_001.bvh")
+    text = run_cli("info", take)
+    assert text.returncode == 0
+    assert text.stdout.strip() == (f"{take}: 195 frames, 30 fps, 6.5 s, 22 joints, up +Y, "
+                                   f"canonical 21/21 (core 15/15)")
+    rows = json.loads(run_cli("info", "--json", take, sample("xia_angry_13_000.bvh")).stdout)
+    assert [r["joints"] for r in rows] == [22, 31]
+    assert rows[1]["frame_rate_hz"] == pytest.approx(120, abs=0.01)
+    assert rows[1]["frames"] == 140 and rows[1]["up_axis"] == "+Y"
+    assert "LThumb" in rows[1]["unmapped_joints"] and rows[1]["mapping"]["left_hand"] == "LeftHand"
+
+
+def test_one_bad_file_does_not_stop_the_others(tmp_path):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n")
+    good = sample("m21_walk.bvh")
+    result = run_cli("export", "--out", tmp_path, bad, good)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"mocapclass: error: {bad}:2: unbalanced braces")
+    assert (tmp_path / "m21_walk.bvh.xml").exists() and not (tmp_path / "bad.bvh.xml").exists()
+
+
+def test_samples_are_attributed():
+    labels = (SAMPLES / "labels.csv").read_text().splitlines()
+    takes = {p.name for p in SAMPLES.glob("*.bvh")}
+    listed = {line.split(",")[0] for line in labels[1:]}
+    assert listed == takes
+    attribution = (SAMPLES / "ATTRIBUTION.md").read_text()
+    assert all(name in attribution for name in takes)
+    classes = [line.split(",")[1] for line in labels[1:]]
+    assert all(classes.count(c) >= 5 for c in ("walk", "run", "jump"))
