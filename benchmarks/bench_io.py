@@ -1,0 +1,83 @@
+"""BVH reader throughput against numpy.loadtxt alone on the same numeric blocks.
+
+Usage: python benchmarks/bench_io.py [--data DIR] [--largest N] [--repeat R] [--scale K]
+
+For each take (the N largest BVH files under DIR, default ../shared/data, else data/samples) it
+prints the reader's full parse time (header, hierarchy, numbers, checks) as MB/s, the time
+``numpy.loadtxt`` needs for the numeric block alone (already in memory), and their ratio; best of R
+runs each. ``--scale K`` adds one large take made by repeating the largest take's real frames K
+times (written to a temporary folder), to see the ratio at studio file sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mocapclass import read_bvh
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def numeric_block(path: Path) -> bytes:
+    raw = path.read_bytes()
+    return raw[raw.index(b"\n", raw.index(b"Frame Time")) + 1:]
+
+
+def best_time(work, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        work()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def scaled_take(path: Path, times: int, folder: Path) -> Path:
+    raw = path.read_bytes()
+    block = numeric_block(path)
+    header = raw[:len(raw) - len(block)]
+    frames = read_bvh(path).motion.frame_count
+    header = header.replace(f"Frames: {frames}".encode(), f"Frames: {frames * times}".encode(), 1)
+    header = header.replace(f"Frames:\t{frames}".encode(), f"Frames:\t{frames * times}".encode(), 1)
+    if not block.endswith(b"\n"):
+        block += b"\n"
+    out = folder / f"{path.stem}_x{times}.bvh"
+    out.write_bytes(header + block * times)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    default = ROOT.parent / "shared" / "data"
+    parser.add_argument("--data", type=Path, default=default if default.exists() else ROOT / "data" / "samples")
+    parser.add_argument("--largest", type=int, default=8)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--scale", type=int, default=40)
+    args = parser.parse_args()
+
+    takes = sorted(args.data.rglob("*.bvh"), key=lambda p: p.stat().st_size, reverse=True)[:args.largest]
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.scale > 1 and takes:
+            takes.append(scaled_take(takes[0], args.scale, Path(tmp)))
+        print(f"{'take':52s} {'MB':>7s} {'reader s':>9s} {'MB/s':>7s} {'loadtxt s':>10s} {'ratio':>6s}")
+        total_reader = total_loadtxt = 0.0
+        for path in takes:
+            size_mb = path.stat().st_size / 1e6
+            block = numeric_block(path)
+            reader = best_time(lambda: read_bvh(path), args.repeat)
+            loadtxt = best_time(lambda: np.loadtxt(io.BytesIO(block), ndmin=2), args.repeat)
+            total_reader += reader
+            total_loadtxt += loadtxt
+            print(f"{path.name[:52]:52s} {size_mb:7.2f} {reader:9.4f} {size_mb / reader:7.1f} {loadtxt:10.4f} "
+                  f"{reader / loadtxt:6.2f}")
+        print(f"all: reader / loadtxt = {total_reader / total_loadtxt:.2f} (target <= 1.5)")
+
+
+if __name__ == "__main__":
+    main()
