@@ -124,6 +124,13 @@ def _case_missing_motion():
     return lines[:_motion_index(lines)], len(_lines()[:_motion_index(lines)]), "missing MOTION"
 
 
+def _case_motion_line_deleted():
+    lines = _lines()
+    m = _motion_index(lines)
+    del lines[m]
+    return lines, m + 1, "missing MOTION before 'Frames:'"
+
+
 def _case_frames_mismatch():
     lines = _lines()
     m = _motion_index(lines)

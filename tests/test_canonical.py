@@ -134,3 +134,10 @@ def test_all_core_joints_on_every_shared_take(path, shared):
         side = canonical.split("_")[0]
         if side in ("left", "right"):
             assert name_side(joint) in (side, None), (canonical, joint)
+
+
+def test_take_without_frames_maps_from_its_rest_pose():
+    scene = read_bvh(sample("xia_angry_13_000.bvh"))
+    empty = Scene(scene.skeleton, dataclasses.replace(scene.motion, values=scene.motion.values[:0]),
+                  scene.source_path)
+    assert map_joints(empty).joints == map_joints(scene).joints

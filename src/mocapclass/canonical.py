@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import axis_label, forward_kinematics, up_axis
+from .kinematics import axis_label, forward_kinematics, rest_positions, up_axis
 from .scene import Motion, Scene, Skeleton
 
 ARM_ROLES = ("shoulder", "upper_arm", "forearm", "hand")
@@ -94,10 +94,10 @@ class JointMapping:
 
 
 def reference_positions(scene: Scene, max_frames: int = 64) -> np.ndarray:
-    """FK positions (F, J + E, 3) on up to ``max_frames`` evenly spread frames of the take."""
+    """FK positions (F, J + E, 3) on up to ``max_frames`` evenly spread frames (the rest pose if none)."""
     frames = scene.motion.frame_count
     if frames == 0:
-        raise ValueError(f"{scene.source_path}: the take has no frames to map joints from")
+        return rest_positions(scene.skeleton)[None]
     picked = np.unique(np.linspace(0, frames - 1, min(frames, max_frames)).astype(int))
     sub = Motion(scene.motion.frame_time_s, scene.motion.values[picked])
     return forward_kinematics(scene.skeleton, sub)
@@ -244,15 +244,14 @@ def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
     points = path + [end] if end != path[-1] else path
     lengths = [tree.bone_length(a, b) for a, b in zip(points, points[1:])]
     if len(lengths) >= 2:
-        if roles is LEG_ROLES:  # the two long bones together: thigh and shin
-            first = int(np.argmax([a + b for a, b in zip(lengths, lengths[1:])]))
-        else:  # the upper arm is the longest bone; a clavicle may be nearly as long as the forearm
-            first = int(np.argmax(lengths[:-1])) if len(lengths) > 2 else 0
-        anchor = 1  # roles[1] is upper_arm / shin; for legs roles[0] (thigh) is the anchor
-        start = first - anchor if roles is ARM_ROLES else first
+        if roles is LEG_ROLES:  # thigh and shin are the two long bones in a row
+            start = int(np.argmax([a + b for a, b in zip(lengths, lengths[1:])]))
+        else:  # the upper arm is the longest bone (a clavicle can outdo the forearm); the shoulder before it
+            start = (int(np.argmax(lengths[:-1])) if len(lengths) > 2 else 0) - 1
+        taken = {j for j, _ in found.values()}
         for r, role in enumerate(roles):
             k = start + r
-            if role not in found and 0 <= k < len(path) and path[k] not in {j for j, _ in found.values()}:
+            if role not in found and 0 <= k < len(path) and path[k] not in taken:
                 found[role] = (path[k], "topology")
     return found
 

@@ -56,7 +56,7 @@ def cmd_info(args) -> int:
         if args.json:
             rows.append(info)
             return
-        print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:g} fps, {info['duration_s']:g} s, "
+        print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:.4g} fps, {info['duration_s']:g} s, "
               f"{info['joints']} joints, up {info['up_axis']}, canonical {info['canonical_mapped']}/"
               f"{info['canonical_total']} (core {info['core_mapped']}/{info['core_total']})")
         if info["missing_core"]:

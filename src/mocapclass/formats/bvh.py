@@ -154,6 +154,8 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
         if keyword == "}":
             close_top(line_no)
             continue
+        if keyword in ("Frames:", "Frame") and not stack:
+            raise MocapFormatError(path, line_no, f"missing MOTION before {keyword!r}")
         if not stack:
             raise MocapFormatError(path, line_no, f"unexpected {keyword!r} outside a joint")
         node = stack[-1]
@@ -194,7 +196,7 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
     raise MocapFormatError(path, len(lines), "missing MOTION section")
 
 
-def _header_value(path, lines: list[str], index: int, label: str) -> str:
+def _header_value(path, lines: list[str], index: int, label: str) -> tuple[str, int]:
     while index < len(lines) and not lines[index].strip():
         index += 1
     if index >= len(lines):
