@@ -35,32 +35,22 @@ def _core(prefix_pairs):
     return out
 
 
+# CMU (01_01), m21, Xia and woody2 all use the MotionBuilder-style names
+CMU_STYLE = _core({
+    "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
+    "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
+    "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
+    "hand": ("LeftHand", "RightHand")})
 FAMILIES = {
     "bandai": ("dataset-1_walk_normal_001.bvh", _core({
         "hips": "Hips", "chest": "Chest", "head": "Head", "thigh": ("UpperLeg_L", "UpperLeg_R"),
         "shin": ("LowerLeg_L", "LowerLeg_R"), "foot": ("Foot_L", "Foot_R"),
         "upper_arm": ("UpperArm_L", "UpperArm_R"), "forearm": ("LowerArm_L", "LowerArm_R"),
         "hand": ("Hand_L", "Hand_R")})),
-    "cmu": ("cmu_01_01_forward_jumps_turn_around_frames160-319.bvh", _core({
-        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
-        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
-        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
-        "hand": ("LeftHand", "RightHand")})),
-    "m21": ("m21_walk.bvh", _core({
-        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
-        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
-        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
-        "hand": ("LeftHand", "RightHand")})),
-    "xia": ("xia_angry_13_000.bvh", _core({
-        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
-        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
-        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
-        "hand": ("LeftHand", "RightHand")})),
-    "woody2": ("snu_wd2_WalkForwardNormal00.bvh", _core({
-        "hips": "Hips", "chest": "Spine1", "head": "Head", "thigh": ("LeftUpLeg", "RightUpLeg"),
-        "shin": ("LeftLeg", "RightLeg"), "foot": ("LeftFoot", "RightFoot"),
-        "upper_arm": ("LeftArm", "RightArm"), "forearm": ("LeftForeArm", "RightForeArm"),
-        "hand": ("LeftHand", "RightHand")})),
+    "cmu": ("cmu_01_01_forward_jumps_turn_around_frames160-319.bvh", CMU_STYLE),
+    "m21": ("m21_walk.bvh", CMU_STYLE),
+    "xia": ("xia_angry_13_000.bvh", CMU_STYLE),
+    "woody2": ("snu_wd2_WalkForwardNormal00.bvh", CMU_STYLE),
 }
 
 # CMU 131: "LeftShoulder" is the upper arm (after "LeftCollar"), "LeftHip" the thigh, "LeftWrist" the hand.

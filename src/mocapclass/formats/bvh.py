@@ -256,14 +256,13 @@ def read_bvh(path: str | os.PathLike) -> Scene:
     block = raw[header_end:]
     first_row_line = time_index + 2
     try:
-        values = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+        values = (np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+                  if block.strip() else np.zeros((0, width)))
     except ValueError as exc:
         block_lines = _decode(block).splitlines()
         problem = _diagnose_block(path, block_lines, first_row_line, width)
         raise (problem or MocapFormatError(path, first_row_line, f"unreadable numbers: {exc}")) from None
-    if values.size == 0:
-        values = np.zeros((0, width))
-    elif values.shape[1] != width:
+    if values.shape[1] != width:
         raise MocapFormatError(path, first_row_line,
                                f"frame 1 has {values.shape[1]} values, expected {width} (one per channel)")
     if values.shape[0] != frame_count:
