@@ -46,9 +46,6 @@ class Skeleton:
     def index(self, name: str) -> int:
         return self.names.index(name)
 
-    def children(self, joint: int) -> list[int]:
-        return [int(j) for j in np.flatnonzero(self.parents == joint)]
-
     def depths(self) -> np.ndarray:
         depth = np.zeros(self.joint_count, dtype=int)
         for j, p in enumerate(self.parents):

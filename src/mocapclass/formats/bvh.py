@@ -30,6 +30,10 @@ class _Node:
     offset: tuple[float, float, float] | None = None
     channels: tuple[str, ...] | None = None
 
+    @property
+    def label(self) -> str:
+        return "End Site" if self.kind == "End Site" else f"joint {self.name!r}"
+
 
 def _decode(raw: bytes) -> str:
     try:
@@ -86,7 +90,7 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
             raise MocapFormatError(path, line_no, "unbalanced braces: '}' without a matching '{'")
         node = stack.pop()
         if node.offset is None:
-            raise MocapFormatError(path, node.line, f"joint {node.name!r} has no OFFSET" if node.name else "End Site has no OFFSET")
+            raise MocapFormatError(path, node.line, f"{node.label} has no OFFSET")
         if node.kind == "End Site":
             end_parents.append(node.parent)
             end_offsets.append(node.offset)
@@ -106,7 +110,7 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
             continue
         if keyword == "MOTION":
             if pending is not None:
-                raise MocapFormatError(path, pending.line, f"{pending.kind} {pending.name!r} has no '{{'")
+                raise MocapFormatError(path, pending.line, f"{pending.label} has no '{{'")
             if stack:
                 raise MocapFormatError(
                     path, stack[-1].line,
@@ -119,7 +123,7 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
             return skeleton, i
         if keyword in ("ROOT", "JOINT") or (keyword == "End" and len(tokens) > 1 and tokens[1] == "Site"):
             if pending is not None:
-                raise MocapFormatError(path, pending.line, f"{pending.kind} {pending.name!r} has no '{{'")
+                raise MocapFormatError(path, pending.line, f"{pending.label} has no '{{'")
             opens = tokens[-1] == "{"
             if opens:
                 tokens = tokens[:-1]
