@@ -9,24 +9,19 @@ reading the file back honours those edits.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from lxml import etree
 
 from .canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints
 from .errors import MocapFormatError
+from .files import ensure_dtd, read_valid_xml, write_atomic
 from .formats import load_scene
 from .scene import Scene
 
 DTD_NAME = "motion_annotation.dtd"
 ANNOTATION_SUFFIX = ".xml"
-
-
-def dtd_text() -> str:
-    return resources.files(__package__).joinpath(DTD_NAME).read_text(encoding="utf-8")
 
 
 def annotation_path(take_path: str | os.PathLike, out_dir: str | os.PathLike | None = None) -> Path:
@@ -65,19 +60,6 @@ def annotation_tree(scene: Scene, xml_path: str | os.PathLike, mapping: JointMap
     return etree.ElementTree(root)
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write via a temporary file and rename, so a failure never leaves a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def export_annotation(scene: Scene, xml_path: str | os.PathLike, *, empty: bool = False,
                       mapping: JointMapping | None = None) -> Path:
     """Write the annotation file for ``scene`` and its DTD beside it; return the XML path.
@@ -90,11 +72,8 @@ def export_annotation(scene: Scene, xml_path: str | os.PathLike, *, empty: bool 
     tree = annotation_tree(scene, xml_path, None if empty else mapping)
     data = etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True,
                           doctype=f'<!DOCTYPE motion_annotation SYSTEM "{DTD_NAME}">')
-    dtd_path = xml_path.parent / DTD_NAME
-    dtd = dtd_text().encode("utf-8")
-    if not dtd_path.exists() or dtd_path.read_bytes() != dtd:
-        _write_atomic(dtd_path, dtd)
-    _write_atomic(xml_path, data)
+    ensure_dtd(xml_path.parent, DTD_NAME)
+    write_atomic(xml_path, data)
     return xml_path
 
 
@@ -108,25 +87,10 @@ class Annotation:
     structure_names: list[str]
 
 
-_PARSER_OPTIONS = dict(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
-                       remove_comments=True)
-
-
 def read_annotation(path: str | os.PathLike) -> Annotation:
     """Parse and validate an annotation file; raise :class:`MocapFormatError` naming the line."""
     path = os.fspath(path)
-    try:
-        tree = etree.parse(path, etree.XMLParser(**_PARSER_OPTIONS))
-    except etree.XMLSyntaxError as exc:
-        raise MocapFormatError(path, exc.lineno or None, f"not well-formed XML: {exc.msg}") from None
-    except OSError as exc:
-        raise MocapFormatError(path, None, f"cannot read: {exc}") from None
-    dtd = etree.DTD(resources.files(__package__).joinpath(DTD_NAME).open("rb"))
-    if not dtd.validate(tree):
-        error = dtd.error_log.filter_from_errors()[0] if dtd.error_log.filter_from_errors() else None
-        message = error.message if error else "invalid"
-        raise MocapFormatError(path, error.line if error else None,
-                               f"does not match {DTD_NAME}: {message[:160]}{'...' if len(message) > 160 else ''}")
+    tree = read_valid_xml(path, DTD_NAME)
     root = tree.getroot()
     structure_names = [n.get("name") for n in root.find("structure").iter("node")]
     joints: dict[str, str] = {}

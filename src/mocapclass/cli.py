@@ -6,11 +6,15 @@ import argparse
 import json
 import os
 import sys
+import time
 
 from . import __version__
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
 from .formats import load_scene
+from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
+from .learned_store import DEFAULT_STORE, LearnedStore, split_class_path
+from .model import learn_class
 
 EXIT_BAD_INPUT = 2
 
@@ -71,6 +75,90 @@ def cmd_info(args) -> int:
     return status
 
 
+def cmd_learn(args) -> int:
+    try:
+        split_class_path(args.class_path)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    store = LearnedStore(args.store)
+    if not args.no_save and store.exists():
+        store.classes()  # an unusable store stops us before any work
+
+    def progress(done, total, spec):
+        print(f"  [{done}/{total}] {spec}", file=sys.stderr)
+
+    print(f"learning {args.class_path} from {len(args.files)} takes", file=sys.stderr)
+    started = time.perf_counter()
+    try:
+        model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
+                                   delta=args.delta, cyclic=args.cyclic, progress=progress)
+    except MocapFormatError as exc:
+        _error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    elapsed = time.perf_counter() - started
+    frames = sum(t.source_frame(t.frame_count - 1) - t.first_source_frame + 1 for t in takes) / len(takes)
+    seconds = sum(t.duration_s for t in takes) / len(takes)
+    print(f"{args.class_path}: {len(takes)} takes, mean length {frames:.0f} frames ({seconds:.2f} s), "
+          f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
+          f"(model {model.learning_time_s:.3f} s)")
+    ranked = ", ".join(f"{g} {w:.2f}" for g, w in model.ranked_importances()[:args.top])
+    print(f"  most important: {ranked}")
+    if args.no_save:
+        print("  not saved (--no-save)")
+    else:
+        store.save(args.class_path, model)
+        print(f"  saved to {store.xml_path}")
+    return 0
+
+
+def cmd_classes(args) -> int:
+    store = LearnedStore(args.store)
+    if not store.exists():
+        print(f"no classes learned in {store.directory}/", file=sys.stderr)
+        if args.json:
+            print("[]")
+        return 0
+    tree = store.classes()
+
+    def as_dict(node):
+        return {"class": node.path, "cyclic": node.cyclic, "key_poses": node.length,
+                "children": [as_dict(c) for c in node.children]}
+
+    def show(node, depth):
+        details = [f"{node.length} key poses" if node.length is not None else "no model of its own"]
+        if node.cyclic:
+            details.insert(0, "cyclic")
+        print(f"{'  ' * depth}{node.name}  ({', '.join(details)})")
+        for child in node.children:
+            show(child, depth + 1)
+
+    if args.json:
+        print(json.dumps([as_dict(n) for n in tree]))
+    else:
+        for node in tree:
+            show(node, 0)
+    return 0
+
+
+def cmd_forget(args) -> int:
+    try:
+        removed = LearnedStore(args.store).forget(args.class_path)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    if not removed:
+        _error(f"no class {args.class_path!r} in {args.store}/")
+        return 1
+    print(f"forgot {', '.join(removed)}")
+    return 0
+
+
+def _store_option(p):
+    p.add_argument("--store", metavar="DIR", default=DEFAULT_STORE,
+                   help=f"the learned store folder (default: ./{DEFAULT_STORE})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mocapclass", description="Learn classes of human motion from motion-capture takes and find them in new takes.")
@@ -89,6 +177,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON list for scripts")
     p.add_argument("-v", "--verbose", action="store_true", help="also list the joints left unmapped")
     p.set_defaults(run=cmd_info)
+
+    p = sub.add_parser("learn", help="learn a motion class from takes and save it in the store")
+    p.add_argument("class_path", metavar="CLASS", help="class name; walk/step_left nests step_left in walk")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="motion files, annotation files (.xml), or FILE:START-END frame ranges (inclusive)")
+    _store_option(p)
+    p.add_argument("--cyclic", action="store_true", help="mark the class cyclic (walk, run)")
+    p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
+    p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal",
+                   help="key-pose extractor (default: reversal)")
+    p.add_argument("--tau", type=float, help=f"reversal: smallest swing in leg lengths (default {DEFAULT_TAU})")
+    p.add_argument("--delta", type=float, help=f"cluster: pose distance in leg lengths (default {DEFAULT_DELTA})")
+    p.add_argument("--top", type=int, default=6, metavar="N", help="how many important joints to print")
+    p.set_defaults(run=cmd_learn)
+
+    p = sub.add_parser("classes", help="list the learned classes, nested as in the store")
+    _store_option(p)
+    p.add_argument("--json", action="store_true", help="print the tree as JSON")
+    p.set_defaults(run=cmd_classes)
+
+    p = sub.add_parser("forget", help="remove a class (and the classes nested in it) from the store")
+    p.add_argument("class_path", metavar="CLASS")
+    _store_option(p)
+    p.set_defaults(run=cmd_forget)
     return parser
 
 
@@ -96,6 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
+    except MocapFormatError as exc:  # e.g. an unusable learned store
+        _error(str(exc))
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         _error("interrupted")
         return 130

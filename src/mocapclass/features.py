@@ -1,0 +1,200 @@
+"""Per-frame motion features that every skeleton shares.
+
+A take is resampled by time to :data:`FEATURE_RATE_HZ`; forward kinematics on the canonical joints
+gives world positions, which are expressed relative to the pelvis (midpoint of the thighs) in a frame
+that turns with the body's heading, and divided by the leg length. This removes actor size, units,
+facing direction and rest-pose conventions, so a CMU take (120 fps, 31 joints) and a Bandai-Namco
+take (30 fps, 22 joints, bones along +X) of the same motion give close features.
+
+Features come in groups, one per canonical joint plus ``root`` and ``angles``; importances and
+similarities work per group (the thesis's per-joint comparison):
+
+- ``root``: pelvis velocity (forward, left, up) in leg lengths per second, pelvis height above the
+  ground, yaw rate (rad/s), left and right foot heights above the ground;
+- each joint of :data:`FEATURE_JOINTS`: position (forward, left, up) relative to the pelvis, and its
+  velocity in that frame, per second;
+- ``angles``: knee and elbow angles in radians (pi = straight).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import os
+import re
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from .annotation import load_take
+from .canonical import JointMapping
+from .errors import MocapFormatError
+from .kinematics import forward_kinematics
+from .scene import Motion, Scene
+
+FEATURE_RATE_HZ = 30.0
+FEATURE_JOINTS = ("chest", "head") + tuple(
+    f"{side}_{part}" for side in ("left", "right")
+    for part in ("upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe"))
+ROOT_FEATURES = ("velocity_forward", "velocity_left", "velocity_up", "height", "yaw_rate",
+                 "left_foot_height", "right_foot_height")
+ANGLE_FEATURES = ("left_knee", "right_knee", "left_elbow", "right_elbow")
+GROUPS: tuple[tuple[str, int], ...] = (("root", len(ROOT_FEATURES)),) + tuple(
+    (joint, 6) for joint in FEATURE_JOINTS) + (("angles", len(ANGLE_FEATURES)),)
+FEATURE_COUNT = sum(size for _, size in GROUPS)
+# The canonical joint each feature joint hangs from: its incoming bone scales its importance.
+BONE_PARENT = {"chest": "hips", "head": "chest"} | {
+    f"{side}_{part}": parent if parent in ("chest", "hips") else f"{side}_{parent}"
+    for side in ("left", "right") for part, parent in (
+        ("upper_arm", "chest"), ("forearm", "upper_arm"), ("hand", "forearm"), ("thigh", "hips"),
+        ("shin", "thigh"), ("foot", "shin"), ("toe", "foot"))}
+REQUIRED_JOINTS = ("hips", "chest", "head") + tuple(
+    f"{side}_{part}" for side in ("left", "right")
+    for part in ("upper_arm", "forearm", "hand", "thigh", "shin", "foot"))
+SMOOTHING_S = 0.05  # Gaussian smoothing of positions before differentiating: removes capture jitter
+
+
+def group_slices() -> dict[str, slice]:
+    out, start = {}, 0
+    for name, size in GROUPS:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+@dataclass
+class TakeFeatures:
+    """A take's features at :data:`FEATURE_RATE_HZ`: ``values`` is (frames, FEATURE_COUNT)."""
+
+    source: str
+    values: np.ndarray
+    rate_hz: float
+    leg_length: float  # in the take's own units
+    bone_lengths: dict[str, float]  # incoming bone of each feature joint, in leg lengths
+    first_source_frame: int  # the take's frame where these features start
+    source_frame_time_s: float
+
+    @property
+    def frame_count(self) -> int:
+        return int(self.values.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return max(self.frame_count - 1, 0) / self.rate_hz
+
+    def source_frame(self, feature_frame):
+        """The take's frame number at a feature frame (scalar or array)."""
+        seconds = np.asarray(feature_frame) / self.rate_hz
+        return np.rint(seconds / self.source_frame_time_s).astype(int) + self.first_source_frame
+
+
+def _resampled_positions(scene: Scene, joints: list[int], rate_hz: float, start: int, stop: int):
+    """World positions (n, len(joints), 3) at ``rate_hz`` between source frames start..stop-1."""
+    frame_time = scene.motion.frame_time_s
+    duration = (stop - start - 1) * frame_time
+    count = int(np.floor(duration * rate_hz + 0.01)) + 1  # tolerate rounded frame times (0.0333333)
+    source = np.arange(count) / rate_hz / frame_time + start
+    lower = np.minimum(np.floor(source).astype(int), stop - 1)
+    upper = np.minimum(lower + 1, stop - 1)
+    weight = (source - lower)[:, None, None]
+    needed, inverse = np.unique(np.concatenate([lower, upper]), return_inverse=True)
+    positions = forward_kinematics(scene.skeleton, Motion(frame_time, scene.motion.values[needed]))[:, joints]
+    low, high = positions[inverse[:count]], positions[inverse[count:]]
+    return low + (high - low) * weight
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    return vectors / np.where(norm > 1e-12, norm, 1.0)
+
+
+def _angle(a: np.ndarray, centre: np.ndarray, b: np.ndarray) -> np.ndarray:
+    cos = np.einsum("fi,fi->f", _unit(a - centre), _unit(b - centre))
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int, int] | None = None,
+                     rate_hz: float = FEATURE_RATE_HZ) -> TakeFeatures:
+    """Features of a take (or of source frames ``frame_range`` = (first, last), inclusive)."""
+    frames = scene.motion.frame_count
+    start, stop = (0, frames) if frame_range is None else (frame_range[0], frame_range[1] + 1)
+    if not 0 <= start < stop <= frames:
+        raise MocapFormatError(scene.source_path, None,
+                               f"frame range {start}-{stop - 1} is outside the take's frames 0-{frames - 1}")
+    if stop - start < 2:
+        raise MocapFormatError(scene.source_path, None, "needs at least 2 frames of motion")
+    missing = [c for c in REQUIRED_JOINTS if c not in mapping.joints]
+    if missing:
+        raise MocapFormatError(scene.source_path, None,
+                               f"joints not found: {', '.join(missing)} (map them in an annotation file)")
+    if mapping.up_axis is None:
+        raise MocapFormatError(scene.source_path, None, "no up axis could be found")
+
+    names = list(REQUIRED_JOINTS) + [c for c in ("left_toe", "right_toe") if c in mapping.joints]
+    indices = mapping.indices(scene.skeleton)
+    world = _resampled_positions(scene, [indices[c] for c in names], rate_hz, start, stop)
+    world = gaussian_filter1d(world, SMOOTHING_S * rate_hz, axis=0, mode="nearest")
+    at = {c: world[:, k] for k, c in enumerate(names)}
+    for side in ("left", "right"):
+        at.setdefault(f"{side}_toe", at[f"{side}_foot"])  # a rig without toes: the toe is the foot
+
+    up = np.zeros(3)
+    up["XYZ".index(mapping.up_axis[1])] = 1.0 if mapping.up_axis[0] == "+" else -1.0
+    bone = {c: float(np.median(np.linalg.norm(at[c] - at[BONE_PARENT[c]], axis=1))) for c in FEATURE_JOINTS}
+    leg_length = (bone["left_shin"] + bone["left_foot"] + bone["right_shin"] + bone["right_foot"]) / 2
+    if not leg_length > 0:
+        raise MocapFormatError(scene.source_path, None, "the legs have zero length")
+
+    pelvis = (at["left_thigh"] + at["right_thigh"]) / 2
+    across = (at["left_thigh"] - at["right_thigh"]) + (at["left_upper_arm"] - at["right_upper_arm"])
+    left = _unit(across - np.outer(across @ up, up))
+    forward = np.cross(left, up)
+    to_body = np.stack([forward, left, np.broadcast_to(up, forward.shape)], axis=1)  # rows: body axes
+
+    dt = 1.0 / rate_hz
+    n = world.shape[0]
+
+    def derivative(values):
+        return np.gradient(values, dt, axis=0) if n > 1 else np.zeros_like(values)
+
+    feet_height = {side: np.minimum(at[f"{side}_foot"] @ up, at[f"{side}_toe"] @ up) for side in ("left", "right")}
+    ground = float(np.percentile(np.minimum(feet_height["left"], feet_height["right"]), 2))
+    root = np.column_stack([
+        np.einsum("fab,fb->fa", to_body, derivative(pelvis)) / leg_length,
+        (pelvis @ up - ground) / leg_length,
+        np.cross(forward, derivative(forward)) @ up,  # yaw rate, right-handed about up
+        (feet_height["left"] - ground) / leg_length,
+        (feet_height["right"] - ground) / leg_length,
+    ])
+    columns = [root]
+    for c in FEATURE_JOINTS:
+        local = np.einsum("fab,fb->fa", to_body, at[c] - pelvis) / leg_length
+        columns += [local, derivative(local)]
+    angles = [_angle(at[f"{side}_{outer}"], at[f"{side}_{middle}"], at[f"{side}_{inner}"])
+              for outer, middle, inner in (("thigh", "shin", "foot"), ("upper_arm", "forearm", "hand"))
+              for side in ("left", "right")]
+    columns.append(np.column_stack(angles))
+    values = np.concatenate(columns, axis=1)
+    return TakeFeatures(scene.source_path, values, rate_hz, leg_length,
+                        {c: bone[c] / leg_length for c in FEATURE_JOINTS}, start, scene.motion.frame_time_s)
+
+
+_RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
+
+
+def parse_take_spec(spec: str) -> tuple[str, tuple[int, int] | None]:
+    """``take.bvh`` -> (path, None); ``take.bvh:120-480`` -> (path, (120, 480)), frames inclusive."""
+    match = _RANGE.match(spec)
+    if match and not os.path.exists(spec):
+        first, last = int(match["first"]), int(match["last"])
+        if last < first:
+            raise MocapFormatError(match["path"], None, f"frame range {first}-{last} ends before it starts")
+        return match["path"], (first, last)
+    return spec, None
+
+
+def take_features(spec: str) -> TakeFeatures:
+    """Features of a take given as a motion file, an annotation file, or ``FILE:START-END``."""
+    path, frame_range = parse_take_spec(spec)
+    scene, mapping = load_take(path)
+    return extract_features(scene, mapping, frame_range)

@@ -1,0 +1,70 @@
+"""File handling every stage shares: atomic writes, and safe, validated XML reading."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from importlib import resources
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import MocapFormatError
+
+# No entity expansion, no network, no DTD loading from the file itself: validation uses our own DTDs.
+_PARSER_OPTIONS = dict(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
+                       remove_comments=True)
+
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def packaged_text(name: str) -> str:
+    """A file shipped inside the package (e.g. a DTD)."""
+    return resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
+
+
+def write_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write via a temporary file and rename, so a failure never leaves a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the mode open() would
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def ensure_dtd(folder: str | os.PathLike, name: str) -> None:
+    """Put the packaged DTD ``name`` into ``folder`` unless an identical copy is there."""
+    target = Path(folder) / name
+    data = packaged_text(name).encode("utf-8")
+    if not target.exists() or target.read_bytes() != data:
+        write_atomic(target, data)
+
+
+def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree:
+    """Parse an XML file safely and validate it against a packaged DTD; errors name file and line."""
+    path = os.fspath(path)
+    try:
+        tree = etree.parse(path, etree.XMLParser(**_PARSER_OPTIONS))
+    except etree.XMLSyntaxError as exc:
+        raise MocapFormatError(path, exc.lineno or None, f"not well-formed XML: {exc.msg}") from None
+    except OSError as exc:
+        raise MocapFormatError(path, None, f"cannot read: {exc}") from None
+    dtd = etree.DTD(resources.files(__package__).joinpath(dtd_name).open("rb"))
+    if not dtd.validate(tree):
+        errors = dtd.error_log.filter_from_errors()
+        error = errors[0] if errors else None
+        message = error.message if error else "invalid"
+        raise MocapFormatError(path, error.line if error else None,
+                               f"does not match {dtd_name}: {message[:160]}{'...' if len(message) > 160 else ''}")
+    return tree

@@ -1,0 +1,146 @@
+"""Key poses: a take's motion reduced to the frames that characterise it (the thesis's two ways).
+
+- :class:`ReversalKeyPoses`: a key pose where a limb's swing changes direction (right leg forward,
+  then left leg forward; the same for arms; the pelvis going down then up in a jump). Swing signals
+  are low-pass filtered first; turns whose swing is smaller than ``tau`` (leg lengths) are jitter.
+- :class:`ClusterKeyPoses`: consecutive frames form a cluster while they stay within ``delta`` (leg
+  lengths, root-mean-square over the joints) of the cluster's key frame; then a new cluster starts.
+
+Both work on :class:`~mocapclass.features.TakeFeatures` and give :class:`KeyPoses`. The defaults
+were chosen by measurement on the shared takes (``python benchmarks/tune_keyposes.py``, see
+``docs/keyposes.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
+
+from .features import FEATURE_JOINTS, TakeFeatures, group_slices
+
+DEFAULT_TAU = 0.06
+DEFAULT_DELTA = 0.10
+MIN_GAP_S = 0.067  # key poses closer than this (two frames at 30 Hz) are one
+
+
+@dataclass
+class KeyPoses:
+    """Key poses of one take: feature-frame indices, their feature vectors, and the take's length."""
+
+    frames: np.ndarray  # (K,) int, indices into the take's feature frames
+    values: np.ndarray  # (K, FEATURE_COUNT)
+    rate_hz: float
+    duration_s: float
+
+    @property
+    def times_s(self) -> np.ndarray:
+        return self.frames / self.rate_hz
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:
+    """Sorted unique frames, always the first and last, none closer than MIN_GAP_S to the one before."""
+    frames = np.unique(np.concatenate([[0], frames, [last]]).astype(int))
+    gap = max(1, int(round(MIN_GAP_S * rate_hz)))
+    kept = [frames[0]]
+    for f in frames[1:]:
+        if f - kept[-1] >= gap:
+            kept.append(f)
+        elif f == last:
+            kept[-1] = f
+    return np.array(kept, dtype=int)
+
+
+def _pose_columns() -> np.ndarray:
+    """Columns of the joint positions (not velocities) within a feature vector."""
+    slices = group_slices()
+    return np.concatenate([np.arange(slices[j].start, slices[j].start + 3) for j in FEATURE_JOINTS])
+
+
+class ReversalKeyPoses:
+    """Key poses where a limb's swing changes direction by at least ``tau`` leg lengths."""
+
+    name = "reversal"
+
+    def __init__(self, tau: float = DEFAULT_TAU, smoothing_s: float = 0.1):
+        self.tau = tau
+        self.smoothing_s = smoothing_s
+
+    @property
+    def params(self) -> dict[str, float]:
+        return {"tau": self.tau, "smoothing_s": self.smoothing_s}
+
+    @staticmethod
+    def swing_signals(values: np.ndarray) -> np.ndarray:
+        """(frames, 11): feet forward/up from the hips, hands forward/left/up from the shoulders,
+        pelvis height, all in leg lengths."""
+        s = group_slices()
+        signals = [values[:, s["root"].start + 3:s["root"].start + 4]]
+        for side in ("left", "right"):
+            foot = values[:, s[f"{side}_foot"]][:, :3] - values[:, s[f"{side}_thigh"]][:, :3]
+            hand = values[:, s[f"{side}_hand"]][:, :3] - values[:, s[f"{side}_upper_arm"]][:, :3]
+            signals += [foot[:, [0, 2]], hand]
+        return np.concatenate(signals, axis=1)
+
+    def key_frames(self, features: TakeFeatures) -> np.ndarray:
+        signals = self.swing_signals(features.values)
+        if self.smoothing_s > 0 and len(signals) > 1:
+            signals = gaussian_filter1d(signals, self.smoothing_s * features.rate_hz, axis=0, mode="nearest")
+        turns = []
+        for signal in signals.T:
+            for sign in (1.0, -1.0):
+                peaks, _ = find_peaks(sign * signal, prominence=self.tau)
+                turns.append(peaks)
+        return _merge_close(np.concatenate(turns), features.frame_count - 1, features.rate_hz)
+
+    def extract(self, features: TakeFeatures) -> KeyPoses:
+        frames = self.key_frames(features)
+        return KeyPoses(frames, features.values[frames], features.rate_hz, features.duration_s)
+
+
+class ClusterKeyPoses:
+    """Key poses that open a new cluster when the pose moves ``delta`` leg lengths (RMS) away."""
+
+    name = "cluster"
+
+    def __init__(self, delta: float = DEFAULT_DELTA):
+        self.delta = delta
+
+    @property
+    def params(self) -> dict[str, float]:
+        return {"delta": self.delta}
+
+    def key_frames(self, features: TakeFeatures) -> np.ndarray:
+        poses = features.values[:, _pose_columns()].reshape(features.frame_count, -1, 3)
+        keys, key_pose, i = [0], poses[0], 1
+        while i < len(poses):  # look ahead a chunk at a time for the first frame beyond delta
+            end = min(len(poses), i + 64)
+            rms = np.sqrt(np.mean(np.sum((poses[i:end] - key_pose) ** 2, axis=2), axis=1))
+            beyond = np.flatnonzero(rms > self.delta)
+            if len(beyond):
+                keys.append(i + int(beyond[0]))
+                key_pose, i = poses[keys[-1]], keys[-1] + 1
+            else:
+                i = end
+        return _merge_close(np.array(keys), features.frame_count - 1, features.rate_hz)
+
+    def extract(self, features: TakeFeatures) -> KeyPoses:
+        frames = self.key_frames(features)
+        return KeyPoses(frames, features.values[frames], features.rate_hz, features.duration_s)
+
+
+EXTRACTORS = {"reversal": ReversalKeyPoses, "cluster": ClusterKeyPoses}
+
+
+def make_extractor(name: str = "reversal", **params) -> ReversalKeyPoses | ClusterKeyPoses:
+    """An extractor by name, with the parameters it takes (others are ignored when None)."""
+    if name not in EXTRACTORS:
+        raise ValueError(f"unknown key-pose extractor {name!r} (choose from {', '.join(EXTRACTORS)})")
+    cls = EXTRACTORS[name]
+    accepted = cls.__init__.__code__.co_varnames[1:cls.__init__.__code__.co_argcount]
+    return cls(**{k: v for k, v in params.items() if k in accepted and v is not None})

@@ -1,0 +1,346 @@
+"""The learned store: ``learned_data.xml`` (the class tree, as in the thesis) and one data file per model.
+
+Data file format 1 (text, in the thesis's layout; one ``name : values`` line per feature group)::
+
+    mocapclass-motion-object 1
+    class walk
+    extractor reversal tau=0.06 smoothing_s=0.1
+    cyclic false
+    duration_s 4.27
+    learning_time_s 0.011
+    groups 17 95                 # feature groups and values per key pose; then "name size" lines
+    root 7
+    ...
+    importances 17               # then "group : weight" lines
+    offsets 16                   # mean incoming bone length of each feature joint, in leg lengths
+    keyposes 15                  # then per key pose "frame i time t" and one line per group
+    exemplars 6                  # then per sample "exemplar i keyposes k rate_hz r duration_s d
+                                 #   score s source PATH", and per key pose "frame i index f" + groups
+
+Writes are atomic: a data file gets a new name each time (class + content hash), the XML is
+replaced by rename, and only then is the data file it replaced deleted; a failure at any point
+leaves the store as it was.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from .errors import MocapFormatError
+from .features import BONE_PARENT, GROUPS
+from .files import ensure_dtd, read_valid_xml, write_atomic
+from .keyposes import KeyPoses
+from .model import MODEL_FORMAT, ClassModel, Exemplar
+
+STORE_FILE = "learned_data.xml"
+STORE_DTD = "learned_data.dtd"
+STORE_FORMAT = "1"
+DEFAULT_STORE = "learned"
+_CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def split_class_path(class_path: str) -> list[str]:
+    """``walk/step_left`` -> ``["walk", "step_left"]``; names are letters, digits, ``_.-``."""
+    parts = class_path.strip("/").split("/")
+    bad = [p for p in parts if not _CLASS_NAME.match(p)]
+    if bad or not class_path.strip("/"):
+        raise ValueError(f"bad class name {class_path!r}: use letters, digits, '_', '-', '.', and '/' to nest")
+    return parts
+
+
+# --- data files -------------------------------------------------------------------------------------
+
+
+def _values_line(name: str, values) -> str:
+    """``name : v1 v2 ...`` with each float in its shortest exact form, so a model reads back equal."""
+    return f"{name} : " + " ".join(map(repr, np.asarray(values, dtype=float).tolist()))
+
+
+def _key_pose_lines(values: np.ndarray) -> list[str]:
+    lines = []
+    for (name, size), start in zip(GROUPS, np.cumsum([0] + [s for _, s in GROUPS])[:-1]):
+        lines.append(_values_line(name, values[start:start + size]))
+    return lines
+
+
+def model_text(model: ClassModel) -> str:
+    params = " ".join(f"{k}={float(v)!r}" for k, v in model.extractor_params.items())
+    lines = [f"mocapclass-motion-object {MODEL_FORMAT}", f"class {model.name}",
+             f"extractor {model.extractor} {params}".rstrip(), f"cyclic {str(model.cyclic).lower()}",
+             f"duration_s {float(model.duration_s)!r}", f"learning_time_s {float(model.learning_time_s)!r}",
+             f"groups {len(GROUPS)} {sum(s for _, s in GROUPS)}"]
+    lines += [f"{name} {size}" for name, size in GROUPS]
+    lines.append(f"importances {len(GROUPS)}")
+    lines += [_values_line(name, [w]) for (name, _), w in zip(GROUPS, model.importances)]
+    lines.append(f"offsets {len(model.bone_lengths)}")
+    lines += [_values_line(name, [length]) for name, length in model.bone_lengths.items()]
+    lines.append(f"keyposes {model.length}")
+    for i, (values, t) in enumerate(zip(model.key_poses, model.times_s)):
+        lines.append(f"frame {i} time {float(t)!r}")
+        lines += _key_pose_lines(values)
+    lines.append(f"exemplars {len(model.exemplars)}")
+    for e, exemplar in enumerate(model.exemplars):
+        kp = exemplar.key_poses
+        lines.append(f"exemplar {e} keyposes {len(kp)} rate_hz {float(kp.rate_hz)!r} "
+                     f"duration_s {float(kp.duration_s)!r} score {float(exemplar.score)!r} source {exemplar.source}")
+        for i, (values, f) in enumerate(zip(kp.values, kp.frames)):
+            lines.append(f"frame {i} index {int(f)}")
+            lines += _key_pose_lines(values)
+    return "\n".join(lines) + "\n"
+
+
+class _Reader:
+    """A cursor over a data file's lines that names the line of anything unexpected."""
+
+    def __init__(self, path: str, text: str):
+        self.path, self.lines, self.at = path, text.splitlines(), 0
+
+    def fail(self, what: str):
+        raise MocapFormatError(self.path, min(self.at, len(self.lines)) or None, what)
+
+    def next(self, keyword: str, count: int | None = None) -> list[str]:
+        """The next line's tokens after ``keyword`` (exactly ``count`` of them when given)."""
+        while self.at < len(self.lines) and not self.lines[self.at].strip():
+            self.at += 1
+        if self.at >= len(self.lines):
+            self.at = len(self.lines)
+            self.fail(f"ends early: expected '{keyword}'")
+        tokens = self.lines[self.at].split()
+        self.at += 1
+        if tokens[0] != keyword:
+            self.fail(f"expected '{keyword}', found {tokens[0]!r}")
+        if count is not None and len(tokens) - 1 != count:
+            self.fail(f"'{keyword}' needs {count} values, found {len(tokens) - 1}")
+        return tokens[1:]
+
+    def number(self, token: str, kind=float):
+        try:
+            value = kind(token)
+        except ValueError:
+            self.fail(f"not a number: {token!r}")
+        if kind is float and not np.isfinite(value):
+            self.fail(f"not a finite number: {token!r}")
+        return value
+
+    def header(self, keyword: str) -> int:
+        return self.number(self.next(keyword, 1)[0], int)
+
+    def named_values(self, size: int, name: str | None = None) -> tuple[str, list[float]]:
+        """The next ``name : v1 ... vsize`` line (any name unless one is given)."""
+        while self.at < len(self.lines) and not self.lines[self.at].strip():
+            self.at += 1
+        expected = name or "a 'name : values' line"
+        tokens = self.lines[self.at].split() if self.at < len(self.lines) else []
+        self.at += 1
+        if not tokens or (name is not None and tokens[0] != name):
+            self.fail(f"expected {expected!r}, found {' '.join(tokens[:1]) or 'the end'!r}")
+        if len(tokens) != size + 2 or tokens[1] != ":":
+            self.fail(f"'{tokens[0]}' needs ':' and {size} values")
+        return tokens[0], [self.number(t) for t in tokens[2:]]
+
+    def group_values(self, name: str, size: int) -> list[float]:
+        return self.named_values(size, name)[1]
+
+    def key_pose(self) -> np.ndarray:
+        return np.concatenate([self.group_values(name, size) for name, size in GROUPS])
+
+
+def read_model(path: str | os.PathLike) -> ClassModel:
+    """Read and check a data file against the shapes it declares; raise MocapFormatError if off."""
+    path = os.fspath(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MocapFormatError(path, None, f"cannot read: {exc}") from None
+    r = _Reader(path, text)
+    version = r.next("mocapclass-motion-object", 1)[0]
+    if version != str(MODEL_FORMAT):
+        r.fail(f"data file format {version} is not {MODEL_FORMAT}: relearn the class")
+    name = " ".join(r.next("class"))
+    extractor, *param_tokens = r.next("extractor")
+    params = {}
+    for token in param_tokens:
+        key, _, value = token.partition("=")
+        params[key] = r.number(value)
+    cyclic = r.next("cyclic", 1)[0] == "true"
+    duration_s = r.number(r.next("duration_s", 1)[0])
+    learning_time_s = r.number(r.next("learning_time_s", 1)[0])
+    group_count, value_count = (r.number(t, int) for t in r.next("groups", 2))
+    layout = [(t[0], r.number(t[1], int)) for t in (r.lines[r.at + k].split() for k in range(group_count))
+              if len(t) == 2] if r.at + group_count <= len(r.lines) else []
+    if tuple(layout) != GROUPS or value_count != sum(s for _, s in GROUPS):
+        r.fail("feature layout differs from this version's: relearn the class")
+    r.at += group_count
+    if r.header("importances") != len(GROUPS):
+        r.fail(f"importances must list {len(GROUPS)} groups")
+    importances = np.array([r.group_values(g, 1)[0] for g, _ in GROUPS])
+    bone_lengths = dict((name, values[0]) for name, values in
+                        (r.named_values(1) for _ in range(r.header("offsets"))))
+    if set(bone_lengths) != set(BONE_PARENT):
+        r.fail("offsets must list every feature joint")
+    length = r.header("keyposes")
+    key_poses, times = [], []
+    for i in range(length):
+        tokens = r.next("frame", 3)
+        if tokens[0] != str(i) or tokens[1] != "time":
+            r.fail(f"expected 'frame {i} time T'")
+        times.append(r.number(tokens[2]))
+        key_poses.append(r.key_pose())
+    exemplars = []
+    for e in range(r.header("exemplars")):
+        tokens = r.next("exemplar")
+        if len(tokens) < 11 or tokens[0] != str(e) or tokens[1:10:2] != ["keyposes", "rate_hz", "duration_s",
+                                                                         "score", "source"]:
+            r.fail(f"expected 'exemplar {e} keyposes K rate_hz R duration_s D score S source PATH'")
+        count, rate, duration, score = (r.number(tokens[2], int), r.number(tokens[4]), r.number(tokens[6]),
+                                        r.number(tokens[8]))
+        source = r.lines[r.at - 1].split(" source ", 1)[1]
+        frames, values = [], []
+        for i in range(count):
+            head = r.next("frame", 3)
+            if head[0] != str(i) or head[1] != "index":
+                r.fail(f"expected 'frame {i} index F'")
+            frames.append(r.number(head[2], int))
+            values.append(r.key_pose())
+        exemplars.append(Exemplar(source, KeyPoses(np.array(frames, dtype=int),
+                                                   np.array(values).reshape(count, -1), rate, duration), score))
+    return ClassModel(name=name, key_poses=np.array(key_poses).reshape(length, -1), times_s=np.array(times),
+                      importances=importances, bone_lengths=bone_lengths, duration_s=duration_s,
+                      extractor=extractor, extractor_params=params, cyclic=cyclic, exemplars=exemplars,
+                      learning_time_s=learning_time_s)
+
+
+# --- the store --------------------------------------------------------------------------------------
+
+
+@dataclass
+class StoredClass:
+    """A class in the store's tree: its path (``walk/step_left``), model data file, and children."""
+
+    path: str
+    cyclic: bool
+    length: int | None  # key poses of its model, None for a class that only holds others
+    data_file: str | None
+    children: list["StoredClass"] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.path.rsplit("/", 1)[-1]
+
+
+class LearnedStore:
+    """A folder holding ``learned_data.xml``, its DTD and the models' data files."""
+
+    def __init__(self, directory: str | os.PathLike = DEFAULT_STORE):
+        self.directory = Path(directory)
+
+    @property
+    def xml_path(self) -> Path:
+        return self.directory / STORE_FILE
+
+    def exists(self) -> bool:
+        return self.xml_path.exists()
+
+    def _tree(self) -> etree._ElementTree:
+        if not self.exists():
+            return etree.ElementTree(etree.Element("learned_data", format=STORE_FORMAT))
+        tree = read_valid_xml(self.xml_path, STORE_DTD)
+        if tree.getroot().get("format") != STORE_FORMAT:
+            raise MocapFormatError(self.xml_path, tree.getroot().sourceline,
+                                   f"store format {tree.getroot().get('format')} is not {STORE_FORMAT}")
+        return tree
+
+    def classes(self) -> list[StoredClass]:
+        """The class tree (validated against the DTD)."""
+
+        def walk(element, prefix: str) -> StoredClass:
+            path = f"{prefix}{element.get('name')}"
+            model = element.find("motion_object")
+            return StoredClass(path, element.get("cyclic") == "true",
+                               int(model.get("length")) if model is not None else None,
+                               model.get("path") if model is not None else None,
+                               [walk(child, path + "/") for child in element.findall("motion_class")])
+
+        return [walk(element, "") for element in self._tree().getroot().findall("motion_class")]
+
+    def flat(self) -> list[StoredClass]:
+        out, todo = [], list(reversed(self.classes()))
+        while todo:
+            node = todo.pop()
+            out.append(node)
+            todo.extend(reversed(node.children))
+        return out
+
+    def load(self) -> dict[str, ClassModel]:
+        """Every class that has a model, by path; each data file checked against the store's XML."""
+        models = {}
+        for node in self.flat():
+            if node.data_file is None:
+                continue
+            model = read_model(self.directory / node.data_file)
+            if model.length != node.length:
+                raise MocapFormatError(self.directory / node.data_file, None,
+                                       f"has {model.length} key poses but {STORE_FILE} says {node.length}")
+            model.cyclic = node.cyclic
+            models[node.path] = model
+        return models
+
+    def _element(self, tree, parts: list[str], create: bool):
+        parent = tree.getroot()
+        for part in parts:
+            found = next((c for c in parent.findall("motion_class") if c.get("name") == part), None)
+            if found is None:
+                if not create:
+                    return None
+                found = etree.SubElement(parent, "motion_class", name=part)
+            parent = found
+        return parent
+
+    def _commit(self, tree) -> None:
+        ensure_dtd(self.directory, STORE_DTD)
+        etree.indent(tree, space="  ")
+        write_atomic(self.xml_path, etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True,
+                                                   doctype=f'<!DOCTYPE learned_data SYSTEM "{STORE_DTD}">'))
+
+    def save(self, class_path: str, model: ClassModel) -> Path:
+        """Add the class, or replace its model; other classes, nested ones included, stay as they were."""
+        parts = split_class_path(class_path)
+        tree = self._tree()
+        text = model_text(model).encode("utf-8")
+        data_name = f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
+        write_atomic(self.directory / data_name, text)
+        element = self._element(tree, parts, create=True)
+        element.set("cyclic", "true" if model.cyclic else "false")
+        old = element.find("motion_object")
+        old_file = old.get("path") if old is not None else None
+        if old is not None:
+            element.remove(old)
+        element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length), path=data_name))
+        self._commit(tree)
+        if old_file and old_file != data_name and (self.directory / old_file).exists():
+            os.unlink(self.directory / old_file)
+        return self.directory / data_name
+
+    def forget(self, class_path: str) -> list[str]:
+        """Remove a class and the classes nested in it; return their paths (empty if it was not there)."""
+        parts = split_class_path(class_path)
+        tree = self._tree()
+        element = self._element(tree, parts, create=False)
+        if element is None:
+            return []
+        files = [m.get("path") for m in element.iter("motion_object")]
+        prefix = "/".join(parts)
+        names = [n.path for n in self.flat() if n.path == prefix or n.path.startswith(prefix + "/")]
+        element.getparent().remove(element)
+        self._commit(tree)
+        for name in files:
+            if (self.directory / name).exists():
+                os.unlink(self.directory / name)
+        return names
