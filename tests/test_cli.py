@@ -86,3 +86,53 @@ def test_samples_are_attributed():
     assert all(name in attribution for name in takes)
     classes = [line.split(",")[1] for line in labels[1:]]
     assert all(classes.count(c) >= 5 for c in ("walk", "run", "jump"))
+
+
+def _sample_files(label):
+    return [SAMPLES / line.split(",")[0] for line in (SAMPLES / "labels.csv").read_text().splitlines()[1:]
+            if line.split(",")[1] == label]
+
+
+def test_learn_classes_forget(tmp_path):
+    store = tmp_path / "store"
+    walks = _sample_files("walk")
+    result = run_cli("learn", "walk", "--cyclic", "--store", store, *walks)
+    assert result.returncode == 0, result.stderr
+    summary = result.stdout.splitlines()
+    assert summary[0].startswith("walk: 6 takes, mean length ")
+    assert " key poses in the model, learned in " in summary[0]
+    assert summary[1].startswith("  most important: ") and "foot" in summary[1]
+    assert "[6/6]" in result.stderr  # progress
+    jumps = [f"{f}:0-60" for f in _sample_files("jump")[:3]]
+    assert run_cli("learn", "jump/takeoff", "--store", store, *jumps).returncode == 0
+    assert run_cli("learn", "run", "--store", store, "--keyposes", "cluster", *_sample_files("run")).returncode == 0
+    listing = run_cli("classes", "--store", store).stdout.splitlines()
+    assert listing[0].startswith("walk  (cyclic, ")
+    assert listing[1] == "jump  (no model of its own)" and listing[2].startswith("  takeoff  (")
+    tree = json.loads(run_cli("classes", "--store", store, "--json").stdout)
+    assert [c["class"] for c in tree] == ["walk", "jump", "run"]
+    assert tree[1]["children"][0]["class"] == "jump/takeoff"
+    assert run_cli("forget", "jump", "--store", store).stdout.strip() == "forgot jump, jump/takeoff"
+    assert [c["class"] for c in json.loads(run_cli("classes", "--store", store, "--json").stdout)] == ["walk", "run"]
+    gone = run_cli("forget", "jump", "--store", store)
+    assert gone.returncode == 1 and "no class 'jump'" in gone.stderr
+
+
+def test_learn_no_save_and_bad_input_leave_the_store_alone(tmp_path):
+    store = tmp_path / "store"
+    result = run_cli("learn", "run", "--no-save", "--store", store, *_sample_files("run"))
+    assert result.returncode == 0 and "not saved" in result.stdout and not store.exists()
+    assert run_cli("learn", "run", "--store", store, *_sample_files("run")).returncode == 0
+    before = {p.name: p.read_bytes() for p in store.iterdir()}
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n}\nMOTION\nFrames: 1\nFrame Time: 0.01\n")
+    failed = run_cli("learn", "run", "--store", store, _sample_files("run")[0], bad)
+    assert failed.returncode == 2 and "Traceback" not in failed.stderr
+    assert f"mocapclass: error: {bad}:2: joint 'Hips' has no CHANNELS; nothing learned" in failed.stderr
+    assert run_cli("learn", "bad name", "--store", store, bad).returncode == 2
+    assert {p.name: p.read_bytes() for p in store.iterdir()} == before
+    (store / "learned_data.xml").write_text("<learned_data")
+    broken = run_cli("classes", "--store", store)
+    assert broken.returncode == 2 and broken.stderr.startswith(f"mocapclass: error: {store / 'learned_data.xml'}:")
+    refused = run_cli("learn", "walk", "--store", store, *_sample_files("walk"))
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr

@@ -315,7 +315,9 @@ class LearnedStore:
         tree = self._tree()
         text = model_text(model).encode("utf-8")
         data_name = f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
-        write_atomic(self.directory / data_name, text)
+        data_path = self.directory / data_name
+        existed = data_path.exists()
+        write_atomic(data_path, text)
         element = self._element(tree, parts, create=True)
         element.set("cyclic", "true" if model.cyclic else "false")
         old = element.find("motion_object")
@@ -323,7 +325,12 @@ class LearnedStore:
         if old is not None:
             element.remove(old)
         element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length), path=data_name))
-        self._commit(tree)
+        try:
+            self._commit(tree)
+        except BaseException:
+            if not existed and data_path.exists():
+                os.unlink(data_path)  # nothing refers to it
+            raise
         if old_file and old_file != data_name and (self.directory / old_file).exists():
             os.unlink(self.directory / old_file)
         return self.directory / data_name

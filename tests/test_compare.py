@@ -1,0 +1,43 @@
+"""DTW against a plain dynamic programme, and the thesis's similarity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, similarity
+from mocapclass.features import FEATURE_COUNT, GROUPS
+
+
+def _reference_dtw(cost):
+    n, m = cost.shape
+    total = np.full((n + 1, m + 1), np.inf)
+    total[0, 0] = 0
+    for i in range(1, n + 1):
+        for j in range(1, m + 1):
+            total[i, j] = cost[i - 1, j - 1] + min(total[i - 1, j - 1], total[i - 1, j], total[i, j - 1])
+    return total[n, m]
+
+
+def test_dtw_matches_the_plain_dynamic_programme():
+    rng = np.random.default_rng(0)
+    for n, m in ((1, 1), (1, 5), (6, 1), (7, 9), (30, 12)):
+        cost = rng.random((n, m))
+        total, path = dtw(cost)
+        assert np.isclose(total, _reference_dtw(cost))
+        assert tuple(path[0]) == (0, 0) and tuple(path[-1]) == (n - 1, m - 1)
+        assert np.all(np.diff(path, axis=0) >= 0) and np.all(np.diff(path, axis=0).sum(axis=1) >= 1)
+        assert np.isclose(cost[path[:, 0], path[:, 1]].sum(), total)
+
+
+def test_similarity_is_the_thesis_formula_per_group():
+    rng = np.random.default_rng(1)
+    learned = rng.normal(size=FEATURE_COUNT)
+    weights = np.ones(len(GROUPS))
+    assert similarity(learned, learned, weights) == 1.0
+    assert similarity(learned, learned + 100, weights) == 0.0
+    new = learned.copy()
+    new[:GROUPS[0][1]] += 0.1  # only the first group differs
+    norms = group_norms(learned)
+    expected = 1 - min(0.1 * np.sqrt(GROUPS[0][1]) / max(norms[0], SIMILARITY_FLOOR), 1)
+    weights[0] = 3
+    assert np.isclose(similarity(learned, new, weights), (3 * expected + len(GROUPS) - 1) / (len(GROUPS) + 2))

@@ -1,0 +1,91 @@
+"""Features: resampling by time, and the same motion giving close features on different skeletons."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from conftest import sample
+from mocapclass import MocapFormatError, read_bvh
+from mocapclass.canonical import map_joints
+from mocapclass.features import (FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices,
+                                 parse_take_spec, take_features)
+from mocapclass.scene import Motion, Scene
+
+WALKS = {"bandai": "dataset-1_walk_normal_001.bvh", "xia": "xia_neutral_01_000.bvh", "m21": "m21_walk.bvh",
+         "woody2": "snu_wd2_WalkForwardNormal00.bvh"}
+OTHERS = {"bandai run": "dataset-1_run_active_001.bvh", "xia run": "xia_angry_13_000.bvh",
+          "woody2 jump": "snu_wd2_long_broad_jump.bvh", "xia jump": "xia_neutral_16_000.bvh"}
+
+
+def _descriptor(features):
+    return np.concatenate([features.values.mean(axis=0), features.values.std(axis=0)])
+
+
+def test_walks_of_different_skeletons_are_closer_than_walk_and_other_motions():
+    """CMU-family (120/60 fps, 31/21 joints), Bandai-Namco (30 fps, 22 joints, bones along +X) and
+    woody2 walks: every cross-skeleton walk pair is closer than any walk to a run or a jump."""
+    takes = {k: take_features(str(sample(v))) for k, v in {**WALKS, **OTHERS}.items()}
+    descriptors = {k: _descriptor(f) for k, f in takes.items()}
+    scale = np.std(np.array(list(descriptors.values())), axis=0) + 1e-3
+
+    def distance(a, b):
+        return float(np.linalg.norm((descriptors[a] - descriptors[b]) / scale))
+
+    walk_pairs = max(distance(a, b) for a, b in itertools.combinations(WALKS, 2))
+    walk_other = min(distance(a, b) for a in WALKS for b in OTHERS)
+    assert walk_pairs < walk_other
+
+
+def test_walk_features_agree_on_speed_height_and_stride():
+    root = group_slices()["root"]
+    for name in ("bandai", "xia", "m21"):
+        values = take_features(str(sample(WALKS[name]))).values
+        assert 0.8 < values[:, root.start].mean() < 2.0, name  # forward speed, leg lengths per second
+        assert abs(values[:, root.start + 1].mean()) < 0.2, name  # no sideways travel
+        assert 0.9 < values[:, root.start + 3].mean() < 1.15, name  # pelvis height, leg lengths
+        foot = values[:, group_slices()["left_foot"]]
+        assert 0.5 < np.ptp(foot[:, 0]) < 1.3, name  # the foot swings about one leg length
+
+
+def test_resampled_by_time_to_the_internal_rate():
+    scene = read_bvh(sample("xia_neutral_01_000.bvh"))  # 120 fps, 327 frames
+    features = extract_features(scene, map_joints(scene))
+    assert features.rate_hz == FEATURE_RATE_HZ
+    assert features.values.shape == (82, FEATURE_COUNT)  # 326 frame times of 1/120 s at 30 Hz, plus one
+    assert features.source_frame(81) == 324
+    bandai = take_features(str(sample(WALKS["bandai"])))
+    assert bandai.frame_count == 195  # 30 fps stays frame for frame, despite 'Frame Time: 0.0333333'
+
+
+def test_half_rate_take_gives_the_same_features():
+    scene = read_bvh(sample("xia_neutral_01_000.bvh"))
+    half = Scene(scene.skeleton, Motion(scene.motion.frame_time_s * 4, scene.motion.values[::4]), "half")
+    full = extract_features(scene, map_joints(scene))
+    dropped = extract_features(half, map_joints(half))
+    assert dropped.frame_count == full.frame_count
+    positions = np.concatenate([np.arange(s.start, s.start + 3) for k, s in group_slices().items()
+                                if k not in ("root", "angles")])
+    assert np.abs(dropped.values[:, positions] - full.values[:, positions]).max() < 0.02
+
+
+def test_frame_range_spec(tmp_path):
+    path = str(sample("m21_walk.bvh"))
+    assert parse_take_spec(path) == (path, None)
+    assert parse_take_spec(path + ":10-100") == (path, (10, 100))
+    features = take_features(path + ":10-100")
+    assert features.first_source_frame == 10 and features.source_frame(features.frame_count - 1) == 100
+    with pytest.raises(MocapFormatError, match="outside the take's frames 0-161"):
+        take_features(path + ":100-500")
+    with pytest.raises(MocapFormatError, match="ends before it starts"):
+        take_features(path + ":100-10")
+
+
+def test_missing_joints_are_named():
+    scene = read_bvh(sample("m21_walk.bvh"))
+    mapping = map_joints(scene)
+    del mapping.joints["left_hand"]
+    with pytest.raises(MocapFormatError, match="joints not found: left_hand"):
+        extract_features(scene, mapping)

@@ -1,0 +1,147 @@
+"""The learned store: exact round trips, replacing one class, nesting, validation, no damage on failure."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from conftest import SAMPLES, sample_labels
+from mocapclass import MocapFormatError
+from mocapclass import learned_store as store_module
+from mocapclass.features import take_features
+from mocapclass.learned_store import STORE_DTD, LearnedStore, read_model, split_class_path
+from mocapclass.model import ClassLearner
+
+
+@pytest.fixture(scope="module")
+def models():
+    rows = sample_labels()
+    takes = [take_features(str(SAMPLES / r["file"])) for r in rows]
+    return ClassLearner().fit(takes, [r["class"] for r in rows]).models_
+
+
+def _assert_equal(a, b):
+    assert a.name == b.name and a.cyclic == b.cyclic and a.extractor == b.extractor
+    assert a.extractor_params == b.extractor_params and a.bone_lengths == b.bone_lengths
+    assert a.duration_s == b.duration_s and a.learning_time_s == b.learning_time_s
+    assert np.array_equal(a.key_poses, b.key_poses) and np.array_equal(a.times_s, b.times_s)
+    assert np.array_equal(a.importances, b.importances)
+    assert len(a.exemplars) == len(b.exemplars)
+    for x, y in zip(a.exemplars, b.exemplars):
+        assert x.source == y.source and x.score == y.score
+        assert np.array_equal(x.key_poses.frames, y.key_poses.frames)
+        assert np.array_equal(x.key_poses.values, y.key_poses.values)
+        assert x.key_poses.rate_hz == y.key_poses.rate_hz and x.key_poses.duration_s == y.key_poses.duration_s
+
+
+def _validate(store):
+    tree = etree.parse(str(store.xml_path))
+    assert tree.docinfo.system_url == STORE_DTD
+    assert etree.DTD(str(store.directory / STORE_DTD)).validate(tree)
+
+
+def test_round_trip_gives_equal_models(tmp_path, models):
+    store = LearnedStore(tmp_path / "learned")
+    for name, model in models.items():
+        store.save(name, model)
+    _validate(store)
+    loaded = store.load()
+    assert set(loaded) == {"walk", "run", "jump"}
+    for name, model in models.items():
+        _assert_equal(loaded[name], model)
+
+
+def test_relearning_replaces_only_that_class(tmp_path, models):
+    store = LearnedStore(tmp_path)
+    for name, model in models.items():
+        store.save(name, model)
+    before = {p.name: p.read_bytes() for p in tmp_path.glob("*.motion")}
+    old_walk = next(n.data_file for n in store.classes() if n.path == "walk")
+    store.save("walk", models["run"])  # a different model under the same name
+    after = {p.name: p.read_bytes() for p in tmp_path.glob("*.motion")}
+    assert old_walk not in after
+    assert {k: v for k, v in before.items() if k != old_walk} == {k: v for k, v in after.items()
+                                                                    if k in before}
+    loaded = store.load()
+    _assert_equal(loaded["walk"], models["run"])
+    _assert_equal(loaded["jump"], models["jump"])
+    assert [n.path for n in store.classes()] == ["walk", "run", "jump"]  # order kept
+
+
+def test_nested_and_cyclic_classes_round_trip(tmp_path, models):
+    store = LearnedStore(tmp_path)
+    walk = dataclasses.replace(models["walk"], cyclic=True)
+    store.save("walk", walk)
+    store.save("walk/step_left", models["run"])
+    store.save("dance/salsa/basic", models["jump"])  # parents are created without models
+    _validate(store)
+    tree = store.classes()
+    assert [(n.path, n.cyclic, n.length) for n in store.flat()] == [
+        ("walk", True, walk.length), ("walk/step_left", False, models["run"].length),
+        ("dance", False, None), ("dance/salsa", False, None), ("dance/salsa/basic", False, models["jump"].length)]
+    assert tree[0].children[0].name == "step_left"
+    assert set(store.load()) == {"walk", "walk/step_left", "dance/salsa/basic"}
+    store.save("walk", models["jump"])  # relearning the parent keeps its nested class
+    assert "walk/step_left" in store.load()
+    assert store.forget("walk") == ["walk", "walk/step_left"]
+    assert set(store.load()) == {"dance/salsa/basic"}
+    assert len(list(tmp_path.glob("*.motion"))) == 1
+    assert store.forget("nope") == []
+
+
+def test_class_names():
+    assert split_class_path("walk/step_left") == ["walk", "step_left"]
+    for bad in ("", "a b", "walk//x", "../x", "wälk?"):
+        with pytest.raises(ValueError, match="bad class name"):
+            split_class_path(bad)
+
+
+def test_damaged_store_is_reported_with_file_and_line(tmp_path, models):
+    store = LearnedStore(tmp_path)
+    store.save("run", models["run"])
+    data = next(tmp_path.glob("*.motion"))
+    text = data.read_text()
+    lines = text.splitlines()
+    bad_line = next(i for i, line in enumerate(lines) if line.startswith("frame 2 time"))
+    lines[bad_line + 3] = lines[bad_line + 3].rsplit(" ", 1)[0] + " nan"
+    data.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MocapFormatError) as info:
+        store.load()
+    assert info.value.path == str(data) and info.value.line == bad_line + 4
+    data.write_text(text)
+
+    xml = store.xml_path.read_text()
+    store.xml_path.write_text(xml.replace(f'length="{models["run"].length}"', 'length="3"'))
+    with pytest.raises(MocapFormatError, match="key poses but learned_data.xml says 3"):
+        store.load()
+    store.xml_path.write_text(xml.replace("<motion_object", "<motion_thing"))
+    with pytest.raises(MocapFormatError, match="does not match learned_data.dtd") as info:
+        store.load()
+    assert info.value.line is not None
+    data.write_text(text.replace("mocapclass-motion-object 1", "mocapclass-motion-object 9"))
+    store.xml_path.write_text(xml)
+    with pytest.raises(MocapFormatError, match="format 9 is not 1"):
+        read_model(data)
+
+
+def test_a_failed_save_leaves_the_store_as_it_was(tmp_path, models, monkeypatch):
+    store = LearnedStore(tmp_path)
+    store.save("walk", models["walk"])
+    files_before = sorted(p.name for p in tmp_path.iterdir())
+    xml_before = store.xml_path.read_bytes()
+
+    def fail_on_xml(path, data, real=store_module.write_atomic):
+        if str(path).endswith(".xml"):
+            raise OSError(28, "No space left on device")
+        real(path, data)
+
+    monkeypatch.setattr(store_module, "write_atomic", fail_on_xml)
+    with pytest.raises(OSError):
+        store.save("walk", models["run"])
+    monkeypatch.undo()
+    assert store.xml_path.read_bytes() == xml_before
+    _assert_equal(store.load()["walk"], models["walk"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == files_before
