@@ -94,13 +94,16 @@ def _resampled_positions(scene: Scene, joints: list[int], rate_hz: float, start:
     duration = (stop - start - 1) * frame_time
     count = int(np.floor(duration * rate_hz + 0.01)) + 1  # tolerate rounded frame times (0.0333333)
     source = np.arange(count) / rate_hz / frame_time + start
+    nearest = np.rint(source)
+    source = np.where(np.abs(source - nearest) < 0.01, nearest, source)  # 120 -> 30 fps: on source frames
     lower = np.minimum(np.floor(source).astype(int), stop - 1)
     upper = np.minimum(lower + 1, stop - 1)
-    weight = (source - lower)[:, None, None]
+    weight = source - lower
+    upper = np.where(weight > 0, upper, lower)  # on a source frame: no neighbour needed
     needed, inverse = np.unique(np.concatenate([lower, upper]), return_inverse=True)
     positions = forward_kinematics(scene.skeleton, Motion(frame_time, scene.motion.values[needed]))[:, joints]
     low, high = positions[inverse[:count]], positions[inverse[count:]]
-    return low + (high - low) * weight
+    return low + (high - low) * weight[:, None, None]
 
 
 def _unit(vectors: np.ndarray) -> np.ndarray:

@@ -20,16 +20,23 @@ def local_transforms(skeleton: Skeleton, motion: Motion) -> tuple[np.ndarray, np
     frames, joints = motion.frame_count, skeleton.joint_count
     rotations = np.broadcast_to(np.eye(3), (frames, joints, 3, 3)).copy()
     translations = np.broadcast_to(skeleton.offsets, (frames, joints, 3)).copy()
+    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}  # one scipy call per rotation order
     for j, layout in enumerate(skeleton.channels):
         start = skeleton.channel_starts[j]
         for axis, name in enumerate(POSITION_CHANNELS):
             if name in layout:
                 translations[:, j, axis] = motion.values[:, start + layout.index(name)]
         rotation_columns = [start + k for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
-        if rotation_columns and frames:
+        if rotation_columns:
             order = "".join(layout[c - start][0] for c in rotation_columns)
-            rotations[:, j] = Rotation.from_euler(order, motion.values[:, rotation_columns],
-                                                  degrees=True).as_matrix()
+            group = by_order.setdefault(order, ([], []))
+            group[0].append(j)
+            group[1].append(rotation_columns)
+    for order, (group_joints, columns) in by_order.items():
+        if frames:
+            angles = motion.values[:, np.array(columns)]  # (F, joints in group, axes)
+            matrices = Rotation.from_euler(order, angles.reshape(-1, len(order)), degrees=True).as_matrix()
+            rotations[:, group_joints] = matrices.reshape(frames, len(group_joints), 3, 3)
     return rotations, translations
 
 

@@ -1,0 +1,37 @@
+"""Rebuild the shipped default model, ./learned: walk (cyclic), run (cyclic) and jump from data/samples.
+
+Usage (from the repository root): python scripts/build_default_model.py [STORE]
+The same as ``mocapclass learn walk --cyclic data/samples/<walk takes>`` and so on, per class.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+from pathlib import Path
+
+from mocapclass.learned_store import LearnedStore
+from mocapclass.model import learn_class
+
+ROOT = Path(__file__).resolve().parent.parent
+CLASSES = {"walk": True, "run": True, "jump": False}  # class -> cyclic
+
+
+def sample_files() -> dict[str, list[str]]:
+    with open(ROOT / "data" / "samples" / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    return {label: [f"data/samples/{r['file']}" for r in rows if r["class"] == label] for label in CLASSES}
+
+
+def main(store_dir: str) -> None:
+    os.chdir(ROOT)  # exemplar sources are recorded relative to the repository
+    store = LearnedStore(store_dir)
+    for label, files in sample_files().items():
+        model, _ = learn_class(label, files, cyclic=CLASSES[label])
+        store.save(label, model)
+        print(f"{label}: {len(files)} takes, {model.length} key poses")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "learned")

@@ -1,0 +1,30 @@
+"""The shipped default model (./learned) is valid and is what the samples give today."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from conftest import ROOT
+from mocapclass.learned_store import LearnedStore
+
+sys.path.insert(0, str(ROOT / "scripts"))
+import build_default_model  # noqa: E402
+
+
+def test_shipped_model_matches_a_fresh_build(tmp_path):
+    shipped = LearnedStore(ROOT / "learned")
+    assert [(n.path, n.cyclic) for n in shipped.classes()] == [("walk", True), ("run", True), ("jump", False)]
+    cwd = os.getcwd()
+    try:
+        build_default_model.main(str(tmp_path))
+    finally:
+        os.chdir(cwd)
+    fresh, old = LearnedStore(tmp_path).load(), shipped.load()
+    for name in ("walk", "run", "jump"):
+        assert old[name].length == fresh[name].length, f"rebuild: python scripts/build_default_model.py"
+        assert np.allclose(old[name].key_poses, fresh[name].key_poses, rtol=1e-6, atol=1e-9)
+        assert np.allclose(old[name].importances, fresh[name].importances, rtol=1e-6, atol=1e-9)
+        assert [e.source for e in old[name].exemplars] == [e.source for e in fresh[name].exemplars]
