@@ -54,6 +54,10 @@ class ClassModel:
     def length(self) -> int:
         return int(self.key_poses.shape[0])
 
+    def __repr__(self) -> str:
+        return (f"ClassModel(name={self.name!r}, key_poses={self.length}, exemplars={len(self.exemplars)}, "
+                f"cyclic={self.cyclic}, extractor={self.extractor!r})")
+
     def ranked_importances(self) -> list[tuple[str, float]]:
         return sorted(zip((g for g, _ in GROUPS), self.importances.tolist()), key=lambda p: -p[1])
 
