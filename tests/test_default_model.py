@@ -28,3 +28,4 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
         assert np.allclose(old[name].key_poses, fresh[name].key_poses, rtol=1e-6, atol=1e-9)
         assert np.allclose(old[name].importances, fresh[name].importances, rtol=1e-6, atol=1e-9)
         assert [e.source for e in old[name].exemplars] == [e.source for e in fresh[name].exemplars]
+        assert np.allclose([e.score for e in old[name].exemplars], [e.score for e in fresh[name].exemplars])

@@ -3,20 +3,27 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from . import __version__
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
 from .formats import load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
-from .learned_store import DEFAULT_STORE, LearnedStore, split_class_path
+from .learned_store import DEFAULT_STORE, LearnedStore, default_store, split_class_path
 from .model import learn_class
+from .outputs import error_line, json_line, text_lines, write_mpeg7
+from .recognize import Recognizer, collect_takes, recognize_takes
 
 EXIT_BAD_INPUT = 2
+DEMO_CLASSES = ("walk", "run", "jump")
+DEMO_HELD_OUT = ("xia_neutral_01_000.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_long_broad_jump.bvh")
 
 
 def _error(message: str) -> None:
@@ -97,7 +104,7 @@ def cmd_learn(args) -> int:
         _error(f"{exc}; nothing learned")
         return EXIT_BAD_INPUT
     elapsed = time.perf_counter() - started
-    frames = sum(t.source_frame(t.frame_count - 1) - t.first_source_frame + 1 for t in takes) / len(takes)
+    frames = sum(t.source_frame_count for t in takes) / len(takes)
     seconds = sum(t.duration_s for t in takes) / len(takes)
     print(f"{args.class_path}: {len(takes)} takes, mean length {frames:.0f} frames ({seconds:.2f} s), "
           f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
@@ -154,6 +161,108 @@ def cmd_forget(args) -> int:
     return 0
 
 
+def _open_store(directory) -> LearnedStore | None:
+    """The store to recognize with: --store, else ./learned, else the shipped default model."""
+    if directory is not None:
+        return LearnedStore(directory)
+    found = default_store()
+    return LearnedStore(found) if found else None
+
+
+def _unknown_stretches(result, min_s: float = 1.0) -> list[tuple[int, int]]:
+    """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
+    first = result.first_frame
+    claimed = sorted((s.start_frame, s.end_frame) for s in result.segments if "/" not in s.class_path)
+    stretches, cursor = [], first
+    for start, end in claimed + [(first + result.frames, first + result.frames)]:
+        if start - cursor >= min_s * result.fps:
+            stretches.append((cursor, start - 1))
+        cursor = max(cursor, end + 1)
+    return stretches
+
+
+def cmd_recognize(args) -> int:
+    store = _open_store(args.store)
+    if store is None or not store.exists():
+        _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
+        return EXIT_BAD_INPUT
+    models = store.load()
+    if not models:
+        _error(f"{store.xml_path}: holds no class with a model")
+        return EXIT_BAD_INPUT
+    try:
+        specs = collect_takes(args.files, args.recursive)
+    except IsADirectoryError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    recognizer = Recognizer(models, min_score=args.min_score)
+    show_progress = sys.stderr.isatty() and len(specs) > 1
+    failed, unknown = 0, []
+    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, specs, args.jobs), start=1):
+        if show_progress:
+            print(f"\r[{done}/{len(specs)}] {spec[-60:]:60s}", end="", file=sys.stderr, flush=True)
+        if error is not None:
+            failed += 1
+            if show_progress:
+                print(file=sys.stderr)
+            _error(error)
+            if args.json:
+                print(error_line(spec, error), flush=True)
+            continue
+        if args.json:
+            print(json_line(result), flush=True)
+        else:
+            if show_progress:
+                print("\r" + " " * 70 + "\r", end="", file=sys.stderr)
+            print("\n".join(text_lines(result, args.verbose)), flush=True)
+        if args.mpeg7:
+            write_mpeg7(result, args.mpeg7)
+        if args.learn_unknown:
+            take = spec.split(":")[0] if ":" in spec and not os.path.exists(spec) else spec
+            unknown += [f"{take}:{a}-{b}" for a, b in _unknown_stretches(result)]
+    if show_progress:
+        print(file=sys.stderr)
+    if args.learn_unknown:
+        if not unknown:
+            print(f"nothing unknown to learn as {args.learn_unknown}", file=sys.stderr)
+        else:
+            target = LearnedStore(args.store or DEFAULT_STORE)
+            if not target.exists() and store.directory != target.directory:  # start from the classes used
+                for name, model in models.items():
+                    target.save(name, model)
+            model, _ = learn_class(args.learn_unknown, unknown)
+            target.save(args.learn_unknown, model)
+            print(f"learned {args.learn_unknown} from {len(unknown)} unknown stretches into {target.xml_path}",
+                  file=sys.stderr)
+    return 1 if failed else 0
+
+
+def cmd_demo(args) -> int:
+    samples = Path(args.samples) if args.samples else next(
+        (p for p in (Path("data/samples"), Path(__file__).resolve().parents[2] / "data" / "samples")
+         if (p / "labels.csv").exists()), None)
+    if samples is None or not (samples / "labels.csv").exists():
+        _error("sample takes not found: run from the project folder or give --samples DIR")
+        return EXIT_BAD_INPUT
+    with open(samples / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["class"] in DEMO_CLASSES]
+    held_out = [r["file"] for r in rows if r["file"] in DEMO_HELD_OUT]
+    with tempfile.TemporaryDirectory() as folder:
+        store = LearnedStore(folder)
+        for label in DEMO_CLASSES:
+            files = [str(samples / r["file"]) for r in rows if r["class"] == label and r["file"] not in held_out]
+            model, _ = learn_class(label, files, cyclic=label in ("walk", "run"))
+            store.save(label, model)
+            print(f"learned {label} from {len(files)} sample takes ({model.length} key poses)")
+        recognizer = Recognizer(store.load())
+        for name in held_out:
+            label = next(r["class"] for r in rows if r["file"] == name)
+            print(f"\nrecognizing {name} (a {label} take not used for learning):")
+            _, result, error = next(recognize_takes(recognizer, [str(samples / name)]))
+            print("\n".join(text_lines(result)) if result else f"  error: {error}")
+    return 0
+
+
 def _store_option(p):
     p.add_argument("--store", metavar="DIR", default=DEFAULT_STORE,
                    help=f"the learned store folder (default: ./{DEFAULT_STORE})")
@@ -191,6 +300,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--delta", type=float, help=f"cluster: pose distance in leg lengths (default {DEFAULT_DELTA})")
     p.add_argument("--top", type=int, default=6, metavar="N", help="how many important joints to print")
     p.set_defaults(run=cmd_learn)
+
+    p = sub.add_parser("recognize", help="find the learned classes in takes, with frame ranges")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, folders (-r)")
+    p.add_argument("--store", metavar="DIR",
+                   help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
+    p.add_argument("-r", "--recursive", action="store_true", help="recognize every take in the given folders")
+    p.add_argument("--json", action="store_true", help="one JSON object per take per line on stdout")
+    p.add_argument("--mpeg7", metavar="DIR", help="also write an MPEG-7 description per take into DIR")
+    p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
+    p.add_argument("--learn-unknown", metavar="NAME", help="learn what nothing matched as the new class NAME")
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    p.add_argument("-v", "--verbose", action="store_true", help="also print each class's best score and limit")
+    p.set_defaults(run=cmd_recognize)
+
+    p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
+    p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")
+    p.set_defaults(run=cmd_demo)
 
     p = sub.add_parser("classes", help="list the learned classes, nested as in the store")
     _store_option(p)

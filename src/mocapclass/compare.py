@@ -57,3 +57,69 @@ def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
         _, i, j = min(options)
         path.append((i, j))
     return float(total[-1, -1]), np.array(path[::-1])
+
+
+def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
+    """:func:`similarity` of every reference key pose (L, D) with every take key pose (N, D): (L, N).
+
+    Per group, squared distances come from |a|^2 + |b|^2 - 2 a.b, one small matrix product per group,
+    so a long take costs L x N x groups numbers, never L x N x D.
+    """
+    weights = importances / importances.sum()
+    total = np.zeros((reference.shape[0], take.shape[0]))
+    start = 0
+    for g, (_, size) in enumerate(GROUPS):
+        a, b = reference[:, start:start + size], take[:, start:start + size]
+        start += size
+        squared = (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * (a @ b.T)
+        distance = np.sqrt(np.maximum(squared, 0.0))
+        scale = np.maximum(np.sqrt((a * a).sum(axis=1)), SIMILARITY_FLOOR)[:, None]
+        total += weights[g] * (1.0 - np.minimum(distance / scale, 1.0))
+    return total
+
+
+def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Best alignment of a whole reference (rows) to some stretch of a take (columns) ending at each column.
+
+    Each reference key pose is matched to one take key pose, in order; between consecutive reference
+    key poses the take may stay or advance by up to ``max_advance`` key poses, so a performance may be
+    from ``1/max_advance`` to any times faster than the reference (key poses follow motion events, not
+    the clock, so tempo is mostly absorbed already). Returns, per take column j, the mean similarity of
+    the best alignment ending at j and the column where it starts.
+    """
+    rows, columns = similarities.shape
+    score = similarities[0].copy()
+    start = np.arange(columns)
+    for i in range(1, rows):
+        candidates = np.full((max_advance + 1, columns), -np.inf)
+        starts = np.zeros((max_advance + 1, columns), dtype=int)
+        for advance in range(max_advance + 1):
+            candidates[advance, advance:] = score[:columns - advance]
+            starts[advance, advance:] = start[:columns - advance]
+        best = np.argmax(candidates, axis=0)
+        score = candidates[best, np.arange(columns)] + similarities[i]
+        start = starts[best, np.arange(columns)]
+    return score / rows, start
+
+
+MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
+
+
+def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.ndarray, take_times: np.ndarray,
+                     importances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best score, over references (key poses, times), of a whole reference ending at each take key pose.
+
+    Returns (score, start) per take key pose; a stretch whose duration is off by more than
+    :data:`MAX_TEMPO_RATIO` from its reference's does not count (score 0).
+    """
+    best = np.zeros(len(take))
+    best_start = np.arange(len(take))
+    for values, times in references:
+        score, start = subsequence_alignment(similarity_matrix(values, take, importances))
+        reference_span = max(times[-1] - times[0], 1e-6)
+        span = take_times - take_times[start]
+        tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
+        score = np.where(tempo_ok, score, 0.0)
+        better = score > best
+        best[better], best_start[better] = score[better], start[better]
+    return best, best_start

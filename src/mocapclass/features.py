@@ -73,6 +73,7 @@ class TakeFeatures:
     bone_lengths: dict[str, float]  # incoming bone of each feature joint, in leg lengths
     first_source_frame: int  # the take's frame where these features start
     source_frame_time_s: float
+    source_frame_count: int = 0  # the take's frames these features cover
 
     @property
     def frame_count(self) -> int:
@@ -179,7 +180,8 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     columns.append(np.column_stack(angles))
     values = np.concatenate(columns, axis=1)
     return TakeFeatures(scene.source_path, values, rate_hz, leg_length,
-                        {c: bone[c] / leg_length for c in FEATURE_JOINTS}, start, scene.motion.frame_time_s)
+                        {c: bone[c] / leg_length for c in FEATURE_JOINTS}, start, scene.motion.frame_time_s,
+                        stop - start)
 
 
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")

@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -351,3 +352,11 @@ class LearnedStore:
             if (self.directory / name).exists():
                 os.unlink(self.directory / name)
         return names
+
+
+def default_store() -> Path | None:
+    """Where ``recognize`` finds classes without ``--store``: ``./learned``, else the shipped default
+    model (installed under ``<prefix>/share/mocapclass/learned``, or beside the source checkout)."""
+    candidates = [Path(DEFAULT_STORE), Path(sys.prefix) / "share" / "mocapclass" / DEFAULT_STORE,
+                  Path(__file__).resolve().parents[2] / DEFAULT_STORE]
+    return next((c for c in candidates if (c / STORE_FILE).exists()), None)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compare import dtw, group_distances, group_norms, similarity
+from .compare import dtw, group_distances, group_norms, match_references
 from .features import BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, take_features
 from .keyposes import KeyPoses, make_extractor
 
@@ -31,7 +31,7 @@ class Exemplar:
 
     source: str
     key_poses: KeyPoses
-    score: float = float("nan")  # its similarity to the model
+    score: float = float("nan")  # how well the other samples find it (leave-one-out); NaN if alone
 
 
 @dataclass
@@ -136,13 +136,22 @@ def fit_class(name: str, samples: list[tuple[str, KeyPoses, dict[str, float]]], 
     importances = agreement * bone_factor
     importances /= importances.max()
 
-    exemplars = []
-    for s, (source, kp, _) in enumerate(samples):
-        exemplars.append(Exemplar(source, kp, float(similarity(model, aligned[s], importances).mean())))
+    exemplars = [Exemplar(source, kp, leave_one_out_score(s, samples, importances))
+                 for s, (source, kp, _) in enumerate(samples)]
     return ClassModel(name=name, key_poses=model, times_s=aligned_times.mean(axis=0), importances=importances,
                       bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, _ in samples])),
                       extractor=extractor, extractor_params=dict(extractor_params), cyclic=cyclic,
                       exemplars=exemplars, learning_time_s=time.perf_counter() - started)
+
+
+def leave_one_out_score(index: int, samples, importances: np.ndarray) -> float:
+    """How well the other samples find this one, as recognition would: its best window score."""
+    others = [(kp.values, kp.times_s) for s, (_, kp, _) in enumerate(samples) if s != index]
+    if not others:
+        return float("nan")
+    own = samples[index][1]
+    score, _ = match_references(others, own.values, own.times_s, importances)
+    return float(score.max())
 
 
 class ClassLearner:

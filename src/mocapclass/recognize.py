@@ -1,0 +1,281 @@
+"""Recognition (the thesis's function 2): which learned classes occur in a take, and where.
+
+For every class, each of its references (the averaged model and the training samples it keeps) is
+aligned, whole, to every stretch of the take's key poses that it could match (subsequence dynamic
+time warping, :func:`~mocapclass.compare.match_references`), so the window follows the class's
+length and slower or faster performers still match. The score of a window is the thesis's
+importance-weighted similarity averaged along the alignment. Windows at or above the class's limit
+claim their key poses; where classes overlap, the higher score wins (a class nested in another may
+overlap its parent). Runs of key poses claimed by one class become segments; frames nobody claims are
+unknown.
+
+A class's limit comes from its training takes: each sample's leave-one-out score (how well the other
+samples find it, kept in the model) says how low a true match of this class can score, so the limit
+is the lowest of them less :data:`LIMIT_MARGIN`, kept within [:data:`LOWEST_LIMIT`, 0.95]. A class
+learned from one take has no such spread and uses the thesis's 0.5. ``min_score`` overrides all.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .compare import match_references
+from .errors import MocapFormatError
+from .features import TakeFeatures, group_slices, take_features
+from .formats import READERS
+from .keyposes import KeyPoses, make_extractor
+from .model import ClassModel
+
+THESIS_LIMIT = 0.5
+LIMIT_MARGIN = 0.05
+LOWEST_LIMIT = 0.3
+BEST_COVERAGE = 0.25  # the best class must cover at least this share of the take, else it is unknown
+
+
+def class_limit(model: ClassModel) -> float:
+    scores = [e.score for e in model.exemplars if np.isfinite(e.score)]
+    if not scores:
+        return THESIS_LIMIT
+    return float(np.clip(min(scores) - LIMIT_MARGIN, LOWEST_LIMIT, 0.95))
+
+
+@dataclass
+class Segment:
+    class_path: str
+    start_frame: int  # source frames of the take, inclusive
+    end_frame: int
+    start_s: float
+    end_s: float
+    score: float
+    first_key: int  # key-pose indices of the take
+    last_key: int
+    details: dict[str, float] = field(default_factory=dict)  # steps (cyclic classes), speeds
+
+    @property
+    def frames(self) -> int:
+        return self.end_frame - self.start_frame + 1
+
+
+@dataclass
+class Recognition:
+    source: str
+    frames: int
+    fps: float
+    duration_s: float
+    segments: list[Segment]
+    best: tuple[str, float] | None
+    unknown_frames: int
+    probabilities: dict[str, float] = field(default_factory=dict)  # the thesis's running update
+    class_scores: dict[str, float] = field(default_factory=dict)  # best window score per class
+    limits: dict[str, float] = field(default_factory=dict)
+    key_poses: KeyPoses | None = None
+    first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
+
+
+BODY_PARTS = {"legs": ("thigh", "shin", "foot", "toe"), "arms": ("upper_arm", "forearm", "hand"),
+              "torso": ("chest", "head")}
+
+
+def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
+    """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
+    first = int(round((segment.start_frame - take.first_source_frame) * take.source_frame_time_s * take.rate_hz))
+    last = int(round((segment.end_frame - take.first_source_frame) * take.source_frame_time_s * take.rate_hz))
+    values = take.values[max(first, 0):max(last, first) + 1]
+    slices = group_slices()
+    root = values[:, slices["root"]]
+    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(root[:, :2], axis=1).mean())}
+    for part, joints in BODY_PARTS.items():
+        speeds = [np.linalg.norm(values[:, slices[name]][:, 3:6], axis=1).mean()
+                  for name in slices if any(name.endswith(j) for j in joints)]
+        details[f"{part}_speed_leg_lengths_per_s"] = float(np.mean(speeds))
+    if cyclic:
+        swing = values[:, slices["left_foot"].start] - values[:, slices["right_foot"].start]
+        signs = np.sign(swing[np.abs(swing) > 0.05])  # feet passing each other, ignoring near-ties
+        details["steps"] = int(np.count_nonzero(np.diff(signs)))
+    return details
+
+
+def _parent(path: str) -> str:
+    return path.rsplit("/", 1)[0] if "/" in path else ""
+
+
+class Recognizer:
+    """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
+
+    def __init__(self, models: dict[str, ClassModel], min_score: float | None = None,
+                 best_coverage: float = BEST_COVERAGE):
+        if not models:
+            raise ValueError("no learned classes to recognize")
+        self.models = models
+        self.min_score = min_score
+        self.best_coverage = best_coverage
+        self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
+        self._references = {name: [(m.key_poses, m.times_s)] + [(e.key_poses.values, e.key_poses.times_s)
+                                                                 for e in m.exemplars]
+                            for name, m in models.items()}
+
+    def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
+        out = {}
+        for model in self.models.values():
+            key = (model.extractor, tuple(sorted(model.extractor_params.items())))
+            if key not in out:
+                out[key] = make_extractor(model.extractor, **model.extractor_params).extract(take)
+        return out
+
+    def window_scores(self, take: TakeFeatures) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
+        """Per class, (score, start key pose) of the best window ending at each key pose of the take."""
+        key_poses = self._key_poses(take)
+        scores = {}
+        for name, model in self.models.items():
+            kp = key_poses[(model.extractor, tuple(sorted(model.extractor_params.items())))]
+            scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances)
+        return scores, key_poses
+
+    def recognize(self, take: TakeFeatures) -> Recognition:
+        scores, key_poses = self.window_scores(take)
+        # one key-pose timeline for the take: the first extractor's (all models share one by default)
+        timeline = next(iter(key_poses.values()))
+        count = len(timeline)
+        names = list(self.models)
+        claim = np.zeros((len(names), count))  # best score of a window at or above the limit covering k
+        for c, name in enumerate(names):
+            kp = key_poses[(self.models[name].extractor, tuple(sorted(self.models[name].extractor_params.items())))]
+            score, start = scores[name]
+            on_timeline = np.searchsorted(timeline.frames, kp.frames) if kp is not timeline else np.arange(len(kp))
+            for j in np.flatnonzero(score >= self.limits_[name]):
+                first, last = on_timeline[start[j]], on_timeline[j]
+                claim[c, first:last + 1] = np.maximum(claim[c, first:last + 1], score[j])
+
+        segments = []
+        for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
+            members = [c for c, n in enumerate(names) if _parent(n) == parent]
+            block = claim[members]
+            winner = np.where(block.max(axis=0) > 0, np.argmax(block, axis=0), -1)
+            if parent in self.models:  # a nested class only inside its parent's segments
+                inside = np.zeros(count, dtype=bool)
+                for s in segments:
+                    if s.class_path == parent:
+                        inside[s.first_key:s.last_key + 1] = True
+                winner = np.where(inside, winner, -1)
+            segments += self._segments(take, timeline, winner, [names[c] for c in members], block)
+        for segment in segments:
+            segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
+
+        fps = 1.0 / take.source_frame_time_s
+        total_frames = take.source_frame_count
+        covered = np.zeros(total_frames, dtype=bool)
+        for s in segments:
+            if "/" not in s.class_path:
+                covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
+        best = None
+        frames_by_class: dict[str, int] = {}
+        for s in segments:
+            if "/" not in s.class_path:
+                frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
+        if frames_by_class:
+            top = max(frames_by_class, key=frames_by_class.get)
+            if frames_by_class[top] >= self.best_coverage * total_frames:
+                weights = [(s.score, s.frames) for s in segments if s.class_path == top]
+                best = (top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
+        return Recognition(
+            source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps, segments=segments,
+            best=best, unknown_frames=int((~covered).sum()),
+            probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=timeline,
+            first_frame=take.first_source_frame,
+            class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names})
+
+    @staticmethod
+    def _segments(take, timeline, winner, names, block) -> list[Segment]:
+        """Runs of key poses with the same winning class, with boundaries halfway to a neighbouring run."""
+        out = []
+        frames = take.source_frame(timeline.frames)
+        k = 0
+        while k < len(winner):
+            if winner[k] < 0:
+                k += 1
+                continue
+            end = k
+            while end + 1 < len(winner) and winner[end + 1] == winner[k]:
+                end += 1
+            start_frame = frames[k] if k == 0 or winner[k - 1] < 0 else (frames[k - 1] + frames[k] + 1) // 2
+            if end == len(winner) - 1:  # the take's last key pose: the segment runs to the last frame
+                end_frame = take.first_source_frame + take.source_frame_count - 1
+            elif winner[end + 1] < 0:
+                end_frame = frames[end]
+            else:
+                end_frame = (frames[end] + frames[end + 1] - 1) // 2
+            fps = 1.0 / take.source_frame_time_s
+            out.append(Segment(names[winner[k]], int(start_frame), int(end_frame),
+                               float(start_frame / fps), float((end_frame + 1) / fps),
+                               float(block[winner[k], k:end + 1].mean()), k, end))
+            k = end + 1
+        return out
+
+    @staticmethod
+    def _probabilities(scores, names) -> dict[str, float]:
+        """The thesis's per-class probability: all equal at first, then each window multiplies it by
+        the class's score there, so better-matching classes gain as the take goes on."""
+        probability = np.full(len(names), 1.0 / len(names))
+        length = min(len(scores[n][0]) for n in names)
+        for j in range(length):
+            probability *= 0.05 + np.array([scores[n][0][j] for n in names])
+            probability /= probability.sum()
+        return {n: float(p) for n, p in zip(names, probability)}
+
+
+# --- many takes ------------------------------------------------------------------------------------
+
+
+def collect_takes(paths: list[str], recursive: bool = False) -> list[str]:
+    """Take specs from files and folders (``-r``: folders and their subfolders), in the order given.
+
+    In a folder, every motion file is taken; where ``FILE.xml`` (its annotation) lies beside it, the
+    annotation is used instead, so the user's joint mapping applies.
+    """
+    out = []
+    for path in paths:
+        if not os.path.isdir(path):
+            out.append(path)
+            continue
+        if not recursive:
+            raise IsADirectoryError(f"{path}: is a folder (use -r to recognize the takes in it)")
+        for folder, subfolders, files in os.walk(path):
+            subfolders.sort()
+            for name in sorted(files):
+                if os.path.splitext(name)[1].lower() in READERS:
+                    take = os.path.join(folder, name)
+                    annotation = take + ".xml"
+                    out.append(annotation if os.path.exists(annotation) else take)
+    return out
+
+
+_worker_recognizer: Recognizer | None = None
+
+
+def _init_worker(recognizer: Recognizer) -> None:
+    global _worker_recognizer
+    _worker_recognizer = recognizer
+
+
+def _recognize_one(spec: str):
+    try:
+        return spec, _worker_recognizer.recognize(take_features(spec)), None
+    except MocapFormatError as exc:
+        return spec, None, str(exc)
+    except Exception as exc:  # one bad take must not stop a batch; report it with the file
+        return spec, None, f"{spec}: {type(exc).__name__}: {exc}"
+
+
+def recognize_takes(recognizer: Recognizer, specs: list[str], jobs: int = 1):
+    """Yield (spec, Recognition or None, error or None) for every take, in input order."""
+    if jobs <= 1 or len(specs) <= 1:
+        _init_worker(recognizer)
+        for spec in specs:
+            yield _recognize_one(spec)
+        return
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(recognizer,)) as pool:
+        yield from pool.map(_recognize_one, specs, chunksize=1)
