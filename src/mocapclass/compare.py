@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import GROUPS
+from .features import GROUPS, activity
 
 _GROUP_MATRIX = np.repeat(np.eye(len(GROUPS)), [size for _, size in GROUPS], axis=0)  # (D, groups) 0/1
 SIMILARITY_FLOOR = 0.25  # |w| below this counts as this: near-zero learned vectors do not make every v 0
@@ -103,6 +103,7 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
+MIN_ENERGY_RATIO = 0.5  # and moves at least half as much (mean joint speed) as its reference
 
 
 def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.ndarray, take_times: np.ndarray,
@@ -114,12 +115,15 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     """
     best = np.zeros(len(take))
     best_start = np.arange(len(take))
+    take_energy = np.concatenate([[0.0], np.cumsum(activity(take))])
     for values, times in references:
         score, start = subsequence_alignment(similarity_matrix(values, take, importances))
         reference_span = max(times[-1] - times[0], 1e-6)
         span = take_times - take_times[start]
         tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-        score = np.where(tempo_ok, score, 0.0)
+        window_energy = (take_energy[np.arange(len(take)) + 1] - take_energy[start]) / (np.arange(len(take)) + 1 - start)
+        moving_ok = window_energy >= MIN_ENERGY_RATIO * activity(values).mean()
+        score = np.where(tempo_ok & moving_ok, score, 0.0)
         better = score > best
         best[better], best_start[better] = score[better], start[better]
     return best, best_start

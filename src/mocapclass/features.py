@@ -11,8 +11,8 @@ similarities work per group (the thesis's per-joint comparison):
 
 - ``root``: pelvis velocity (forward, left, up) in leg lengths per second, pelvis height above the
   ground, yaw rate (rad/s), left and right foot heights above the ground;
-- each joint of :data:`FEATURE_JOINTS`: position (forward, left, up) relative to the pelvis, and its
-  velocity in that frame, per second;
+- each joint of :data:`FEATURE_JOINTS`: position (forward, left, up) relative to its anchor (see
+  :data:`ANCHOR`) in units of its body part, and its velocity in that frame, per second;
 - ``angles``: knee and elbow angles in radians (pi = straight).
 """
 
@@ -35,18 +35,27 @@ from .scene import Motion, Scene
 FEATURE_RATE_HZ = 30.0
 FEATURE_JOINTS = ("chest", "head") + tuple(
     f"{side}_{part}" for side in ("left", "right")
-    for part in ("upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe"))
+    for part in ("upper_arm", "forearm", "hand", "shin", "foot", "toe"))
 ROOT_FEATURES = ("velocity_forward", "velocity_left", "velocity_up", "height", "yaw_rate",
                  "left_foot_height", "right_foot_height")
 ANGLE_FEATURES = ("left_knee", "right_knee", "left_elbow", "right_elbow")
 GROUPS: tuple[tuple[str, int], ...] = (("root", len(ROOT_FEATURES)),) + tuple(
     (joint, 6) for joint in FEATURE_JOINTS) + (("angles", len(ANGLE_FEATURES)),)
 FEATURE_COUNT = sum(size for _, size in GROUPS)
+# Each feature joint is measured from an anchor, in units of the body part it belongs to, so that
+# proportions (hip width, arm length, torso height), which differ between rigs, do not show: the
+# torso from the pelvis in torso lengths, the shoulders from the chest in torso lengths, elbows and
+# wrists from the shoulder in arm lengths, knees, ankles and toes from the hip in leg lengths.
+ANCHOR = {"chest": ("pelvis", "torso"), "head": ("pelvis", "torso")} | {
+    f"{side}_{part}": (anchor if anchor == "chest" else f"{side}_{anchor}", unit)
+    for side in ("left", "right") for part, anchor, unit in (
+        ("upper_arm", "chest", "torso"), ("forearm", "upper_arm", "arm"), ("hand", "upper_arm", "arm"),
+        ("shin", "thigh", "leg"), ("foot", "thigh", "leg"), ("toe", "thigh", "leg"))}
 # The canonical joint each feature joint hangs from: its incoming bone scales its importance.
 BONE_PARENT = {"chest": "hips", "head": "chest"} | {
     f"{side}_{part}": parent if parent in ("chest", "hips") else f"{side}_{parent}"
     for side in ("left", "right") for part, parent in (
-        ("upper_arm", "chest"), ("forearm", "upper_arm"), ("hand", "forearm"), ("thigh", "hips"),
+        ("upper_arm", "chest"), ("forearm", "upper_arm"), ("hand", "forearm"),
         ("shin", "thigh"), ("foot", "shin"), ("toe", "foot"))}
 REQUIRED_JOINTS = ("hips", "chest", "head") + tuple(
     f"{side}_{part}" for side in ("left", "right")
@@ -60,6 +69,14 @@ def group_slices() -> dict[str, slice]:
         out[name] = slice(start, start + size)
         start += size
     return out
+
+
+def activity(values: np.ndarray) -> np.ndarray:
+    """How much each frame or key pose (..., FEATURE_COUNT) moves: mean joint speed, per second."""
+    slices = group_slices()
+    columns = np.concatenate([np.arange(slices[g].start + 3, slices[g].start + 6) for g in FEATURE_JOINTS])
+    velocities = values[..., columns].reshape(values.shape[:-1] + (-1, 3))
+    return np.linalg.norm(velocities, axis=-1).mean(axis=-1)
 
 
 @dataclass
@@ -150,6 +167,11 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
         raise MocapFormatError(scene.source_path, None, "the legs have zero length")
 
     pelvis = (at["left_thigh"] + at["right_thigh"]) / 2
+    at["pelvis"] = pelvis
+    units = {"leg": leg_length, "torso": float(np.median(np.linalg.norm(at["head"] - pelvis, axis=1))),
+             "arm": (bone["left_forearm"] + bone["left_hand"] + bone["right_forearm"] + bone["right_hand"]) / 2}
+    if not min(units.values()) > 0:
+        raise MocapFormatError(scene.source_path, None, "the torso or the arms have zero length")
     across = (at["left_thigh"] - at["right_thigh"]) + (at["left_upper_arm"] - at["right_upper_arm"])
     left = _unit(across - np.outer(across @ up, up))
     forward = np.cross(left, up)
@@ -172,7 +194,8 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     ])
     columns = [root]
     for c in FEATURE_JOINTS:
-        local = np.einsum("fab,fb->fa", to_body, at[c] - pelvis) / leg_length
+        anchor, unit = ANCHOR[c]
+        local = np.einsum("fab,fb->fa", to_body, at[c] - at[anchor]) / units[unit]
         columns += [local, derivative(local)]
     angles = [_angle(at[f"{side}_{outer}"], at[f"{side}_{middle}"], at[f"{side}_{inner}"])
               for outer, middle, inner in (("thigh", "shin", "foot"), ("upper_arm", "forearm", "hand"))

@@ -77,14 +77,12 @@ class ReversalKeyPoses:
 
     @staticmethod
     def swing_signals(values: np.ndarray) -> np.ndarray:
-        """(frames, 11): feet forward/up from the hips, hands forward/left/up from the shoulders,
-        pelvis height, all in leg lengths."""
+        """(frames, 11): feet forward/up from the hips (leg lengths), hands forward/left/up from the
+        shoulders (arm lengths), pelvis height (leg lengths)."""
         s = group_slices()
         signals = [values[:, s["root"].start + 3:s["root"].start + 4]]
-        for side in ("left", "right"):
-            foot = values[:, s[f"{side}_foot"]][:, :3] - values[:, s[f"{side}_thigh"]][:, :3]
-            hand = values[:, s[f"{side}_hand"]][:, :3] - values[:, s[f"{side}_upper_arm"]][:, :3]
-            signals += [foot[:, [0, 2]], hand]
+        for side in ("left", "right"):  # feet are measured from the hip, hands from the shoulder
+            signals += [values[:, s[f"{side}_foot"]][:, [0, 2]], values[:, s[f"{side}_hand"]][:, :3]]
         return np.concatenate(signals, axis=1)
 
     def key_frames(self, features: TakeFeatures) -> np.ndarray:

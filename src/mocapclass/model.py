@@ -17,12 +17,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
-from .features import BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, take_features
+from .features import BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, activity, group_slices, take_features
 from .keyposes import KeyPoses, make_extractor
 
 MODEL_FORMAT = 1
 AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
 BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get proportionally less weight
+STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed
+UNIT_S = 1.0  # a cyclic class is matched in stretches of its samples this long (a gait cycle or two)
 
 
 @dataclass
@@ -31,7 +33,7 @@ class Exemplar:
 
     source: str
     key_poses: KeyPoses
-    score: float = float("nan")  # how well the other samples find it (leave-one-out); NaN if alone
+    score: float = float("nan")  # how well the other samples find it (leave-one-out median); NaN if alone
 
 
 @dataclass
@@ -60,6 +62,41 @@ class ClassModel:
 
     def ranked_importances(self) -> list[tuple[str, float]]:
         return sorted(zip((g for g, _ in GROUPS), self.importances.tolist()), key=lambda p: -p[1])
+
+
+def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the still key poses at the start and end of a sample (standing before and after)."""
+    moving = np.flatnonzero(activity(values) >= STILL_SPEED)
+    if len(moving) < 2:
+        return values, times
+    first, last = max(moving[0] - 1, 0), min(moving[-1] + 1, len(values) - 1)  # keep one still pose each side
+    return values[first:last + 1], times[first:last + 1]
+
+
+def pieces(values: np.ndarray, times: np.ndarray, cyclic: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The references a sample gives: its moving part, cut into UNIT_S stretches for a cyclic class."""
+    values, times = trim_still(values, times)
+    if not cyclic or times[-1] - times[0] <= UNIT_S * 1.5:
+        return [(values, times)]
+    out, last_start = [], -np.inf
+    for k in range(len(times)):
+        if times[k] - last_start < UNIT_S / 2:
+            continue
+        end = int(np.searchsorted(times, times[k] + UNIT_S))
+        if end >= len(times):
+            break
+        out.append((values[k:end + 1], times[k:end + 1]))
+        last_start = times[k]
+    return out or [(values, times)]
+
+
+def references(model: "ClassModel", skip: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Everything a window of a take is compared with: pieces of every sample (but ``skip``)."""
+    out = []
+    for index, exemplar in enumerate(model.exemplars):
+        if index != skip:
+            out += pieces(exemplar.key_poses.values, exemplar.key_poses.times_s, model.cyclic)
+    return out
 
 
 def _scales(sequences: list[np.ndarray]) -> np.ndarray:
@@ -136,22 +173,27 @@ def fit_class(name: str, samples: list[tuple[str, KeyPoses, dict[str, float]]], 
     importances = agreement * bone_factor
     importances /= importances.max()
 
-    exemplars = [Exemplar(source, kp, leave_one_out_score(s, samples, importances))
-                 for s, (source, kp, _) in enumerate(samples)]
-    return ClassModel(name=name, key_poses=model, times_s=aligned_times.mean(axis=0), importances=importances,
-                      bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, _ in samples])),
-                      extractor=extractor, extractor_params=dict(extractor_params), cyclic=cyclic,
-                      exemplars=exemplars, learning_time_s=time.perf_counter() - started)
+    result = ClassModel(name=name, key_poses=model, times_s=aligned_times.mean(axis=0), importances=importances,
+                        bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, _ in samples])),
+                        extractor=extractor, extractor_params=dict(extractor_params), cyclic=cyclic,
+                        exemplars=[Exemplar(source, kp) for source, kp, _ in samples])
+    for index, exemplar in enumerate(result.exemplars):
+        exemplar.score = leave_one_out_score(index, result)
+    result.learning_time_s = time.perf_counter() - started
+    return result
 
 
-def leave_one_out_score(index: int, samples, importances: np.ndarray) -> float:
-    """How well the other samples find this one, as recognition would: its best window score."""
-    others = [(kp.values, kp.times_s) for s, (_, kp, _) in enumerate(samples) if s != index]
+def leave_one_out_score(index: int, model: "ClassModel") -> float:
+    """How well the other samples find this one, as recognition would: the median score of the
+    windows over its moving part (NaN for a class of one sample)."""
+    others = references(model, skip=index)
     if not others:
         return float("nan")
-    own = samples[index][1]
-    score, _ = match_references(others, own.values, own.times_s, importances)
-    return float(score.max())
+    own = model.exemplars[index].key_poses
+    values, times = trim_still(own.values, own.times_s)
+    score, _ = match_references(others, values, times, model.importances)
+    valid = score[score > 0]
+    return float(np.median(valid)) if len(valid) else 0.0
 
 
 class ClassLearner:
@@ -162,7 +204,7 @@ class ClassLearner:
     """
 
     def __init__(self, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
-                 cyclic: bool = False):
+                 cyclic: bool | tuple[str, ...] = False):
         self.keyposes = keyposes
         self.tau = tau
         self.delta = delta
@@ -180,8 +222,11 @@ class ClassLearner:
         by_label: dict[str, list] = {}
         for take, label in zip(takes, labels):
             by_label.setdefault(label, []).append((take.source, extractor.extract(take), take.bone_lengths))
+        def is_cyclic(label):  # cyclic: True/False for every label, or the labels that are cyclic
+            return self.cyclic if isinstance(self.cyclic, bool) else label in self.cyclic
+
         self.models_ = {label: fit_class(label, samples, extractor=extractor.name,
-                                         extractor_params=extractor.params, cyclic=self.cyclic)
+                                         extractor_params=extractor.params, cyclic=is_cyclic(label))
                         for label, samples in by_label.items()}
         return self
 

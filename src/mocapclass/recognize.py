@@ -25,10 +25,10 @@ import numpy as np
 
 from .compare import match_references
 from .errors import MocapFormatError
-from .features import TakeFeatures, group_slices, take_features
+from .features import TakeFeatures, activity, group_slices, take_features
 from .formats import READERS
 from .keyposes import KeyPoses, make_extractor
-from .model import ClassModel
+from .model import STILL_SPEED, ClassModel, references
 
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
@@ -99,6 +99,29 @@ def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[
     return details
 
 
+def _trim_still_ends(winner: np.ndarray, still: np.ndarray) -> np.ndarray:
+    """Unclaim still key poses at the ends of every run of one class: standing before or after a
+    motion is not part of it (the training samples were trimmed the same way)."""
+    winner = winner.copy()
+    k = 0
+    while k < len(winner):
+        if winner[k] < 0:
+            k += 1
+            continue
+        end = k
+        while end + 1 < len(winner) and winner[end + 1] == winner[k]:
+            end += 1
+        first, last = k, end
+        while first <= last and still[first]:
+            first += 1
+        while last >= first and still[last]:
+            last -= 1
+        winner[k:first] = -1
+        winner[last + 1:end + 1] = -1
+        k = end + 1
+    return winner
+
+
 def _parent(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
@@ -114,9 +137,7 @@ class Recognizer:
         self.min_score = min_score
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
-        self._references = {name: [(m.key_poses, m.times_s)] + [(e.key_poses.values, e.key_poses.times_s)
-                                                                 for e in m.exemplars]
-                            for name, m in models.items()}
+        self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
@@ -141,27 +162,37 @@ class Recognizer:
         timeline = next(iter(key_poses.values()))
         count = len(timeline)
         names = list(self.models)
-        claim = np.zeros((len(names), count))  # best score of a window at or above the limit covering k
+        end_score = np.zeros((len(names), count))  # best window of each class ending at key pose k
+        end_start = np.tile(np.arange(count), (len(names), 1))
         for c, name in enumerate(names):
             kp = key_poses[(self.models[name].extractor, tuple(sorted(self.models[name].extractor_params.items())))]
             score, start = scores[name]
             on_timeline = np.searchsorted(timeline.frames, kp.frames) if kp is not timeline else np.arange(len(kp))
-            for j in np.flatnonzero(score >= self.limits_[name]):
-                first, last = on_timeline[start[j]], on_timeline[j]
-                claim[c, first:last + 1] = np.maximum(claim[c, first:last + 1], score[j])
+            end_score[c, on_timeline] = score
+            end_start[c, on_timeline] = on_timeline[start]
+        limits = np.array([self.limits_[n] for n in names])
+        still = activity(timeline.values) < STILL_SPEED
 
         segments = []
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
-            members = [c for c, n in enumerate(names) if _parent(n) == parent]
-            block = claim[members]
-            winner = np.where(block.max(axis=0) > 0, np.argmax(block, axis=0), -1)
+            members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
+            # each window goes to the class it matches best, if that class's limit is reached
+            best = members[np.argmax(end_score[members], axis=0)]
+            claim = np.zeros((len(members), count))
+            for k in np.flatnonzero(end_score[best, np.arange(count)] >= limits[best]):
+                m = int(np.flatnonzero(members == best[k])[0])
+                first = end_start[best[k], k]
+                span = claim[m, first:k + 1]
+                np.maximum(span, end_score[best[k], k], out=span)
+            winner = np.where(claim.max(axis=0) > 0, np.argmax(claim, axis=0), -1)
+            winner = _trim_still_ends(winner, still)
             if parent in self.models:  # a nested class only inside its parent's segments
                 inside = np.zeros(count, dtype=bool)
                 for s in segments:
                     if s.class_path == parent:
                         inside[s.first_key:s.last_key + 1] = True
                 winner = np.where(inside, winner, -1)
-            segments += self._segments(take, timeline, winner, [names[c] for c in members], block)
+            segments += self._segments(take, timeline, winner, [names[c] for c in members], claim)
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
 
