@@ -7,7 +7,7 @@ import json
 import pytest
 from lxml import etree
 
-from conftest import SAMPLES, run_cli, sample
+from conftest import ROOT, SAMPLES, run_cli, sample
 from mocapclass.annotation import DTD_NAME
 
 
@@ -136,3 +136,79 @@ def test_learn_no_save_and_bad_input_leave_the_store_alone(tmp_path):
     assert broken.returncode == 2 and broken.stderr.startswith(f"mocapclass: error: {store / 'learned_data.xml'}:")
     refused = run_cli("learn", "walk", "--store", store, *_sample_files("walk"))
     assert refused.returncode == 2 and "Traceback" not in refused.stderr
+
+
+def test_recognize_text_json_and_exit_codes(tmp_path):
+    take = sample("m21_walk.bvh")
+    text = run_cli("recognize", "--store", ROOT / "learned", take)
+    assert text.returncode == 0, text.stderr
+    assert text.stdout.splitlines()[1].startswith("  walk from: 0 to: ")
+    lines = run_cli("recognize", "--json", "--store", ROOT / "learned", take, sample("xia_angry_13_000.bvh"),
+                    tmp_path / "missing.bvh")
+    assert lines.returncode == 1  # one take failed, the others were processed
+    records = [json.loads(line) for line in lines.stdout.splitlines()]
+    assert [r["file"] for r in records] == [str(take), str(sample("xia_angry_13_000.bvh")), str(tmp_path / "missing.bvh")]
+    assert records[0]["best"]["class"] == "walk" and "error" in records[2]
+    assert "mocapclass: error:" in lines.stderr and "Traceback" not in lines.stderr
+    assert run_cli("recognize", "--store", tmp_path / "none", take).returncode == 2
+    assert run_cli("recognize", "--store", ROOT / "learned", SAMPLES).returncode == 2  # a folder without -r
+
+
+def test_recognize_defaults_to_the_shipped_model(tmp_path):
+    result = run_cli("recognize", "--json", sample("snu_wd2_WalkForwardFast00.bvh"), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["best"]["class"] == "walk"
+
+
+def test_recognize_folder_with_jobs_in_input_order_and_mpeg7(tmp_path):
+    folder = tmp_path / "takes"
+    (folder / "sub").mkdir(parents=True)
+    for name in ("m21_walk.bvh", "xia_angry_13_000.bvh"):
+        (folder / name).write_bytes(sample(name).read_bytes())
+    (folder / "sub" / "jump.bvh").write_bytes(sample("snu_wd2_long_broad_jump.bvh").read_bytes())
+    assert run_cli("export", folder / "m21_walk.bvh").returncode == 0  # its annotation is used
+    out = run_cli("recognize", "-r", "--jobs", "2", "--json", "--store", ROOT / "learned",
+                  "--mpeg7", tmp_path / "mpeg7", folder)
+    assert out.returncode == 0, out.stderr
+    files = [json.loads(line)["file"] for line in out.stdout.splitlines()]
+    assert files == [str(folder / "m21_walk.bvh"), str(folder / "xia_angry_13_000.bvh"),  # the take, not its .xml
+                     str(folder / "sub" / "jump.bvh")]
+    written = sorted(p.name for p in (tmp_path / "mpeg7").glob("*.xml"))
+    assert len(written) == 3
+    from mocapclass.outputs import MPEG7_DTD
+    dtd = etree.DTD(str(tmp_path / "mpeg7" / MPEG7_DTD))
+    assert all(dtd.validate(etree.parse(str(p))) for p in (tmp_path / "mpeg7").glob("*.mpeg7.xml"))
+
+
+def test_learn_unknown_adds_a_class(tmp_path):
+    store = tmp_path / "store"
+    assert run_cli("learn", "walk", "--cyclic", "--store", store, *_sample_files("walk")).returncode == 0
+    jump = sample("snu_wd2_short_broad_jump.bvh")
+    result = run_cli("recognize", "--store", store, "--learn-unknown", "jump", jump)
+    assert result.returncode == 0, result.stderr
+    assert "learned jump from" in result.stderr
+    classes = [c["class"] for c in json.loads(run_cli("classes", "--store", store, "--json").stdout)]
+    assert classes == ["walk", "jump"]
+
+
+def test_demo():
+    result = run_cli("demo", cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.count("recognizing ") == 3
+    assert "walk from: " in result.stdout and "run from: " in result.stdout
+
+
+def test_json_for_every_shared_take(shared, tmp_path):
+    result = run_cli("recognize", "-r", "--json", "--jobs", "2", "--store", ROOT / "learned", shared)
+    records = [json.loads(line) for line in result.stdout.splitlines()]
+    bvh = [r for r in records if r["file"].endswith(".bvh")]
+    assert len(bvh) == len(list(shared.rglob("*.bvh")))
+    for record in bvh:
+        assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}, record
+        assert record["frames"] > 0 and record["unknown_frames"] <= record["frames"]
+        for segment in record["segments"]:
+            assert set(segment) == {"class", "start_frame", "end_frame", "start_s", "end_s", "score"}
+            assert 0 <= segment["start_frame"] <= segment["end_frame"] < record["frames"]
+    others = [r for r in records if not r["file"].endswith(".bvh")]
+    assert all(set(r) == {"file", "error"} for r in others)  # FBX: not readable yet
+    assert result.returncode == (1 if others else 0)

@@ -1,0 +1,117 @@
+"""Recognition on real takes: held-out samples, segments in long takes, limits, nesting, unknown motion."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLES, sample_labels
+from mocapclass.features import group_slices, take_features
+from mocapclass.model import ClassLearner
+from mocapclass.recognize import THESIS_LIMIT, Recognizer, class_limit
+
+CYCLIC = ("walk", "run")
+
+
+@pytest.fixture(scope="module")
+def sample_takes():
+    rows = sample_labels()
+    return [(r["file"], r["class"], take_features(str(SAMPLES / r["file"]))) for r in rows]
+
+
+def _recognizer(takes, **kwargs):
+    models = ClassLearner(cyclic=CYCLIC).fit([t for _, _, t in takes], [c for _, c, _ in takes]).models_
+    return Recognizer(models, **kwargs)
+
+
+def test_leave_one_out_over_the_samples(sample_takes):
+    """Learn walk/run/jump from the other 17 samples, recognize the one left out (target: 14 of 15)."""
+    right = []
+    for k, (name, label, take) in enumerate(sample_takes):
+        result = _recognizer(sample_takes[:k] + sample_takes[k + 1:]).recognize(take)
+        right.append(result.best is not None and result.best[0] == label)
+    assert sum(right) >= 17, [name for (name, _, _), ok in zip(sample_takes, right) if not ok]
+
+
+def test_segments_are_consistent(sample_takes):
+    recognizer = _recognizer(sample_takes)
+    for name, _, take in sample_takes[:6]:
+        result = recognizer.recognize(take)
+        assert result.frames == take.source_frame_count
+        covered = np.zeros(result.frames, dtype=bool)
+        for s in result.segments:
+            assert 0 <= s.start_frame <= s.end_frame < result.frames
+            assert s.start_s == pytest.approx(s.start_frame / result.fps)
+            assert not covered[s.start_frame:s.end_frame + 1].any()  # top-level segments do not overlap
+            covered[s.start_frame:s.end_frame + 1] = True
+            assert 0 < s.score <= 1
+        assert result.unknown_frames == int((~covered).sum())
+        assert set(result.probabilities) == {"walk", "run", "jump"}
+        assert sum(result.probabilities.values()) == pytest.approx(1.0)
+
+
+def test_limits_come_from_the_training_takes(sample_takes):
+    recognizer = _recognizer(sample_takes)
+    for name, model in recognizer.models.items():
+        lowest = min(e.score for e in model.exemplars)
+        assert recognizer.limits_[name] == pytest.approx(np.clip(lowest - 0.05, 0.3, 0.95))
+    single = ClassLearner().fit([sample_takes[0][2]], ["walk"]).models_["walk"]
+    assert class_limit(single) == THESIS_LIMIT
+    assert sample_takes[0][0] == "dataset-1_walk_normal_001.bvh"
+    strict = _recognizer(sample_takes[1:], min_score=0.999)  # the take itself is not learned
+    result = strict.recognize(take_features(str(SAMPLES / "dataset-1_walk_normal_001.bvh") + ":0-120"))
+    assert result.best is None and result.segments == [] and result.unknown_frames == 121
+
+
+def test_a_stretch_of_a_take_keeps_its_frame_numbers(sample_takes):
+    result = _recognizer(sample_takes).recognize(take_features(str(SAMPLES / "m21_walk.bvh") + ":40-140"))
+    assert result.frames == 101 and result.first_frame == 40
+    assert all(40 <= s.start_frame <= s.end_frame <= 140 for s in result.segments)
+
+
+def test_nested_classes_stay_inside_their_parent(sample_takes):
+    walks = [t for name, label, t in sample_takes if label == "walk"]
+    models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_
+    steps = [take_features(str(SAMPLES / name) + ":0-40") for name in ("m21_walk.bvh", "m21_female-walk.bvh")]
+    models["walk/start"] = ClassLearner().fit(steps, ["walk/start"] * 2).models_["walk/start"]
+    result = Recognizer(models).recognize(take_features(str(SAMPLES / "xia_neutral_01_000.bvh")))
+    walk = [s for s in result.segments if s.class_path == "walk"]
+    for inner in (s for s in result.segments if s.class_path == "walk/start"):
+        assert any(w.start_frame <= inner.start_frame and inner.end_frame <= w.end_frame for w in walk)
+
+
+def _shared_rows(shared):
+    with open(shared / "labels.csv", newline="") as f:
+        return [r for r in csv.DictReader(f) if r["file"].endswith(".bvh") and r["class"] in ("walk", "run", "jump")]
+
+
+def _learned_without(shared, test):
+    rows = [r for r in _shared_rows(shared) if r["file"] != test]
+    takes = [take_features(str(shared / r["file"])) for r in rows]
+    return Recognizer(ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in rows]).models_)
+
+
+def test_walk_found_between_standing_start_and_end(shared):
+    """CMU 131_01 stands, walks (with a turn), stops: walk must cover the walking, not the standing."""
+    test = "cmu/cmu_131_01_start_walk_stop.bvh"
+    take = take_features(str(shared / test))
+    result = _learned_without(shared, test).recognize(take)
+    speed = np.linalg.norm(take.values[:, group_slices()["root"]][:, :2], axis=1)
+    moving = np.flatnonzero(speed > 0.3)
+    first, last = take.source_frame(moving[0]), take.source_frame(moving[-1])  # 108 and 800
+    walk = np.zeros(result.frames, dtype=bool)
+    for s in result.segments:
+        if s.class_path == "walk":
+            walk[s.start_frame:s.end_frame + 1] = True
+    assert walk[first:last + 1].mean() >= 0.6
+    assert not walk[:first - 10].any() and not walk[last + 40:].any()
+    assert {s.class_path for s in result.segments} == {"walk"}
+
+
+def test_separate_jumps_in_cmu_01_01(shared):
+    test = "cmu/cmu_01_01_forward_jumps_turn_around.bvh"
+    result = _learned_without(shared, test).recognize(take_features(str(shared / test)))
+    jumps = [s for s in result.segments if s.class_path == "jump"]
+    assert len(jumps) >= 3
