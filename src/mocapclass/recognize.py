@@ -34,6 +34,7 @@ THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
 LOWEST_LIMIT = 0.3
 BEST_COVERAGE = 0.25  # the best class must cover at least this share of the take, else it is unknown
+MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 
 
 def class_limit(model: ClassModel) -> float:
@@ -193,6 +194,7 @@ class Recognizer:
                         inside[s.first_key:s.last_key + 1] = True
                 winner = np.where(inside, winner, -1)
             segments += self._segments(take, timeline, winner, [names[c] for c in members], claim)
+        segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S]
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
 
