@@ -100,26 +100,25 @@ def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[
     return details
 
 
+def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
+    """(label, first, last) of every run of one label >= 0."""
+    edges = np.flatnonzero(np.diff(labels)) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges - 1, [len(labels) - 1]])
+    return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
+
+
 def _trim_still_ends(winner: np.ndarray, still: np.ndarray) -> np.ndarray:
     """Unclaim still key poses at the ends of every run of one class: standing before or after a
     motion is not part of it (the training samples were trimmed the same way)."""
     winner = winner.copy()
-    k = 0
-    while k < len(winner):
-        if winner[k] < 0:
-            k += 1
+    for _, first, last in _runs(winner):
+        moving = np.flatnonzero(~still[first:last + 1])
+        if not len(moving):
+            winner[first:last + 1] = -1
             continue
-        end = k
-        while end + 1 < len(winner) and winner[end + 1] == winner[k]:
-            end += 1
-        first, last = k, end
-        while first <= last and still[first]:
-            first += 1
-        while last >= first and still[last]:
-            last -= 1
-        winner[k:first] = -1
-        winner[last + 1:end + 1] = -1
-        k = end + 1
+        winner[first:first + moving[0]] = -1
+        winner[first + moving[-1] + 1:last + 1] = -1
     return winner
 
 
@@ -226,14 +225,8 @@ class Recognizer:
         """Runs of key poses with the same winning class, with boundaries halfway to a neighbouring run."""
         out = []
         frames = take.source_frame(timeline.frames)
-        k = 0
-        while k < len(winner):
-            if winner[k] < 0:
-                k += 1
-                continue
-            end = k
-            while end + 1 < len(winner) and winner[end + 1] == winner[k]:
-                end += 1
+        fps = 1.0 / take.source_frame_time_s
+        for label, k, end in _runs(winner):
             start_frame = frames[k] if k == 0 or winner[k - 1] < 0 else (frames[k - 1] + frames[k] + 1) // 2
             if end == len(winner) - 1:  # the take's last key pose: the segment runs to the last frame
                 end_frame = take.first_source_frame + take.source_frame_count - 1
@@ -241,11 +234,8 @@ class Recognizer:
                 end_frame = frames[end]
             else:
                 end_frame = (frames[end] + frames[end + 1] - 1) // 2
-            fps = 1.0 / take.source_frame_time_s
-            out.append(Segment(names[winner[k]], int(start_frame), int(end_frame),
-                               float(start_frame / fps), float((end_frame + 1) / fps),
-                               float(block[winner[k], k:end + 1].mean()), k, end))
-            k = end + 1
+            out.append(Segment(names[label], int(start_frame), int(end_frame), float(start_frame / fps),
+                               float((end_frame + 1) / fps), float(block[label, k:end + 1].mean()), k, end))
         return out
 
     @staticmethod
