@@ -14,6 +14,7 @@ from pathlib import Path
 from . import __version__
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
+from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, split_class_path
@@ -263,6 +264,49 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _names(text: str | None) -> list[str]:
+    return [n for n in (text or "").split(",") if n]
+
+
+def cmd_evaluate(args) -> int:
+    rows = read_labels(args.labels)
+
+    def progress(what):
+        if sys.stderr.isatty():
+            print(f"\r{what:30s}", end="", file=sys.stderr, flush=True)
+
+    try:
+        result = evaluate(rows, classes=_names(args.classes) or None, unknown=_names(args.unknown),
+                          group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
+                          cyclic=tuple(_names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
+                          delta=args.delta, progress=progress)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    for file, why in result.skipped:
+        print(f"skipped {file}: {why}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.as_dict()))
+        return 0
+    print(f"{len(result.predictions)} test takes in {result.folds} folds; accuracy {result.accuracy:.3f}"
+          + (f"; known classes {result.known_accuracy:.3f}, unknown classes reported unknown "
+             f"{result.unknown_rate:.3f}" if _names(args.unknown) else ""))
+    labels = result.classes + [UNKNOWN]
+    width = max(len(c) for c in labels) + 2
+    print(f"\n{'class':{width}s}{'precision':>10s}{'recall':>8s}{'takes':>7s}")
+    for c, m in result.per_class().items():
+        if m["takes"] or c != UNKNOWN:
+            print(f"{c:{width}s}{m['precision']:10.3f}{m['recall']:8.3f}{m['takes']:7d}")
+    print(f"\nconfusion (rows: true class, columns: predicted)\n{'':{width}s}"
+          + "".join(f"{c[:8]:>9s}" for c in labels))
+    for t, counts in result.confusion().items():
+        if sum(counts.values()):
+            print(f"{t:{width}s}" + "".join(f"{counts[p]:9d}" for p in labels))
+    return 0
+
+
 def _store_option(p):
     p.add_argument("--store", metavar="DIR", default=DEFAULT_STORE,
                    help=f"the learned store folder (default: ./{DEFAULT_STORE})")
@@ -317,6 +361,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
     p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")
     p.set_defaults(run=cmd_demo)
+
+    p = sub.add_parser("evaluate", help="measure accuracy: learn from labelled takes, recognize held-out ones")
+    p.add_argument("labels", metavar="LABELS.csv", help="file,class columns (more allowed); files relative to it")
+    p.add_argument("--classes", metavar="A,B,...", help="the classes to learn and test (default: all)")
+    p.add_argument("--unknown", metavar="A,B,...", help="classes never learned: their takes should come out unknown")
+    p.add_argument("--group-by", metavar="COLUMN", help="leave one group out (e.g. detail = style)")
+    p.add_argument("--train-filter", metavar="COLUMN=VALUE", help="train on these takes (shell patterns, | for or)")
+    p.add_argument("--test-filter", metavar="COLUMN=VALUE", help="test on these takes")
+    p.add_argument("--cyclic", metavar="A,B,...", help="classes to learn as cyclic (walk, run, ...)")
+    p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal")
+    p.add_argument("--tau", type=float)
+    p.add_argument("--delta", type=float)
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.set_defaults(run=cmd_evaluate)
 
     p = sub.add_parser("classes", help="list the learned classes, nested as in the store")
     _store_option(p)

@@ -85,21 +85,26 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
     key poses the take may stay or advance by up to ``max_advance`` key poses, so a performance may be
     from ``1/max_advance`` to any times faster than the reference (key poses follow motion events, not
     the clock, so tempo is mostly absorbed already). Returns, per take column j, the mean similarity of
-    the best alignment ending at j and the column where it starts.
+    the best alignment ending at j and the column where it starts. ``similarities`` may also be a
+    stack (R, rows, columns) of references of one length, aligned all at once.
     """
-    rows, columns = similarities.shape
-    score = similarities[0].copy()
-    start = np.arange(columns)
+    stacked = similarities.ndim == 3
+    sims = similarities if stacked else similarities[None]
+    count, rows, columns = sims.shape
+    score = sims[:, 0].copy()
+    start = np.broadcast_to(np.arange(columns), (count, columns)).copy()
+    candidates = np.full((max_advance + 1, count, columns), -np.inf)
+    starts = np.zeros((max_advance + 1, count, columns), dtype=int)
+    pick = np.arange(count)[:, None], np.arange(columns)[None, :]
     for i in range(1, rows):
-        candidates = np.full((max_advance + 1, columns), -np.inf)
-        starts = np.zeros((max_advance + 1, columns), dtype=int)
         for advance in range(max_advance + 1):
-            candidates[advance, advance:] = score[:columns - advance]
-            starts[advance, advance:] = start[:columns - advance]
+            candidates[advance, :, advance:] = score[:, :columns - advance]
+            starts[advance, :, advance:] = start[:, :columns - advance]
         best = np.argmax(candidates, axis=0)
-        score = candidates[best, np.arange(columns)] + similarities[i]
-        start = starts[best, np.arange(columns)]
-    return score / rows, start
+        score = candidates[best, pick[0], pick[1]] + sims[:, i]
+        start = starts[best, pick[0], pick[1]]
+    score /= rows
+    return (score, start) if stacked else (score[0], start[0])
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
@@ -115,15 +120,27 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     """
     best = np.zeros(len(take))
     best_start = np.arange(len(take))
+    if not references or not len(take):
+        return best, best_start
     take_energy = np.concatenate([[0.0], np.cumsum(activity(take))])
-    for values, times in references:
-        score, start = subsequence_alignment(similarity_matrix(values, take, importances))
-        reference_span = max(times[-1] - times[0], 1e-6)
-        span = take_times - take_times[start]
-        tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-        window_energy = (take_energy[np.arange(len(take)) + 1] - take_energy[start]) / (np.arange(len(take)) + 1 - start)
-        moving_ok = window_energy >= MIN_ENERGY_RATIO * activity(values).mean()
-        score = np.where(tempo_ok & moving_ok, score, 0.0)
-        better = score > best
-        best[better], best_start[better] = score[better], start[better]
+    ends = np.arange(len(take))
+    # one similarity matrix for all references together, and one alignment per reference length
+    similarities = similarity_matrix(np.concatenate([values for values, _ in references]), take, importances)
+    offsets = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])])
+    by_length: dict[int, list[int]] = {}
+    for r, (values, _) in enumerate(references):
+        by_length.setdefault(len(values), []).append(r)
+    for length, members in by_length.items():
+        stack = np.stack([similarities[offsets[r]:offsets[r] + length] for r in members])
+        scores, starts = subsequence_alignment(stack)
+        for r, score, start in zip(members, scores, starts):
+            values, times = references[r]
+            reference_span = max(times[-1] - times[0], 1e-6)
+            span = take_times - take_times[start]
+            tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
+            window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)
+            moving_ok = window_energy >= MIN_ENERGY_RATIO * activity(values).mean()
+            score = np.where(tempo_ok & moving_ok, score, 0.0)
+            better = score > best
+            best[better], best_start[better] = score[better], start[better]
     return best, best_start

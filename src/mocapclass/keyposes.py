@@ -77,10 +77,11 @@ class ReversalKeyPoses:
 
     @staticmethod
     def swing_signals(values: np.ndarray) -> np.ndarray:
-        """(frames, 11): feet forward/up from the hips (leg lengths), hands forward/left/up from the
-        shoulders (arm lengths), pelvis height (leg lengths)."""
+        """(frames, 13): feet forward/up from the hips (leg lengths), hands forward/left/up from the
+        shoulders (arm lengths), pelvis height (leg lengths), head forward/up (torso lengths)."""
         s = group_slices()
-        signals = [values[:, s["root"].start + 3:s["root"].start + 4]]
+        signals = [values[:, s["root"].start + 3:s["root"].start + 4],  # pelvis height
+                   values[:, s["head"]][:, [0, 2]]]  # head forward/up from the pelvis: bows, crouches
         for side in ("left", "right"):  # feet are measured from the hip, hands from the shoulder
             signals += [values[:, s[f"{side}_foot"]][:, [0, 2]], values[:, s[f"{side}_hand"]][:, :3]]
         return np.concatenate(signals, axis=1)

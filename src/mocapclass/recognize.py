@@ -33,12 +33,14 @@ from .model import STILL_SPEED, ClassModel, references
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
 LOWEST_LIMIT = 0.3
-BEST_COVERAGE = 0.25  # the best class must cover at least this share of the take, else it is unknown
+BEST_COVERAGE = 0.25  # the best class must cover this share of the take's moving frames, else unknown
+STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 
 
 def class_limit(model: ClassModel) -> float:
-    scores = [e.score for e in model.exemplars if np.isfinite(e.score)]
+    # a sample no other sample matches at all (score 0) is an outlier, not a measure of the class
+    scores = [e.score for e in model.exemplars if np.isfinite(e.score) and e.score > 0]
     if not scores:
         return THESIS_LIMIT
     return float(np.clip(min(scores) - LIMIT_MARGIN, LOWEST_LIMIT, 0.95))
@@ -100,6 +102,12 @@ def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[
     return details
 
 
+def _moving_frames(take: TakeFeatures) -> float:
+    """How many of the take's frames are not standing still (at least one), in source frames."""
+    moving = float(np.mean(activity(take.values) >= STANDING_SPEED)) if take.frame_count else 0.0
+    return max(moving * take.source_frame_count, 1.0)
+
+
 def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     """(label, first, last) of every run of one label >= 0."""
     edges = np.flatnonzero(np.diff(labels)) + 1
@@ -108,12 +116,13 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
 
 
-def _trim_still_ends(winner: np.ndarray, still: np.ndarray) -> np.ndarray:
+def _trim_still_ends(winner: np.ndarray, motion: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
     """Unclaim still key poses at the ends of every run of one class: standing before or after a
-    motion is not part of it (the training samples were trimmed the same way)."""
+    motion is not part of it (the training samples were trimmed the same way). Still is relative to
+    the class: below ``thresholds[class]`` of joint speed (a wave moves less than a run)."""
     winner = winner.copy()
-    for _, first, last in _runs(winner):
-        moving = np.flatnonzero(~still[first:last + 1])
+    for label, first, last in _runs(winner):
+        moving = np.flatnonzero(motion[first:last + 1] >= thresholds[label])
         if not len(moving):
             winner[first:last + 1] = -1
             continue
@@ -138,6 +147,8 @@ class Recognizer:
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
         self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
+        self._activity = {name: float(np.mean([activity(values).mean() for values, _ in refs]))
+                          for name, refs in self._references.items()}
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
@@ -171,7 +182,8 @@ class Recognizer:
             end_score[c, on_timeline] = score
             end_start[c, on_timeline] = on_timeline[start]
         limits = np.array([self.limits_[n] for n in names])
-        still = activity(timeline.values) < STILL_SPEED
+        motion = activity(timeline.values)
+        still_below = np.array([min(STILL_SPEED, 0.5 * self._activity[n]) for n in names])
 
         segments = []
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
@@ -185,7 +197,7 @@ class Recognizer:
                 span = claim[m, first:k + 1]
                 np.maximum(span, end_score[best[k], k], out=span)
             winner = np.where(claim.max(axis=0) > 0, np.argmax(claim, axis=0), -1)
-            winner = _trim_still_ends(winner, still)
+            winner = _trim_still_ends(winner, motion, still_below[members])
             if parent in self.models:  # a nested class only inside its parent's segments
                 inside = np.zeros(count, dtype=bool)
                 for s in segments:
@@ -210,7 +222,7 @@ class Recognizer:
                 frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
-            if frames_by_class[top] >= self.best_coverage * total_frames:
+            if frames_by_class[top] >= self.best_coverage * _moving_frames(take):
                 weights = [(s.score, s.frames) for s in segments if s.class_path == top]
                 best = (top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
         return Recognition(
