@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, similarity
+from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, similarity_matrix
 from mocapclass.features import FEATURE_COUNT, GROUPS
 
 
@@ -29,12 +29,16 @@ def test_dtw_matches_the_plain_dynamic_programme():
         assert np.isclose(cost[path[:, 0], path[:, 1]].sum(), total)
 
 
+def similarity(learned, new, weights):
+    return similarity_matrix(learned[None], new[None], weights)[0, 0]
+
+
 def test_similarity_is_the_thesis_formula_per_group():
     rng = np.random.default_rng(1)
     learned = rng.normal(size=FEATURE_COUNT)
     weights = np.ones(len(GROUPS))
-    assert similarity(learned, learned, weights) == 1.0
-    assert similarity(learned, learned + 100, weights) == 0.0
+    assert np.isclose(similarity(learned, learned, weights), 1.0)
+    assert np.isclose(similarity(learned, learned + 100, weights), 0.0)
     new = learned.copy()
     new[:GROUPS[0][1]] += 0.1  # only the first group differs
     norms = group_norms(learned)

@@ -20,15 +20,6 @@ def group_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return group_norms(a[:, None, :] - b[None, :, :])
 
 
-def similarity(learned: np.ndarray, new: np.ndarray, importances: np.ndarray) -> np.ndarray:
-    """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per group, importance-weighted.
-
-    ``learned`` and ``new`` broadcast against each other (..., D); returns (...) in [0, 1].
-    """
-    per_group = 1.0 - np.minimum(group_norms(learned - new) / np.maximum(group_norms(learned), SIMILARITY_FLOOR), 1.0)
-    return per_group @ importances / importances.sum()
-
-
 def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
     """Dynamic time warping over a cost matrix (n, m): total cost of the best path and the path (k, 2).
 
@@ -60,7 +51,8 @@ def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
-    """:func:`similarity` of every reference key pose (L, D) with every take key pose (N, D): (L, N).
+    """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
+    of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].
 
     Per group, squared distances come from |a|^2 + |b|^2 - 2 a.b, one small matrix product per group,
     so a long take costs L x N x groups numbers, never L x N x D.

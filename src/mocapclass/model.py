@@ -5,8 +5,9 @@ and averaged per reference key pose: position and velocity vectors as vectors, r
 of the samples' lengths (the thesis's rule for translations), scalars (heights, angles) per axis.
 Every feature group (one per canonical joint, plus ``root`` and ``angles``) gets an importance: high
 when the samples agree on it relative to how much it moves, scaled down for joints on short bones
-(toes), then normalised so the largest is 1. The aligned samples are kept as exemplars, with each
-one's similarity to the model, for recognition to set the class limit from.
+(toes), then normalised so the largest is 1. The samples are kept as exemplars: recognition compares
+a take with their moving parts (cut into 1 s stretches for a cyclic class, :func:`references`), and
+each exemplar's leave-one-out score (how well the other samples find it) sets the class's limit.
 """
 
 from __future__ import annotations
