@@ -59,6 +59,12 @@ def test_open_set(rows):
     assert result.truth(jumps[0][0]) == UNKNOWN
 
 
+def test_jobs_give_the_same_predictions(rows):
+    one = evaluate(rows, classes=["walk", "run", "jump"], group_by="source", cyclic=("walk", "run"))
+    two = evaluate(rows, classes=["walk", "run", "jump"], group_by="source", cyclic=("walk", "run"), jobs=2)
+    assert [(r["file"], p) for r, p in one.predictions] == [(r["file"], p) for r, p in two.predictions]
+
+
 def test_cli(tmp_path):
     text = run_cli("evaluate", LABELS, "--classes", "walk,run,jump", "--group-by", "source",
                    "--cyclic", "walk,run")

@@ -279,7 +279,7 @@ def cmd_evaluate(args) -> int:
         result = evaluate(rows, classes=_names(args.classes) or None, unknown=_names(args.unknown),
                           group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
                           cyclic=tuple(_names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
-                          delta=args.delta, progress=progress)
+                          delta=args.delta, jobs=args.jobs, progress=progress)
     except ValueError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -373,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal")
     p.add_argument("--tau", type=float)
     p.add_argument("--delta", type=float)
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes for the folds")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.set_defaults(run=cmd_evaluate)
 

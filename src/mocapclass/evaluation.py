@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import fnmatch
 import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 from .errors import MocapFormatError
@@ -117,11 +118,12 @@ class Evaluation:
 def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[str] | None = None,
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: tuple[str, ...] = (), keyposes: str = "reversal", tau: float | None = None,
-             delta: float | None = None, progress=None) -> Evaluation:
+             delta: float | None = None, jobs: int = 1, progress=None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
-    ``unknown`` classes are never learned and count as right when they come out unknown.
+    ``unknown`` classes are never learned and count as right when they come out unknown. ``jobs``
+    worker processes run folds side by side (same results, in the same order).
     """
     classes = classes or sorted({r["class"] for r in rows})
     unknown = unknown or []
@@ -155,19 +157,47 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         folds = [([t for t in train_pool if t is not r], [r]) for r in test_pool]
 
     learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=tuple(cyclic))
-    for number, (train, test) in enumerate(folds, start=1):
-        if not test:
-            continue
-        learned = [r for r in train if r["class"] in classes]
-        if not learned:
+    work = [(train, test) for train, test in folds if test]
+    for train, test in work:
+        if not any(r["class"] in classes for r in train):
             result.skipped += [(r["file"], "no training takes in this fold") for r in test]
-            continue
-        models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
-        recognizer = Recognizer(models)
-        for row in test:
-            recognition = recognizer.recognize(features[row["path"]])
-            result.predictions.append((row, recognition.best[0] if recognition.best else UNKNOWN))
+    work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
+    if jobs > 1 and len(work) > 1:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
+                                 initargs=(features, learner, classes)) as pool:
+            outcomes = pool.map(_run_fold, work)
+            for number, predictions in enumerate(outcomes, start=1):
+                result.predictions += predictions
+                result.folds += 1
+                if progress:
+                    progress(f"fold {number}/{len(work)}")
+        return result
+    _init_fold_worker(features, learner, classes)
+    for number, fold in enumerate(work, start=1):
+        result.predictions += _run_fold(fold)
         result.folds += 1
         if progress:
-            progress(f"fold {number}/{len(folds)}")
+            progress(f"fold {number}/{len(work)}")
     return result
+
+
+_fold_state: tuple | None = None
+
+
+def _init_fold_worker(features, learner, classes) -> None:
+    global _fold_state
+    _fold_state = (features, learner, classes)
+
+
+def _run_fold(fold) -> list[tuple[dict, str]]:
+    """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
+    features, learner, classes = _fold_state
+    train, test = fold
+    learned = [r for r in train if r["class"] in classes]
+    models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
+    recognizer = Recognizer(models)
+    out = []
+    for row in test:
+        recognition = recognizer.recognize(features[row["path"]])
+        out.append((row, recognition.best[0] if recognition.best else UNKNOWN))
+    return out
