@@ -1,12 +1,13 @@
 """Recognition (the thesis's function 2): which learned classes occur in a take, and where.
 
-For every class, each of its references (the averaged model and the training samples it keeps) is
-aligned, whole, to every stretch of the take's key poses that it could match (subsequence dynamic
-time warping, :func:`~mocapclass.compare.match_references`), so the window follows the class's
-length and slower or faster performers still match. The score of a window is the thesis's
-importance-weighted similarity averaged along the alignment. Windows at or above the class's limit
-claim their key poses; where classes overlap, the higher score wins (a class nested in another may
-overlap its parent). Runs of key poses claimed by one class become segments; frames nobody claims are
+For every class, each of its references (the moving parts of the training samples it keeps, cut
+into 1 s stretches for a cyclic class) is aligned, whole, to every stretch of the take's key poses
+that it could match (subsequence dynamic time warping, :func:`~mocapclass.compare.match_references`),
+so the window follows the class's length and slower or faster performers still match. The score of
+a window is the thesis's importance-weighted similarity averaged along the alignment. Each window
+goes to the class it matches best, if that class's limit is reached, and claims its key poses
+(a class nested in another is looked for inside its parent's segments). Runs of key poses claimed
+by one class become segments, without the still key poses at their ends; frames nobody claims are
 unknown.
 
 A class's limit comes from its training takes: each sample's leave-one-out score (how well the other
@@ -131,6 +132,10 @@ def _trim_still_ends(winner: np.ndarray, motion: np.ndarray, thresholds: np.ndar
     return winner
 
 
+def _extractor_key(model: ClassModel) -> tuple:
+    return model.extractor, tuple(sorted(model.extractor_params.items()))
+
+
 def _parent(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
@@ -153,7 +158,7 @@ class Recognizer:
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
         for model in self.models.values():
-            key = (model.extractor, tuple(sorted(model.extractor_params.items())))
+            key = _extractor_key(model)
             if key not in out:
                 out[key] = make_extractor(model.extractor, **model.extractor_params).extract(take)
         return out
@@ -163,7 +168,7 @@ class Recognizer:
         key_poses = self._key_poses(take)
         scores = {}
         for name, model in self.models.items():
-            kp = key_poses[(model.extractor, tuple(sorted(model.extractor_params.items())))]
+            kp = key_poses[_extractor_key(model)]
             scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances)
         return scores, key_poses
 
@@ -176,7 +181,7 @@ class Recognizer:
         end_score = np.zeros((len(names), count))  # best window of each class ending at key pose k
         end_start = np.tile(np.arange(count), (len(names), 1))
         for c, name in enumerate(names):
-            kp = key_poses[(self.models[name].extractor, tuple(sorted(self.models[name].extractor_params.items())))]
+            kp = key_poses[_extractor_key(self.models[name])]
             score, start = scores[name]
             on_timeline = np.searchsorted(timeline.frames, kp.frames) if kp is not timeline else np.arange(len(kp))
             end_score[c, on_timeline] = score
