@@ -212,3 +212,8 @@ def test_json_for_every_shared_take(shared, tmp_path):
     others = [r for r in records if not r["file"].endswith(".bvh")]
     assert all(set(r) == {"file", "error"} for r in others)  # FBX: not readable yet
     assert result.returncode == (1 if others else 0)
+
+
+def test_thresholds_must_be_positive():
+    result = run_cli("learn", "walk", "--no-save", "--tau", "-1", sample("m21_walk.bvh"))
+    assert result.returncode == 2 and "must be > 0" in result.stderr and "Traceback" not in result.stderr

@@ -27,6 +27,13 @@ DEMO_CLASSES = ("walk", "run", "jump")
 DEMO_HELD_OUT = ("xia_neutral_01_000.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_long_broad_jump.bvh")
 
 
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
 def _error(message: str) -> None:
     print(f"mocapclass: error: {message}", file=sys.stderr)
 
@@ -340,8 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
     p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal",
                    help="key-pose extractor (default: reversal)")
-    p.add_argument("--tau", type=float, help=f"reversal: smallest swing in leg lengths (default {DEFAULT_TAU})")
-    p.add_argument("--delta", type=float, help=f"cluster: pose distance in leg lengths (default {DEFAULT_DELTA})")
+    p.add_argument("--tau", type=_positive, help=f"reversal: smallest swing in leg lengths (default {DEFAULT_TAU})")
+    p.add_argument("--delta", type=_positive,
+                   help=f"cluster: pose distance in leg lengths (default {DEFAULT_DELTA})")
     p.add_argument("--top", type=int, default=6, metavar="N", help="how many important joints to print")
     p.set_defaults(run=cmd_learn)
 
@@ -371,8 +379,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--test-filter", metavar="COLUMN=VALUE", help="test on these takes")
     p.add_argument("--cyclic", metavar="A,B,...", help="classes to learn as cyclic (walk, run, ...)")
     p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal")
-    p.add_argument("--tau", type=float)
-    p.add_argument("--delta", type=float)
+    p.add_argument("--tau", type=_positive)
+    p.add_argument("--delta", type=_positive)
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes for the folds")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.set_defaults(run=cmd_evaluate)
