@@ -177,18 +177,6 @@ def _open_store(directory) -> LearnedStore | None:
     return LearnedStore(found) if found else None
 
 
-def _unknown_stretches(result, min_s: float = 1.0) -> list[tuple[int, int]]:
-    """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
-    first = result.first_frame
-    claimed = sorted((s.start_frame, s.end_frame) for s in result.segments if "/" not in s.class_path)
-    stretches, cursor = [], first
-    for start, end in claimed + [(first + result.frames, first + result.frames)]:
-        if start - cursor >= min_s * result.fps:
-            stretches.append((cursor, start - 1))
-        cursor = max(cursor, end + 1)
-    return stretches
-
-
 def cmd_recognize(args) -> int:
     store = _open_store(args.store)
     if store is None or not store.exists():
@@ -227,7 +215,7 @@ def cmd_recognize(args) -> int:
             write_mpeg7(result, args.mpeg7)
         if args.learn_unknown:
             take = spec.split(":")[0] if ":" in spec and not os.path.exists(spec) else spec
-            unknown += [f"{take}:{a}-{b}" for a, b in _unknown_stretches(result)]
+            unknown += [f"{take}:{a}-{b}" for a, b in result.unknown_stretches()]
     if show_progress:
         print(file=sys.stderr)
     if args.learn_unknown:

@@ -71,11 +71,13 @@ def group_slices() -> dict[str, slice]:
     return out
 
 
+_VELOCITY_COLUMNS = np.concatenate([np.arange(group_slices()[g].start + 3, group_slices()[g].start + 6)
+                                    for g in FEATURE_JOINTS])
+
+
 def activity(values: np.ndarray) -> np.ndarray:
     """How much each frame or key pose (..., FEATURE_COUNT) moves: mean joint speed, per second."""
-    slices = group_slices()
-    columns = np.concatenate([np.arange(slices[g].start + 3, slices[g].start + 6) for g in FEATURE_JOINTS])
-    velocities = values[..., columns].reshape(values.shape[:-1] + (-1, 3))
+    velocities = values[..., _VELOCITY_COLUMNS].reshape(values.shape[:-1] + (-1, 3))
     return np.linalg.norm(velocities, axis=-1).mean(axis=-1)
 
 

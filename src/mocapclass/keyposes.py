@@ -140,6 +140,5 @@ def make_extractor(name: str = "reversal", **params) -> ReversalKeyPoses | Clust
     """An extractor by name, with the parameters it takes (others are ignored when None)."""
     if name not in EXTRACTORS:
         raise ValueError(f"unknown key-pose extractor {name!r} (choose from {', '.join(EXTRACTORS)})")
-    cls = EXTRACTORS[name]
-    accepted = cls.__init__.__code__.co_varnames[1:cls.__init__.__code__.co_argcount]
-    return cls(**{k: v for k, v in params.items() if k in accepted and v is not None})
+    accepted = {"reversal": ("tau", "smoothing_s"), "cluster": ("delta",)}[name]
+    return EXTRACTORS[name](**{k: v for k, v in params.items() if k in accepted and v is not None})

@@ -79,6 +79,17 @@ class Recognition:
     key_poses: KeyPoses | None = None
     first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
 
+    def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
+        """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
+        end = self.first_frame + self.frames
+        claimed = sorted((s.start_frame, s.end_frame) for s in self.segments if "/" not in s.class_path)
+        stretches, cursor = [], self.first_frame
+        for start, last in claimed + [(end, end)]:
+            if start - cursor >= min_s * self.fps:
+                stretches.append((cursor, start - 1))
+            cursor = max(cursor, last + 1)
+        return stretches
+
 
 BODY_PARTS = {"legs": ("thigh", "shin", "foot", "toe"), "arms": ("upper_arm", "forearm", "hand"),
               "torso": ("chest", "head")}
