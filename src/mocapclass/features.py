@@ -81,6 +81,20 @@ def activity(values: np.ndarray) -> np.ndarray:
     return np.linalg.norm(velocities, axis=-1).mean(axis=-1)
 
 
+_POSITION_COLUMNS = _VELOCITY_COLUMNS - 3
+
+
+def keypose_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """How much the body moves around each key pose (n, FEATURE_COUNT): mean joint displacement
+    between the neighbouring key poses, per second. Unlike :func:`activity` at the key pose itself,
+    this does not vanish at turning points of a swing, where the joints stand still for an instant."""
+    if len(values) < 2:
+        return np.zeros(len(values))
+    positions = values[:, _POSITION_COLUMNS].reshape(len(values), -1, 3)
+    step = np.gradient(positions, times_s, axis=0)
+    return np.linalg.norm(step, axis=-1).mean(axis=-1)
+
+
 @dataclass
 class TakeFeatures:
     """A take's features at :data:`FEATURE_RATE_HZ`: ``values`` is (frames, FEATURE_COUNT)."""

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
-from .features import BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, activity, group_slices, take_features
+from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, keypose_motion,
+                       take_features)
 from .keyposes import KeyPoses, make_extractor
 
 MODEL_FORMAT = 1
@@ -67,7 +68,7 @@ class ClassModel:
 
 def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop the still key poses at the start and end of a sample (standing before and after)."""
-    moving = np.flatnonzero(activity(values) >= STILL_SPEED)
+    moving = np.flatnonzero(keypose_motion(values, times) >= STILL_SPEED)
     if len(moving) < 2:
         return values, times
     first, last = max(moving[0] - 1, 0), min(moving[-1] + 1, len(values) - 1)  # keep one still pose each side

@@ -25,17 +25,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import match_references
+from .discriminant import Discriminant, describe, describe_windows
 from .errors import MocapFormatError
-from .features import TakeFeatures, activity, group_slices, take_features
+from .features import TakeFeatures, activity, group_slices, keypose_motion, take_features
 from .formats import READERS
 from .keyposes import KeyPoses, make_extractor
 from .model import STILL_SPEED, ClassModel, references
 
+MODE = os.environ.get("MC_MODE", "gate1")
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
 LOWEST_LIMIT = 0.3
 BEST_COVERAGE = 0.25  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
+STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 
 
@@ -55,8 +58,8 @@ class Segment:
     start_s: float
     end_s: float
     score: float
-    first_key: int  # key-pose indices of the take
-    last_key: int
+    first_feature: int  # the take's feature frames (FEATURE_RATE_HZ) the segment covers, inclusive
+    last_feature: int
     details: dict[str, float] = field(default_factory=dict)  # steps (cyclic classes), speeds
 
     @property
@@ -128,16 +131,15 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
 
 
-def _trim_still_ends(winner: np.ndarray, motion: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
-    """Unclaim still key poses at the ends of every run of one class: standing before or after a
+def _trim_still_ends(winner: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """Unclaim still frames at the ends of every run of one class: standing before or after a
     motion is not part of it (the training samples were trimmed the same way). Still is relative to
-    the class: below ``thresholds[class]`` of joint speed (a wave moves less than a run)."""
+    the run itself: below :data:`STILL_SHARE` of its brisk frames' joint speed (a wave moves less
+    than a run, and standing fidgets)."""
     winner = winner.copy()
     for label, first, last in _runs(winner):
-        moving = np.flatnonzero(motion[first:last + 1] >= thresholds[label])
-        if not len(moving):
-            winner[first:last + 1] = -1
-            continue
+        run = motion[first:last + 1]
+        moving = np.flatnonzero(run >= STILL_SHARE * np.percentile(run, 90))
         winner[first:first + moving[0]] = -1
         winner[first + moving[-1] + 1:last + 1] = -1
     return winner
@@ -163,8 +165,12 @@ class Recognizer:
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
         self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
-        self._activity = {name: float(np.mean([activity(values).mean() for values, _ in refs]))
-                          for name, refs in self._references.items()}
+        self._discriminants = {}
+        for parent in {_parent(n) for n in models}:
+            members = [n for n in models if _parent(n) == parent]
+            if len(members) > 1:
+                self._discriminants[parent] = Discriminant().fit(
+                    {n: np.array([describe(values) for values, _ in self._references[n]]) for n in members})
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
@@ -198,29 +204,45 @@ class Recognizer:
             end_score[c, on_timeline] = score
             end_start[c, on_timeline] = on_timeline[start]
         limits = np.array([self.limits_[n] for n in names])
-        motion = activity(timeline.values)
-        still_below = np.array([min(STILL_SPEED, 0.5 * self._activity[n]) for n in names])
+        motion = activity(take.values)  # per feature frame
+        # the frames a window from key pose s to key pose k claims: from halfway to the key pose
+        # before s to halfway to the key pose after k, so consecutive windows of a class touch
+        frames = timeline.frames
+        halfway = np.concatenate([[0], (frames[:-1] + frames[1:] + 1) // 2, [take.frame_count]])
 
         segments = []
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
             members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
             # each window goes to the class it matches best, if that class's limit is reached
-            best = members[np.argmax(end_score[members], axis=0)]
-            claim = np.zeros((len(members), count))
-            for k in np.flatnonzero(end_score[best, np.arange(count)] >= limits[best]):
-                m = int(np.flatnonzero(members == best[k])[0])
-                first = end_start[best[k], k]
-                span = claim[m, first:k + 1]
-                np.maximum(span, end_score[best[k], k], out=span)
+            value = end_score[members]
+            reached = value >= limits[members][:, None]
+            if parent in self._discriminants and MODE != "dtw":
+                disc = self._discriminants[parent]
+                posterior = np.array([disc.log_posteriors(describe_windows(timeline.values, end_start[c]))[:, i]
+                                      for i, c in enumerate(members)])
+                value = np.exp(posterior) + 1e-3 * value
+                if MODE.startswith("gate"):
+                    margin = float(MODE[4:])
+                    top = end_score[members].max(axis=0)
+                    gate = reached[np.argmax(end_score[members], axis=0), np.arange(count)]
+                    reached = reached & gate & (end_score[members] >= top - margin)
+            pick = np.argmax(np.where(reached, value, -np.inf), axis=0)
+            claim = np.zeros((len(members), take.frame_count))
+            matched = np.zeros((len(members), take.frame_count))  # the window scores behind the claims
+            for k in np.flatnonzero(reached.any(axis=0)):
+                m = int(pick[k])
+                first, last = halfway[end_start[members[m], k]], halfway[k + 1]
+                np.maximum(claim[m, first:last], value[m, k], out=claim[m, first:last])
+                np.maximum(matched[m, first:last], end_score[members[m], k], out=matched[m, first:last])
             winner = np.where(claim.max(axis=0) > 0, np.argmax(claim, axis=0), -1)
-            winner = _trim_still_ends(winner, motion, still_below[members])
+            winner = _trim_still_ends(winner, motion)
             if parent in self.models:  # a nested class only inside its parent's segments
-                inside = np.zeros(count, dtype=bool)
+                inside = np.zeros(take.frame_count, dtype=bool)
                 for s in segments:
                     if s.class_path == parent:
-                        inside[s.first_key:s.last_key + 1] = True
+                        inside[s.first_feature:s.last_feature + 1] = True
                 winner = np.where(inside, winner, -1)
-            segments += self._segments(take, timeline, winner, [names[c] for c in members], claim)
+            segments += self._segments(take, winner, [names[c] for c in members], matched)
         segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S]
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
@@ -249,21 +271,17 @@ class Recognizer:
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names})
 
     @staticmethod
-    def _segments(take, timeline, winner, names, block) -> list[Segment]:
-        """Runs of key poses with the same winning class, with boundaries halfway to a neighbouring run."""
+    def _segments(take, winner, names, matched) -> list[Segment]:
+        """Runs of feature frames with the same winning class, as segments in the take's frames."""
         out = []
-        frames = take.source_frame(timeline.frames)
         fps = 1.0 / take.source_frame_time_s
-        for label, k, end in _runs(winner):
-            start_frame = frames[k] if k == 0 or winner[k - 1] < 0 else (frames[k - 1] + frames[k] + 1) // 2
-            if end == len(winner) - 1:  # the take's last key pose: the segment runs to the last frame
-                end_frame = take.first_source_frame + take.source_frame_count - 1
-            elif winner[end + 1] < 0:
-                end_frame = frames[end]
-            else:
-                end_frame = (frames[end] + frames[end + 1] - 1) // 2
-            out.append(Segment(names[label], int(start_frame), int(end_frame), float(start_frame / fps),
-                               float((end_frame + 1) / fps), float(block[label, k:end + 1].mean()), k, end))
+        last_frame = take.first_source_frame + take.source_frame_count - 1
+        for label, first, last in _runs(winner):
+            start_frame = int(take.source_frame(first))
+            end_frame = last_frame if last == len(winner) - 1 else int(take.source_frame(last + 1)) - 1
+            out.append(Segment(names[label], start_frame, end_frame, float(start_frame / fps),
+                               float((end_frame + 1) / fps), float(matched[label, first:last + 1].mean()),
+                               first, last))
         return out
 
     @staticmethod
