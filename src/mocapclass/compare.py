@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import GROUPS, activity
+from .features import GROUPS, part_activity
 
 _GROUP_MATRIX = np.repeat(np.eye(len(GROUPS)), [size for _, size in GROUPS], axis=0)  # (D, groups) 0/1
 SIMILARITY_FLOOR = 0.25  # |w| below this counts as this: near-zero learned vectors do not make every v 0
@@ -100,7 +100,7 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
-MIN_ENERGY_RATIO = 0.5  # and moves at least half as much (mean joint speed) as its reference
+MIN_ENERGY_RATIO = 0.5  # and every body part (legs, arms, torso) moves at least half as much as in it
 
 
 def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.ndarray, take_times: np.ndarray,
@@ -114,7 +114,7 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     best_start = np.arange(len(take))
     if not references or not len(take):
         return best, best_start
-    take_energy = np.concatenate([[0.0], np.cumsum(activity(take))])
+    take_energy = np.concatenate([np.zeros((1, 3)), np.cumsum(part_activity(take), axis=0)])
     ends = np.arange(len(take))
     # one similarity matrix for all references together, and one alignment per reference length
     similarities = similarity_matrix(np.concatenate([values for values, _ in references]), take, importances)
@@ -130,8 +130,9 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
             reference_span = max(times[-1] - times[0], 1e-6)
             span = take_times - take_times[start]
             tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-            window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)
-            moving_ok = window_energy >= MIN_ENERGY_RATIO * activity(values).mean()
+            window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)[:, None]
+            reference_energy = part_activity(values).mean(axis=0)
+            moving_ok = np.all(window_energy >= MIN_ENERGY_RATIO * reference_energy, axis=1)
             score = np.where(tempo_ok & moving_ok, score, 0.0)
             better = score > best
             best[better], best_start[better] = score[better], start[better]

@@ -23,11 +23,11 @@ def describe(values: np.ndarray) -> np.ndarray:
     return np.concatenate([values.mean(axis=0), values.std(axis=0)])
 
 
-def describe_windows(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """:func:`describe` of key poses ``starts[k]..k`` for every k: (n, 2 D), by running sums."""
+def describe_windows(values: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """:func:`describe` of key poses ``starts[k]..ends[k]`` (inclusive) for every k, by running sums."""
     sums = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
     squares = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values ** 2, axis=0)])
-    ends = np.arange(len(values)) + 1
+    ends = ends + 1
     count = (ends - starts)[:, None]
     mean = (sums[ends] - sums[starts]) / count
     variance = np.maximum((squares[ends] - squares[starts]) / count - mean ** 2, 0.0)

@@ -81,6 +81,18 @@ def activity(values: np.ndarray) -> np.ndarray:
     return np.linalg.norm(velocities, axis=-1).mean(axis=-1)
 
 
+BODY_PARTS = {"legs": ("shin", "foot", "toe"), "arms": ("upper_arm", "forearm", "hand"), "torso": ("chest", "head")}
+_PART_JOINTS = {part: np.array([k for k, j in enumerate(FEATURE_JOINTS) if j.split("_", 1)[-1] in joints])
+                for part, joints in BODY_PARTS.items()}
+
+
+def part_activity(values: np.ndarray) -> np.ndarray:
+    """:func:`activity` per body part (legs, arms, torso): (..., 3)."""
+    velocities = values[..., _VELOCITY_COLUMNS].reshape(values.shape[:-1] + (-1, 3))
+    speeds = np.linalg.norm(velocities, axis=-1)
+    return np.stack([speeds[..., joints].mean(axis=-1) for joints in _PART_JOINTS.values()], axis=-1)
+
+
 _POSITION_COLUMNS = _VELOCITY_COLUMNS - 3
 
 

@@ -4,11 +4,13 @@ For every class, each of its references (the moving parts of the training sample
 into 1 s stretches for a cyclic class) is aligned, whole, to every stretch of the take's key poses
 that it could match (subsequence dynamic time warping, :func:`~mocapclass.compare.match_references`),
 so the window follows the class's length and slower or faster performers still match. The score of
-a window is the thesis's importance-weighted similarity averaged along the alignment. Each window
-goes to the class it matches best, if that class's limit is reached, and claims its key poses
-(a class nested in another is looked for inside its parent's segments). Runs of key poses claimed
-by one class become segments, without the still key poses at their ends; frames nobody claims are
-unknown.
+a window is the thesis's importance-weighted similarity averaged along the alignment. A window
+counts where the class it matches best reaches that class's limit; it then goes to the class, of
+those reaching their limits there, that the :class:`~mocapclass.discriminant.Discriminant` over all
+learned classes finds most probable (the similarity says whether a stretch is a learned motion, the
+discriminant which one), and claims the frames it spans (a class nested in another is looked for
+inside its parent's segments). Runs of frames claimed by one class become segments, without the
+still frames at their ends; frames nobody claims are unknown.
 
 A class's limit comes from its training takes: each sample's leave-one-out score (how well the other
 samples find it, kept in the model) says how low a true match of this class can score, so the limit
@@ -27,18 +29,18 @@ import numpy as np
 from .compare import match_references
 from .discriminant import Discriminant, describe, describe_windows
 from .errors import MocapFormatError
-from .features import TakeFeatures, activity, group_slices, keypose_motion, take_features
+from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
 from .formats import READERS
 from .keyposes import KeyPoses, make_extractor
-from .model import STILL_SPEED, ClassModel, references
+from .model import ClassModel, references, trim_still
 
-MODE = os.environ.get("MC_MODE", "gate1")
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
 LOWEST_LIMIT = 0.3
 BEST_COVERAGE = 0.25  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
+DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 
 
@@ -94,22 +96,13 @@ class Recognition:
         return stretches
 
 
-BODY_PARTS = {"legs": ("thigh", "shin", "foot", "toe"), "arms": ("upper_arm", "forearm", "hand"),
-              "torso": ("chest", "head")}
-
-
 def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
     """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
-    first = int(round((segment.start_frame - take.first_source_frame) * take.source_frame_time_s * take.rate_hz))
-    last = int(round((segment.end_frame - take.first_source_frame) * take.source_frame_time_s * take.rate_hz))
-    values = take.values[max(first, 0):max(last, first) + 1]
+    values = take.values[segment.first_feature:segment.last_feature + 1]
     slices = group_slices()
-    root = values[:, slices["root"]]
-    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(root[:, :2], axis=1).mean())}
-    for part, joints in BODY_PARTS.items():
-        speeds = [np.linalg.norm(values[:, slices[name]][:, 3:6], axis=1).mean()
-                  for name in slices if any(name.endswith(j) for j in joints)]
-        details[f"{part}_speed_leg_lengths_per_s"] = float(np.mean(speeds))
+    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(values[:, slices["root"]][:, :2], axis=1).mean())}
+    for part, speed in zip(BODY_PARTS, part_activity(values).mean(axis=0)):
+        details[f"{part}_speed_leg_lengths_per_s"] = float(speed)
     if cyclic:
         swing = values[:, slices["left_foot"].start] - values[:, slices["right_foot"].start]
         signs = np.sign(swing[np.abs(swing) > 0.05])  # feet passing each other, ignoring near-ties
@@ -170,7 +163,18 @@ class Recognizer:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
                 self._discriminants[parent] = Discriminant().fit(
-                    {n: np.array([describe(values) for values, _ in self._references[n]]) for n in members})
+                    {n: np.array([describe(trim_still(e.key_poses.values, e.key_poses.times_s)[0])
+                                  for e in models[n].exemplars]) for n in members})
+
+    @staticmethod
+    def _describe(timeline: KeyPoses, starts: np.ndarray) -> np.ndarray:
+        """Descriptors of the windows starts[k]..k, widened to :data:`DESCRIBE_S` where shorter."""
+        times = timeline.times_s
+        ends = np.arange(len(times))
+        short = np.maximum(DESCRIBE_S - (times - times[starts]), 0.0) / 2
+        starts = np.minimum(starts, np.searchsorted(times, times[starts] - short))
+        ends = np.maximum(ends, np.searchsorted(times, times + short, side="right") - 1)
+        return describe_windows(timeline.values, starts, ends)
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
@@ -213,19 +217,16 @@ class Recognizer:
         segments = []
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
             members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
-            # each window goes to the class it matches best, if that class's limit is reached
+            # a window counts where the class it matches best reaches its limit; it goes to the class,
+            # of those that reach their limits there, that the discriminant finds most probable
             value = end_score[members]
             reached = value >= limits[members][:, None]
-            if parent in self._discriminants and MODE != "dtw":
+            reached &= reached[np.argmax(value, axis=0), np.arange(count)]
+            if parent in self._discriminants:
                 disc = self._discriminants[parent]
-                posterior = np.array([disc.log_posteriors(describe_windows(timeline.values, end_start[c]))[:, i]
+                posterior = np.array([disc.log_posteriors(self._describe(timeline, end_start[c]))[:, i]
                                       for i, c in enumerate(members)])
-                value = np.exp(posterior) + 1e-3 * value
-                if MODE.startswith("gate"):
-                    margin = float(MODE[4:])
-                    top = end_score[members].max(axis=0)
-                    gate = reached[np.argmax(end_score[members], axis=0), np.arange(count)]
-                    reached = reached & gate & (end_score[members] >= top - margin)
+                value = np.exp(posterior) + 1e-3 * value  # near-certain posteriors: ties go to the score
             pick = np.argmax(np.where(reached, value, -np.inf), axis=0)
             claim = np.zeros((len(members), take.frame_count))
             matched = np.zeros((len(members), take.frame_count))  # the window scores behind the claims
