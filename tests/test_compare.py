@@ -45,3 +45,28 @@ def test_similarity_is_the_thesis_formula_per_group():
     expected = 1 - min(0.1 * np.sqrt(GROUPS[0][1]) / max(norms[0], SIMILARITY_FLOOR), 1)
     weights[0] = 3
     assert np.isclose(similarity(learned, new, weights), (3 * expected + len(GROUPS) - 1) / (len(GROUPS) + 2))
+
+
+def test_a_window_must_move_every_body_part_the_reference_moves():
+    """Arms waving hard do not make up for legs standing still against a walking reference."""
+    from mocapclass.features import group_slices
+    from mocapclass.compare import match_references
+
+    slices = group_slices()
+    times = np.arange(6) / 6.0
+
+    def poses(legs, arms):
+        values = np.zeros((6, FEATURE_COUNT))
+        for name, s in slices.items():
+            speed = legs if name.endswith(("shin", "foot", "toe")) else arms if name.endswith(
+                ("upper_arm", "forearm", "hand")) else 0.5
+            if name not in ("root", "angles"):
+                values[:, s.start] = np.arange(6) * 0.5  # poses that differ, so the alignment is unique
+                values[:, s.start + 3] = speed
+        return values
+
+    walking = poses(legs=1.0, arms=0.5)
+    weights = np.ones(len(GROUPS))
+    assert match_references([(walking, times)], walking, times, weights)[0][-1] > 0.9
+    waving = poses(legs=0.1, arms=3.0)  # more joint speed in all than the reference, but legs still
+    assert match_references([(walking, times)], waving, times, weights)[0].max() == 0.0
