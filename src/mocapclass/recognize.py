@@ -41,6 +41,7 @@ BEST_COVERAGE = 0.25  # the best class must cover this share of the take's movin
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
 DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
+MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 
 
@@ -124,17 +125,25 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
 
 
-def _trim_still_ends(winner: np.ndarray, motion: np.ndarray) -> np.ndarray:
-    """Unclaim still frames at the ends of every run of one class: standing before or after a
-    motion is not part of it (the training samples were trimmed the same way). Still is relative to
-    the run itself: below :data:`STILL_SHARE` of its brisk frames' joint speed (a wave moves less
-    than a run, and standing fidgets)."""
+def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int) -> np.ndarray:
+    """Unclaim still frames at the ends of every run of one class, and still stretches of at least
+    ``pause`` frames inside it: standing before, after or between motions is not part of them (the
+    training samples were trimmed the same way). Still is relative to the run itself: below
+    :data:`STILL_SHARE` of its brisk frames' joint speed (a wave moves less than a run, and standing
+    fidgets)."""
     winner = winner.copy()
     for label, first, last in _runs(winner):
         run = motion[first:last + 1]
-        moving = np.flatnonzero(run >= STILL_SHARE * np.percentile(run, 90))
-        winner[first:first + moving[0]] = -1
-        winner[first + moving[-1] + 1:last + 1] = -1
+        still = np.concatenate([[True], run < STILL_SHARE * np.percentile(run, 90), [True]])
+        edges = np.flatnonzero(np.diff(still.astype(int)))  # alternating: a move starts, a move ends
+        starts, ends = edges[0::2], edges[1::2]
+        keep = np.zeros(len(run), dtype=bool)
+        for a, b in zip(starts, ends):
+            keep[a:b] = True
+        for gap_start, gap_end in zip(ends[:-1], starts[1:]):  # short pauses stay in the motion
+            if gap_end - gap_start < pause:
+                keep[gap_start:gap_end] = True
+        winner[first:last + 1][~keep] = -1
     return winner
 
 
@@ -236,7 +245,7 @@ class Recognizer:
                 np.maximum(claim[m, first:last], value[m, k], out=claim[m, first:last])
                 np.maximum(matched[m, first:last], end_score[members[m], k], out=matched[m, first:last])
             winner = np.where(claim.max(axis=0) > 0, np.argmax(claim, axis=0), -1)
-            winner = _trim_still_ends(winner, motion)
+            winner = _trim_still(winner, motion, int(round(MIN_PAUSE_S * take.rate_hz)))
             if parent in self.models:  # a nested class only inside its parent's segments
                 inside = np.zeros(take.frame_count, dtype=bool)
                 for s in segments:
