@@ -75,10 +75,14 @@ _VELOCITY_COLUMNS = np.concatenate([np.arange(group_slices()[g].start + 3, group
                                     for g in FEATURE_JOINTS])
 
 
+def _joint_speeds(values: np.ndarray) -> np.ndarray:
+    """Speed of every feature joint: (..., FEATURE_COUNT) -> (..., len(FEATURE_JOINTS))."""
+    return np.linalg.norm(values[..., _VELOCITY_COLUMNS].reshape(values.shape[:-1] + (-1, 3)), axis=-1)
+
+
 def activity(values: np.ndarray) -> np.ndarray:
     """How much each frame or key pose (..., FEATURE_COUNT) moves: mean joint speed, per second."""
-    velocities = values[..., _VELOCITY_COLUMNS].reshape(values.shape[:-1] + (-1, 3))
-    return np.linalg.norm(velocities, axis=-1).mean(axis=-1)
+    return _joint_speeds(values).mean(axis=-1)
 
 
 BODY_PARTS = {"legs": ("shin", "foot", "toe"), "arms": ("upper_arm", "forearm", "hand"), "torso": ("chest", "head")}
@@ -88,8 +92,7 @@ _PART_JOINTS = {part: np.array([k for k, j in enumerate(FEATURE_JOINTS) if j.spl
 
 def part_activity(values: np.ndarray) -> np.ndarray:
     """:func:`activity` per body part (legs, arms, torso): (..., 3)."""
-    velocities = values[..., _VELOCITY_COLUMNS].reshape(values.shape[:-1] + (-1, 3))
-    speeds = np.linalg.norm(velocities, axis=-1)
+    speeds = _joint_speeds(values)
     return np.stack([speeds[..., joints].mean(axis=-1) for joints in _PART_JOINTS.values()], axis=-1)
 
 

@@ -128,7 +128,8 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
 def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int) -> np.ndarray:
     """Unclaim still frames at the ends of every run of one class, and still stretches of at least
     ``pause`` frames inside it: standing before, after or between motions is not part of them (the
-    training samples were trimmed the same way). Still is relative to the run itself: below
+    training samples' still ends were trimmed too, see :func:`~mocapclass.model.trim_still`). Still is
+    relative to the run itself: below
     :data:`STILL_SHARE` of its brisk frames' joint speed (a wave moves less than a run, and standing
     fidgets)."""
     winner = winner.copy()
