@@ -26,6 +26,7 @@ MODEL_FORMAT = 1
 AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
 BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get proportionally less weight
 STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed
+MIN_PIECE_KEY_POSES = 3  # a stretch with fewer key poses holds no swing to compare
 UNIT_S = 1.0  # a cyclic class is matched in stretches of its samples this long (a gait cycle or two)
 
 
@@ -87,6 +88,8 @@ def pieces(values: np.ndarray, times: np.ndarray, cyclic: bool) -> list[tuple[np
         end = int(np.searchsorted(times, times[k] + UNIT_S))
         if end >= len(times):
             break
+        if end - k < MIN_PIECE_KEY_POSES - 1:  # a long gap (a still pose before the first step): no swing
+            continue
         out.append((values[k:end + 1], times[k:end + 1]))
         last_start = times[k]
     return out or [(values, times)]
