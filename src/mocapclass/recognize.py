@@ -37,7 +37,7 @@ from .model import ClassModel, references, trim_still
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
 LOWEST_LIMIT = 0.3
-BEST_COVERAGE = 0.25  # the best class must cover this share of the take's moving frames, else unknown
+BEST_COVERAGE = 0.4  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
 DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
