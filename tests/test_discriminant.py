@@ -13,12 +13,13 @@ from mocapclass.model import trim_still
 
 def test_window_descriptors_equal_describing_each_window():
     rng = np.random.default_rng(0)
-    values = rng.normal(size=(40, 7))
+    values = rng.normal(size=(40, 100))
+    times = np.cumsum(rng.uniform(0.05, 0.3, size=40))
     starts = rng.integers(0, 40, size=40)
     ends = np.maximum(starts, rng.integers(0, 40, size=40))
-    fast = describe_windows(values, starts, ends)
+    fast = describe_windows(values, times, starts, ends)
     for k in range(40):
-        assert np.allclose(fast[k], describe(values[starts[k]:ends[k] + 1]), atol=1e-6)  # sqrt of rounding
+        assert np.allclose(fast[k], describe(values[starts[k]:ends[k] + 1], times[starts[k]:ends[k] + 1]), atol=1e-6)  # sqrt of rounding
 
 
 def test_posteriors_are_probabilities_and_follow_the_separating_feature():
@@ -42,7 +43,7 @@ def test_sample_takes_told_apart_when_each_is_left_out():
     described = []
     for row in rows:
         kp = extractor.extract(take_features(str(sample(row["file"]))))
-        described.append(describe(trim_still(kp.values, kp.times_s)[0]))
+        described.append(describe(*trim_still(kp.values, kp.times_s)))
     described = np.array(described)
     classes = np.array([row["class"] for row in rows])
     right = 0

@@ -15,23 +15,56 @@ from __future__ import annotations
 
 import numpy as np
 
+from .features import ANGLE_FEATURES, ROOT_FEATURES, group_slices
+
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
 
 
-def describe(values: np.ndarray) -> np.ndarray:
-    """Mean and standard deviation of every feature over key poses (n, D): (2 D,)."""
-    return np.concatenate([values.mean(axis=0), values.std(axis=0)])
+_FOOT = [group_slices()["root"].start + ROOT_FEATURES.index(f"{s}_foot_height") for s in ("left", "right")]
+_KNEE = [group_slices()["angles"].start + ANGLE_FEATURES.index(f"{s}_knee") for s in ("left", "right")]
 
 
-def describe_windows(values: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+def with_coordination(values: np.ndarray) -> np.ndarray:
+    """Key poses (n, D) and how the legs move together: (n, D + 3).
+
+    Added: the lower foot's height (off the ground in flight), the difference of the feet's
+    heights and of the knee angles (large when the legs alternate, as in walking and running,
+    small when they move together, as in a two-foot jump).
+    """
+    feet, knees = values[:, _FOOT], values[:, _KNEE]
+    return np.column_stack([values, feet.min(axis=1), np.abs(feet[:, 0] - feet[:, 1]),
+                            np.abs(knees[:, 0] - knees[:, 1])])
+
+
+_STEP = [group_slices()[f"{s}_foot"].start for s in ("left", "right")]  # feet's forward offsets
+
+
+def _step_changes(values: np.ndarray) -> np.ndarray:
+    """1 at key poses where the foot ahead is another than at the previous key pose, else 0."""
+    ahead = values[:, _STEP[0]] > values[:, _STEP[1]]
+    return np.concatenate([[0.0], (ahead[1:] != ahead[:-1]).astype(float)])
+
+
+def describe(values: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Mean and standard deviation of every feature (and leg coordination) over key poses (n, D),
+    and the steps per second (changes of the foot ahead)."""
+    steps = _step_changes(values)[1:].sum() / max(times[-1] - times[0], 1.0 / 30)
+    values = with_coordination(values)
+    return np.concatenate([values.mean(axis=0), values.std(axis=0), [steps]])
+
+
+def describe_windows(values: np.ndarray, times: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """:func:`describe` of key poses ``starts[k]..ends[k]`` (inclusive) for every k, by running sums."""
+    changes = np.cumsum(_step_changes(values))
+    steps = (changes[ends] - changes[starts]) / np.maximum(times[ends] - times[starts], 1.0 / 30)
+    values = with_coordination(values)
     sums = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
     squares = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values ** 2, axis=0)])
     ends = ends + 1
     count = (ends - starts)[:, None]
     mean = (sums[ends] - sums[starts]) / count
     variance = np.maximum((squares[ends] - squares[starts]) / count - mean ** 2, 0.0)
-    return np.concatenate([mean, np.sqrt(variance)], axis=1)
+    return np.concatenate([mean, np.sqrt(variance), steps[:, None]], axis=1)
 
 
 class Discriminant:

@@ -173,7 +173,7 @@ class Recognizer:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
                 self._discriminants[parent] = Discriminant().fit(
-                    {n: np.array([describe(trim_still(e.key_poses.values, e.key_poses.times_s)[0])
+                    {n: np.array([describe(*trim_still(e.key_poses.values, e.key_poses.times_s))
                                   for e in models[n].exemplars]) for n in members})
 
     @staticmethod
@@ -184,7 +184,7 @@ class Recognizer:
         short = np.maximum(DESCRIBE_S - (times - times[starts]), 0.0) / 2
         starts = np.minimum(starts, np.searchsorted(times, times[starts] - short))
         ends = np.maximum(ends, np.searchsorted(times, times + short, side="right") - 1)
-        return describe_windows(timeline.values, starts, ends)
+        return describe_windows(timeline.values, times, starts, ends)
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
