@@ -15,7 +15,7 @@ from . import __version__
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
-from .formats import load_scene
+from .formats import convert, load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, split_class_path
 from .model import learn_class
@@ -65,6 +65,16 @@ def cmd_export(args) -> int:
         print(written)
 
     return _each_file(args.files, work)
+
+
+def cmd_convert(args) -> int:
+    if os.path.exists(args.target) and not args.force:
+        _error(f"{args.target}: exists, kept (use --force to overwrite)")
+        return 1
+    status = _each_file([args.source], lambda path: convert(path, args.target))
+    if status == 0:
+        print(args.target)
+    return status
 
 
 def cmd_info(args) -> int:
@@ -314,17 +324,23 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("export", help="write each take's annotation XML (node tree + joint mapping) and its DTD")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx)")
     p.add_argument("--out", metavar="DIR", help="write into DIR instead of beside each take")
     p.add_argument("--empty", action="store_true", help="leave <annotation> empty (the thesis's behaviour)")
     p.add_argument("--force", action="store_true", help="overwrite existing annotation files")
     p.set_defaults(run=cmd_export)
 
     p = sub.add_parser("info", help="frames, rate, duration, joints, up axis and joint-mapping coverage")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh) or annotation files (.xml)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx) or annotation files (.xml)")
     p.add_argument("--json", action="store_true", help="print one JSON list for scripts")
     p.add_argument("-v", "--verbose", action="store_true", help="also list the joints left unmapped")
     p.set_defaults(run=cmd_info)
+
+    p = sub.add_parser("convert", help="write a take in another format: BVH <-> FBX (FBX written as ASCII)")
+    p.add_argument("source", metavar="IN", help="a .bvh or .fbx take")
+    p.add_argument("target", metavar="OUT", help="the .bvh or .fbx file to write")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(run=cmd_convert)
 
     p = sub.add_parser("learn", help="learn a motion class from takes and save it in the store")
     p.add_argument("class_path", metavar="CLASS", help="class name; walk/step_left nests step_left in walk")

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import os
+import tempfile
 
 from ..errors import MocapFormatError
 from ..scene import Scene
 from .bvh import read_bvh, write_bvh
+from .fbx import read_fbx, write_fbx
+from .fbx_tree import read_tree, write_text
 
-READERS = {".bvh": read_bvh}
+READERS = {".bvh": read_bvh, ".fbx": read_fbx}
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
@@ -22,4 +25,30 @@ def load_scene(path: str | os.PathLike) -> Scene:
     return reader(path)
 
 
-__all__ = ["load_scene", "read_bvh", "write_bvh", "READERS"]
+WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
+
+
+def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
+    """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
+    ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted.
+    The target appears complete or not at all (written beside it, then renamed)."""
+    source, target = os.fspath(source), os.fspath(target)
+    ext = os.path.splitext(target)[1].lower()
+    if ext not in WRITERS:
+        raise MocapFormatError(target, None, f"cannot write {ext or '(none)'!r} (writable: {', '.join(sorted(WRITERS))})")
+    folder = os.path.dirname(os.path.abspath(target))
+    handle, temporary = tempfile.mkstemp(prefix=".convert-", suffix=ext, dir=folder)
+    os.close(handle)
+    try:
+        if ext == ".fbx" and os.path.splitext(source)[1].lower() == ".fbx":
+            tree, version = read_tree(source)
+            write_text(tree, temporary, version)
+        else:
+            WRITERS[ext](load_scene(source), temporary)
+        os.replace(temporary, target)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+
+
+__all__ = ["convert", "load_scene", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
