@@ -6,7 +6,9 @@ For each take (the N largest BVH files under DIR, default ../shared/data, else d
 prints the reader's full parse time (header, hierarchy, numbers, checks) as MB/s, the time
 ``numpy.loadtxt`` needs for the numeric block alone (already in memory), and their ratio; best of R
 runs each. ``--scale K`` adds one large take made by repeating the largest take's real frames K
-times (written to a temporary folder), to see the ratio at studio file sizes.
+times (written to a temporary folder), to see the ratio at studio file sizes. Then, for every FBX
+take under DIR: the time to read it into a scene, binary as it is and as ASCII (written by our
+writer), and the share of that spent on the node tree.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from mocapclass import read_bvh
+from mocapclass.formats import read_fbx
+from mocapclass.formats.fbx_tree import read_tree, write_text
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -77,6 +81,21 @@ def main() -> None:
             print(f"{path.name[:52]:52s} {size_mb:7.2f} {reader:9.4f} {size_mb / reader:7.1f} {loadtxt:10.4f} "
                   f"{reader / loadtxt:6.2f}")
         print(f"all: reader / loadtxt = {total_reader / total_loadtxt:.2f} (target <= 1.5)")
+
+    fbx = sorted(args.data.rglob("*.fbx"))
+    if fbx:
+        print(f"\n{'FBX take':24s} {'MB':>6s} {'s of capture':>13s} {'binary s':>9s} {'tree':>6s} "
+              f"{'ASCII MB':>9s} {'ASCII s':>8s}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in fbx:
+            scene = read_fbx(path)
+            binary = best_time(lambda: read_fbx(path), args.repeat)
+            tree_time = best_time(lambda: read_tree(path), args.repeat)
+            text = Path(tmp) / path.name
+            write_text(*read_tree(path)[:1], text)
+            ascii_time = best_time(lambda: read_fbx(text), args.repeat)
+            print(f"{path.name[:24]:24s} {path.stat().st_size / 1e6:6.2f} {scene.motion.duration_s:13.2f} "
+                  f"{binary:9.3f} {tree_time / binary:6.0%} {text.stat().st_size / 1e6:9.2f} {ascii_time:8.3f}")
 
 
 if __name__ == "__main__":

@@ -36,6 +36,9 @@ SAMPLES = [
     ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "jump", (160, 320)),
     ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "jump", (720, 880)),
 ]
+# binary FBX takes for the FBX reader's tests, copied into fbx/ (not in labels.csv: the default
+# model is learned from the BVH samples above)
+FBX_SAMPLES = ["fbx/cmu_09_11.fbx"]
 
 
 def main(shared: Path, out: Path) -> None:
@@ -79,6 +82,13 @@ def main(shared: Path, out: Path) -> None:
              "|---|---|---|---|---|---|---|"]
     lines += [f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | "
               f"`{r['origin']}` | {r['frames']} |" for r in rows]
+    (out / "fbx").mkdir(exist_ok=True)
+    lines += ["", "Binary FBX takes in `fbx/` (for the FBX reader's tests; not in labels.csv):", ""]
+    for origin in FBX_SAMPLES:
+        meta = shared_labels[origin]
+        shutil.copyfile(shared / origin, out / "fbx" / Path(origin).name)
+        lines.append(f"- `fbx/{Path(origin).name}` ({meta['class']}, {meta['detail']}): {meta['source']}; "
+                     f"{meta['license']}; from `{origin}`")
     (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{len(rows)} takes written to {out}")
 

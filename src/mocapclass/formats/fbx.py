@@ -287,6 +287,14 @@ def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.nd
     return m @ _translation(-s_pivot)
 
 
+def _zxy_angles(r: np.ndarray) -> np.ndarray:
+    """Angles (degrees, columns Z X Y) of rotation matrices (F, 3, 3) = Rz @ Rx @ Ry."""
+    x = np.arctan2(r[:, 2, 1], np.hypot(r[:, 0, 1], r[:, 1, 1]))
+    z = np.arctan2(-r[:, 0, 1], r[:, 1, 1])
+    y = np.arctan2(-r[:, 2, 0], r[:, 2, 2])
+    return np.degrees(np.column_stack([z, x, y]))
+
+
 def _scene(path, names, parents, positions, rotations, rate) -> Scene:
     """The BVH-like scene from world positions (F, J, 3) and rotations (F, J, 3, 3)."""
     frames, joints = positions.shape[:2]
@@ -307,8 +315,7 @@ def _scene(path, names, parents, positions, rotations, rate) -> Scene:
         channels.append(layout)
         if moves:
             columns.append(local)
-        euler = Rotation.from_matrix(local_rotations[:, j]).as_euler(OUR_ORDER, degrees=True)
-        columns.append(euler)
+        columns.append(_zxy_angles(local_rotations[:, j]))
     values = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
     skeleton = Skeleton(names, parents, offsets, channels)
     return Scene(skeleton, Motion(1.0 / rate, values), path)

@@ -1,0 +1,238 @@
+"""FBX takes: binary and ASCII reading, the ASCII writer, conversion, malformed files."""
+
+from __future__ import annotations
+
+import csv
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+from conftest import run_cli, sample
+from mocapclass.canonical import map_joints
+from mocapclass.errors import MocapFormatError
+from mocapclass.features import take_features
+from mocapclass.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
+from mocapclass.formats.fbx_tree import read_tree, write_text
+from mocapclass.kinematics import forward_kinematics
+from mocapclass.model import ClassLearner
+from mocapclass.recognize import Recognizer
+
+SAMPLE_FBX = sample("fbx/cmu_09_11.fbx")
+SHARED_FBX = ("cmu_01_01", "cmu_07_01", "cmu_08_02", "cmu_09_11", "cmu_49_08", "cmu_55_01")
+
+
+def assert_same_scene(a, b):
+    assert a.skeleton.names == b.skeleton.names
+    assert np.array_equal(a.skeleton.parents, b.skeleton.parents)
+    assert a.skeleton.channels == b.skeleton.channels
+    assert np.array_equal(a.skeleton.offsets, b.skeleton.offsets)
+    assert a.motion.frame_time_s == b.motion.frame_time_s
+    assert np.array_equal(a.motion.values, b.motion.values)
+
+
+def test_sample_fbx_loads_with_plausible_frames_rate_and_joints():
+    scene = read_fbx(SAMPLE_FBX)
+    assert scene.motion.frame_count == 166 and scene.motion.frame_rate_hz == 120.0
+    assert scene.skeleton.joint_count == 39 and "Hips" in scene.skeleton.names
+    mapping = map_joints(scene)
+    assert mapping.up_axis == "+Y"
+    assert {"hips", "head", "left_foot", "right_hand"} <= set(mapping.joints)
+
+
+def test_cli_info_reads_fbx():
+    out = run_cli("info", SAMPLE_FBX)
+    assert out.returncode == 0, out.stderr
+    assert "166 frames, 120 fps" in out.stdout and "39 joints" in out.stdout
+
+
+@pytest.mark.parametrize("name", SHARED_FBX)
+def test_shared_fbx_takes_load_and_read_the_same_as_ascii(shared, name, tmp_path):
+    path = shared / "fbx" / f"{name}.fbx"
+    binary = read_fbx(path)
+    assert binary.motion.frame_rate_hz == 120.0 and binary.motion.frame_count > 100
+    assert binary.skeleton.joint_count == 39
+    tree, version = read_tree(path)
+    write_text(tree, tmp_path / "ascii.fbx", version)
+    assert (tmp_path / "ascii.fbx").read_text().startswith("; FBX 7.4.0 project file")
+    assert_same_scene(binary, read_fbx(tmp_path / "ascii.fbx"))
+
+
+def test_ascii_and_binary_sample_read_identically(tmp_path):
+    convert(SAMPLE_FBX, tmp_path / "ascii.fbx")  # FBX to FBX: the node tree, as text
+    assert_same_scene(read_fbx(SAMPLE_FBX), read_fbx(tmp_path / "ascii.fbx"))
+
+
+def test_fbx_twin_of_a_bvh_take_agrees_with_it(shared):
+    fbx = read_fbx(shared / "fbx" / "cmu_01_01.fbx")
+    bvh = read_bvh(shared / "cmu" / "cmu_01_01_forward_jumps_turn_around.bvh")
+    assert abs(fbx.motion.duration_s - bvh.motion.duration_s) <= bvh.motion.frame_time_s
+    positions = []
+    for scene in (fbx, bvh):
+        indices = map_joints(scene).indices(scene.skeleton)
+        names = sorted(indices)
+        world = forward_kinematics(scene.skeleton, scene.motion)[:, [indices[c] for c in names]]
+        height = np.median(np.ptp(world[:, :, 1], axis=1))  # both are +Y up
+        positions.append((names, world / height))
+    assert positions[0][0] == positions[1][0]
+    frames = min(len(positions[0][1]), len(positions[1][1]))
+    error = np.linalg.norm(positions[0][1][:frames] - positions[1][1][:frames], axis=2).mean()
+    assert error < 0.02  # measured 0.0007 of the height
+
+
+@pytest.mark.parametrize("name", ["xia_neutral_01_000.bvh", "dataset-1_run_masculinity_001.bvh",
+                                  "snu_wd2_long_broad_jump.bvh"])
+def test_bvh_to_fbx_keeps_every_joint_and_end_site_in_place(name, tmp_path):
+    scene = read_bvh(sample(name))
+    write_fbx(scene, tmp_path / "take.fbx")
+    back = read_fbx(tmp_path / "take.fbx")
+    assert back.motion.frame_count == scene.motion.frame_count
+    assert abs(back.motion.frame_time_s - scene.motion.frame_time_s) < 1e-12
+    before, after = forward_kinematics(scene.skeleton, scene.motion), forward_kinematics(back.skeleton, back.motion)
+    order = [back.skeleton.index(n) for n in scene.skeleton.names]
+    order += [back.skeleton.index(scene.skeleton.names[p] + "_end") for p in scene.skeleton.end_site_parents]
+    size = np.ptp(before.reshape(-1, 3), axis=0).max()
+    assert np.abs(after[:, order] - before).max() < 1e-9 * size
+
+
+def test_convert_cli_between_bvh_and_fbx(tmp_path):
+    out = run_cli("convert", SAMPLE_FBX, tmp_path / "run.bvh")
+    assert out.returncode == 0, out.stderr
+    a = forward_kinematics(*(lambda s: (s.skeleton, s.motion))(read_fbx(SAMPLE_FBX)))
+    b = forward_kinematics(*(lambda s: (s.skeleton, s.motion))(read_bvh(tmp_path / "run.bvh")))
+    assert np.abs(a - b).max() < 1e-3  # BVH keeps 6 decimals
+    again = run_cli("convert", SAMPLE_FBX, tmp_path / "run.bvh")
+    assert again.returncode == 1 and "exists" in again.stderr
+    assert run_cli("convert", tmp_path / "run.bvh", tmp_path / "run.fbx").returncode == 0
+    assert load_scene(tmp_path / "run.fbx").motion.frame_count == 166
+
+
+def test_fbx_takes_recognized_with_classes_learned_from_bvh_only(shared):
+    with open(shared / "labels.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["class"] in ("walk", "run", "jump") and r["file"].endswith(".bvh")
+                and "cmu_01_01" not in r["file"]]  # not the BVH twin of the FBX jump take
+    models = ClassLearner(cyclic=("walk", "run")).fit([take_features(str(shared / r["file"])) for r in rows],
+                                                      [r["class"] for r in rows]).models_
+    recognizer = Recognizer(models)
+    for name, expected in (("cmu_07_01", "walk"), ("cmu_08_02", "walk"), ("cmu_09_11", "run"), ("cmu_01_01", "jump")):
+        result = recognizer.recognize(take_features(str(shared / "fbx" / f"{name}.fbx")))
+        assert result.best is not None and result.best[0] == expected, (name, result.best)
+
+
+# --- malformed files --------------------------------------------------------------------------------
+
+
+def _value(v) -> bytes:
+    if isinstance(v, str):
+        return b"S" + struct.pack("<I", len(v.encode())) + v.encode()
+    if isinstance(v, float):
+        return b"D" + struct.pack("<d", v)
+    if isinstance(v, int):
+        return b"L" + struct.pack("<q", v)
+    raise TypeError(v)
+
+
+def _node(name: str, values: list[bytes], children: list[bytes] = (), wide=False, at: int = 0) -> bytes:
+    """A binary node record whose own header starts at byte ``at``; children are already encoded."""
+    head = struct.Struct("<QQQB" if wide else "<IIIB")
+    props = b"".join(values)
+    body = name.encode() + props
+    nested = b"".join(children) + (b"\0" * head.size if children else b"")
+    end = at + head.size + len(body) + len(nested)
+    return head.pack(end, len(values), len(props), len(name)) + body + nested
+
+
+def _file(version: int, nodes: list[tuple]) -> bytes:
+    """A binary FBX of top-level nodes (name, values) without children."""
+    wide = version >= 7500
+    data = b"Kaydara FBX Binary  \x00\x1a\x00" + struct.pack("<I", version)
+    for name, values in nodes:
+        data += _node(name, values, wide=wide, at=len(data))
+    return data + b"\0" * (25 if wide else 13)
+
+
+def _array(code: str, items, encoding=0, count=None, corrupt=False) -> bytes:
+    raw = np.asarray(items, dtype={"d": "<f8", "i": "<i4"}[code]).tobytes()
+    data = zlib.compress(raw) if encoding == 1 else raw
+    if corrupt:
+        data = data[:2] + bytes(len(data) - 2)
+    return code.encode() + struct.pack("<III", len(items) if count is None else count, encoding, len(data)) + data
+
+
+@pytest.mark.parametrize("version", [7400, 7500])
+def test_minimal_binary_files_of_both_record_widths_parse(version, tmp_path):
+    path = tmp_path / "t.fbx"
+    path.write_bytes(_file(version, [("A", [_value(1), _value("x"), _array("d", [1.5, 2.5], encoding=1)]),
+                                      ("B", [_array("i", [3, 4])])]))
+    tree, read_version = read_tree(path)
+    assert read_version == version
+    assert [n.name for n in tree.children] == ["A", "B"]
+    assert tree.children[0].values[:2] == [1, "x"] and list(tree.children[0].values[2]) == [1.5, 2.5]
+    assert list(tree.children[1].values[0]) == [3, 4]
+
+
+@pytest.mark.parametrize("case, data, message", [
+    ("unknown version", _file(6100, [("A", [_value(1)])]), "unsupported FBX version 6100"),
+    ("bad zlib data", _file(7400, [("A", [_array("d", [1.0] * 50, encoding=1, corrupt=True)])]), "zlib"),
+    ("wrong array length, raw", _file(7400, [("A", [_array("d", [1.0, 2.0], count=3)])]), "needs 24 bytes"),
+    ("wrong array length, zlib", _file(7400, [("A", [_array("d", [1.0, 2.0], encoding=1, count=5)])]),
+     "count says 40"),
+    ("huge array from few bytes", _file(7400, [("A", [_array("d", [1.0], encoding=1, count=10**9)])]),
+     "cannot come from"),
+    ("unknown array encoding", _file(7400, [("A", [_array("d", [1.0], encoding=7)])]), "encoding 7"),
+    ("unknown value type", _file(7400, [("A", [b"Q\x01\x02"])]), "unknown value type 'Q'"),
+])
+def test_malformed_binary_fbx_names_the_byte(case, data, message, tmp_path):
+    path = tmp_path / "bad.fbx"
+    path.write_bytes(data)
+    with pytest.raises(MocapFormatError, match=f"byte \\d+: .*{message}") as info:
+        read_tree(path)
+    assert str(path) in str(info.value)
+
+
+def test_bad_end_offset_is_a_format_error(tmp_path):
+    data = bytearray(SAMPLE_FBX.read_bytes())
+    struct.pack_into("<I", data, 27, len(data) + 1000)  # the first record claims to end past the file
+    (tmp_path / "bad.fbx").write_bytes(bytes(data))
+    with pytest.raises(MocapFormatError, match="byte 27: bad node record"):
+        read_fbx(tmp_path / "bad.fbx")
+
+
+@pytest.mark.parametrize("fraction", [0.0005, 0.01, 0.2, 0.5, 0.9, 0.999])
+def test_truncated_real_fbx_is_a_format_error(fraction, tmp_path):
+    data = SAMPLE_FBX.read_bytes()
+    (tmp_path / "cut.fbx").write_bytes(data[:int(len(data) * fraction)])
+    with pytest.raises(MocapFormatError, match="byte \\d+"):
+        read_fbx(tmp_path / "cut.fbx")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("; FBX 7.4.0 project file\nObjects:  {\n\tModel: 1, \"Model::a\", \"LimbNode\" {\n", "not closed"),
+    ("; FBX 7.4.0 project file\nA: *3 {\n\ta: 1,2\n}\n", "says 3 values but holds 2"),
+    ("; FBX 7.4.0 project file\nA: 1\n}\n", "without a matching"),
+    ("; FBX 7.4.0 project file\nA: 1 @@\n", "unexpected text"),
+    ("; FBX 9.1.0 project file\n", "unsupported FBX version"),
+])
+def test_malformed_ascii_fbx_names_the_line(text, message, tmp_path):
+    path = tmp_path / "bad.fbx"
+    path.write_text(text)
+    with pytest.raises(MocapFormatError, match=message) as info:
+        read_tree(path)
+    assert info.value.line is not None
+
+
+def test_fbx_without_a_skeleton_is_refused(tmp_path):
+    path = tmp_path / "empty.fbx"
+    path.write_text("; FBX 7.4.0 project file\nObjects:  {\n}\nConnections:  {\n}\n")
+    with pytest.raises(MocapFormatError, match="no skeleton"):
+        read_fbx(path)
+
+
+def test_cli_reports_a_bad_fbx_in_one_line_and_goes_on(tmp_path):
+    bad = tmp_path / "bad.fbx"
+    bad.write_bytes(SAMPLE_FBX.read_bytes()[:5000])
+    out = run_cli("info", bad, SAMPLE_FBX)
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and "bad.fbx" in out.stderr and "Traceback" not in out.stderr
+    assert "166 frames" in out.stdout
