@@ -201,17 +201,15 @@ def test_demo():
 def test_json_for_every_shared_take(shared, tmp_path):
     result = run_cli("recognize", "-r", "--json", "--jobs", "2", "--store", ROOT / "learned", shared)
     records = [json.loads(line) for line in result.stdout.splitlines()]
-    bvh = [r for r in records if r["file"].endswith(".bvh")]
-    assert len(bvh) == len(list(shared.rglob("*.bvh")))
-    for record in bvh:
+    takes = list(shared.rglob("*.bvh")) + list(shared.rglob("*.fbx"))
+    assert len(records) == len(takes)
+    for record in records:
         assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}, record
         assert record["frames"] > 0 and record["unknown_frames"] <= record["frames"]
         for segment in record["segments"]:
             assert set(segment) == {"class", "start_frame", "end_frame", "start_s", "end_s", "score"}
             assert 0 <= segment["start_frame"] <= segment["end_frame"] < record["frames"]
-    others = [r for r in records if not r["file"].endswith(".bvh")]
-    assert all(set(r) == {"file", "error"} for r in others)  # FBX: not readable yet
-    assert result.returncode == (1 if others else 0)
+    assert result.returncode == 0, result.stderr
 
 
 def test_thresholds_must_be_positive():

@@ -24,7 +24,7 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
         os.chdir(cwd)
     fresh, old = LearnedStore(tmp_path).load(), shipped.load()
     for name in ("walk", "run", "jump"):
-        assert old[name].length == fresh[name].length, f"rebuild: python scripts/build_default_model.py"
+        assert old[name].length == fresh[name].length, "rebuild: python scripts/build_default_model.py"
         assert np.allclose(old[name].key_poses, fresh[name].key_poses, rtol=1e-6, atol=1e-9)
         assert np.allclose(old[name].importances, fresh[name].importances, rtol=1e-6, atol=1e-9)
         assert [e.source for e in old[name].exemplars] == [e.source for e in fresh[name].exemplars]
