@@ -14,6 +14,7 @@ from mocapclass.canonical import map_joints
 from mocapclass.errors import MocapFormatError
 from mocapclass.features import take_features
 from mocapclass.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
+from mocapclass.formats.fbx import scene_tree
 from mocapclass.formats.fbx_tree import read_tree, write_text
 from mocapclass.kinematics import forward_kinematics
 from mocapclass.model import ClassLearner
@@ -236,3 +237,29 @@ def test_cli_reports_a_bad_fbx_in_one_line_and_goes_on(tmp_path):
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and "bad.fbx" in out.stderr and "Traceback" not in out.stderr
     assert "166 frames" in out.stdout
+
+
+def test_unit_scale_and_up_axis_come_from_global_settings(tmp_path):
+    scene = read_bvh(sample("m21_walk.bvh"))
+    tree = scene_tree(scene)
+    settings = {p.values[0]: p for p in tree.find("GlobalSettings").find("Properties70").children}
+    # the file now says: Z is up, -Y is front, X is across, and a unit is an inch
+    for name, value in (("UpAxis", 2), ("FrontAxis", 1), ("FrontAxisSign", -1), ("UnitScaleFactor", 2.54)):
+        settings[name].values[4] = value
+    write_text(tree, tmp_path / "z_up.fbx")
+    before = forward_kinematics(scene.skeleton, scene.motion)[:, :scene.skeleton.joint_count]
+    moved = read_fbx(tmp_path / "z_up.fbx")
+    after = forward_kinematics(moved.skeleton, moved.motion)[:, [moved.skeleton.index(n) for n in scene.skeleton.names]]
+    # ours: x = file x, y (up) = file z, z (front) = -file y; centimetres
+    expected = 2.54 * np.stack([before[..., 0], before[..., 2], -before[..., 1]], axis=-1)
+    assert np.abs(after - expected).max() < 1e-9 * np.abs(expected).max()
+
+
+def test_fbx_takes_work_in_export_and_learn(tmp_path):
+    out = run_cli("export", "--out", tmp_path, SAMPLE_FBX)
+    assert out.returncode == 0, out.stderr
+    annotation = tmp_path / "cmu_09_11.fbx.xml"
+    assert 'format="fbx"' in annotation.read_text()
+    learned = run_cli("learn", "run", "--no-save", "--cyclic", SAMPLE_FBX, annotation)
+    assert learned.returncode == 0, learned.stderr
+    assert "run: 2 takes" in learned.stdout
