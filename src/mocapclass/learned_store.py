@@ -264,8 +264,11 @@ class LearnedStore:
         def walk(element, prefix: str) -> StoredClass:
             path = f"{prefix}{element.get('name')}"
             model = element.find("motion_object")
-            return StoredClass(path, element.get("cyclic") == "true",
-                               int(model.get("length")) if model is not None else None,
+            length = model.get("length") if model is not None else None
+            if length is not None and not length.isdigit():
+                raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: length {length!r} "
+                                                                        "is not a whole number")
+            return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
                                model.get("path") if model is not None else None,
                                [walk(child, path + "/") for child in element.findall("motion_class")])
 

@@ -42,12 +42,19 @@ def _decode(raw: bytes) -> str:
         return raw.decode("latin-1")
 
 
+LARGEST_VALUE = 1e9  # no offset, position or angle in a real capture comes near this
+
+
 def _floats(path, line_no: int, tokens: list[str], what: str) -> list[float]:
     try:
-        return [float(t) for t in tokens]
+        values = [float(t) for t in tokens]
     except ValueError:
         bad = next(t for t in tokens if not _is_float(t))
         raise MocapFormatError(path, line_no, f"non-numeric token {bad!r} in {what}") from None
+    if not all(abs(v) <= LARGEST_VALUE for v in values):  # also NaN
+        bad = next(t for t, v in zip(tokens, values) if not abs(v) <= LARGEST_VALUE)
+        raise MocapFormatError(path, line_no, f"{what} value {bad!r} is not a finite number up to {LARGEST_VALUE:g}")
+    return values
 
 
 def _is_float(token: str) -> bool:
@@ -272,6 +279,13 @@ def read_bvh(path: str | os.PathLike) -> Scene:
     if values.shape[0] != frame_count:
         raise MocapFormatError(path, frames_index + 1,
                                f"Frames: {frame_count} in the header but {values.shape[0]} frame rows follow")
+    wild = ~(np.abs(values) <= LARGEST_VALUE)  # NaN, inf, absurdly large
+    if wild.any():
+        row, col = (int(i) for i in np.argwhere(wild)[0])
+        rows = [k for k, text in enumerate(_decode(block).splitlines()) if text.strip()]
+        raise MocapFormatError(path, first_row_line + rows[row],
+                               f"frame {row + 1}, value {col + 1} is {values[row, col]!r}, not a finite number "
+                               f"up to {LARGEST_VALUE:g}")
     return Scene(skeleton, Motion(frame_time_s, values), path)
 
 

@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
+from .bvh import LARGEST_VALUE
 from .fbx_tree import FbxNode, object_name, read_tree, write_text
 
 TICKS_PER_SECOND = 46186158000
@@ -38,7 +39,7 @@ TIME_MODES = {1: 120.0, 2: 100.0, 3: 60.0, 4: 50.0, 5: 48.0, 6: 30.0, 7: 30.0, 8
               9: 30000 / 1001, 10: 25.0, 11: 24.0, 12: 1000.0, 13: 24000 / 1001, 15: 96.0, 16: 72.0,
               17: 60000 / 1001, 18: 120000 / 1001}
 ROTATION_ORDERS = ("XYZ", "XZY", "YZX", "YXZ", "ZXY", "ZYX")  # RotationOrder enum; X.. = X first
-MAX_FRAMES = 10_000_000
+MAX_FRAMES = 10_000_000  # and at most 4 per key plus 3600: a short file cannot ask for gigabytes
 OUR_ORDER = "ZXY"  # rotation channels written into the scene (intrinsic, as in BVH)
 
 
@@ -59,12 +60,17 @@ def _number(values, default: float) -> float:
         return default
 
 
+def _integer(values, default: int) -> int:
+    value = _number(values, default)
+    return int(value) if np.isfinite(value) and abs(value) < 2 ** 62 else default
+
+
 def _vector(values, default) -> np.ndarray:
     try:
         out = np.array([float(v) for v in values[:3]])
     except (TypeError, ValueError):
         return np.array(default, dtype=float)
-    return out if out.shape == (3,) and np.all(np.isfinite(out)) else np.array(default, dtype=float)
+    return out if out.shape == (3,) else np.array(default, dtype=float)
 
 
 class _Curve:
@@ -75,8 +81,11 @@ class _Curve:
             self.times = np.zeros(0, dtype=np.int64)
             self.values = np.zeros(0)
         else:
-            self.times = np.asarray(times.values[0], dtype=np.int64).ravel()
+            self.times = np.asarray(times.values[0]).ravel()
             self.values = np.asarray(values.values[0], dtype=float).ravel()
+            if self.times.dtype.kind not in "iu":
+                raise MocapFormatError(path, None, "an animation curve's key times are not whole ticks")
+            self.times = self.times.astype(np.int64)
         if len(self.times) != len(self.values):
             raise MocapFormatError(path, None, f"an animation curve has {len(self.times)} key times but "
                                                f"{len(self.values)} key values")
@@ -85,8 +94,8 @@ class _Curve:
         if not np.all(np.isfinite(self.values)):
             raise MocapFormatError(path, None, "an animation curve has a non-finite key value")
         flags = node.find("KeyAttrFlags")
-        self.constant = bool(flags is not None and flags.values and len(np.ravel(flags.values[0]))
-                             and np.all(np.ravel(flags.values[0]).astype(np.int64) & 0x02))
+        flags = np.ravel(flags.values[0]) if flags is not None and flags.values else np.zeros(0)
+        self.constant = bool(len(flags) and flags.dtype.kind in "iu" and np.all(flags & 0x02))
 
     def sample(self, ticks: np.ndarray) -> np.ndarray:
         if len(self.times) == 0:
@@ -124,7 +133,7 @@ def _scaling(s: np.ndarray) -> np.ndarray:
 def _axes(settings: dict) -> np.ndarray:
     """Rows: the file's axes expressed in ours (+X coord, +Y up, +Z front)."""
     def axis(name, default):
-        index = int(_number(settings.get(name, []), default))
+        index = _integer(settings.get(name, []), default)
         sign = 1.0 if _number(settings.get(name + "Sign", []), 1) >= 0 else -1.0
         return index, sign
     up, front, coord = axis("UpAxis", 1), axis("FrontAxis", 2), axis("CoordAxis", 0)
@@ -181,7 +190,7 @@ def read_fbx(path: str | os.PathLike) -> Scene:
         raise MocapFormatError(path, None, "no skeleton: no Model of type LimbNode, Root or Null")
 
     settings = _properties(root.find("GlobalSettings"))
-    mode = int(_number(settings.get("TimeMode", []), 0))
+    mode = _integer(settings.get("TimeMode", []), 0)
     rate = TIME_MODES.get(mode) or _number(settings.get("CustomFrameRate", []), 30.0)
     if not 0 < rate <= 10000:
         raise MocapFormatError(path, None, f"implausible frame rate {rate}")
@@ -214,16 +223,19 @@ def read_fbx(path: str | os.PathLike) -> Scene:
     step = TICKS_PER_SECOND / rate
     start, stop = _time_span(by_id, children, settings, key_times)
     frames = int(round((stop - start) / step)) + 1 if stop > start else 1
-    if frames > MAX_FRAMES:
-        raise MocapFormatError(path, None, f"{frames} frames is beyond the {MAX_FRAMES} read")
+    keys = sum(len(t) for t in key_times)
+    if frames > min(MAX_FRAMES, 4 * keys + 3600):  # memory follows the frames, not the file's size
+        raise MocapFormatError(path, None, f"the animation spans {frames} frames but holds only {keys} keys")
     ticks = start + np.round(np.arange(frames) * step).astype(np.int64)
 
     world = np.empty((frames, len(order), 4, 4))
-    for k, joint in enumerate(order):
-        local = _local_transforms(by_id[joint], animated.get(joint, {}), ticks)
-        world[:, k] = local if parents[k] < 0 else world[:, parents[k]] @ local
-    if not np.all(np.isfinite(world)):
-        raise MocapFormatError(path, None, "the transforms are not finite (bad values in the file)")
+    with np.errstate(all="ignore"):  # bad values become NaN or inf here and are refused just below
+        for k, joint in enumerate(order):
+            local = _local_transforms(by_id[joint], animated.get(joint, {}), ticks)
+            world[:, k] = local if parents[k] < 0 else world[:, parents[k]] @ local
+    if not np.all(np.abs(world) <= LARGEST_VALUE):  # also NaN and inf
+        raise MocapFormatError(path, None, f"the transforms are not finite numbers up to {LARGEST_VALUE:g} "
+                                           "(bad values in the file)")
 
     axes = _axes(settings) * _number(settings.get("UnitScaleFactor", []), 1.0)
     positions = world[:, :, :3, 3] @ axes.T
@@ -255,7 +267,7 @@ def _time_span(by_id, children, settings, key_times) -> tuple[int, int]:
     keys = [t for t in key_times if len(t)]
     if keys and not (start and stop and _number(stop, 0) > _number(start, 0)):
         return int(min(t[0] for t in keys)), int(max(t[-1] for t in keys))
-    return (int(_number(start, 0)), int(_number(stop, 0))) if start and stop else (0, 0)
+    return (_integer(start, 0), _integer(stop, 0)) if start and stop else (0, 0)
 
 
 def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.ndarray:
@@ -273,8 +285,8 @@ def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.nd
     def static(name, default):
         return _vector(props.get(name, []), default)
 
-    order = ROTATION_ORDERS[int(_number(props.get("RotationOrder", []), 0))] \
-        if 0 <= int(_number(props.get("RotationOrder", []), 0)) < 6 else "XYZ"
+    order = _integer(props.get("RotationOrder", []), 0)
+    order = ROTATION_ORDERS[order] if 0 <= order < 6 else "XYZ"
     rotation = _euler_matrices(value("Lcl Rotation", (0, 0, 0)), order)
     pre = _euler_matrices(static("PreRotation", (0, 0, 0))[None], "XYZ")[0]
     post = _euler_matrices(static("PostRotation", (0, 0, 0))[None], "XYZ")[0]
