@@ -99,24 +99,31 @@ def test_class_names():
             split_class_path(bad)
 
 
-def test_damaged_store_is_reported_with_file_and_line(tmp_path, models):
+def test_damaged_class_is_named_and_the_others_still_load(tmp_path, models):
     store = LearnedStore(tmp_path)
-    store.save("run", models["run"])
-    data = next(tmp_path.glob("*.motion"))
+    store.save("walk", models["walk"])
+    data = store.save("run", models["run"])
     text = data.read_text()
     lines = text.splitlines()
     bad_line = next(i for i, line in enumerate(lines) if line.startswith("frame 2 time"))
     lines[bad_line + 3] = lines[bad_line + 3].rsplit(" ", 1)[0] + " nan"
     data.write_text("\n".join(lines) + "\n")
-    with pytest.raises(MocapFormatError) as info:
-        store.load()
-    assert info.value.path == str(data) and info.value.line == bad_line + 4
+    assert set(store.load()) == {"walk"}
+    problem = store.damaged["run"]
+    assert problem.path == str(data) and problem.line == bad_line + 4
+    data.write_text(text[:len(text) // 2])  # truncated
+    assert set(store.load()) == {"walk"} and "run" in store.damaged
+    data.unlink()
+    assert set(store.load()) == {"walk"} and "missing" in str(store.damaged["run"])
+    classes, unused = store.check()
+    assert dict(classes)["walk"] is None and "missing" in dict(classes)["run"] and unused == []
     data.write_text(text)
+    assert set(store.load()) == {"walk", "run"} and not store.damaged
 
     xml = store.xml_path.read_text()
     store.xml_path.write_text(xml.replace(f'length="{models["run"].length}"', 'length="3"'))
-    with pytest.raises(MocapFormatError, match="key poses but learned_data.xml says 3"):
-        store.load()
+    store.load()
+    assert "key poses but learned_data.xml says 3" in str(store.damaged["run"])
     store.xml_path.write_text(xml.replace("<motion_object", "<motion_thing"))
     with pytest.raises(MocapFormatError, match="does not match learned_data.dtd") as info:
         store.load()

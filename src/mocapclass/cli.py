@@ -179,6 +179,21 @@ def cmd_forget(args) -> int:
     return 0
 
 
+def cmd_check(args) -> int:
+    store = LearnedStore(args.store)
+    if not store.exists():
+        _error(f"no store at {store.xml_path}")
+        return EXIT_BAD_INPUT
+    classes, unused = store.check()
+    for name, problem in classes:
+        print(f"ok       {name}" if problem is None else f"damaged  {name}: {problem}")
+    for name in unused:
+        print(f"unused   {name} (no class refers to it: left by an interrupted write, safe to delete)")
+    damaged = sum(problem is not None for _, problem in classes)
+    print(f"{store.xml_path}: {len(classes)} classes, {damaged} damaged", file=sys.stderr)
+    return EXIT_BAD_INPUT if damaged else 0
+
+
 def _open_store(directory) -> LearnedStore | None:
     """The store to recognize with: --store, else ./learned, else the shipped default model."""
     if directory is not None:
@@ -193,8 +208,11 @@ def cmd_recognize(args) -> int:
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
         return EXIT_BAD_INPUT
     models = store.load()
+    for path, problem in store.damaged.items():
+        print(f"mocapclass: warning: {problem} (class {path} left out; relearn it, see 'mocapclass check')",
+              file=sys.stderr)
     if not models:
-        _error(f"{store.xml_path}: holds no class with a model")
+        _error(f"{store.xml_path}: holds no usable class with a model")
         return EXIT_BAD_INPUT
     try:
         specs = collect_takes(args.files, args.recursive)
@@ -393,6 +411,10 @@ def build_parser() -> argparse.ArgumentParser:
     _store_option(p)
     p.add_argument("--json", action="store_true", help="print the tree as JSON")
     p.set_defaults(run=cmd_classes)
+
+    p = sub.add_parser("check", help="verify a store: every class's data file, and files nothing refers to")
+    _store_option(p)
+    p.set_defaults(run=cmd_check)
 
     p = sub.add_parser("forget", help="remove a class (and the classes nested in it) from the store")
     p.add_argument("class_path", metavar="CLASS")

@@ -1,13 +1,19 @@
-"""File handling every stage shares: atomic writes, and safe, validated XML reading."""
+"""File handling every stage shares: atomic writes, locks, and safe, validated XML reading."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from importlib import resources
 from pathlib import Path
 
 from lxml import etree
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: writers are not serialised
+    fcntl = None
 
 from .errors import MocapFormatError
 
@@ -41,6 +47,44 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    sync_folder(path.parent)
+
+
+def sync_folder(folder: str | os.PathLike) -> None:
+    """Flush a folder's entries (renames, deletions) to disk, where the system allows it."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | os.PathLike, exclusive: bool):
+    """Hold ``folder/.lock`` (exclusive for writers, shared for readers) for the ``with`` block.
+
+    Writers of one store serialise on it; readers wait for a write in progress. A folder nobody can
+    write to (a shipped, read-only store) cannot change, so readers go on without the lock there.
+    """
+    path = Path(folder) / ".lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+    except OSError:
+        if exclusive:
+            raise
+        yield
+        return
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def ensure_dtd(folder: str | os.PathLike, name: str) -> None:
@@ -60,6 +104,13 @@ def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree
         raise MocapFormatError(path, exc.lineno or None, f"not well-formed XML: {exc.msg}") from None
     except OSError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
+    docinfo = tree.docinfo
+    internal = docinfo.internalDTD
+    if internal is not None and (list(internal.entities()) or list(internal.elements())):
+        raise MocapFormatError(path, 1, f"declares its own DTD or entities; refused (only {dtd_name} is used)")
+    if docinfo.system_url is not None and docinfo.system_url != dtd_name:
+        raise MocapFormatError(path, 1, f"refers to the DTD {docinfo.system_url[:80]!r}; refused "
+                                        f"(only {dtd_name} is used)")
     dtd = etree.DTD(resources.files(__package__).joinpath(dtd_name).open("rb"))
     if not dtd.validate(tree):
         errors = dtd.error_log.filter_from_errors()

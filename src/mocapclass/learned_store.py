@@ -18,8 +18,11 @@ Data file format 1 (text, in the thesis's layout; one ``name : values`` line per
                                  #   score s source PATH", and per key pose "frame i index f" + groups
 
 Writes are atomic: a data file gets a new name each time (class + content hash), the XML is
-replaced by rename, and only then is the data file it replaced deleted; a failure at any point
-leaves the store as it was.
+replaced by rename, and only then is the data file it replaced deleted; a failure (or a kill) at
+any point leaves the store as it was or as it is after the write, never a mix. Writers serialise on
+the folder's ``.lock``; readers take it shared, so they never see a data file vanish mid-read. A
+data file damaged from outside makes its class unusable, not the store: :meth:`LearnedStore.load`
+skips it and names it in :attr:`LearnedStore.damaged`; :meth:`LearnedStore.check` reports all.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from lxml import etree
 
 from .errors import MocapFormatError
 from .features import BONE_PARENT, GROUPS
-from .files import ensure_dtd, read_valid_xml, write_atomic
+from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import MODEL_FORMAT, ClassModel, Exemplar
 
@@ -45,6 +48,14 @@ STORE_DTD = "learned_data.dtd"
 STORE_FORMAT = "1"
 DEFAULT_STORE = "learned"
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
+FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the process kills itself
+
+
+def _fault_point(step: str) -> None:
+    """For fault-injection tests: SIGKILL this process at ``step`` when the environment asks."""
+    if os.environ.get(FAULT_ENV) == step:
+        os.kill(os.getpid(), 9)
 
 
 def split_class_path(class_path: str) -> list[str]:
@@ -241,6 +252,7 @@ class LearnedStore:
 
     def __init__(self, directory: str | os.PathLike = DEFAULT_STORE):
         self.directory = Path(directory)
+        self.damaged: dict[str, MocapFormatError] = {}  # by class path, from the last load()
 
     @property
     def xml_path(self) -> Path:
@@ -268,6 +280,10 @@ class LearnedStore:
             if length is not None and not length.isdigit():
                 raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: length {length!r} "
                                                                         "is not a whole number")
+            data_file = model.get("path") if model is not None else None
+            if data_file is not None and not _DATA_FILE.match(data_file):
+                raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: data file {data_file!r} "
+                                       "is not a plain .motion file name in the store folder; refused")
             return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
                                model.get("path") if model is not None else None,
                                [walk(child, path + "/") for child in element.findall("motion_class")])
@@ -283,18 +299,39 @@ class LearnedStore:
         return out
 
     def load(self) -> dict[str, ClassModel]:
-        """Every class that has a model, by path; each data file checked against the store's XML."""
-        models = {}
-        for node in self.flat():
-            if node.data_file is None:
-                continue
-            model = read_model(self.directory / node.data_file)
-            if model.length != node.length:
-                raise MocapFormatError(self.directory / node.data_file, None,
-                                       f"has {model.length} key poses but {STORE_FILE} says {node.length}")
-            model.cyclic = node.cyclic
-            models[node.path] = model
+        """Every class whose model reads, by path. An unusable ``learned_data.xml`` raises
+        :class:`MocapFormatError`; a damaged data file leaves its class out, named in :attr:`damaged`."""
+        models, self.damaged = {}, {}
+        with folder_lock(self.directory, exclusive=False):
+            for node in self.flat():
+                if node.data_file is None:
+                    continue
+                try:
+                    models[node.path] = self._model(node)
+                except MocapFormatError as exc:
+                    self.damaged[node.path] = exc
         return models
+
+    def _model(self, node: StoredClass) -> ClassModel:
+        path = self.directory / node.data_file
+        if not path.exists():
+            raise MocapFormatError(path, None, f"the data file of class {node.path} is missing")
+        model = read_model(path)
+        if model.length != node.length:
+            raise MocapFormatError(path, None, f"has {model.length} key poses but {STORE_FILE} says {node.length}")
+        model.cyclic = node.cyclic
+        return model
+
+    def check(self) -> tuple[list[tuple[str, str | None]], list[str]]:
+        """Every class with its problem (None when it is fine), and the data files nothing refers to
+        (left by an interrupted write; harmless). Raises :class:`MocapFormatError` when
+        ``learned_data.xml`` itself is unusable."""
+        self.load()
+        classes = [(node.path, str(self.damaged[node.path]) if node.path in self.damaged else None)
+                   for node in self.flat()]
+        referenced = {node.data_file for node in self.flat()}
+        unused = [f.name for f in sorted(self.directory.glob("*.motion")) if f.name not in referenced]
+        return classes, unused
 
     def _element(self, tree, parts: list[str], create: bool):
         parent = tree.getroot()
@@ -316,12 +353,19 @@ class LearnedStore:
     def save(self, class_path: str, model: ClassModel) -> Path:
         """Add the class, or replace its model; other classes, nested ones included, stay as they were."""
         parts = split_class_path(class_path)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        with folder_lock(self.directory, exclusive=True):
+            return self._save(parts, model)
+
+    def _save(self, parts: list[str], model: ClassModel) -> Path:
         tree = self._tree()
         text = model_text(model).encode("utf-8")
         data_name = f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
         data_path = self.directory / data_name
         existed = data_path.exists()
+        _fault_point("before-data")
         write_atomic(data_path, text)
+        _fault_point("after-data")
         element = self._element(tree, parts, create=True)
         element.set("cyclic", "true" if model.cyclic else "false")
         old = element.find("motion_object")
@@ -335,13 +379,22 @@ class LearnedStore:
             if not existed and data_path.exists():
                 os.unlink(data_path)  # nothing refers to it
             raise
+        _fault_point("after-xml")
         if old_file and old_file != data_name and (self.directory / old_file).exists():
             os.unlink(self.directory / old_file)
+            sync_folder(self.directory)
+        _fault_point("after-cleanup")
         return self.directory / data_name
 
     def forget(self, class_path: str) -> list[str]:
         """Remove a class and the classes nested in it; return their paths (empty if it was not there)."""
         parts = split_class_path(class_path)
+        if not self.exists():
+            return []
+        with folder_lock(self.directory, exclusive=True):
+            return self._forget(parts)
+
+    def _forget(self, parts: list[str]) -> list[str]:
         tree = self._tree()
         element = self._element(tree, parts, create=False)
         if element is None:
