@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from conftest import SAMPLES, sample_labels
+from conftest import SAMPLES, sample, sample_labels
 from mocapclass import MocapFormatError
 from mocapclass import learned_store as store_module
 from mocapclass.features import take_features
 from mocapclass.learned_store import STORE_DTD, LearnedStore, read_model, split_class_path
-from mocapclass.model import ClassLearner
+from mocapclass.model import ClassLearner, learn_class
 
 
 @pytest.fixture(scope="module")
@@ -152,3 +152,12 @@ def test_a_failed_save_leaves_the_store_as_it_was(tmp_path, models, monkeypatch)
     assert store.xml_path.read_bytes() == xml_before
     _assert_equal(store.load()["walk"], models["walk"])
     assert sorted(p.name for p in tmp_path.iterdir()) == files_before
+
+
+def test_a_class_of_one_take_saves_and_loads(tmp_path):
+    model, _ = learn_class("walk", [str(sample("m21_walk.bvh"))], cyclic=True)
+    assert np.isnan(model.exemplars[0].score)  # no other sample to score it
+    store = LearnedStore(tmp_path)
+    store.save("walk", model)
+    loaded = store.load()
+    assert not store.damaged and np.isnan(loaded["walk"].exemplars[0].score)

@@ -30,7 +30,9 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import signal
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,9 +55,13 @@ FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the proc
 
 
 def _fault_point(step: str) -> None:
-    """For fault-injection tests: SIGKILL this process at ``step`` when the environment asks."""
-    if os.environ.get(FAULT_ENV) == step:
-        os.kill(os.getpid(), 9)
+    """For fault-injection tests: at ``step``, SIGKILL this process (``FAULT_ENV=step``) or pause
+    half a second (``FAULT_ENV=step:pause``, to make two writers overlap)."""
+    wanted = os.environ.get(FAULT_ENV)
+    if wanted == step:
+        os.kill(os.getpid(), signal.SIGKILL)
+    elif wanted == f"{step}:pause":
+        time.sleep(0.5)
 
 
 def split_class_path(class_path: str) -> list[str]:
@@ -211,8 +217,8 @@ def read_model(path: str | os.PathLike) -> ClassModel:
         if len(tokens) < 11 or tokens[0] != str(e) or tokens[1:10:2] != ["keyposes", "rate_hz", "duration_s",
                                                                          "score", "source"]:
             r.fail(f"expected 'exemplar {e} keyposes K rate_hz R duration_s D score S source PATH'")
-        count, rate, duration, score = (r.number(tokens[2], int), r.number(tokens[4]), r.number(tokens[6]),
-                                        r.number(tokens[8]))
+        count, rate, duration = r.number(tokens[2], int), r.number(tokens[4]), r.number(tokens[6])
+        score = float("nan") if tokens[8] == "nan" else r.number(tokens[8])  # nan: a class of one sample
         source = r.lines[r.at - 1].split(" source ", 1)[1]
         frames, values = [], []
         for i in range(count):
