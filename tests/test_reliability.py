@@ -283,3 +283,12 @@ def test_two_learns_at_once_both_land(tmp_path):
         b = _learn(store, [sample("xia_angry_13_000.bvh")], {FAULT_ENV: "after-data:pause"}, class_path="run")
         assert a.wait() == 0 and b.wait() == 0
         assert set(LearnedStore(store).load()) == {"walk", "run"}
+
+
+def test_deeply_nested_xml_is_refused(tmp_path):
+    (tmp_path / "take.bvh.xml").write_bytes(deep_xml(10_000, "motion_annotation"))
+    with pytest.raises(MocapFormatError, match="depth"):
+        load_take(tmp_path / "take.bvh.xml")
+    (tmp_path / "learned_data.xml").write_bytes(deep_xml(10_000, "learned_data"))
+    with pytest.raises(MocapFormatError, match="depth"):
+        LearnedStore(tmp_path).load()
