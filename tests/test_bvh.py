@@ -212,6 +212,29 @@ def _case_zero_channels():
     return lines, channels + 1, "joint 'LeftLeg' has no channels"
 
 
+def _case_unicode_digit_frames():
+    lines = _lines()
+    m = _motion_index(lines)
+    lines[m + 1] = "Frames: \u00b9"  # a superscript one: str.isdigit() says yes, int() says no
+    return lines, m + 2, "Frames: needs a whole number"
+
+
+def _case_nan_value():
+    lines = _lines()
+    m = _motion_index(lines)
+    row = lines[m + 5].split()
+    row[2] = "nan"
+    lines[m + 5] = " ".join(row)
+    return lines, m + 6, "frame 3, value 3 is nan"
+
+
+def _case_huge_offset():
+    lines = _lines()
+    at = next(i for i, line in enumerate(lines) if line.strip().startswith("OFFSET") and i > 3)
+    lines[at] = "OFFSET 0 1e300 0"
+    return lines, at + 1, "OFFSET value '1e300' is not a finite number"
+
+
 MALFORMED = {name[6:]: case for name, case in globals().items() if name.startswith("_case_")}
 
 

@@ -283,7 +283,7 @@ class LearnedStore:
             path = f"{prefix}{element.get('name')}"
             model = element.find("motion_object")
             length = model.get("length") if model is not None else None
-            if length is not None and not length.isdigit():
+            if length is not None and not (length.isascii() and length.isdigit()):
                 raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: length {length!r} "
                                                                         "is not a whole number")
             data_file = model.get("path") if model is not None else None

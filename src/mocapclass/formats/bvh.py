@@ -179,7 +179,7 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
         elif keyword == "CHANNELS":
             if node.kind == "End Site":
                 raise MocapFormatError(path, line_no, "CHANNELS in an End Site")
-            if len(tokens) < 2 or not tokens[1].isdigit():
+            if len(tokens) < 2 or not (tokens[1].isascii() and tokens[1].isdigit()):
                 raise MocapFormatError(path, line_no, "CHANNELS needs a count")
             count = int(tokens[1])
             listed = tokens[2:]
@@ -252,7 +252,7 @@ def read_bvh(path: str | os.PathLike) -> Scene:
 
     skeleton, motion_index = _parse_hierarchy(path, header_lines)
     frames_text, frames_index = _header_value(path, header_lines, motion_index + 1, "Frames:")
-    if not frames_text.isdigit():
+    if not (frames_text.isascii() and frames_text.isdigit()):
         raise MocapFormatError(path, frames_index + 1, f"Frames: needs a whole number, found {frames_text!r}")
     frame_count = int(frames_text)
     time_text, time_index = _header_value(path, header_lines, frames_index + 1, "Frame Time:")
@@ -284,7 +284,7 @@ def read_bvh(path: str | os.PathLike) -> Scene:
         row, col = (int(i) for i in np.argwhere(wild)[0])
         rows = [k for k, text in enumerate(_decode(block).splitlines()) if text.strip()]
         raise MocapFormatError(path, first_row_line + rows[row],
-                               f"frame {row + 1}, value {col + 1} is {values[row, col]!r}, not a finite number "
+                               f"frame {row + 1}, value {col + 1} is {float(values[row, col])!r}, not a finite number "
                                f"up to {LARGEST_VALUE:g}")
     return Scene(skeleton, Motion(frame_time_s, values), path)
 

@@ -192,8 +192,11 @@ def read_fbx(path: str | os.PathLike) -> Scene:
     settings = _properties(root.find("GlobalSettings"))
     mode = _integer(settings.get("TimeMode", []), 0)
     rate = TIME_MODES.get(mode) or _number(settings.get("CustomFrameRate", []), 30.0)
-    if not 0 < rate <= 10000:
+    if not 0.1 <= rate <= 10000:
         raise MocapFormatError(path, None, f"implausible frame rate {rate}")
+    unit = _number(settings.get("UnitScaleFactor", []), 1.0)
+    if not 1e-6 <= unit <= 1e6:
+        raise MocapFormatError(path, None, f"implausible UnitScaleFactor {unit}")
 
     layer_curves = _first_layer_curve_nodes(by_id, children)
     animated: dict[int, dict[str, dict[str, _Curve]]] = {}
@@ -237,7 +240,7 @@ def read_fbx(path: str | os.PathLike) -> Scene:
         raise MocapFormatError(path, None, f"the transforms are not finite numbers up to {LARGEST_VALUE:g} "
                                            "(bad values in the file)")
 
-    axes = _axes(settings) * _number(settings.get("UnitScaleFactor", []), 1.0)
+    axes = _axes(settings) * unit
     positions = world[:, :, :3, 3] @ axes.T
     linear = world[:, :, :3, :3]
     norms = np.linalg.norm(linear, axis=2, keepdims=True)  # columns' lengths: the scale
