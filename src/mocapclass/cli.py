@@ -11,6 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from lxml import etree
+
 from . import __version__
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
@@ -21,6 +23,8 @@ from .learned_store import DEFAULT_STORE, LearnedStore, default_store, split_cla
 from .model import learn_class
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .recognize import Recognizer, collect_takes, recognize_takes
+from .search import describe, find_descriptions, read_description, search, xpath
+from .timeline import write_timeline
 
 EXIT_BAD_INPUT = 2
 DEMO_CLASSES = ("walk", "run", "jump")
@@ -194,6 +198,62 @@ def cmd_check(args) -> int:
     return EXIT_BAD_INPUT if damaged else 0
 
 
+def cmd_describe(args) -> int:
+    store = _open_store(args.store)
+    if store is None or not store.exists():
+        _error(f"no learned classes in {args.store or './' + DEFAULT_STORE}")
+        return EXIT_BAD_INPUT
+    try:
+        summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
+                           progress=lambda done, total, spec: print(f"  [{done}/{total}] {spec}", file=sys.stderr))
+    except (IsADirectoryError, FileNotFoundError) as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    for path, problem in store.damaged.items():
+        print(f"mocapclass: warning: {problem} (class {path} left out)", file=sys.stderr)
+    for spec, error in summary["failed"]:
+        _error(error)
+    print(f"described {summary['described']} takes, {summary['up_to_date']} already up to date, "
+          f"{len(summary['failed'])} failed")
+    return 1 if summary["failed"] else 0
+
+
+def cmd_search(args) -> int:
+    try:
+        descriptions = find_descriptions(args.paths)
+    except FileNotFoundError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    status = 0
+    if args.xpath:
+        try:
+            found = xpath(args.xpath, descriptions)
+        except ValueError as exc:
+            _error(str(exc))
+            return EXIT_BAD_INPUT
+        for path, item in found:
+            text = item.get("id") or etree.QName(item).localname if hasattr(item, "tag") else str(item)
+            print(json.dumps({"description": str(path), "result": text}) if args.json else f"{path}  {text}")
+        return 0 if found else 1
+    hits = []
+    for path in descriptions:
+        try:
+            hits += read_description(path)
+        except MocapFormatError as exc:
+            _error(str(exc))
+            status = EXIT_BAD_INPUT
+    found = search(args.query, hits, args.min_duration, args.max_duration, args.min_score)
+    for hit in found:
+        if args.json:
+            print(json.dumps(hit.as_dict()))
+        else:
+            take = os.path.relpath(hit.take)
+            take = hit.take if take.startswith("..") else take
+            print(f"{take}  {hit.class_path}  {hit.first_frame}-{hit.last_frame}  "
+                  f"{hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")
+    return status or (0 if found else 1)
+
+
 def _open_store(directory) -> LearnedStore | None:
     """The store to recognize with: --store, else ./learned, else the shipped default model."""
     if directory is not None:
@@ -219,6 +279,9 @@ def cmd_recognize(args) -> int:
     except IsADirectoryError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
+    if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
+        _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
+        return EXIT_BAD_INPUT
     recognizer = Recognizer(models, min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, unknown = 0, []
@@ -241,6 +304,10 @@ def cmd_recognize(args) -> int:
             print("\n".join(text_lines(result, args.verbose)), flush=True)
         if args.mpeg7:
             write_mpeg7(result, args.mpeg7)
+        if args.plot:
+            plot = Path(args.plot) if args.plot.lower().endswith(".svg") else \
+                Path(args.plot) / (Path(result.source).name + ".svg")
+            write_timeline(result, plot)
         if args.learn_unknown:
             take = spec.split(":")[0] if ":" in spec and not os.path.exists(spec) else spec
             unknown += [f"{take}:{a}-{b}" for a, b in result.unknown_stretches()]
@@ -384,9 +451,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mpeg7", metavar="DIR", help="also write an MPEG-7 description per take into DIR")
     p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
     p.add_argument("--learn-unknown", metavar="NAME", help="learn what nothing matched as the new class NAME")
+    p.add_argument("--plot", metavar="OUT.svg|DIR", help="draw each take's timeline as SVG (a folder for several takes)")
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print each class's best score and limit")
     p.set_defaults(run=cmd_recognize)
+
+    p = sub.add_parser("describe", help="write an MPEG-7 description beside every take under folders "
+                                        "(skips takes already described since they or the store changed)")
+    p.add_argument("folders", nargs="+", metavar="DIR", help="capture folders (searched with their subfolders)")
+    p.add_argument("--store", metavar="DIR", help="the learned store (default: as for recognize)")
+    p.add_argument("--out", metavar="DIR", help="write the descriptions under DIR (mirroring the folders) "
+                                                "instead of beside the takes")
+    p.add_argument("--force", action="store_true", help="describe every take again")
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    p.set_defaults(run=cmd_describe)
+
+    p = sub.add_parser("search", help="find motions in the descriptions: one line per segment found; "
+                                      "exit 1 when nothing matches")
+    p.add_argument("query", metavar="QUERY", help="a class (walk finds walk/step_left too), or walk+wave "
+                                                  "for stretches where both overlap")
+    p.add_argument("paths", nargs="+", metavar="DIR", help="folders (searched with subfolders) or description files")
+    p.add_argument("--min-duration", type=float, metavar="S", help="segments of at least S seconds")
+    p.add_argument("--max-duration", type=float, metavar="S", help="segments of at most S seconds")
+    p.add_argument("--min-score", type=float, metavar="S", help="segments scoring at least S")
+    p.add_argument("--xpath", metavar="EXPR", help="instead of QUERY's classes, this XPath (m: is the MPEG-7 "
+                                                   "namespace) on every description")
+    p.add_argument("--json", action="store_true", help="one JSON object per hit per line")
+    p.set_defaults(run=cmd_search)
 
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
     p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")

@@ -102,6 +102,10 @@ def _segment_element(parent, result: Recognition, segment, ident: str):
     etree.SubElement(descriptor, "Action").text = segment.class_path.rsplit("/", 1)[-1]
     etree.SubElement(descriptor, "ClassName").text = segment.class_path
     etree.SubElement(descriptor, "Score").text = f"{segment.score:.4f}"
+    # exact frames and seconds (the media time above rounds the rate to whole frames per second)
+    for name, text in (("first_frame", str(int(segment.start_frame))), ("last_frame", str(int(segment.end_frame))),
+                       ("start_s", f"{segment.start_s:.4f}"), ("end_s", f"{segment.end_s:.4f}")):
+        etree.SubElement(descriptor, "Detail", name=name).text = text
     for name, value in segment.details.items():
         if name.endswith("_speed_leg_lengths_per_s") or name.startswith("speed"):
             continue

@@ -84,6 +84,7 @@ class Recognition:
     limits: dict[str, float] = field(default_factory=dict)
     key_poses: KeyPoses | None = None
     first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
+    score_curves: dict[str, np.ndarray] = field(default_factory=dict)  # per class, at each key pose
 
     def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
         """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
@@ -279,7 +280,8 @@ class Recognizer:
             best=best, unknown_frames=int((~covered).sum()),
             probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=timeline,
             first_frame=take.first_source_frame,
-            class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names})
+            class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},
+            score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count})
 
     @staticmethod
     def _segments(take, winner, names, matched) -> list[Segment]:

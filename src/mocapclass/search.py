@@ -1,0 +1,201 @@
+"""A described capture library: describe every take once, then find motions in the descriptions.
+
+The thesis's purpose: once takes are described (MPEG-7, :mod:`~mocapclass.outputs`), a studio
+finds motions by searching the descriptions instead of re-analysing the takes. :func:`describe`
+writes ``TAKE.mpeg7.xml`` beside every take of a folder, skipping takes whose description is
+newer than the take and the learned store. :func:`search` reads descriptions back: a query class
+matches that class and every class nested in it (``walk`` finds ``walk/step_left``); ``walk+wave``
+finds stretches where segments of both overlap; :func:`xpath` passes an XPath to lxml.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import MocapFormatError
+from .files import read_valid_xml
+from .learned_store import LearnedStore
+from .outputs import MPEG7_DTD, MPEG7_NAMESPACE, write_mpeg7
+from .recognize import Recognizer, collect_takes, recognize_takes
+
+DESCRIPTION_SUFFIX = ".mpeg7.xml"
+NS = {"m": MPEG7_NAMESPACE}
+
+
+def description_path(take: str) -> Path:
+    """Where :func:`describe` puts a take's description: beside it, ``TAKE.mpeg7.xml``."""
+    return Path(take).with_name(Path(take).name + DESCRIPTION_SUFFIX)
+
+
+def _take_of(spec: str) -> str:
+    """The motion file of a take spec (an annotation file ``take.bvh.xml`` describes ``take.bvh``)."""
+    return spec[:-4] if spec.lower().endswith(".xml") else spec
+
+
+def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
+             force: bool = False, progress=None) -> dict:
+    """Describe every take under ``folders`` (beside each take, or mirrored under ``out`` for a
+    library one cannot write into); returns counts and the takes that failed."""
+    store_time = max((p.stat().st_mtime for p in [store.xml_path, *store.directory.glob("*.motion")]
+                      if p.exists()), default=0.0)
+    todo, fresh = {}, 0  # take spec -> its description
+    for folder in folders:
+        for spec in collect_takes([folder], recursive=True):
+            take = _take_of(spec)
+            target = description_path(take)
+            if out is not None:
+                target = Path(out) / os.path.relpath(target, folder if os.path.isdir(folder) else os.path.dirname(folder))
+            sources = [p for p in {spec, take} if os.path.exists(p)]
+            if not force and target.exists() and target.stat().st_mtime > max(
+                    [store_time] + [os.path.getmtime(p) for p in sources]):
+                fresh += 1
+                continue
+            todo[spec] = target
+    recognizer = Recognizer(store.load()) if todo else None
+    described, failed = 0, []
+    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, list(todo), jobs) if todo else [],
+                                                 start=1):
+        if error is None:
+            write_mpeg7(result, todo[spec].parent)
+            described += 1
+        else:
+            failed.append((spec, error))
+        if progress:
+            progress(done, len(todo), spec)
+    return {"described": described, "up_to_date": fresh, "failed": failed}
+
+
+@dataclass
+class Hit:
+    """One found stretch: the take, the class, frames (inclusive), seconds, score, its description."""
+
+    take: str
+    class_path: str
+    first_frame: int
+    last_frame: int
+    start_s: float
+    end_s: float
+    score: float
+    description: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["class"] = out.pop("class_path")
+        return out
+
+
+def find_descriptions(paths: list[str]) -> list[Path]:
+    """Description files among ``paths`` and under the folders among them, sorted."""
+    out = []
+    for path in paths:
+        p = Path(path)
+        if p.is_dir():
+            out += sorted(p.rglob("*" + DESCRIPTION_SUFFIX))
+        elif p.exists():
+            out.append(p)
+        else:
+            raise FileNotFoundError(f"{path}: no such file or folder")
+    return out
+
+
+_TIME_POINT = re.compile(r"T(\d+):(\d+):(\d+):(\d+)F(\d+)")
+_DURATION = re.compile(r"PT(\d+)S(\d+)N(\d+)F")
+
+
+def _frames_of(segment) -> tuple[int, int, float]:
+    """First frame, last frame and frames per second from a segment's MPEG-7 media time."""
+    point = _TIME_POINT.fullmatch(segment.findtext("m:MediaTime/m:MediaTimePoint", "", NS).strip())
+    duration = _DURATION.fullmatch(segment.findtext("m:MediaTime/m:MediaDuration", "", NS).strip())
+    if not point or not duration:
+        raise ValueError("unreadable media time")
+    h, mi, s, f, rate = map(int, point.groups())
+    first = (h * 3600 + mi * 60 + s) * rate + f
+    whole, extra, _ = map(int, duration.groups())
+    return first, first + whole * rate + extra - 1, float(rate)
+
+
+def read_description(path: str | os.PathLike) -> list[Hit]:
+    """Every segment (nested ones too) of a description, as hits."""
+    path = os.fspath(path)
+    tree = read_valid_xml(path, MPEG7_DTD)
+    uri = tree.findtext(".//m:MediaLocator/m:MediaUri", "", NS).strip()
+    take = os.path.abspath(os.path.join(os.path.dirname(path), uri)) if uri else os.path.abspath(path)
+    hits = []
+    for segment in tree.iter(f"{{{MPEG7_NAMESPACE}}}MotionSegment"):
+        descriptor = segment.find("m:MotionDescriptor", NS)
+        details = {d.get("name"): d.text for d in descriptor.findall("m:Detail", NS)}
+        try:
+            if {"first_frame", "last_frame", "start_s", "end_s"} <= set(details):
+                first, last = int(details["first_frame"]), int(details["last_frame"])
+                start_s, end_s = float(details["start_s"]), float(details["end_s"])
+            else:  # a description without exact frames: from the media time
+                first, last, rate = _frames_of(segment)
+                start_s, end_s = first / rate, (last + 1) / rate
+            score = float(descriptor.findtext("m:Score", "nan", NS))
+        except (TypeError, ValueError) as exc:
+            raise MocapFormatError(path, segment.sourceline, f"segment {segment.get('id')}: {exc}") from None
+        hits.append(Hit(take, descriptor.findtext("m:ClassName", "", NS).strip(), first, last, start_s, end_s,
+                        score, path))
+    return hits
+
+
+def class_matches(class_path: str, query: str) -> bool:
+    """``walk`` matches ``walk`` and everything nested in it (``walk/step_left``); a nested name
+    alone (``step_left``) matches it wherever it is nested."""
+    query = query.strip("/")
+    if class_path == query or class_path.startswith(query + "/"):
+        return True
+    return "/" not in query and query in class_path.split("/")[1:]
+
+
+def _overlaps(a: list[Hit], b: list[Hit], label: str) -> list[Hit]:
+    out = []
+    for x in a:
+        for y in b:
+            if x.take == y.take and x.first_frame <= y.last_frame and y.first_frame <= x.last_frame:
+                out.append(Hit(x.take, label, max(x.first_frame, y.first_frame), min(x.last_frame, y.last_frame),
+                               max(x.start_s, y.start_s), min(x.end_s, y.end_s), min(x.score, y.score),
+                               x.description))
+    return out
+
+
+def search(query: str, hits: list[Hit], min_duration: float | None = None, max_duration: float | None = None,
+           min_score: float | None = None) -> list[Hit]:
+    """The hits matching ``query`` (``walk``, or ``walk+wave`` for overlapping segments of both),
+    filtered by duration in seconds and score, sorted by take then time."""
+    parts = [p for p in query.split("+") if p.strip()]
+    if not parts:
+        raise ValueError("empty query")
+    found = [h for h in hits if class_matches(h.class_path, parts[0])]
+    label = parts[0]
+    for part in parts[1:]:
+        label = f"{label}+{part}"
+        found = _overlaps(found, [h for h in hits if class_matches(h.class_path, part)], label)
+    found = [h for h in found if (min_duration is None or h.duration_s >= min_duration)
+             and (max_duration is None or h.duration_s <= max_duration)
+             and (min_score is None or h.score >= min_score)]
+    return sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
+
+
+def xpath(expression: str, descriptions: list[Path]) -> list[tuple[Path, object]]:
+    """A raw XPath over each description (prefix ``m:`` for the MPEG-7 namespace): (file, result)."""
+    try:
+        compiled = etree.XPath(expression, namespaces=NS)
+    except etree.XPathSyntaxError as exc:
+        raise ValueError(f"bad XPath {expression!r}: {exc}") from None
+    out = []
+    for path in descriptions:
+        result = compiled(read_valid_xml(path, MPEG7_DTD))
+        for item in result if isinstance(result, list) else [result]:
+            if item is not None and item != [] and item is not False:
+                out.append((path, item))
+    return out
