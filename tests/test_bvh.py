@@ -151,13 +151,18 @@ def _case_row_too_long():
     return lines, m + 4, "frame 1 has 64 values, expected 63"
 
 
-def _case_non_numeric():
+def _with_value(frame: int, value: int, token: str) -> tuple[list[str], int]:
+    """The sample's lines with value ``value`` of frame ``frame`` (both 1-based) replaced; its line."""
     lines = _lines()
-    m = _motion_index(lines)
-    row = lines[m + 10].split()
-    row[4] = "abc"
-    lines[m + 10] = " ".join(row)
-    return lines, m + 11, "non-numeric token 'abc' in frame 8, value 5"
+    at = _motion_index(lines) + 2 + frame
+    row = lines[at].split()
+    row[value - 1] = token
+    lines[at] = " ".join(row)
+    return lines, at + 1
+
+
+def _case_non_numeric():
+    return *_with_value(8, 5, "abc"), "non-numeric token 'abc' in frame 8, value 5"
 
 
 def _case_frame_time_zero():
@@ -220,12 +225,7 @@ def _case_unicode_digit_frames():
 
 
 def _case_nan_value():
-    lines = _lines()
-    m = _motion_index(lines)
-    row = lines[m + 5].split()
-    row[2] = "nan"
-    lines[m + 5] = " ".join(row)
-    return lines, m + 6, "frame 3, value 3 is nan"
+    return *_with_value(3, 3, "nan"), "frame 3, value 3 is nan"
 
 
 def _case_huge_offset():
