@@ -203,9 +203,12 @@ def cmd_describe(args) -> int:
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE}")
         return EXIT_BAD_INPUT
+    def progress(done, total, spec):  # a line that updates itself, on a terminal only
+        print(f"\r[{done}/{total}] {spec[-60:]:60s}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+
     try:
         summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
-                           progress=lambda done, total, spec: print(f"  [{done}/{total}] {spec}", file=sys.stderr))
+                           progress=progress if sys.stderr.isatty() else None)
     except (IsADirectoryError, FileNotFoundError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT

@@ -44,6 +44,9 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
     store_time = max((p.stat().st_mtime for p in [store.xml_path, *store.directory.glob("*.motion")]
                       if p.exists()), default=0.0)
     todo, fresh = {}, 0  # take spec -> its description
+    missing = [f for f in folders if not os.path.exists(f)]
+    if missing:
+        raise FileNotFoundError(f"{missing[0]}: no such file or folder")
     for folder in folders:
         for spec in collect_takes([folder], recursive=True):
             take = _take_of(spec)
