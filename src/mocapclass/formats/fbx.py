@@ -217,10 +217,9 @@ def read_fbx(path: str | os.PathLike) -> Scene:
             defaults = _properties(by_id[curve_node_id])
             for axis in "XYZ":
                 if axis not in components and f"d|{axis}" in defaults:
-                    curve = _Curve.__new__(_Curve)
-                    curve.times, curve.values, curve.constant = np.zeros(0, np.int64), np.zeros(0), False
-                    curve.default = _number(defaults[f"d|{axis}"], 0.0)
-                    components[axis] = curve
+                    # no curve for this axis: the curve node's own value holds for the whole take
+                    default = FbxNode("Default", [_number(defaults[f"d|{axis}"], 0.0)])
+                    components[axis] = _Curve(path, FbxNode("AnimationCurve", [], [default]))
             animated.setdefault(joint, {})[prop] = components
 
     step = TICKS_PER_SECOND / rate
