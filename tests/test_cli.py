@@ -215,3 +215,15 @@ def test_json_for_every_shared_take(shared, tmp_path):
 def test_thresholds_must_be_positive():
     result = run_cli("learn", "walk", "--no-save", "--tau", "-1", sample("m21_walk.bvh"))
     assert result.returncode == 2 and "must be > 0" in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("command", [
+    ["learn", "walk", str(sample("m21_walk.bvh")), "--store", "/dev/null/store"],
+    ["recognize", str(sample("m21_walk.bvh")), "--mpeg7", "/dev/null/out"],
+    ["recognize", str(sample("m21_walk.bvh")), "--plot", "/dev/null/out/take.svg"],
+    ["convert", str(sample("m21_walk.bvh")), "/dev/null/out.fbx"],
+])
+def test_an_output_that_cannot_be_written_is_one_error_line(command):
+    result = run_cli(*command)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1].startswith("mocapclass: error: /dev/null/")

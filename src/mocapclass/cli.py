@@ -54,7 +54,7 @@ def _each_file(files, work) -> int:
         except BrokenPipeError:
             raise
         except OSError as exc:
-            _error(f"{path}: {exc.strerror or exc}")
+            _error(f"{exc.filename or path}: {exc.strerror or exc}")
             status = max(status, 1)
     return status
 
@@ -524,6 +524,9 @@ def main(argv: list[str] | None = None) -> int:
     except MocapFormatError as exc:  # e.g. an unusable learned store
         _error(str(exc))
         return EXIT_BAD_INPUT
+    except OSError as exc:  # e.g. an output folder that cannot be written
+        _error(f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror or exc}")
+        return 1
     except KeyboardInterrupt:
         _error("interrupted")
         return 130

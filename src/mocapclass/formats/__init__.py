@@ -37,7 +37,10 @@ def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
     if ext not in WRITERS:
         raise MocapFormatError(target, None, f"cannot write {ext or '(none)'!r} (writable: {', '.join(sorted(WRITERS))})")
     folder = os.path.dirname(os.path.abspath(target))
-    handle, temporary = tempfile.mkstemp(prefix=".convert-", suffix=ext, dir=folder)
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=".convert-", suffix=ext, dir=folder)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, target) from None
     os.close(handle)
     try:
         if ext == ".fbx" and os.path.splitext(source)[1].lower() == ".fbx":
