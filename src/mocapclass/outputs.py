@@ -14,6 +14,7 @@ from .recognize import Recognition
 MPEG7_NAMESPACE = "urn:mpeg:mpeg7:schema:2001"
 XSI_NAMESPACE = "http://www.w3.org/2001/XMLSchema-instance"
 MPEG7_DTD = "mpeg7_motion.dtd"
+MPEG7_SUFFIX = ".mpeg7.xml"  # a take's description: <take name>.mpeg7.xml
 
 
 def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
@@ -126,7 +127,7 @@ def _segment_element(parent, result: Recognition, segment, ident: str):
 def write_mpeg7(result: Recognition, out_dir: str | os.PathLike) -> Path:
     """Write ``<take name>.mpeg7.xml`` and its DTD into ``out_dir``; return the file's path."""
     out_dir = Path(out_dir)
-    target = out_dir / (Path(result.source).name + ".mpeg7.xml")
+    target = out_dir / (Path(result.source).name + MPEG7_SUFFIX)
     source = os.path.relpath(os.path.abspath(result.source), os.path.abspath(out_dir)).replace(os.sep, "/")
     tree = mpeg7_tree(result, source)
     ensure_dtd(out_dir, MPEG7_DTD)

@@ -20,16 +20,15 @@ from lxml import etree
 from .errors import MocapFormatError
 from .files import read_valid_xml
 from .learned_store import LearnedStore
-from .outputs import MPEG7_DTD, MPEG7_NAMESPACE, write_mpeg7
+from .outputs import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
 from .recognize import Recognizer, collect_takes, recognize_takes
 
-DESCRIPTION_SUFFIX = ".mpeg7.xml"
 NS = {"m": MPEG7_NAMESPACE}
 
 
 def description_path(take: str) -> Path:
     """Where :func:`describe` puts a take's description: beside it, ``TAKE.mpeg7.xml``."""
-    return Path(take).with_name(Path(take).name + DESCRIPTION_SUFFIX)
+    return Path(take).with_name(Path(take).name + MPEG7_SUFFIX)
 
 
 def _take_of(spec: str) -> str:
@@ -102,7 +101,7 @@ def find_descriptions(paths: list[str]) -> list[Path]:
     for path in paths:
         p = Path(path)
         if p.is_dir():
-            out += sorted(p.rglob("*" + DESCRIPTION_SUFFIX))
+            out += sorted(p.rglob("*" + MPEG7_SUFFIX))
         elif p.exists():
             out.append(p)
         else:
