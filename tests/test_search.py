@@ -63,6 +63,8 @@ def test_search_cli_lines_json_filters_and_exit_status(library):
     assert run_cli("search", "walk", "--min-score", "1.01", library).returncode == 1
     none = run_cli("search", "swim", library)
     assert none.returncode == 1 and none.stdout == ""
+    empty = run_cli("search", "+", library)
+    assert empty.returncode == 2 and "empty query" in empty.stderr and "Traceback" not in empty.stderr
     xpath = run_cli("search", "-", library, "--xpath", "//m:MotionSegment[m:MotionDescriptor/m:ClassName='jump']")
     assert xpath.returncode == 0 and "segment" in xpath.stdout
 

@@ -245,7 +245,11 @@ def cmd_search(args) -> int:
         except MocapFormatError as exc:
             _error(str(exc))
             status = EXIT_BAD_INPUT
-    found = search(args.query, hits, args.min_duration, args.max_duration, args.min_score)
+    try:
+        found = search(args.query, hits, args.min_duration, args.max_duration, args.min_score)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
     for hit in found:
         if args.json:
             print(json.dumps(hit.as_dict()))
@@ -525,7 +529,7 @@ def main(argv: list[str] | None = None) -> int:
         _error(str(exc))
         return EXIT_BAD_INPUT
     except OSError as exc:  # e.g. an output folder that cannot be written
-        _error(f"{exc.filename + ': ' if exc.filename else ''}{exc.strerror or exc}")
+        _error(f"{str(exc.filename) + ': ' if exc.filename else ''}{exc.strerror or exc}")
         return 1
     except KeyboardInterrupt:
         _error("interrupted")
