@@ -35,7 +35,8 @@ class _Node:
         return "End Site" if self.kind == "End Site" else f"joint {self.name!r}"
 
 
-def _decode(raw: bytes) -> str:
+def decode_text(raw: bytes) -> str:
+    """Text of a file's bytes: UTF-8, else Latin-1 (every byte is a character, nothing fails)."""
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -248,7 +249,7 @@ def read_bvh(path: str | os.PathLike) -> Scene:
     header_end = raw.find(b"\n", frame_time_at) + 1 if frame_time_at >= 0 else len(raw)
     if header_end == 0:
         header_end = len(raw)
-    header_lines = _decode(raw[:header_end]).splitlines()
+    header_lines = decode_text(raw[:header_end]).splitlines()
 
     skeleton, motion_index = _parse_hierarchy(path, header_lines)
     frames_text, frames_index = _header_value(path, header_lines, motion_index + 1, "Frames:")
@@ -270,7 +271,7 @@ def read_bvh(path: str | os.PathLike) -> Scene:
         values = (np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
                   if block.strip() else np.zeros((0, width)))
     except ValueError as exc:
-        block_lines = _decode(block).splitlines()
+        block_lines = decode_text(block).splitlines()
         problem = _diagnose_block(path, block_lines, first_row_line, width)
         raise (problem or MocapFormatError(path, first_row_line, f"unreadable numbers: {exc}")) from None
     if values.shape[1] != width:
@@ -282,7 +283,7 @@ def read_bvh(path: str | os.PathLike) -> Scene:
     wild = ~(np.abs(values) <= LARGEST_VALUE)  # NaN, inf, absurdly large
     if wild.any():
         row, col = (int(i) for i in np.argwhere(wild)[0])
-        rows = [k for k, text in enumerate(_decode(block).splitlines()) if text.strip()]
+        rows = [k for k, text in enumerate(decode_text(block).splitlines()) if text.strip()]
         raise MocapFormatError(path, first_row_line + rows[row],
                                f"frame {row + 1}, value {col + 1} is {float(values[row, col])!r}, not a finite number "
                                f"up to {LARGEST_VALUE:g}")

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MocapFormatError
+from .bvh import decode_text
 
 BINARY_MAGIC = b"Kaydara FBX Binary  \x00"
 TEXT_MAGIC = "; FBX "
@@ -125,7 +126,7 @@ class _BinaryReader:
             if not start + name_length <= values_end <= end <= limit:
                 raise self.error(pos, f"bad node record: end offset {end}, values {size} bytes "
                                       f"(the enclosing record ends at byte {limit})")
-            node = FbxNode(_text(data[start:start + name_length]))
+            node = FbxNode(decode_text(data[start:start + name_length]))
             node.values = self.values(start + name_length, count, values_end)
             parent.children.append(node)
             if values_end < end:
@@ -158,7 +159,7 @@ class _BinaryReader:
                 if pos + length > end:
                     raise self.error(pos, f"string of {length} bytes runs past its record")
                 raw = data[pos:pos + length]
-                out.append(_text(raw) if code == "S" else bytes(raw))
+                out.append(decode_text(raw) if code == "S" else bytes(raw))
                 pos += length
             elif code in _ARRAY_TYPES:
                 array, pos = self.array(code, pos, end)
@@ -197,13 +198,6 @@ class _BinaryReader:
         return np.frombuffer(raw, dtype=dtype).astype(dtype.newbyteorder("=")), pos + size
 
 
-def _text(raw: bytes) -> str:
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        return raw.decode("latin-1")
-
-
 # --- ASCII ----------------------------------------------------------------------------------------
 
 _TOKEN = re.compile(r"""
@@ -218,7 +212,7 @@ _TOKEN = re.compile(r"""
 
 
 def _read_text(path: str, data: bytes) -> tuple[FbxNode, int]:
-    text = _text(data)
+    text = decode_text(data)
     version = 7400
     header = re.match(r"\s*; FBX (\d+)\.(\d+)\.(\d+)", text)
     if header:
