@@ -118,12 +118,14 @@ class Evaluation:
 def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[str] | None = None,
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: tuple[str, ...] = (), keyposes: str = "reversal", tau: float | None = None,
-             delta: float | None = None, jobs: int = 1, progress=None) -> Evaluation:
+             delta: float | None = None, jobs: int = 1, progress=None, method=None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
     ``unknown`` classes are never learned and count as right when they come out unknown. ``jobs``
-    worker processes run folds side by side (same results, in the same order).
+    worker processes run folds side by side (same results, in the same order). ``method``, if given,
+    replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
+    returns a predicted class (or ``unknown``) per test take, so a baseline runs on the same folds.
     """
     classes = classes or sorted({r["class"] for r in rows})
     unknown = unknown or []
@@ -164,7 +166,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
     if jobs > 1 and len(work) > 1:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
-                                 initargs=(features, learner, classes)) as pool:
+                                 initargs=(features, learner, classes, method)) as pool:
             outcomes = pool.map(_run_fold, work)
             for number, predictions in enumerate(outcomes, start=1):
                 result.predictions += predictions
@@ -172,7 +174,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
                 if progress:
                     progress(f"fold {number}/{len(work)}")
         return result
-    _init_fold_worker(features, learner, classes)
+    _init_fold_worker(features, learner, classes, method)
     for number, fold in enumerate(work, start=1):
         result.predictions += _run_fold(fold)
         result.folds += 1
@@ -184,16 +186,20 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
 _fold_state: tuple | None = None
 
 
-def _init_fold_worker(features, learner, classes) -> None:
+def _init_fold_worker(features, learner, classes, method) -> None:
     global _fold_state
-    _fold_state = (features, learner, classes)
+    _fold_state = (features, learner, classes, method)
 
 
 def _run_fold(fold) -> list[tuple[dict, str]]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
-    features, learner, classes = _fold_state
+    features, learner, classes, method = _fold_state
     train, test = fold
     learned = [r for r in train if r["class"] in classes]
+    if method is not None:
+        predicted = method([features[r["path"]] for r in learned], [r["class"] for r in learned],
+                           [features[r["path"]] for r in test], classes)
+        return list(zip(test, predicted))
     models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
     recognizer = Recognizer(models)
     out = []
