@@ -1,7 +1,9 @@
-"""Rebuild the shipped default model, ./learned: walk (cyclic), run (cyclic) and jump from data/samples.
+"""Rebuild the shipped default model, ./learned: walk (cyclic), run (cyclic) and jump from data/samples,
+and the shipped background, src/mocapclass/background: the takes of data/samples/background.
 
 Usage (from the repository root): python scripts/build_default_model.py [STORE]
-The same as ``mocapclass learn walk --cyclic data/samples/<walk takes>`` and so on, per class.
+The same as ``mocapclass learn walk --cyclic data/samples/<walk takes>`` and so on, per class (the
+background as one class, ``background``, whose exemplars recognition uses as negative evidence).
 """
 
 from __future__ import annotations
@@ -31,6 +33,13 @@ def main(store_dir: str) -> None:
         model, _ = learn_class(label, files, cyclic=CLASSES[label])
         store.save(label, model)
         print(f"{label}: {len(files)} takes, {model.length} key poses")
+    background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
+    model, _ = learn_class("background", background)
+    target = ROOT / "src" / "mocapclass" / "background"
+    for old in target.glob("*.motion"):
+        old.unlink()
+    LearnedStore(target).save("background", model)
+    print(f"background: {len(background)} takes, {sum(len(e.key_poses) for e in model.exemplars)} key poses")
 
 
 if __name__ == "__main__":

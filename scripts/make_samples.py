@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from mocapclass.formats import read_bvh, write_bvh
+from mocapclass.formats import load_scene, read_bvh, write_bvh
 from mocapclass.scene import Motion, Scene
 
 # (origin relative to the shared data folder, class, frame range to cut [start, stop) or None = whole take)
@@ -39,6 +39,15 @@ SAMPLES = [
 # binary FBX takes for the FBX reader's tests, copied into fbx/ (not in labels.csv: the default
 # model is learned from the BVH samples above)
 FBX_SAMPLES = ["fbx/cmu_09_11.fbx"]
+# The background shipped with the package (src/mocapclass/background, built by
+# scripts/build_default_model.py): ordinary motion that is none of walk, run or jump, CMU-licensed
+# (free for commercial use), so that a store of few or alike classes still has negative evidence.
+# Kick is left out because it is an unknown class of the open-set benchmarks.
+BACKGROUND = ["cmu/cmu_131_03_start_hop_stop.bvh", "cmu/m21_box-1.bvh", "cmu/m21_box-2.bvh", "cmu/m21_box-3.bvh",
+              "cmu/m21_dance.bvh", "cmu/m21_jumping-jack.bvh", "cmu/m21_swim.bvh", "cmu/m21_wipe.bvh",
+              "fbx/cmu_49_08.fbx", "fbx/cmu_55_01.fbx"]
+BACKGROUND_S = 15.0  # each is cut to its first 15 s and thinned to 30 fps or less (features are
+BACKGROUND_HZ = 30.0  # computed at 30 Hz anyway), written as BVH, to keep the samples small
 
 
 def main(shared: Path, out: Path) -> None:
@@ -91,6 +100,41 @@ def main(shared: Path, out: Path) -> None:
                      f"{meta['license']}; from `{origin}`")
     (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{len(rows)} takes written to {out}")
+    write_background(shared, shared_labels, out / "background")
+
+
+def write_background(shared: Path, shared_labels: dict, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for origin in BACKGROUND:
+        meta = shared_labels[origin]
+        scene = load_scene(shared / origin)
+        frame_time = scene.motion.frame_time_s
+        stop = min(scene.motion.frame_count, int(round(BACKGROUND_S / frame_time)))
+        step = max(1, int(round(1 / BACKGROUND_HZ / frame_time)))
+        name = f"{Path(origin).stem}_frames0-{stop - 1}.bvh"
+        clip = Motion(frame_time * step, scene.motion.values[:stop:step])
+        write_bvh(Scene(scene.skeleton, clip, str(origin)), out / name)
+        rows.append({"file": name, "class": meta["class"], "detail": meta["detail"], "source": meta["source"],
+                     "license": meta["license"], "origin": origin,
+                     "frames": f"0-{stop - 1} (0-based, inclusive), every {step}" if step > 1 else f"0-{stop - 1}"})
+    with open(out / "labels.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = ["# Background takes: sources and licences", "",
+             "Ordinary motion that is none of walk, run or jump, the negative evidence recognition",
+             "calibrates its limits with (the package's `background` store, built from these by",
+             "`python scripts/build_default_model.py`). The first 15 s, at 30 fps or less, of takes of the CMU Graphics Lab",
+             "Motion Capture Database (mocap.cs.cmu.edu): free for research and commercial use; the",
+             "database asks to be acknowledged. `m21_*` are CMU clips retargeted by",
+             "zzzark/Semi-Motion-Style-Transfer (MIT); the FBX ones are from isaac-sim/IsaacGymEnvs",
+             "(BSD-3), written here as BVH. Rebuild with `python scripts/make_samples.py`.", "",
+             "| file | class | detail | source | licence | taken from | frames |", "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | "
+              f"`{r['origin']}` | {r['frames']} |" for r in rows]
+    (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"{len(rows)} background takes written to {out}")
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ def test_second_describe_of_an_unchanged_folder_recognizes_nothing(library):
 
 def test_search_cli_lines_json_filters_and_exit_status(library):
     out = run_cli("describe", "--store", ROOT / "learned", library)
-    assert out.returncode == 0 and "described 19 takes" in out.stdout, out.stdout + out.stderr
+    assert out.returncode == 0 and "described 29 takes" in out.stdout, out.stdout + out.stderr
     found = run_cli("search", "walk", library)
     assert found.returncode == 0
     lines = found.stdout.splitlines()
@@ -112,7 +112,8 @@ def test_search_walk_over_the_shared_descriptions(shared, tmp_path):
     assert in_131 and sum(h.last_frame - h.first_frame + 1 for h in in_131) >= 300  # walking: frames 108-800
     assert all(108 - 60 <= h.first_frame and h.last_frame <= 800 + 60 for h in in_131)
     run_only = {str(shared / r["file"]) for r in labels if r["class"] in ("run", "dash")}
-    assert not [h for h in walks if h.take in run_only]
+    # no walking in a run, but for the first steps of a run from standing (Bandai run normal: 0.8 s)
+    assert not [h for h in walks if h.take in run_only and h.end_s - h.start_s >= 1.0]
 
 
 def _svg_of(result):

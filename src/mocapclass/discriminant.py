@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import ANGLE_FEATURES, ROOT_FEATURES, group_slices
+from .features import ANGLE_FEATURES, FEATURE_COUNT, ROOT_FEATURES, group_slices
 
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
+CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class
 
 
 _FOOT = [group_slices()["root"].start + ROOT_FEATURES.index(f"{s}_foot_height") for s in ("left", "right")]
@@ -67,6 +68,25 @@ def describe_windows(values: np.ndarray, times: np.ndarray, starts: np.ndarray, 
     return np.concatenate([mean, np.sqrt(variance), steps[:, None]], axis=1)
 
 
+def sample_windows(values: np.ndarray, times: np.ndarray, span_s: float) -> np.ndarray:
+    """:func:`describe` of every window ``span_s`` long that fits in a sample, one starting at each
+    key pose (the whole sample, once, when it is shorter): (windows, 2 D + 1)."""
+    if times[-1] - times[0] <= span_s:
+        return describe_windows(values, times, np.array([0]), np.array([len(times) - 1]))
+    starts = np.flatnonzero(times + span_s <= times[-1] + 1e-9)
+    ends = np.searchsorted(times, times[starts] + span_s, side="right") - 1
+    return describe_windows(values, times, starts, ends)
+
+
+# The mean place of the shoulders relative to the chest is the rig's anatomy (where its shoulder
+# joints sit), not motion: it told CMU rigs from Bandai-Namco ones so well that a CMU walk was taken
+# for a jump (all of whose other-rig samples were CMU rigs). The discriminant leaves it out; the
+# shoulders' movement (spread, velocities) stays.
+_ANATOMY = np.concatenate([np.arange(group_slices()[f"{s}_upper_arm"].start, group_slices()[f"{s}_upper_arm"].start + 3)
+                           for s in ("left", "right")])
+DESCRIPTOR_SIZE = 2 * (FEATURE_COUNT + 3) + 1  # what describe() gives
+
+
 class Discriminant:
     """Linear discriminant over classes, fit on descriptors of their samples, estimator-style."""
 
@@ -76,10 +96,12 @@ class Discriminant:
     def fit(self, descriptors: dict[str, np.ndarray]) -> "Discriminant":
         """``descriptors``: class -> (samples, 2 D). Each class weighs the same in the covariance."""
         self.classes_ = list(descriptors)
-        pooled = np.concatenate(list(descriptors.values()))
+        width = next(iter(descriptors.values())).shape[1]
+        self.columns_ = np.setdiff1d(np.arange(width), _ANATOMY) if width == DESCRIPTOR_SIZE else np.arange(width)
+        pooled = np.concatenate(list(descriptors.values()))[:, self.columns_]
         self.mean_ = pooled.mean(axis=0)
         self.scale_ = pooled.std(axis=0) + 1e-6
-        standard = {c: (x - self.mean_) / self.scale_ for c, x in descriptors.items()}
+        standard = {c: (x[:, self.columns_] - self.mean_) / self.scale_ for c, x in descriptors.items()}
         means = np.array([x.mean(axis=0) for x in standard.values()])
         covariance = sum(np.cov(x - m, rowvar=False, bias=True) if len(x) > 1 else np.zeros((len(m), len(m)))
                          for x, m in zip(standard.values(), means)) / len(means)
@@ -89,8 +111,29 @@ class Discriminant:
         self.offsets_ = -0.5 * np.sum(means.T * self.weights_, axis=0)
         return self
 
+    def fit_samples(self, samples: dict[str, list[np.ndarray]]) -> "Discriminant":
+        """Fit on the window descriptors of every sample of every class (class -> one (windows, 2 D + 1)
+        array per sample). A long take holds more than its label says (CMU 01_01's walking turns
+        between its jumps): where a class has two samples or more, the windows of a sample that the
+        discriminant fit without that sample gives to another class with probability above
+        :data:`CONFIDENT` are left out of its class (at least its own most probable window stays)."""
+        kept = {}
+        for name, windows in samples.items():
+            kept[name] = []
+            for k, own in enumerate(windows):
+                if len(windows) < 2:
+                    kept[name].append(own)
+                    continue
+                rest = {n: np.concatenate([w for j, w in enumerate(ws) if n != name or j != k])
+                        for n, ws in samples.items()}
+                posterior = np.exp(Discriminant(self.shrinkage).fit(rest).log_posteriors(own))
+                mine = posterior[:, list(rest).index(name)]
+                keep = ~((posterior.max(axis=1) > CONFIDENT) & (mine < 1 - CONFIDENT))
+                kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
+        return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
+
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:
         """Log-probability of every class for descriptors (n, 2 D), equal priors: (n, classes)."""
-        scores = ((descriptors - self.mean_) / self.scale_) @ self.weights_ + self.offsets_
+        scores = ((descriptors[:, self.columns_] - self.mean_) / self.scale_) @ self.weights_ + self.offsets_
         scores -= scores.max(axis=1, keepdims=True)
         return scores - np.log(np.exp(scores).sum(axis=1, keepdims=True))

@@ -1,37 +1,50 @@
 """Recognition (the thesis's function 2): which learned classes occur in a take, and where.
 
-For every class, each of its references (the moving parts of the training samples it keeps, cut
-into 1 s stretches for a cyclic class) is aligned, whole, to every stretch of the take's key poses
-that it could match (subsequence dynamic time warping, :func:`~mocapclass.compare.match_references`),
-so the window follows the class's length and slower or faster performers still match. The score of
-a window is the thesis's importance-weighted similarity averaged along the alignment. A window
-counts where the class it matches best reaches that class's limit; it then goes to the class, of
-those reaching their limits there, that the :class:`~mocapclass.discriminant.Discriminant` over all
-learned classes finds most probable (the similarity says whether a stretch is a learned motion, the
-discriminant which one), and claims the frames it spans (a class nested in another is looked for
-inside its parent's segments). Runs of frames claimed by one class become segments, without the
-still frames at their ends; frames nobody claims are unknown.
+Three steps, each a question:
 
-A class's limit comes from its training takes: each sample's leave-one-out score (how well the other
-samples find it, kept in the model) says how low a true match of this class can score, so the limit
-is the lowest of them less :data:`LIMIT_MARGIN`, kept within [:data:`LOWEST_LIMIT`, 0.95]. A class
-learned from one take has no such spread and uses the thesis's 0.5. ``min_score`` overrides all.
-"""
+1. **How well does each class match here?** For every class, each of its references (the moving
+   parts of the training samples it keeps, cut into 1 s stretches for a cyclic class) is aligned,
+   whole, to every stretch of the take's key poses it could match (subsequence dynamic time
+   warping, :func:`~mocapclass.compare.match_references`), so slower or faster performers still
+   match. A window's score is the thesis's importance-weighted similarity along the alignment.
+2. **Is it a learned motion at all?** A frame is where a window of some class reaching that
+   class's limit covers it; other frames are unknown.
+   A limit is the lower of two scores: how low the class's own samples score when left out (the
+   lowest, less :data:`LIMIT_MARGIN`; the thesis's 0.5 for a class of one take), and how high
+   motion that is none of the learned classes scores against it (the :data:`BACKGROUND_QUANTILE`
+   of the window scores of the background takes shipped with the package), never below
+   :data:`LOWEST_LIMIT`. Samples of one performer are alike, so their own scores alone make a limit
+   that only that performer passes; the background says how low the limit can go before unrelated
+   motion passes too. ``min_score`` overrides all limits.
+3. **Which one?** The class the :class:`~mocapclass.discriminant.Discriminant` over all learned
+   classes finds most probable (not only those reaching their limits there, measured: 1 style
+   learned 0.606 against 0.576 on the tuning half of benchmarks/bench_generalize.py), its
+   posteriors taken over a :data:`DESCRIBE_S` window centred on each key pose and averaged over
+   :data:`DESCRIBE_S` of frames. The discriminant is fit on every such window of the training samples,
+   so even one take per class gives it the spread within the class (a class nested in another is
+   looked for inside its parent's segments).
+
+Runs of frames given to one class become segments, without the still frames at their ends; the
+take's best class is the one covering most frames, if it covers :data:`BEST_COVERAGE` of the moving
+ones."""
 
 from __future__ import annotations
 
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from .compare import match_references
-from .discriminant import Discriminant, describe, describe_windows
+from .discriminant import Discriminant, describe_windows, sample_windows
 from .errors import MocapFormatError
 from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
 from .formats import READERS
 from .keyposes import KeyPoses, make_extractor
+from .learned_store import STORE_FILE, LearnedStore
 from .model import ClassModel, references, trim_still
 
 THESIS_LIMIT = 0.5
@@ -42,7 +55,12 @@ STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still
 STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
 DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
 MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
+BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
+
+
+BACKGROUND_STORE = Path(__file__).resolve().parent / "background"
+_BACKGROUND: list[KeyPoses] = []
 
 
 def class_limit(model: ClassModel) -> float:
@@ -51,6 +69,25 @@ def class_limit(model: ClassModel) -> float:
     if not scores:
         return THESIS_LIMIT
     return float(np.clip(min(scores) - LIMIT_MARGIN, LOWEST_LIMIT, 0.95))
+
+
+def background_level(references: list, importances: np.ndarray, background: list[KeyPoses]) -> float:
+    """How well motion that is none of the learned classes matches a class: the
+    :data:`BACKGROUND_QUANTILE` of the class's window scores over the background takes (0 when no
+    window there matches at all)."""
+    scores = np.concatenate([match_references(references, kp.values, kp.times_s, importances)[0]
+                             for kp in background])
+    scores = scores[scores > 0]
+    return float(np.quantile(scores, BACKGROUND_QUANTILE)) if len(scores) else 0.0
+
+
+def default_background() -> list[KeyPoses]:
+    """The key poses of the background takes shipped with the package (ordinary motion that is none
+    of the usual classes; see data/samples/background/ATTRIBUTION.md), read once."""
+    if not _BACKGROUND:
+        models = LearnedStore(BACKGROUND_STORE).load() if (BACKGROUND_STORE / STORE_FILE).exists() else {}
+        _BACKGROUND.extend(e.key_poses for m in models.values() for e in m.exemplars)
+    return _BACKGROUND
 
 
 @dataclass
@@ -153,6 +190,9 @@ def _extractor_key(model: ClassModel) -> tuple:
     return model.extractor, tuple(sorted(model.extractor_params.items()))
 
 
+_DEFAULT_EXTRACTOR = (make_extractor("reversal").name, tuple(sorted(make_extractor("reversal").params.items())))
+
+
 def _parent(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
@@ -161,7 +201,7 @@ class Recognizer:
     """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
 
     def __init__(self, models: dict[str, ClassModel], min_score: float | None = None,
-                 best_coverage: float = BEST_COVERAGE):
+                 best_coverage: float = BEST_COVERAGE, background: list[KeyPoses] | None = None):
         if not models:
             raise ValueError("no learned classes to recognize")
         self.models = models
@@ -169,13 +209,21 @@ class Recognizer:
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
         self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
+        background = default_background() if background is None else background
+        self.background_levels_ = {}
+        if background and min_score is None:
+            for name, model in models.items():
+                if _extractor_key(model) == _DEFAULT_EXTRACTOR:  # the background's key poses are of this kind
+                    level = background_level(self._references[name], model.importances, background)
+                    self.background_levels_[name] = level
+                    self.limits_[name] = max(LOWEST_LIMIT, min(self.limits_[name], level))
         self._discriminants = {}
         for parent in {_parent(n) for n in models}:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
-                self._discriminants[parent] = Discriminant().fit(
-                    {n: np.array([describe(*trim_still(e.key_poses.values, e.key_poses.times_s))
-                                  for e in models[n].exemplars]) for n in members})
+                self._discriminants[parent] = Discriminant().fit_samples(
+                    {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
+                         for e in models[n].exemplars] for n in members})
 
     @staticmethod
     def _describe(timeline: KeyPoses, starts: np.ndarray) -> np.ndarray:
@@ -228,25 +276,26 @@ class Recognizer:
         segments = []
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
             members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
-            # a window counts where the class it matches best reaches its limit; it goes to the class,
-            # of those that reach their limits there, that the discriminant finds most probable
+            # 2. is it a learned motion? frames covered by a window of any member reaching its limit
             value = end_score[members]
             reached = value >= limits[members][:, None]
-            reached &= reached[np.argmax(value, axis=0), np.arange(count)]
+            known = np.zeros(take.frame_count, dtype=bool)
+            matched = np.zeros((len(members), take.frame_count))  # best window score over each frame
+            for m, c in enumerate(members):
+                for k in np.flatnonzero(value[m] > 0):
+                    first, last = halfway[end_start[c, k]], halfway[k + 1]
+                    np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
+                    if reached[m, k]:
+                        known[first:last] = True
+            # 3. which one? the discriminant over a window centred on each key pose, over DESCRIBE_S
             if parent in self._discriminants:
-                disc = self._discriminants[parent]
-                posterior = np.array([disc.log_posteriors(self._describe(timeline, end_start[c]))[:, i]
-                                      for i, c in enumerate(members)])
-                value = np.exp(posterior) + 1e-3 * value  # near-certain posteriors: ties go to the score
-            pick = np.argmax(np.where(reached, value, -np.inf), axis=0)
-            claim = np.zeros((len(members), take.frame_count))
-            matched = np.zeros((len(members), take.frame_count))  # the window scores behind the claims
-            for k in np.flatnonzero(reached.any(axis=0)):
-                m = int(pick[k])
-                first, last = halfway[end_start[members[m], k]], halfway[k + 1]
-                np.maximum(claim[m, first:last], value[m, k], out=claim[m, first:last])
-                np.maximum(matched[m, first:last], end_score[members[m], k], out=matched[m, first:last])
-            winner = np.where(claim.max(axis=0) > 0, np.argmax(claim, axis=0), -1)
+                posterior = self._discriminants[parent].log_posteriors(self._describe(timeline, np.arange(count)))
+                around = np.repeat(np.arange(count), np.diff(halfway))  # the key pose nearest each frame
+                span = max(1, int(round(DESCRIBE_S * take.rate_hz)))
+                framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")
+                winner = np.where(known, np.argmax(framewise, axis=1), -1)
+            else:
+                winner = np.where(known, 0, -1)
             winner = _trim_still(winner, motion, int(round(MIN_PAUSE_S * take.rate_hz)))
             if parent in self.models:  # a nested class only inside its parent's segments
                 inside = np.zeros(take.frame_count, dtype=bool)

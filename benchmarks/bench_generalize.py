@@ -1,0 +1,114 @@
+"""Does recognition carry over to captures unlike the training takes? Issue 13's protocols, each
+run with the recognizer and with the plain baseline (benchmarks/bench_baseline.py) on the same folds.
+
+Usage: python benchmarks/bench_generalize.py [--data DIR] [--half tune|report|all] [--only NAME...] [--jobs N]
+
+Bandai-Namco dataset 1 styles are split in two halves (``STYLES`` order, as
+bench_training_size.py): constants are chosen on ``--half tune`` (the first seven styles) and
+figures reported on ``--half report`` (the other eight); ``all`` uses every style. SNU woody2 takes
+are used only in the report half (kept out of all tuning, for the cross-rig figures).
+
+Protocols:
+- ``1style`` / ``3style``: the ten Bandai contents learned from the half's first 1 or 3 styles,
+  the half's other styles recognized;
+- ``loso``: leave one style of the half out;
+- ``open``: walk, run and jump learned from ONE family (CMU-family: CMU, m21, Xia and the CMU FBX
+  takes), every other walk/run/jump take recognized, and the takes of every other class expected
+  to come out unknown (the shipped background's takes excluded, and the variants of locomotion in
+  ``VARIANTS``, which are neither); the figure is min(known accuracy, unknown rate);
+- ``cross`` / ``reverse``: walk/run/jump learned from the CMU-family (+ woody2 in the report half),
+  Bandai walk and run recognized; and Bandai walk and run learned, the others' walks and runs
+  recognized.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+from bench_baseline import nearest_neighbour
+from mocapclass.evaluation import evaluate, read_labels
+
+ROOT = Path(__file__).resolve().parent.parent
+CYCLIC = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right")
+CONTENTS = list(CYCLIC) + ["bow", "bye", "byebye", "guide"]
+STYLES = ("normal", "happy", "sad", "angry", "old", "proud", "tired", "childish", "feminine", "masculinity",
+          "giant", "active", "chimpira", "musical", "not-confident")
+HALVES = {"tune": STYLES[:7], "report": STYLES[7:], "all": STYLES}
+LOCOMOTION = ("walk", "run", "jump")
+# Neither right nor wrong as walk, run, jump or unknown, so left out of the open set: a dash is a
+# fast run, a side or back step a walk, a two-foot hop a small jump.
+VARIANTS = ("dash", "walk-back", "walk-left", "walk-right", "hop")
+
+
+def family(row) -> str:
+    name = row["file"]
+    if name.startswith("bandai1/"):
+        return "bandai"
+    if name.startswith("extra/"):
+        return "woody2"
+    return "cmu"
+
+
+def style(row) -> str:
+    return row["detail"].replace("style ", "")
+
+
+def protocols(rows: list[dict], half: str, background: set[str]):
+    """(name, rows, evaluate options) for every protocol of the half."""
+    styles = HALVES[half]
+    in_half = [r for r in rows if family(r) != "bandai" or style(r) in styles]
+    if half == "tune":
+        in_half = [r for r in in_half if family(r) != "woody2"]
+    bandai = [r for r in in_half if family(r) == "bandai" and r["class"] in CONTENTS]
+    pattern = lambda names: "|".join(f"style {s}" for s in names)  # noqa: E731
+    yield "1style", bandai, dict(classes=CONTENTS, train_filter=f"detail={pattern(styles[:1])}",
+                                 test_filter=f"detail={pattern(styles[1:])}", cyclic=CYCLIC)
+    yield "3style", bandai, dict(classes=CONTENTS, train_filter=f"detail={pattern(styles[:3])}",
+                                 test_filter=f"detail={pattern(styles[3:])}", cyclic=CYCLIC)
+    yield "loso", bandai, dict(classes=CONTENTS, group_by="detail", cyclic=CYCLIC)
+    others = sorted({r["class"] for r in in_half} - set(LOCOMOTION) - set(VARIANTS))
+    open_rows = [r for r in in_half if r["file"] not in background and r["class"] not in VARIANTS
+                 and (family(r) != "cmu" or r["class"] in LOCOMOTION)]
+    for r in open_rows:
+        r["family"] = family(r)
+    yield "open", open_rows, dict(classes=list(LOCOMOTION), unknown=others, train_filter="family=cmu",
+                                  test_filter="family=bandai|woody2", cyclic=("walk", "run"))
+    loco = [dict(r, family=family(r)) for r in in_half if r["class"] in LOCOMOTION and r["file"].endswith(".bvh")]
+    yield "cross", loco, dict(classes=list(LOCOMOTION), train_filter="family=cmu|woody2",
+                              test_filter="family=bandai", cyclic=("walk", "run"))
+    walk_run = [r for r in loco if r["class"] in ("walk", "run")]
+    yield "reverse", walk_run, dict(classes=["walk", "run"], train_filter="family=bandai",
+                                    test_filter="family=cmu|woody2", cyclic=("walk", "run"))
+
+
+def figure(name: str, result) -> str:
+    if name == "open":
+        return f"{min(result.known_accuracy, result.unknown_rate):.3f} (known {result.known_accuracy:.3f}, unknown {result.unknown_rate:.3f})"
+    return f"{result.accuracy:.3f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    parser.add_argument("--half", choices=tuple(HALVES), default="tune")
+    parser.add_argument("--only", nargs="*")
+    parser.add_argument("--no-baseline", action="store_true")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+    with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
+        background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
+    rows = read_labels(args.data / "labels.csv")
+    print(f"{'protocol':10s} {'takes':>5s}  {'mocapclass':40s} baseline")
+    for name, subset, options in protocols(rows, args.half, background):
+        if args.only and name not in args.only:
+            continue
+        ours = evaluate(subset, jobs=args.jobs, **options)
+        base = "-" if args.no_baseline else figure(name, evaluate(subset, jobs=args.jobs, method=nearest_neighbour,
+                                                                  **{k: v for k, v in options.items() if k != "cyclic"}))
+        print(f"{name:10s} {len(ours.predictions):5d}  {figure(name, ours):40s} {base}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
