@@ -19,8 +19,8 @@ Three steps, each a question:
 3. **Which one?** The class the :class:`~mocapclass.discriminant.Discriminant` over all learned
    classes finds most probable (not only those reaching their limits there, measured: 1 style
    learned 0.606 against 0.576 on the tuning half of benchmarks/bench_generalize.py), its
-   posteriors taken over a :data:`DESCRIBE_S` window centred on each key pose and averaged over
-   :data:`DESCRIBE_S` of frames. The discriminant is fit on every such window of the training samples,
+   posteriors taken at each key pose over the :data:`DESCRIBE_S` window before or after it,
+   whichever is surer, and averaged over :data:`DESCRIBE_S` of frames. The discriminant is fit on every such window of the training samples,
    so even one take per class gives it the spread within the class (a class nested in another is
    looked for inside its parent's segments).
 
@@ -226,14 +226,17 @@ class Recognizer:
                          for e in models[n].exemplars] for n in members})
 
     @staticmethod
-    def _describe(timeline: KeyPoses, starts: np.ndarray) -> np.ndarray:
-        """Descriptors of the windows starts[k]..k, widened to :data:`DESCRIBE_S` where shorter."""
-        times = timeline.times_s
-        ends = np.arange(len(times))
-        short = np.maximum(DESCRIBE_S - (times - times[starts]), 0.0) / 2
-        starts = np.minimum(starts, np.searchsorted(times, times[starts] - short))
-        ends = np.maximum(ends, np.searchsorted(times, times + short, side="right") - 1)
-        return describe_windows(timeline.values, times, starts, ends)
+    def _posteriors(discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
+        """Log posteriors at each key pose (key poses, classes): of the :data:`DESCRIBE_S` window
+        ending there or the one starting there, whichever is surer. Near a change of motion one of
+        the two holds a single motion; a window across the change mixes two and looks like neither
+        (a walk-to-run change was taken for a jump; median boundary error 0.53 s against 0.14 s)."""
+        times, here = timeline.times_s, np.arange(len(timeline))
+        back = np.searchsorted(times, times - DESCRIBE_S)
+        ahead = np.searchsorted(times, times + DESCRIBE_S, side="right") - 1
+        options = np.stack([discriminant.log_posteriors(describe_windows(timeline.values, times, back, here)),
+                            discriminant.log_posteriors(describe_windows(timeline.values, times, here, ahead))])
+        return options[np.argmax(options.max(axis=2), axis=0), here]
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
         out = {}
@@ -289,7 +292,7 @@ class Recognizer:
                         known[first:last] = True
             # 3. which one? the discriminant over a window centred on each key pose, over DESCRIBE_S
             if parent in self._discriminants:
-                posterior = self._discriminants[parent].log_posteriors(self._describe(timeline, np.arange(count)))
+                posterior = self._posteriors(self._discriminants[parent], timeline)
                 around = np.repeat(np.arange(count), np.diff(halfway))  # the key pose nearest each frame
                 span = max(1, int(round(DESCRIBE_S * take.rate_hz)))
                 framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")

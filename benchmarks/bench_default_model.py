@@ -1,0 +1,56 @@
+"""The shipped default model (walk, run, jump from data/samples) on every other walk/run/jump take.
+
+Usage: python benchmarks/bench_default_model.py [--data DIR] [--list]
+
+Every walk, run or jump take of the shared set (BVH and FBX) whose origin is not one of the
+samples the default model was learned from is recognized with the model in ./learned, as
+``mocapclass recognize take`` does without ``--store``. Printed: the share whose best class is the
+labelled one, the confusion, and with ``--list`` one line per take. The plain baseline
+(benchmarks/bench_baseline.py) learned from the same 18 samples is printed beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import csv
+from pathlib import Path
+
+from bench_baseline import nearest_neighbour
+from mocapclass.evaluation import UNKNOWN, read_labels
+from mocapclass.features import take_features
+from mocapclass.learned_store import LearnedStore
+from mocapclass.recognize import Recognizer
+
+ROOT = Path(__file__).resolve().parent.parent
+CLASSES = ("walk", "run", "jump")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    parser.add_argument("--list", action="store_true")
+    args = parser.parse_args()
+    with open(ROOT / "data" / "samples" / "labels.csv", newline="", encoding="utf-8") as f:
+        samples = list(csv.DictReader(f))
+    learned_from = {r["origin"] for r in samples if r["frames"] == "all"}
+    rows = [r for r in read_labels(args.data / "labels.csv") if r["class"] in CLASSES and r["file"] not in learned_from]
+    recognizer = Recognizer(LearnedStore(ROOT / "learned").load())
+    takes = [take_features(r["path"]) for r in rows]
+    ours = []
+    for row, take in zip(rows, takes):
+        result = recognizer.recognize(take)
+        ours.append(result.best[0] if result.best else UNKNOWN)
+    sample_takes = [take_features(str(ROOT / "data" / "samples" / r["file"])) for r in samples]
+    base = nearest_neighbour(sample_takes, [r["class"] for r in samples], takes, list(CLASSES))
+    if args.list:
+        for row, mine, theirs in zip(rows, ours, base):
+            print(f"{row['file']:60s} {row['class']:5s} -> {mine:8s} (baseline {theirs})")
+    for name, predicted in (("default model", ours), ("baseline 1-NN DTW", base)):
+        right = sum(r["class"] == p for r, p in zip(rows, predicted))
+        confusion = collections.Counter(f"{r['class']}->{p}" for r, p in zip(rows, predicted) if r["class"] != p)
+        print(f"{name}: {right}/{len(rows)} = {right / len(rows):.3f} right; wrong: {dict(confusion)}")
+
+
+if __name__ == "__main__":
+    main()
