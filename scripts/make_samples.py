@@ -50,6 +50,20 @@ BACKGROUND_S = 15.0  # each is cut to its first 15 s and thinned to 30 fps or le
 BACKGROUND_HZ = 30.0  # computed at 30 Hz anyway), written as BVH, to keep the samples small
 
 
+def write_labels(out: Path, rows: list[dict]) -> None:
+    with open(out / "labels.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def table(rows: list[dict]) -> list[str]:
+    """The attribution table's lines."""
+    return ["| file | class | detail | source | licence | taken from | frames |", "|---|---|---|---|---|---|---|"] + [
+        f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | `{r['origin']}` | {r['frames']} |"
+        for r in rows]
+
+
 def main(shared: Path, out: Path) -> None:
     with open(shared / "labels.csv", newline="", encoding="utf-8") as f:
         shared_labels = {row["file"]: row for row in csv.DictReader(f)}
@@ -71,10 +85,7 @@ def main(shared: Path, out: Path) -> None:
             frame_text = f"{start}-{stop - 1} (0-based, inclusive)"
         rows.append({"file": name, "class": label, "detail": meta["detail"], "source": meta["source"],
                      "license": meta["license"], "origin": origin, "frames": frame_text})
-    with open(out / "labels.csv", "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_labels(out, rows)
     lines = ["# Sample takes: sources and licences", "",
              "Real motion-capture takes copied from the project's shared data (`../shared/data`), or cut",
              "out of a longer take there (the frame range is given). Rebuild with",
@@ -86,11 +97,8 @@ def main(shared: Path, out: Path) -> None:
              "  by zzzark/Semi-Motion-Style-Transfer (MIT).",
              "- Xia et al. 2015 style dataset (retargeted to the CMU skeleton, from the",
              "  DeepMotionEditing/deep-motion-editing test set): research data, cite Xia et al. 2015.",
-             "- SNU Movement Research Lab \"woody2\" takes, via hpgit/HumanFoot (Apache-2.0).", "",
-             "| file | class | detail | source | licence | taken from | frames |",
-             "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | "
-              f"`{r['origin']}` | {r['frames']} |" for r in rows]
+             "- SNU Movement Research Lab \"woody2\" takes, via hpgit/HumanFoot (Apache-2.0).", ""]
+    lines += table(rows)
     (out / "fbx").mkdir(exist_ok=True)
     lines += ["", "Binary FBX takes in `fbx/` (for the FBX reader's tests; not in labels.csv):", ""]
     for origin in FBX_SAMPLES:
@@ -118,10 +126,7 @@ def write_background(shared: Path, shared_labels: dict, out: Path) -> None:
         rows.append({"file": name, "class": meta["class"], "detail": meta["detail"], "source": meta["source"],
                      "license": meta["license"], "origin": origin,
                      "frames": f"0-{stop - 1} (0-based, inclusive), every {step}" if step > 1 else f"0-{stop - 1}"})
-    with open(out / "labels.csv", "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_labels(out, rows)
     lines = ["# Background takes: sources and licences", "",
              "Ordinary motion that is none of walk, run or jump, the negative evidence recognition",
              "calibrates its limits with (the package's `background` store, built from these by",
@@ -129,10 +134,8 @@ def write_background(shared: Path, shared_labels: dict, out: Path) -> None:
              "Motion Capture Database (mocap.cs.cmu.edu): free for research and commercial use; the",
              "database asks to be acknowledged. `m21_*` are CMU clips retargeted by",
              "zzzark/Semi-Motion-Style-Transfer (MIT); the FBX ones are from isaac-sim/IsaacGymEnvs",
-             "(BSD-3), written here as BVH. Rebuild with `python scripts/make_samples.py`.", "",
-             "| file | class | detail | source | licence | taken from | frames |", "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['file']} | {r['class']} | {r['detail']} | {r['source']} | {r['license']} | "
-              f"`{r['origin']}` | {r['frames']} |" for r in rows]
+             "(BSD-3), written here as BVH. Rebuild with `python scripts/make_samples.py`.", ""]
+    lines += table(rows)
     (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{len(rows)} background takes written to {out}")
 

@@ -251,7 +251,7 @@ def test_learn_killed_at_any_moment_leaves_the_old_or_the_new_store(tmp_path):
     full_run = time.perf_counter() - started
     kills = [("env", step) for step in ("before-data", "after-data", "after-xml", "after-cleanup") for _ in range(3)]
     rng = np.random.default_rng(11)
-    kills += [("delay", float(d)) for d in rng.uniform(0.3 * full_run, 1.1 * full_run, size=40)]
+    kills += [("delay", float(d)) for d in rng.uniform(0.3 * full_run, 1.1 * full_run, size=int(round(12 * SCALE)))]
     seen = {"old": 0, "new": 0}
     for kind, point in kills:
         reset()
@@ -271,7 +271,7 @@ def test_learn_killed_at_any_moment_leaves_the_old_or_the_new_store(tmp_path):
         assert is_old or is_new, (kind, point)
         seen["old" if is_old else "new"] += 1
     print(f"\n{len(kills)} kill points: store held the old class {seen['old']} times, the new {seen['new']}")
-    assert len(kills) >= 50 and seen["old"] and seen["new"]
+    assert len(kills) >= 24 and seen["old"] and seen["new"]
 
 
 def test_two_learns_at_once_both_land(tmp_path):

@@ -101,39 +101,60 @@ class Discriminant:
         pooled = np.concatenate(list(descriptors.values()))[:, self.columns_]
         self.mean_ = pooled.mean(axis=0)
         self.scale_ = pooled.std(axis=0) + 1e-6
-        standard = {c: (x[:, self.columns_] - self.mean_) / self.scale_ for c, x in descriptors.items()}
-        means = np.array([x.mean(axis=0) for x in standard.values()])
-        covariance = sum(np.cov(x - m, rowvar=False, bias=True) if len(x) > 1 else np.zeros((len(m), len(m)))
-                         for x, m in zip(standard.values(), means)) / len(means)
+        moments = [_moments(self._standard(x)) for x in descriptors.values()]
+        self.weights_, self.offsets_ = self._solve(*(np.stack(m) for m in zip(*moments)))
+        return self
+
+    def _standard(self, descriptors: np.ndarray) -> np.ndarray:
+        return (descriptors[:, self.columns_] - self.mean_) / self.scale_
+
+    def _solve(self, counts: np.ndarray, sums: np.ndarray, outers: np.ndarray):
+        """Weights and offsets from each class's window count, sum and sum of outer products."""
+        means = sums / counts[:, None]
+        covariance = (outers / counts[:, None, None] - means[:, :, None] * means[:, None, :]).mean(axis=0)
         covariance = (1 - self.shrinkage) * covariance + self.shrinkage * np.diag(np.diag(covariance))
         covariance += 1e-3 * np.eye(len(covariance))
-        self.weights_ = np.linalg.solve(covariance, means.T)
-        self.offsets_ = -0.5 * np.sum(means.T * self.weights_, axis=0)
-        return self
+        weights = np.linalg.solve(covariance, means.T)
+        return weights, -0.5 * np.sum(means.T * weights, axis=0)
 
     def fit_samples(self, samples: dict[str, list[np.ndarray]]) -> "Discriminant":
         """Fit on the window descriptors of every sample of every class (class -> one (windows, 2 D + 1)
         array per sample). A long take holds more than its label says (CMU 01_01's walking turns
         between its jumps): where a class has two samples or more, the windows of a sample that the
         discriminant fit without that sample gives to another class with probability above
-        :data:`CONFIDENT` are left out of its class (at least its own most probable window stays)."""
+        :data:`CONFIDENT` are left out of its class (at least its own most probable window stays).
+        The fits without one sample subtract its windows' moments from its class's (standardised
+        as in the fit on all), so each costs one small solve."""
+        self.fit({n: np.concatenate(ws) for n, ws in samples.items()})
+        standard = {n: [self._standard(w) for w in ws] for n, ws in samples.items()}
+        per_sample = {n: [_moments(z) for z in zs] for n, zs in standard.items()}
+        totals = [tuple(np.sum(part, axis=0) for part in zip(*per_sample[n])) for n in self.classes_]
         kept = {}
-        for name, windows in samples.items():
+        for c, name in enumerate(self.classes_):
+            windows = samples[name]
+            if len(windows) < 2:
+                kept[name] = windows
+                continue
             kept[name] = []
             for k, own in enumerate(windows):
-                if len(windows) < 2:
-                    kept[name].append(own)
-                    continue
-                rest = {n: np.concatenate([w for j, w in enumerate(ws) if n != name or j != k])
-                        for n, ws in samples.items()}
-                posterior = np.exp(Discriminant(self.shrinkage).fit(rest).log_posteriors(own))
-                mine = posterior[:, list(rest).index(name)]
+                rest = [list(t) for t in totals]
+                rest[c] = [total - part for total, part in zip(totals[c], per_sample[name][k])]
+                weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
+                posterior = np.exp(_log_softmax(standard[name][k] @ weights + offsets))
+                mine = posterior[:, c]
                 keep = ~((posterior.max(axis=1) > CONFIDENT) & (mine < 1 - CONFIDENT))
                 kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
 
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:
         """Log-probability of every class for descriptors (n, 2 D), equal priors: (n, classes)."""
-        scores = ((descriptors[:, self.columns_] - self.mean_) / self.scale_) @ self.weights_ + self.offsets_
-        scores -= scores.max(axis=1, keepdims=True)
-        return scores - np.log(np.exp(scores).sum(axis=1, keepdims=True))
+        return _log_softmax(self._standard(descriptors) @ self.weights_ + self.offsets_)
+
+
+def _moments(standard: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    return float(len(standard)), standard.sum(axis=0), standard.T @ standard
+
+
+def _log_softmax(scores: np.ndarray) -> np.ndarray:
+    scores = scores - scores.max(axis=1, keepdims=True)
+    return scores - np.log(np.exp(scores).sum(axis=1, keepdims=True))

@@ -2,6 +2,6 @@
 <!DOCTYPE learned_data SYSTEM "learned_data.dtd">
 <learned_data format="1">
   <motion_class name="background" cyclic="false">
-    <motion_object name="background" length="87" path="background-783f0d4883.motion"/>
+    <motion_object name="background" length="87" path="background-8ca737b3cf.motion"/>
   </motion_class>
 </learned_data>
