@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -76,3 +77,14 @@ def test_nested_descriptors(tmp_path):
     inner = tree.xpath("//m:MotionDescriptor[m:ClassName='walk']/m:MotionSegment/m:MotionDescriptor/m:ClassName",
                        namespaces=ns)
     assert [e.text for e in inner] and all(e.text == "walk/fast" for e in inner)
+
+
+def test_unknown_take_says_why(result):
+    """A take without a best class says which class covered most of it, when some segment was found,
+    else the closest class's score and limit."""
+    covered = dataclasses.replace(result, best=None, coverage={"walk": 0.31, "run": 0.05})
+    assert "unknown (most: walk over 31% of the moving frames)" in text_lines(covered)[0]
+    nothing = dataclasses.replace(result, best=None, segments=[], coverage={})
+    closest = max(result.class_scores, key=result.class_scores.get)
+    assert f"unknown (closest {closest} " in text_lines(nothing)[0]
+    assert set(result.coverage) <= {"walk", "run", "jump"} and result.coverage["walk"] >= 0.4

@@ -21,6 +21,9 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
     """``take: walk (score 0.83) ...`` then ``  walk from: 8 to: 56  (0.27-1.87 s)  score 0.83``."""
     if result.best:
         head = f"{result.source}: {result.best[0]} (score {result.best[1]:.2f})"
+    elif result.coverage:  # segments were found, but none covers enough of the take to name it
+        top = max(result.coverage, key=result.coverage.get)
+        head = f"{result.source}: unknown (most: {top} over {result.coverage[top]:.0%} of the moving frames)"
     else:
         closest = max(result.class_scores, key=result.class_scores.get)
         head = (f"{result.source}: unknown (closest {closest} {result.class_scores[closest]:.2f}, "

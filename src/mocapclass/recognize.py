@@ -122,6 +122,7 @@ class Recognition:
     key_poses: KeyPoses | None = None
     first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
     score_curves: dict[str, np.ndarray] = field(default_factory=dict)  # per class, at each key pose
+    coverage: dict[str, float] = field(default_factory=dict)  # share of the moving frames per top-level class
 
     def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
         """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
@@ -322,6 +323,7 @@ class Recognizer:
         for s in segments:
             if "/" not in s.class_path:
                 frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
+        coverage = {name: min(count / _moving_frames(take), 1.0) for name, count in frames_by_class.items()}
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
             if frames_by_class[top] >= self.best_coverage * _moving_frames(take):
@@ -333,7 +335,7 @@ class Recognizer:
             probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=timeline,
             first_frame=take.first_source_frame,
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},
-            score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count})
+            score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count}, coverage=coverage)
 
     @staticmethod
     def _segments(take, winner, names, matched) -> list[Segment]:
