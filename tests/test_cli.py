@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 from lxml import etree
@@ -227,3 +229,13 @@ def test_an_output_that_cannot_be_written_is_one_error_line(command):
     result = run_cli(*command)
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert result.stderr.strip().splitlines()[-1].startswith("mocapclass: error: /dev/null/")
+
+
+def test_output_into_a_closed_pipe_ends_quietly():
+    """`mocapclass info ... | head -1`: the reader stops, the command ends without an error line."""
+    process = subprocess.Popen([sys.executable, "-m", "mocapclass", "info", *map(str, sorted(SAMPLES.glob("*.bvh")))],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process.stdout.readline()
+    process.stdout.close()  # as head does after its line
+    error = process.stderr.read().decode()
+    assert process.wait() in (0, 141) and "error" not in error and "Traceback" not in error, error

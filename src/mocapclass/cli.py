@@ -528,15 +528,15 @@ def main(argv: list[str] | None = None) -> int:
     except MocapFormatError as exc:  # e.g. an unusable learned store
         _error(str(exc))
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # output piped into e.g. `head`, which stopped reading (before OSError: a subclass)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:  # e.g. an output folder that cannot be written
         _error(f"{str(exc.filename) + ': ' if exc.filename else ''}{exc.strerror or exc}")
         return 1
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
-    except BrokenPipeError:  # output piped into e.g. `head`, which stopped reading
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
 
 
 if __name__ == "__main__":
