@@ -69,10 +69,8 @@ def protocols(rows: list[dict], half: str, background: set[str]):
                                  test_filter=f"detail={pattern(styles[3:])}", cyclic=CYCLIC)
     yield "loso", bandai, dict(classes=CONTENTS, group_by="detail", cyclic=CYCLIC)
     others = sorted({r["class"] for r in in_half} - set(LOCOMOTION) - set(VARIANTS))
-    open_rows = [r for r in in_half if r["file"] not in background and r["class"] not in VARIANTS
-                 and (family(r) != "cmu" or r["class"] in LOCOMOTION)]
-    for r in open_rows:
-        r["family"] = family(r)
+    open_rows = [dict(r, family=family(r)) for r in in_half if r["file"] not in background
+                 and r["class"] not in VARIANTS and (family(r) != "cmu" or r["class"] in LOCOMOTION)]
     yield "open", open_rows, dict(classes=list(LOCOMOTION), unknown=others, train_filter="family=cmu",
                                   test_filter="family=bandai|woody2", cyclic=("walk", "run"))
     loco = [dict(r, family=family(r)) for r in in_half if r["class"] in LOCOMOTION and r["file"].endswith(".bvh")]

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import ANGLE_FEATURES, FEATURE_COUNT, ROOT_FEATURES, group_slices
+from .features import ANGLE_FEATURES, ROOT_FEATURES, group_slices
 
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
 CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class
@@ -78,26 +78,25 @@ def sample_windows(values: np.ndarray, times: np.ndarray, span_s: float) -> np.n
     return describe_windows(values, times, starts, ends)
 
 
-# The mean place of the shoulders relative to the chest is the rig's anatomy (where its shoulder
-# joints sit), not motion: it told CMU rigs from Bandai-Namco ones so well that a CMU walk was taken
-# for a jump (all of whose other-rig samples were CMU rigs). The discriminant leaves it out; the
-# shoulders' movement (spread, velocities) stays.
-_ANATOMY = np.concatenate([np.arange(group_slices()[f"{s}_upper_arm"].start, group_slices()[f"{s}_upper_arm"].start + 3)
-                           for s in ("left", "right")])
-DESCRIPTOR_SIZE = 2 * (FEATURE_COUNT + 3) + 1  # what describe() gives
+# Columns of describe()'s descriptor that are the rig's anatomy, not motion: the mean place of the
+# shoulders relative to the chest (where the rig's shoulder joints sit). It told CMU rigs from
+# Bandai-Namco ones so well that a CMU walk was taken for a jump (all of whose other-rig samples
+# were CMU rigs). Recognition leaves them out; the shoulders' movement (spread, velocities) stays.
+ANATOMY_COLUMNS = tuple(int(c) for side in ("left", "right")
+                        for c in range(group_slices()[f"{side}_upper_arm"].start, group_slices()[f"{side}_upper_arm"].start + 3))
 
 
 class Discriminant:
     """Linear discriminant over classes, fit on descriptors of their samples, estimator-style."""
 
-    def __init__(self, shrinkage: float = SHRINKAGE):
+    def __init__(self, shrinkage: float = SHRINKAGE, ignore: tuple[int, ...] = ()):
         self.shrinkage = shrinkage
+        self.ignore = ignore  # descriptor columns left out
 
     def fit(self, descriptors: dict[str, np.ndarray]) -> "Discriminant":
         """``descriptors``: class -> (samples, 2 D). Each class weighs the same in the covariance."""
         self.classes_ = list(descriptors)
-        width = next(iter(descriptors.values())).shape[1]
-        self.columns_ = np.setdiff1d(np.arange(width), _ANATOMY) if width == DESCRIPTOR_SIZE else np.arange(width)
+        self.columns_ = np.setdiff1d(np.arange(next(iter(descriptors.values())).shape[1]), self.ignore)
         pooled = np.concatenate(list(descriptors.values()))[:, self.columns_]
         self.mean_ = pooled.mean(axis=0)
         self.scale_ = pooled.std(axis=0) + 1e-6

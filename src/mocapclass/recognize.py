@@ -20,9 +20,9 @@ Three steps, each a question:
    classes finds most probable (not only those reaching their limits there, measured: 1 style
    learned 0.606 against 0.576 on the tuning half of benchmarks/bench_generalize.py), its
    posteriors taken at each key pose over the :data:`DESCRIBE_S` window before or after it,
-   whichever is surer, and averaged over :data:`DESCRIBE_S` of frames. The discriminant is fit on every such window of the training samples,
-   so even one take per class gives it the spread within the class (a class nested in another is
-   looked for inside its parent's segments).
+   whichever is surer, and averaged over :data:`DESCRIBE_S` of frames. The discriminant is fit on
+   every such window of the training samples, so even one take per class gives it the spread
+   within the class (a class nested in another is looked for inside its parent's segments).
 
 Runs of frames given to one class become segments, without the still frames at their ends; the
 take's best class is the one covering most frames, if it covers :data:`BEST_COVERAGE` of the moving
@@ -39,7 +39,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from .compare import match_references
-from .discriminant import Discriminant, describe_windows, sample_windows
+from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .errors import MocapFormatError
 from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
 from .formats import READERS
@@ -222,7 +222,7 @@ class Recognizer:
         for parent in {_parent(n) for n in models}:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
-                self._discriminants[parent] = Discriminant().fit_samples(
+                self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(
                     {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
                          for e in models[n].exemplars] for n in members})
 
@@ -291,7 +291,7 @@ class Recognizer:
                     np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
                     if reached[m, k]:
                         known[first:last] = True
-            # 3. which one? the discriminant over a window centred on each key pose, over DESCRIBE_S
+            # 3. which one? the discriminant at each key pose, averaged over DESCRIBE_S of frames
             if parent in self._discriminants:
                 posterior = self._posteriors(self._discriminants[parent], timeline)
                 around = np.repeat(np.arange(count), np.diff(halfway))  # the key pose nearest each frame
@@ -323,10 +323,11 @@ class Recognizer:
         for s in segments:
             if "/" not in s.class_path:
                 frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
-        coverage = {name: min(count / _moving_frames(take), 1.0) for name, count in frames_by_class.items()}
+        moving = _moving_frames(take)
+        coverage = {name: min(count / moving, 1.0) for name, count in frames_by_class.items()}
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
-            if frames_by_class[top] >= self.best_coverage * _moving_frames(take):
+            if frames_by_class[top] >= self.best_coverage * moving:
                 weights = [(s.score, s.frames) for s in segments if s.class_path == top]
                 best = (top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
         return Recognition(
