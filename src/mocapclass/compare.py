@@ -100,7 +100,8 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
-MIN_ENERGY_RATIO = 0.5  # and every body part (legs, arms, torso) moves at least half as much as in it
+MIN_ENERGY_RATIO = 0.5  # and every body part (legs, arms, torso) moves at least half as much as in it,
+STILL_PART_SPEED = 0.2  # unless the reference hardly moves it (a wave's legs): then it need not move
 
 
 def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.ndarray, take_times: np.ndarray,
@@ -108,7 +109,10 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     """Best score, over references (key poses, times), of a whole reference ending at each take key pose.
 
     Returns (score, start) per take key pose; a stretch whose duration is off by more than
-    :data:`MAX_TEMPO_RATIO` from its reference's does not count (score 0).
+    :data:`MAX_TEMPO_RATIO` from its reference's, or in which a body part moves less than
+    :data:`MIN_ENERGY_RATIO` of the reference's (if it moves there at :data:`STILL_PART_SPEED` or
+    more), does not count (score 0). Gentle motion varies most between performers: the arms of
+    Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15.
     """
     best = np.zeros(len(take))
     best_start = np.arange(len(take))
@@ -132,7 +136,8 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
             tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
             window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)[:, None]
             reference_energy = part_activity(values).mean(axis=0)
-            moving_ok = np.all(window_energy >= MIN_ENERGY_RATIO * reference_energy, axis=1)
+            needed = np.where(reference_energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * reference_energy, 0.0)
+            moving_ok = np.all(window_energy >= needed, axis=1)
             score = np.where(tempo_ok & moving_ok, score, 0.0)
             better = score > best
             best[better], best_start[better] = score[better], start[better]
