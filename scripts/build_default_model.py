@@ -26,7 +26,7 @@ def sample_files() -> dict[str, list[str]]:
     return {label: [f"data/samples/{r['file']}" for r in rows if r["class"] == label] for label in CLASSES}
 
 
-def main(store_dir: str) -> None:
+def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "background") -> None:
     os.chdir(ROOT)  # exemplar sources are recorded relative to the repository
     store = LearnedStore(store_dir)
     for label, files in sample_files().items():
@@ -35,7 +35,7 @@ def main(store_dir: str) -> None:
         print(f"{label}: {len(files)} takes, {model.length} key poses")
     background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
     model, _ = learn_class("background", background)
-    target = ROOT / "src" / "mocapclass" / "background"
+    target = Path(background_dir)
     for old in target.glob("*.motion"):
         old.unlink()
     LearnedStore(target).save("background", model)

@@ -19,7 +19,7 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
     assert [(n.path, n.cyclic) for n in shipped.classes()] == [("walk", True), ("run", True), ("jump", False)]
     cwd = os.getcwd()
     try:
-        build_default_model.main(str(tmp_path))
+        build_default_model.main(str(tmp_path), tmp_path / "background")  # not into the package's own
     finally:
         os.chdir(cwd)
     fresh, old = LearnedStore(tmp_path).load(), shipped.load()
