@@ -45,7 +45,10 @@ def join(paths: list[Path], blend_s: float) -> tuple[Scene, list[int]]:
     """One scene from several takes of one skeleton; returns it and each take's first frame."""
     scenes = [read_bvh(p) for p in paths]
     skeleton, frame_time = scenes[0].skeleton, scenes[0].motion.frame_time_s
-    root = [skeleton.channel_starts[0] + skeleton.channels[0].index(c) for c in ("Xposition", "Zposition")]
+    # the horizontal position channels of every joint: the root's, and a child's that carries the
+    # motion where the root stays put (Bandai-Namco: joint_Root still, Hips moving)
+    root = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
+            for k, c in enumerate(layout) if c in ("Xposition", "Zposition")]
     rotations = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
                  for k, c in enumerate(layout) if c.endswith("rotation")]
     blend = max(1, int(round(blend_s / frame_time)))
