@@ -112,7 +112,9 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     :data:`MAX_TEMPO_RATIO` from its reference's, or in which a body part moves less than
     :data:`MIN_ENERGY_RATIO` of the reference's (if it moves there at :data:`STILL_PART_SPEED` or
     more), does not count (score 0). Gentle motion varies most between performers: the arms of
-    Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15.
+    Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15. A
+    stretch slower than its reference is held to moving as far, not as fast: CMU 131_02 walks at
+    a third of the samples' speed (0.4 leg lengths per second), and its walking failed the check.
     """
     best = np.zeros(len(take))
     best_start = np.arange(len(take))
@@ -135,6 +137,7 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
             span = take_times - take_times[start]
             tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
             window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)[:, None]
+            window_energy *= np.maximum(span / reference_span, 1.0)[:, None]  # slower: as far, not as fast
             reference_energy = part_activity(values).mean(axis=0)
             needed = np.where(reference_energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * reference_energy, 0.0)
             moving_ok = np.all(window_energy >= needed, axis=1)

@@ -319,7 +319,9 @@ class Recognizer:
                         inside[s.first_feature:s.last_feature + 1] = True
                 winner = np.where(inside, winner, -1)
             segments += self._segments(take, winner, [names[c] for c in members], matched)
-        segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S]
+        # a segment is its class's only where the class's own samples match somewhere in it: the
+        # discriminant chooses among all classes, also where only another one matches
+        segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S and s.score > 0]
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
 
