@@ -132,12 +132,14 @@ def test_separate_jumps_in_cmu_01_01(shared):
 def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
     """Issue 13's new-user case: walk learned from three walks (Xia, m21, woody2), then CMU 131_01 and
     131_02 recognized. Alone, the three alike walks made a limit (0.52) no other walk reached; the
-    background brings it down. Measured: 53% of the walking frames of each (target 80%, not met)."""
+    background brings it down; 131_02 walks at a third of the samples' speed, which the energy check
+    refused until a slower stretch was held to moving as far, not as fast. Measured: 51% of 131_01's
+    walking frames, 86% of 131_02's (target 80% each; 131_01 not met)."""
     walks = [take_features(str(shared / f)) for f in ("cmu/xia_neutral_01_000.bvh", "cmu/m21_walk.bvh",
                                                       "extra/snu_wd2_WalkForwardNormal00.bvh")]
     recognizer = Recognizer(ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_)
     assert recognizer.limits_["walk"] < Recognizer(recognizer.models, background=[]).limits_["walk"]
-    for test in ("cmu/cmu_131_01_start_walk_stop.bvh", "cmu/cmu_131_02_start_walk_stop.bvh"):
+    for test, share in (("cmu/cmu_131_01_start_walk_stop.bvh", 0.5), ("cmu/cmu_131_02_start_walk_stop.bvh", 0.8)):
         take = take_features(str(shared / test))
         result = recognizer.recognize(take)
         speed = np.linalg.norm(take.values[:, group_slices()["root"]][:, :2], axis=1)
@@ -146,5 +148,5 @@ def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
         walk = np.zeros(result.frames, dtype=bool)
         for s in result.segments:
             walk[s.start_frame:s.end_frame + 1] = True
-        assert walk[first:last + 1].mean() >= 0.5, test
+        assert walk[first:last + 1].mean() >= share, test
         assert walk[first:last + 1].sum() >= 0.8 * walk.sum(), test  # where it walks (and slows to a stop)
