@@ -67,9 +67,14 @@ class ClassModel:
         return sorted(zip((g for g, _ in GROUPS), self.importances.tolist()), key=lambda p: -p[1])
 
 
+def moving_key_poses(values: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Which key poses (n,) move at :data:`STILL_SPEED` or faster (the others stand still)."""
+    return keypose_motion(values, times) >= STILL_SPEED
+
+
 def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop the still key poses at the start and end of a sample (standing before and after)."""
-    moving = np.flatnonzero(keypose_motion(values, times) >= STILL_SPEED)
+    moving = np.flatnonzero(moving_key_poses(values, times))
     if len(moving) < 2:
         return values, times
     first, last = max(moving[0] - 1, 0), min(moving[-1] + 1, len(values) - 1)  # keep one still pose each side

@@ -41,12 +41,11 @@ from scipy.ndimage import uniform_filter1d
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .errors import MocapFormatError
-from .features import (BODY_PARTS, TakeFeatures, activity, group_slices, keypose_motion, part_activity,
-                       take_features)
+from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
 from .formats import READERS
 from .keyposes import KeyPoses, make_extractor
 from .learned_store import STORE_FILE, LearnedStore
-from .model import STILL_SPEED, ClassModel, references, trim_still
+from .model import ClassModel, moving_key_poses, references, trim_still
 
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
@@ -234,16 +233,17 @@ class Recognizer:
         ending there or the one starting there, whichever is surer. Near a change of motion one of
         the two holds a single motion; a window across the change mixes two and looks like neither
         (a walk-to-run change was taken for a jump; median boundary error 0.53 s against 0.14 s).
-        But where one window is mostly standing and the other mostly moving (their shares of key poses
-        moving at the samples' STILL_SPEED differ by more than :data:`MOVING_LEAD`), the moving one:
-        only jump's samples hold standing, so a window over a walk's stop and the standing after it
-        was surely jump, and the last half second of CMU 131_01's walk came out as jump."""
+        But where one window is mostly standing and the other mostly moving (their shares of moving
+        key poses, :func:`~mocapclass.model.moving_key_poses`, differ by more than
+        :data:`MOVING_LEAD`), the moving one: only jump's samples hold standing, so a window over
+        a walk's stop and the standing after it was surely jump, and the last half second of CMU
+        131_01's walk came out as jump."""
         times, here = timeline.times_s, np.arange(len(timeline))
         back = np.searchsorted(times, times - DESCRIBE_S)
         ahead = np.searchsorted(times, times + DESCRIBE_S, side="right") - 1
         options = np.stack([discriminant.log_posteriors(describe_windows(timeline.values, times, back, here)),
                             discriminant.log_posteriors(describe_windows(timeline.values, times, here, ahead))])
-        moving = np.concatenate([[0], np.cumsum(keypose_motion(timeline.values, times) >= STILL_SPEED)])
+        moving = np.concatenate([[0], np.cumsum(moving_key_poses(timeline.values, times))])
         share = np.stack([(moving[here + 1] - moving[back]) / (here + 1 - back),
                           (moving[ahead + 1] - moving[here]) / (ahead + 1 - here)])
         surer = np.argmax(options.max(axis=2), axis=0)
