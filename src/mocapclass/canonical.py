@@ -31,10 +31,10 @@ CORE_JOINTS = ("hips", "chest", "head") + tuple(
 _ROLE_PATTERNS = {
     "shoulder": r"collar|clavicle|shoulder|scapula",
     "upper_arm": r"upperarm|uparm|^arm$|humerus|shoulder",
-    "forearm": r"forearm|lowerarm|lowarm|elbow|radius|ulna",
+    "forearm": r"forearm|lowerarm|lowarm|loarm|elbow|radius|ulna",
     "hand": r"hand|wrist|palm",
     "thigh": r"upleg|upperleg|thigh|femur|^hip$",
-    "shin": r"^leg$|lowerleg|lowleg|knee|shin|tibia|calf",
+    "shin": r"^leg$|lowerleg|lowleg|loleg|knee|shin|tibia|calf",
     "foot": r"foot|ankle",
     "toe": r"toe",
 }
@@ -159,13 +159,15 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     joints: dict[str, int] = {}
     methods: dict[str, str] = {}
 
-    hips = next((j for j in range(skeleton.joint_count) if len(tree.children[j]) >= 3), None)
-    if hips is None:
+    # Helper and soft-tissue bones (a breast, a twist joint) are single leaves on the trunk: a fork
+    # counts only branches of two or more joints, and the chest needs two of three or more (arms).
+    def branches(j: int, joints: int) -> list[int]:
+        return sorted((c for c in tree.children[j] if tree.size[c] >= joints), key=lambda c: -tree.size[c])
+
+    trunk = _trunk(skeleton.joint_count, branches)
+    if trunk is None:
         return _finish(skeleton, joints, methods)
-    branches = sorted(tree.children[hips], key=lambda c: -tree.size[c])
-    spine_branch, leg_branches = branches[0], branches[1:3]
-    if len(leg_branches) < 2:
-        return _finish(skeleton, joints, methods)
+    hips, spine_branch, leg_branches = trunk
     joints["hips"], methods["hips"] = hips, "topology"
     legs = [tree.chain(b) for b in leg_branches]
     axis, sign = up_axis(positions, np.array(tree.subtree_points(spine_branch)),
@@ -175,11 +177,12 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     up_label = axis_label(axis, sign)
 
     chest = None
-    spine_path, _ = tree.chain(spine_branch)
-    for j in spine_path:
-        if len(tree.children[j]) >= 3:
+    j = spine_branch  # up the trunk by its largest branch (the longest bone path may end in a helper)
+    while tree.children[j]:
+        if len(tree.children[j]) >= 3 and len(branches(j, 3)) >= 2:
             chest = j
             break
+        j = max(tree.children[j], key=lambda c: tree.size[c])
     arms: list[tuple[list[int], int]] = []
     if chest is not None:
         joints["chest"], methods["chest"] = chest, "topology"
@@ -206,13 +209,32 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     arm_roles = [_limb_roles(skeleton, tree, path, end, ARM_ROLES) for path, end in arms]
     forward = _forward_direction(positions, leg_roles, legs, up)
     for limbs, anchor in ((leg_roles, "thigh"), (arm_roles, "upper_arm")):
-        if len(limbs) != 2:
+        if len(limbs) != 2 or not all(limbs):  # a limb with no joint found stays unmapped
             continue
         sides = _sides(skeleton, positions, limbs, anchor, up, forward)
         for roles, side in zip(limbs, sides):
             for role, (j, method) in roles.items():
                 joints[f"{side}_{role}"], methods[f"{side}_{role}"] = j, method
     return _finish(skeleton, joints, methods, up_label)
+
+
+def _trunk(joint_count: int, branches) -> tuple[int, int, list[int]] | None:
+    """The pelvis, the spine's first joint and the two legs' first joints, or None.
+
+    The first joint (parents come first) where three branches meet; or, on rigs that split the
+    fork (a root holding the spine and a hips joint holding the legs), the first joint with two
+    branches one of which forks into exactly two: that one is the pelvis.
+    """
+    for j in range(joint_count):
+        kids = branches(j, 2)
+        if len(kids) >= 3:
+            return j, kids[0], kids[1:3]
+        if len(kids) == 2:
+            spine, pelvis = kids
+            legs = branches(pelvis, 2)
+            if len(legs) == 2 and len(branches(spine, 2)) != 2:
+                return pelvis, spine, legs
+    return None
 
 
 def _map_neck(skeleton, path, joints, methods):
@@ -234,12 +256,18 @@ def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
     """Assign ``roles`` (in body order) to joints of one limb chain: by name, then by bone length."""
     found: dict[str, tuple[int, str]] = {}
     next_role = 0
+    previous = None
     for j in path:
         stem = name_stem(skeleton.names[j])
+        if previous and stem == previous[1]:  # a helper and its bone share a name (__UpLeg_L, UpLeg_L): the bone
+            found[previous[0]] = (j, "name")
+            continue
+        previous = None
         for r in range(next_role, len(roles)):
             if re.search(_ROLE_PATTERNS[roles[r]], stem):
                 found[roles[r]] = (j, "name")
                 next_role = r + 1
+                previous = (roles[r], stem)
                 break
     points = path + [end] if end != path[-1] else path
     lengths = [tree.bone_length(a, b) for a, b in zip(points, points[1:])]

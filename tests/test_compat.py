@@ -1,0 +1,53 @@
+"""Every file of the compatibility corpus (tests/compat) behaves as its manifest row says."""
+
+from __future__ import annotations
+
+import csv
+import warnings
+from pathlib import Path
+
+import pytest
+
+from mocapclass.annotation import load_take
+from mocapclass.errors import MocapFormatError
+from mocapclass.features import extract_features
+
+CORPUS = Path(__file__).parent / "compat"
+ROWS = list(csv.DictReader(open(CORPUS / "MANIFEST.csv", encoding="utf-8")))
+
+
+def test_manifest_lists_every_file_once():
+    listed = [r["file"] for r in ROWS]
+    assert len(listed) == len(set(listed))
+    assert sorted(listed) == sorted(p.name for p in (CORPUS / "files").iterdir())
+    for r in ROWS:
+        assert r["source"] and len(r["commit"]) == 40 and r["path"] and r["licence"], r["file"]
+
+
+@pytest.mark.parametrize("row", ROWS, ids=[r["file"] for r in ROWS])
+def test_file_behaves_as_listed(row):
+    path = CORPUS / "files" / row["file"]
+    expect, _, kind = row["expect"].partition(";")
+    verdict, _, text = expect.partition(":")
+    if verdict == "error":
+        with pytest.raises(MocapFormatError) as caught:
+            load_take(path)
+        message = str(caught.value)
+        assert text in message and "\n" not in message and message.startswith(str(path))
+        return
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        scene, mapping = load_take(path)
+    repairs = getattr(scene, "warnings", [])
+    if verdict == "ok":
+        assert repairs == []
+    else:
+        assert verdict == "warn" and any(text in w for w in repairs), repairs
+    assert scene.motion.frame_count >= 1
+    if kind != "nonhuman":
+        assert mapping.missing_core == []
+        if scene.motion.frame_count >= 2:  # features need motion; a one-frame pose is refused with a reason
+            assert len(extract_features(scene, mapping).values) >= 1
+        else:
+            with pytest.raises(MocapFormatError, match="at least 2 frames"):
+                extract_features(scene, mapping)
