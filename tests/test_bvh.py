@@ -8,7 +8,7 @@ from bvh import Bvh
 
 from conftest import SAMPLES, run_cli, sample, shared_bvh_files
 from mocapclass import MocapFormatError, read_bvh, write_bvh
-from mocapclass.formats import load_scene
+from mocapclass.formats import RepairWarning, load_scene
 
 SMALL = sample("snu_wd2_long_broad_jump.bvh")  # 20 joints, 6 + 19 x 3 channels, 79 frames
 
@@ -238,20 +238,29 @@ def _case_huge_offset():
 MALFORMED = {name[6:]: case for name, case in globals().items() if name.startswith("_case_")}
 
 
+# Cases a tolerant read repairs (with this warning); --strict refuses them as above.
+REPAIRED = {
+    "frames_mismatch": "header says 79 frames, 76 follow; reading 76",
+    "nan_value": "1 nan values (lost tracking) in 1 channels, filled from the neighbouring frames",
+    "row_too_long": "frame 1 has 64 values for 63 channels; values past 63 ignored",
+}
+
+
 @pytest.mark.parametrize("case", sorted(MALFORMED))
 def test_malformed_input_names_file_and_line(case, tmp_path):
     lines, line_no, what = MALFORMED[case]()
     path = tmp_path / f"{case}.bvh"
     path.write_text("\n".join(lines) + "\n")
+    strict = ["--strict"] if case in REPAIRED or case == "zero_channels" else []
     with pytest.raises(MocapFormatError) as info:
-        load_scene(path)
+        load_scene(path, strict=bool(strict))
     error = info.value
     assert error.path == str(path)
     assert error.line == line_no, str(error)
     assert what in error.what
     assert str(error).startswith(f"{path}:{line_no}: ")
 
-    result = run_cli("info", path)
+    result = run_cli("info", *strict, path)
     assert result.returncode == 2
     assert result.stderr.strip() == f"mocapclass: error: {error}"
     assert "Traceback" not in result.stderr + result.stdout
@@ -265,3 +274,83 @@ def test_missing_file_and_unknown_extension(tmp_path):
         load_scene(tmp_path / "take.c3d")
     result = run_cli("info", tmp_path / "nope.bvh")
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("case", sorted(REPAIRED))
+def test_repairable_input_is_read_with_one_warning(case, tmp_path):
+    lines, line_no, _ = MALFORMED[case]()
+    path = tmp_path / f"{case}.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.warns(RepairWarning) as caught:
+        scene = load_scene(path)
+    assert scene.warnings == [f"{path}:{line_no}: {REPAIRED[case]}"]
+    assert [str(w.message) for w in caught] == scene.warnings
+    assert np.isfinite(scene.motion.values).all()
+    result = run_cli("info", path)
+    assert result.returncode == 0
+    assert result.stderr.strip() == f"mocapclass: warning: {scene.warnings[0]}"
+
+
+def test_zero_channels_is_a_fixed_joint_unless_its_values_are_there(tmp_path):
+    lines, channels_line, _ = _case_zero_channels()
+    path = tmp_path / "values_left_in.bvh"
+    path.write_text("\n".join(lines) + "\n")  # LeftLeg's 3 values still in every row: ambiguous
+    with pytest.raises(MocapFormatError, match="has 63 values, expected 60 \\(joint 'LeftLeg' has CHANNELS 0\\)"):
+        load_scene(path)
+    original = read_bvh(SMALL)
+    start = original.skeleton.channel_starts[original.skeleton.index("LeftLeg")]
+    motion_at = _motion_index(lines)
+    for k in range(motion_at + 3, len(lines)):
+        row = lines[k].split()
+        lines[k] = " ".join(row[:start] + row[start + 3:])
+    path = tmp_path / "fixed_joint.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.warns(RepairWarning, match="joint 'LeftLeg' has CHANNELS 0; read as fixed at its offset"):
+        scene = load_scene(path)
+    assert scene.skeleton.channels[scene.skeleton.index("LeftLeg")] == ()
+    keep = np.r_[0:start, start + 3:original.skeleton.channel_count]
+    assert np.array_equal(scene.motion.values, original.motion.values[:, keep])
+
+
+def _bent(kind: str) -> tuple[bytes, str]:
+    """The small sample bent the way real exporters bend BVH, and the repair the reader reports."""
+    text = SMALL.read_text()
+    lines = text.splitlines()
+    m = _motion_index(lines)
+    if kind == "trailer":
+        return (text + "Exported by a tool 1.0\n").encode(), "text after the last frame ignored: 'Exported by a tool 1.0'"
+    if kind == "cr_only":
+        return text.replace("\n", "\r").encode(), "lines end in CR alone (old Mac); read as line ends"
+    if kind == "frames_time":
+        return text.replace("Frame Time:", "Frames Time:").encode(), "'Frames Time:' read as 'Frame Time:'"
+    if kind == "frame_time_lower":
+        return text.replace("Frame Time:", "frame time:").encode(), "'frame time:' read as 'Frame Time:'"
+    if kind == "no_frames_line":
+        del lines[m + 1]
+        return ("\n".join(lines) + "\n").encode(), "no 'Frames:' line; counting the frame rows"
+    if kind == "root_joint":
+        return text.replace("ROOT ", "JOINT ", 1).encode(), "the root is written JOINT"
+    if kind == "cut_short":
+        return text.rstrip()[:-12].encode(), "values (the file is cut short); dropped"
+    raise KeyError(kind)
+
+
+BENT = ["trailer", "cr_only", "frames_time", "frame_time_lower", "no_frames_line", "root_joint", "cut_short"]
+
+
+@pytest.mark.parametrize("kind", BENT)
+def test_bent_files_are_read_and_the_repair_said(kind, tmp_path):
+    data, repair = _bent(kind)
+    path = tmp_path / f"{kind}.bvh"
+    path.write_bytes(data)
+    with pytest.warns(RepairWarning):
+        scene = load_scene(path)
+    assert any(repair in w for w in scene.warnings), scene.warnings
+    assert all(w.startswith(str(path)) for w in scene.warnings)
+    original = read_bvh(SMALL)
+    rows = original.motion.frame_count - (kind == "cut_short")
+    assert np.array_equal(scene.motion.values, original.motion.values[:rows])
+    with pytest.raises(MocapFormatError):
+        load_scene(path, strict=True)
+    result = run_cli("info", "--strict", path)
+    assert result.returncode == 2 and result.stderr.startswith("mocapclass: error: ") and "Traceback" not in result.stderr

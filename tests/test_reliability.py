@@ -73,15 +73,16 @@ def test_fuzzed_files_load_or_raise_the_format_error(corpus, name):
     original, file_name, reader = corpus[name]
     path = corpus["folder"] / file_name
     rng = np.random.default_rng(zlib.crc32(name.encode()))
-    unexpected, slowest, outcomes = [], 0.0, {"loaded": 0, "refused": 0}
+    unexpected, slowest, outcomes = [], 0.0, {"loaded": 0, "repaired": 0, "refused": 0}
     cases = int(CASES[name] * SCALE)
     for i in range(cases):
         what, data = mutate(original, rng)
         path.write_bytes(data)
         started = time.perf_counter()
         try:
-            reader(path)
+            read = reader(path)
             outcomes["loaded"] += 1
+            outcomes["repaired"] += bool(getattr(read, "warnings", None))
         except MocapFormatError:
             outcomes["refused"] += 1
         except Exception as exc:  # noqa: BLE001 - exactly what this test looks for
@@ -157,13 +158,16 @@ def test_cli_reports_each_bad_file_in_one_line_and_goes_on(corpus, tmp_path):
     assert len(records) == len(takes)  # one line per take, good or bad
     errors = [r for r in records if "error" in r]
     assert errors and out.returncode == 1
-    assert len(out.stderr.strip().splitlines()) == len(errors)
+    said = out.stderr.strip().splitlines()
+    assert len([line for line in said if line.startswith("mocapclass: error: ")]) == len(errors)
+    assert all(line.startswith(("mocapclass: error: ", "mocapclass: warning: ")) for line in said)
     assert records[-1]["file"].endswith("zz_good.bvh") and records[-1]["best"]["class"] == "walk"
 
     info = run_cli("info", *takes)
     assert "Traceback" not in info.stderr and info.returncode == 2
     read = sum(" frames, " in line for line in info.stdout.splitlines())
-    assert read + len(info.stderr.strip().splitlines()) == len(takes)  # one line for each take
+    refused = [line for line in info.stderr.strip().splitlines() if line.startswith("mocapclass: error: ")]
+    assert read + len(refused) == len(takes)  # one line for each take (and a warning line per repair)
 
 
 # --- XML safety ---------------------------------------------------------------------------------------

@@ -9,11 +9,12 @@ import os
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 from lxml import etree
 
-from . import __version__
+from . import __version__, formats
 from .annotation import annotation_path, export_annotation, load_take, take_info
 from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
@@ -518,11 +519,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("class_path", metavar="CLASS")
     _store_option(p)
     p.set_defaults(run=cmd_forget)
+
+    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate"):
+        sub.choices[name].add_argument(
+            "--strict", action="store_true",
+            help="refuse motion files that bend their format instead of reading them with a warning")
     return parser
+
+
+def _show_repair(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, formats.RepairWarning):
+        print(f"mocapclass: warning: {message}", file=sys.stderr, flush=True)
+    else:
+        _python_showwarning(message, category, filename, lineno, file, line)
+
+
+_python_showwarning = warnings.showwarning
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    formats.STRICT = getattr(args, "strict", False)
+    warnings.showwarning = _show_repair
+    warnings.simplefilter("default", formats.RepairWarning)  # each repair of each file once
     try:
         return args.run(args)
     except MocapFormatError as exc:  # e.g. an unusable learned store

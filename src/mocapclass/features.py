@@ -170,6 +170,8 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     """Features of a take (or of source frames ``frame_range`` = (first, last), inclusive)."""
     frames = scene.motion.frame_count
     start, stop = (0, frames) if frame_range is None else (frame_range[0], frame_range[1] + 1)
+    if frames < 2:
+        raise MocapFormatError(scene.source_path, None, f"needs at least 2 frames of motion (the take has {frames})")
     if not 0 <= start < stop <= frames:
         raise MocapFormatError(scene.source_path, None,
                                f"frame range {start}-{stop - 1} is outside the take's frames 0-{frames - 1}")

@@ -75,6 +75,10 @@ class Motion:
 
 @dataclass
 class Scene:
+    """A take: skeleton, motion, the file it came from, and what the reader repaired in that file
+    (``"file:line: what"`` lines; empty for a file that follows its format)."""
+
     skeleton: Skeleton
     motion: Motion
     source_path: str
+    warnings: list[str] = field(default_factory=list)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 
 from ..errors import MocapFormatError
 from ..scene import Scene
@@ -14,15 +15,29 @@ from .fbx_tree import read_tree, write_text
 READERS = {".bvh": read_bvh, ".fbx": read_fbx}
 
 
-def load_scene(path: str | os.PathLike) -> Scene:
-    """Read any supported motion file, choosing the reader by extension."""
+class RepairWarning(UserWarning):
+    """A motion file bent its format and was read anyway; the message says where and how."""
+
+
+STRICT = False  # the default of load_scene's ``strict``; the CLI's --strict sets it
+
+
+def load_scene(path: str | os.PathLike, strict: bool | None = None) -> Scene:
+    """Read any supported motion file, choosing the reader by extension.
+
+    What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
+    (one per repair); ``strict`` (default :data:`STRICT`) refuses such files instead.
+    """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     reader = READERS.get(ext)
     if reader is None:
         known = ", ".join(sorted(READERS))
         raise MocapFormatError(path, None, f"unsupported file type {ext or '(none)'!r} (supported: {known})")
-    return reader(path)
+    scene = reader(path, strict=STRICT if strict is None else strict)
+    for repair in scene.warnings:
+        warnings.warn(RepairWarning(repair), stacklevel=2)
+    return scene
 
 
 WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
@@ -54,4 +69,4 @@ def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
             os.unlink(temporary)
 
 
-__all__ = ["convert", "load_scene", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
+__all__ = ["RepairWarning", "STRICT", "convert", "load_scene", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]

@@ -3,13 +3,20 @@
 The hierarchy is parsed here line by line (it is small, and a line-oriented parser can name the
 line of every error); the numeric block goes to ``numpy.loadtxt`` in one call. Only when numpy
 rejects the block is it re-read in Python to find and name the offending line.
+
+Files that bend the format where the intent is clear are read, and each repair is reported (see
+:class:`Repairs`): a ``Frames:`` count other than the rows that follow, rows with more values than
+channels, text after the last frame, CR-only line endings, misspelt ``Frames:`` / ``Frame Time:``
+labels, ``CHANNELS 0``, a root written ``JOINT``, and ``nan`` values (filled from the neighbouring
+frames). With ``strict=True`` every repair is the error it would otherwise be.
 """
 
 from __future__ import annotations
 
 import io
 import os
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +25,21 @@ from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
 
 _KNOWN_CHANNELS = {c.lower(): c for c in POSITION_CHANNELS + ROTATION_CHANNELS}
+
+
+@dataclass
+class Repairs:
+    """What a tolerant read repaired, as ``file:line: what`` lines; strict, each repair raises."""
+
+    path: str
+    strict: bool
+    done: list[str] = field(default_factory=list)
+
+    def fix(self, line: int | None, what: str, refusal: str) -> None:
+        """Note the repair ``what`` at ``line``, or (strict) raise ``refusal`` there."""
+        if self.strict:
+            raise MocapFormatError(self.path, line, refusal)
+        self.done.append(f"{self.path}:{line}: {what}" if line else f"{self.path}: {what}")
 
 
 @dataclass
@@ -66,7 +88,7 @@ def _is_float(token: str) -> bool:
         return False
 
 
-def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
+def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton, int]:
     """Parse HIERARCHY up to MOTION; return the skeleton and the index of the MOTION line."""
     names: list[str] = []
     parents: list[int] = []
@@ -146,7 +168,11 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
                 if keyword == "ROOT" and stack:
                     raise MocapFormatError(path, line_no, "ROOT inside another joint")
                 if keyword == "JOINT" and not stack:
-                    raise MocapFormatError(path, line_no, f"JOINT {name!r} outside ROOT")
+                    if names:
+                        raise MocapFormatError(path, line_no, f"JOINT {name!r} outside ROOT")
+                    repairs.fix(line_no, f"the root is written JOINT {name!r}; read as ROOT",
+                                f"JOINT {name!r} outside ROOT")
+                    keyword = "ROOT"
                 if stack and stack[-1].kind == "End Site":
                     raise MocapFormatError(path, line_no, "JOINT inside an End Site")
                 parent = stack[-1].index if stack else -1
@@ -187,7 +213,8 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
             if count != len(listed):
                 raise MocapFormatError(path, line_no, f"CHANNELS says {count} but lists {len(listed)}")
             if count == 0:
-                raise MocapFormatError(path, line_no, f"joint {node.name!r} has no channels")
+                repairs.fix(line_no, f"joint {node.name!r} has CHANNELS 0; read as fixed at its offset",
+                            f"joint {node.name!r} has no channels")
             canonical = []
             for c in listed:
                 if c.lower() not in _KNOWN_CHANNELS:
@@ -208,55 +235,144 @@ def _parse_hierarchy(path, lines: list[str]) -> tuple[Skeleton, int]:
     raise MocapFormatError(path, len(lines), "missing MOTION section")
 
 
-def _header_value(path, lines: list[str], index: int, label: str) -> tuple[str, int]:
+_MOTION_LINE = re.compile(rb"(?:^|\n)[ \t]*MOTION[ \t\r]*(?=\n|$)")
+_FRAMES_LINE = re.compile(r"(?i)frames?\s*[:=]?\s*(\S+)")
+_FRAME_TIME_LINE = re.compile(r"(?i)frames?\s*[-_]?\s*time\s*[:=]?\s*(\S+)")
+
+
+def _header_end(raw: bytes) -> int:
+    """Byte offset just past the frame-time line (the end of the file when there is no MOTION)."""
+    found = _MOTION_LINE.search(raw)
+    if found is None:
+        return len(raw)
+    position, seen = found.end(), 0
+    while seen < 2 and position < len(raw):
+        end = raw.find(b"\n", position)
+        end = len(raw) if end < 0 else end
+        text = raw[position:end].strip()
+        if text:
+            seen += 2 if _FRAME_TIME_LINE.fullmatch(decode_text(text)) else 1  # a missing Frames: line
+        position = end + 1
+    return min(position, len(raw))
+
+
+def _header_value(path, lines: list[str], index: int, label: str, pattern: re.Pattern,
+                  repairs: Repairs) -> tuple[str | None, int]:
+    """The value after ``label`` on the next non-blank line; a misspelt label is a repair."""
     while index < len(lines) and not lines[index].strip():
         index += 1
     if index >= len(lines):
         raise MocapFormatError(path, len(lines), f"missing '{label}' line after MOTION")
     text = lines[index].strip()
-    if not text.startswith(label):
-        raise MocapFormatError(path, index + 1, f"expected '{label}', found {text[:40]!r}")
-    return text[len(label):].strip(), index
+    if text.startswith(label):
+        return text[len(label):].strip(), index
+    refusal = f"expected '{label}', found {text[:40]!r}"
+    if label == "Frames:" and _FRAME_TIME_LINE.fullmatch(text):
+        repairs.fix(index + 1, "no 'Frames:' line; counting the frame rows", refusal)
+        return None, index - 1
+    spelt = pattern.fullmatch(text)
+    if spelt is None:
+        raise MocapFormatError(path, index + 1, refusal)
+    repairs.fix(index + 1, f"{text[:spelt.start(1)].strip()!r} read as {label!r}", refusal)
+    return spelt.group(1), index
 
 
-def _diagnose_block(path, block_lines: list[str], first_line_no: int, width: int) -> MocapFormatError | None:
-    """Find the first bad row of the numeric block (the slow path, run only after numpy fails)."""
-    row = 0
+def _is_row(text: str) -> bool:
+    """A frame row, whole or broken (a row cut short can end in half a number); not a text line."""
+    tokens = text.split()
+    return bool(tokens) and _is_float(tokens[0])
+
+
+def _split_trailer(block: bytes) -> tuple[bytes, str | None, int]:
+    """The block without the text lines after its last frame row: (block, first text line, its line index)."""
+    lines = block.split(b"\n")
+    last = len(lines) - 1
+    while last >= 0 and not (lines[last].strip() and _is_row(decode_text(lines[last]))):
+        last -= 1
+    trailer = [k for k in range(last + 1, len(lines)) if lines[k].strip()]
+    if not trailer:
+        return block, None, -1
+    return b"\n".join(lines[:last + 1]), decode_text(lines[trailer[0]]).strip(), trailer[0]
+
+
+def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, repairs: Repairs) -> np.ndarray:
+    """The numeric block in Python (after numpy refused it): name the first bad row, or repair it."""
+    rows: list[list[float]] = []
+    longer = None
     for k, text in enumerate(block_lines):
         tokens = text.split()
         if not tokens:
             continue
-        row += 1
+        last = not any(t.strip() for t in block_lines[k + 1:])
         for col, token in enumerate(tokens, start=1):
             if not _is_float(token):
-                return MocapFormatError(path, first_line_no + k,
-                                        f"non-numeric token {token!r} in frame {row}, value {col}")
-        if len(tokens) != width:
-            return MocapFormatError(path, first_line_no + k,
-                                    f"frame {row} has {len(tokens)} values, expected {width}")
-    return None
+                refusal = f"non-numeric token {token!r} in frame {len(rows) + 1}, value {col}"
+                if not (last and rows and col == len(tokens) and col <= width):
+                    raise MocapFormatError(path, first_line_no + k, refusal)
+                tokens = tokens[:-1]  # half a number: the file was cut off here
+        values = [float(t) for t in tokens]
+        if len(values) > width and longer is None:
+            longer = (first_line_no + k, len(rows) + 1, len(values))
+        if len(values) < width:
+            refusal = f"frame {len(rows) + 1} has {len(values)} values, expected {width}"
+            if not (last and rows):
+                raise MocapFormatError(path, first_line_no + k, refusal)
+            repairs.fix(first_line_no + k, f"the last frame has {len(values)} of {width} values (the file is cut "
+                        "short); dropped", refusal)
+            break
+        rows.append(values[:width])
+    if longer is not None:
+        line, row, count = longer
+        repairs.fix(line, f"frame {row} has {count} values for {width} channels; values past {width} ignored",
+                    f"frame {row} has {count} values, expected {width}")
+    return np.array(rows, dtype=np.float64).reshape(-1, width)
 
 
-def read_bvh(path: str | os.PathLike) -> Scene:
-    """Read a BVH file into a :class:`Scene`; raise :class:`MocapFormatError` for bad input."""
+def _fill_nan(path, values: np.ndarray, row_line, repairs: Repairs) -> None:
+    """Fill ``nan`` (a tracker's lost joint) from the neighbouring frames of its channel, in place."""
+    lost = np.isnan(values)
+    row, col = (int(i) for i in np.argwhere(lost)[0])
+    refusal = f"frame {row + 1}, value {col + 1} is nan, not a finite number up to {LARGEST_VALUE:g}"
+    empty = np.flatnonzero(lost.all(axis=0))
+    if len(empty):
+        raise MocapFormatError(path, row_line(row), f"value {empty[0] + 1} is nan in every frame; nothing to fill "
+                               "it from" if not repairs.strict else refusal)
+    columns = np.flatnonzero(lost.any(axis=0))
+    repairs.fix(row_line(row), f"{int(lost.sum())} nan values (lost tracking) in {len(columns)} channels, filled "
+                "from the neighbouring frames", refusal)
+    frames = np.arange(len(values))
+    for c in columns:
+        known = ~lost[:, c]
+        values[~known, c] = np.interp(frames[~known], frames[known], values[known, c])
+
+
+def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
+    """Read a BVH file into a :class:`Scene`; raise :class:`MocapFormatError` for bad input.
+
+    Repairs of files that bend the format are listed in ``Scene.warnings``; ``strict`` refuses them.
+    """
     path = os.fspath(path)
     try:
         raw = Path(path).read_bytes()
     except OSError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc.strerror or exc}") from None
-    # The header is tiny: split the text before the numeric block into lines.
-    frame_time_at = raw.find(b"Frame Time")
-    header_end = raw.find(b"\n", frame_time_at) + 1 if frame_time_at >= 0 else len(raw)
-    if header_end == 0:
-        header_end = len(raw)
+    repairs = Repairs(path, strict)
+    head = raw[:65536].rstrip(b"\r")  # old Mac files end every line in CR; the header tells
+    if b"\r" in head and head.count(b"\r") != head.count(b"\r\n"):
+        repairs.fix(None, "lines end in CR alone (old Mac); read as line ends",
+                    "lines end in CR alone (old Mac line endings); expected LF or CRLF")
+        raw = raw.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    header_end = _header_end(raw)
     header_lines = decode_text(raw[:header_end]).splitlines()
 
-    skeleton, motion_index = _parse_hierarchy(path, header_lines)
-    frames_text, frames_index = _header_value(path, header_lines, motion_index + 1, "Frames:")
-    if not (frames_text.isascii() and frames_text.isdigit()):
+    skeleton, motion_index = _parse_hierarchy(path, header_lines, repairs)
+    frames_text, frames_index = _header_value(path, header_lines, motion_index + 1, "Frames:", _FRAMES_LINE,
+                                              repairs)
+    if frames_text is not None and not (frames_text.isascii() and frames_text.isdigit()):
         raise MocapFormatError(path, frames_index + 1, f"Frames: needs a whole number, found {frames_text!r}")
-    frame_count = int(frames_text)
-    time_text, time_index = _header_value(path, header_lines, frames_index + 1, "Frame Time:")
+    frame_count = None if frames_text is None else int(frames_text)
+    time_text, time_index = _header_value(path, header_lines, frames_index + 1, "Frame Time:", _FRAME_TIME_LINE,
+                                          repairs)
     try:
         frame_time_s = float(time_text)
     except ValueError:
@@ -267,27 +383,57 @@ def read_bvh(path: str | os.PathLike) -> Scene:
     width = skeleton.channel_count
     block = raw[header_end:]
     first_row_line = time_index + 2
+    if any(line.strip() for line in header_lines[time_index + 1:]):  # rows the header scan took in
+        block = "\n".join(header_lines[time_index + 1:]).encode("utf-8") + b"\n" + block
     try:
         values = (np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
                   if block.strip() else np.zeros((0, width)))
-    except ValueError as exc:
-        block_lines = decode_text(block).splitlines()
-        problem = _diagnose_block(path, block_lines, first_row_line, width)
-        raise (problem or MocapFormatError(path, first_row_line, f"unreadable numbers: {exc}")) from None
+    except ValueError:
+        values = None
+    if values is None:  # text after the last frame (an exporter's signature), or rows of other lengths
+        block, trailer, at = _split_trailer(block)
+        if trailer is not None:
+            token = trailer.split()[0]
+            rows_before = sum(1 for line in block.split(b"\n") if line.strip())
+            repairs.fix(first_row_line + at, f"text after the last frame ignored: {trailer[:40]!r}",
+                        f"non-numeric token {token!r} in frame {rows_before + 1}, value 1")
+            try:
+                values = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+            except ValueError:
+                values = None
+        if values is None:
+            values = _parse_rows(path, decode_text(block).splitlines(), first_row_line, width, repairs)
+    fixed = [n for n, c in zip(skeleton.names, skeleton.channels) if not c]
+    if values.shape[1] > width and fixed:  # the extra values may be the CHANNELS 0 joint's: ambiguous
+        raise MocapFormatError(path, first_row_line, f"frame 1 has {values.shape[1]} values, expected {width} "
+                               f"(joint {fixed[0]!r} has CHANNELS 0)")
+    if values.shape[1] > width:
+        repairs.fix(first_row_line, f"every frame has {values.shape[1]} values for {width} channels; values past "
+                    f"{width} ignored", f"frame 1 has {values.shape[1]} values, expected {width} (one per channel)")
+        values = values[:, :width]
     if values.shape[1] != width:
         raise MocapFormatError(path, first_row_line,
                                f"frame 1 has {values.shape[1]} values, expected {width} (one per channel)")
-    if values.shape[0] != frame_count:
-        raise MocapFormatError(path, frames_index + 1,
-                               f"Frames: {frame_count} in the header but {values.shape[0]} frame rows follow")
-    wild = ~(np.abs(values) <= LARGEST_VALUE)  # NaN, inf, absurdly large
+    if frame_count is not None and values.shape[0] != frame_count:
+        repairs.fix(frames_index + 1, f"header says {frame_count} frames, {values.shape[0]} follow; reading "
+                    f"{values.shape[0]}",
+                    f"Frames: {frame_count} in the header but {values.shape[0]} frame rows follow")
+
+    def row_line(row: int) -> int:
+        rows = [k for k, text in enumerate(decode_text(block).splitlines()) if text.strip()]
+        return first_row_line + rows[row]
+
+    if (np.abs(values) <= LARGEST_VALUE).all():
+        return Scene(skeleton, Motion(frame_time_s, values), path, repairs.done)
+    wild = ~(np.abs(values) <= LARGEST_VALUE) & ~np.isnan(values)  # inf, absurdly large
     if wild.any():
         row, col = (int(i) for i in np.argwhere(wild)[0])
-        rows = [k for k, text in enumerate(decode_text(block).splitlines()) if text.strip()]
-        raise MocapFormatError(path, first_row_line + rows[row],
+        raise MocapFormatError(path, row_line(row),
                                f"frame {row + 1}, value {col + 1} is {float(values[row, col])!r}, not a finite number "
                                f"up to {LARGEST_VALUE:g}")
-    return Scene(skeleton, Motion(frame_time_s, values), path)
+    if np.isnan(values).any():
+        _fill_nan(path, values, row_line, repairs)
+    return Scene(skeleton, Motion(frame_time_s, values), path, repairs.done)
 
 
 def _format_number(value: float) -> str:

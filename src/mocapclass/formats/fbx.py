@@ -144,8 +144,11 @@ def _axes(settings: dict) -> np.ndarray:
     return m
 
 
-def read_fbx(path: str | os.PathLike) -> Scene:
-    """Read a binary or ASCII FBX take into the scene model (see the module docstring)."""
+def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
+    """Read a binary or ASCII FBX take into the scene model (see the module docstring).
+
+    Nothing in an FBX file is repaired yet, so ``strict`` (kept for the readers' common signature)
+    changes nothing."""
     path = os.fspath(path)
     root, _ = read_tree(path)
     objects = root.find("Objects")
