@@ -9,7 +9,7 @@ import zlib
 import numpy as np
 import pytest
 
-from conftest import run_cli, sample
+from conftest import ROOT, run_cli, sample
 from mocapclass.canonical import map_joints
 from mocapclass.errors import MocapFormatError
 from mocapclass.features import take_features
@@ -174,7 +174,7 @@ def test_minimal_binary_files_of_both_record_widths_parse(version, tmp_path):
 
 
 @pytest.mark.parametrize("case, data, message", [
-    ("unknown version", _file(6100, [("A", [_value(1)])]), "unsupported FBX version 6100"),
+    ("unknown version", _file(5800, [("A", [_value(1)])]), "unsupported FBX version 5800"),
     ("bad zlib data", _file(7400, [("A", [_array("d", [1.0] * 50, encoding=1, corrupt=True)])]), "zlib"),
     ("wrong array length, raw", _file(7400, [("A", [_array("d", [1.0, 2.0], count=3)])]), "needs 24 bytes"),
     ("wrong array length, zlib", _file(7400, [("A", [_array("d", [1.0, 2.0], encoding=1, count=5)])]),
@@ -263,3 +263,15 @@ def test_fbx_takes_work_in_export_and_learn(tmp_path):
     learned = run_cli("learn", "run", "--no-save", "--cyclic", SAMPLE_FBX, annotation)
     assert learned.returncode == 0, learned.stderr
     assert "run: 2 takes" in learned.stdout
+
+
+def test_fbx6_take_curves_read_as_the_same_animation_in_fbx7():
+    """ufbx's Maya export of one animation as FBX 6.1 ASCII, 6.1 binary and 7.5 ASCII (cubic keys)."""
+    corpus = ROOT / "tests" / "compat" / "files"
+    scenes = [read_fbx(corpus / f"ufbx_maya_transform_animation_{v}.fbx") for v in ("7500_ascii", "6100_ascii",
+                                                                                  "6100_binary")]
+    reference = scenes[0].motion.values
+    assert reference.shape[0] == 120 and np.ptp(reference, axis=0).max() > 5  # it moves
+    for scene in scenes[1:]:
+        assert scene.skeleton.names == scenes[0].skeleton.names
+        assert np.allclose(scene.motion.values, reference, atol=1e-9)

@@ -10,7 +10,9 @@ get no canonical name are reported, never guessed.
 
 from __future__ import annotations
 
+import os
 import re
+from types import SimpleNamespace
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +67,16 @@ def name_stem(name: str) -> str:
     if name_side(name) and tokens and tokens == kept and stem[:1] in "lr" and _BODY_WORDS.fullmatch(stem[1:]):
         stem = stem[1:]  # lhand, rfemur
     return stem
+
+
+def _without_common_prefix(names: list[str]) -> list[str]:
+    """Names without the prefix every one of them shares up to a separator (``Character1_`` of a
+    HumanIK rig), so ``Character1_LeftArm`` reads as ``LeftArm``."""
+    prefix = os.path.commonprefix(names) if len(names) > 1 else ""
+    cut = max(prefix.rfind(c) for c in "_ .|-:") + 1
+    if cut <= 0 or any(len(n) <= cut for n in names):
+        return list(names)
+    return [n[cut:] for n in names]
 
 
 def _tokens(name: str) -> list[str]:
@@ -158,6 +170,7 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     tree = _Tree(skeleton, positions)
     joints: dict[str, int] = {}
     methods: dict[str, str] = {}
+    words = SimpleNamespace(names=_without_common_prefix(skeleton.names))  # what the names say
 
     # Helper and soft-tissue bones (a breast, a twist joint) are single leaves on the trunk: a fork
     # counts only branches of two or more joints, and the chest needs two of three or more (arms).
@@ -190,7 +203,7 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
             joints["spine"], methods["spine"] = spine_branch, "topology"
         kids = tree.children[chest]
         chains = {c: tree.chain(c) for c in kids}
-        named = [c for c in kids if any(re.search("neck|head", name_stem(skeleton.names[k])) for k in chains[c][0])]
+        named = [c for c in kids if any(re.search("neck|head", name_stem(words.names[k])) for k in chains[c][0])]
         if len(named) == 1:
             neck_branch = named[0]
         else:  # the arms are the most alike pair of branches; the neck is the branch left over
@@ -202,16 +215,16 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
             neck_branch = max(rest, key=lambda c: float(np.mean(positions[:, chains[c][1]] @ up)))
         arm_branches = sorted((c for c in kids if c != neck_branch), key=lambda c: -tree.size[c])[:2]
         arms = [tree.chain(b) for b in arm_branches]
-        _map_neck(skeleton, chains[neck_branch][0], joints, methods)
+        _map_neck(words, chains[neck_branch][0], joints, methods)
 
     # Roles along each limb, then sides.
-    leg_roles = [_limb_roles(skeleton, tree, path, end, LEG_ROLES) for path, end in legs]
-    arm_roles = [_limb_roles(skeleton, tree, path, end, ARM_ROLES) for path, end in arms]
+    leg_roles = [_limb_roles(words, tree, path, end, LEG_ROLES) for path, end in legs]
+    arm_roles = [_limb_roles(words, tree, path, end, ARM_ROLES) for path, end in arms]
     forward = _forward_direction(positions, leg_roles, legs, up)
     for limbs, anchor in ((leg_roles, "thigh"), (arm_roles, "upper_arm")):
         if len(limbs) != 2 or not all(limbs):  # a limb with no joint found stays unmapped
             continue
-        sides = _sides(skeleton, positions, limbs, anchor, up, forward)
+        sides = _sides(words, positions, limbs, anchor, up, forward)
         for roles, side in zip(limbs, sides):
             for role, (j, method) in roles.items():
                 joints[f"{side}_{role}"], methods[f"{side}_{role}"] = j, method

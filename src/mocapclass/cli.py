@@ -417,20 +417,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("export", help="write each take's annotation XML (node tree + joint mapping) and its DTD")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx, .amc)")
     p.add_argument("--out", metavar="DIR", help="write into DIR instead of beside each take")
     p.add_argument("--empty", action="store_true", help="leave <annotation> empty (the thesis's behaviour)")
     p.add_argument("--force", action="store_true", help="overwrite existing annotation files")
     p.set_defaults(run=cmd_export)
 
     p = sub.add_parser("info", help="frames, rate, duration, joints, up axis and joint-mapping coverage")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx) or annotation files (.xml)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx, .amc) or annotation files (.xml)")
     p.add_argument("--json", action="store_true", help="print one JSON list for scripts")
     p.add_argument("-v", "--verbose", action="store_true", help="also list the joints left unmapped")
     p.set_defaults(run=cmd_info)
 
-    p = sub.add_parser("convert", help="write a take in another format: BVH <-> FBX (FBX written as ASCII)")
-    p.add_argument("source", metavar="IN", help="a .bvh or .fbx take")
+    p = sub.add_parser("convert", help="write a take in another format: BVH <-> FBX, AMC -> BVH or FBX (FBX written as ASCII)")
+    p.add_argument("source", metavar="IN", help="a .bvh, .fbx or .amc take")
     p.add_argument("target", metavar="OUT", help="the .bvh or .fbx file to write")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     p.set_defaults(run=cmd_convert)
@@ -524,6 +524,10 @@ def build_parser() -> argparse.ArgumentParser:
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse motion files that bend their format instead of reading them with a warning")
+        sub.choices[name].add_argument(
+            "--skeleton", metavar="FILE.asf",
+            help="the Acclaim skeleton of .amc takes (default: SUBJECT.asf beside SUBJECT_TRIAL.amc, else the "
+                 "only .asf in the take's folder)")
     return parser
 
 
@@ -540,6 +544,7 @@ _python_showwarning = warnings.showwarning
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     formats.STRICT = getattr(args, "strict", False)
+    formats.asf_amc.SKELETON = getattr(args, "skeleton", None)
     warnings.showwarning = _show_repair
     warnings.simplefilter("default", formats.RepairWarning)  # each repair of each file once
     try:

@@ -42,7 +42,7 @@ from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .errors import MocapFormatError
 from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
-from .formats import READERS
+from .formats import TAKE_EXTENSIONS
 from .keyposes import KeyPoses, make_extractor
 from .learned_store import STORE_FILE, LearnedStore
 from .model import ClassModel, moving_key_poses, references, trim_still
@@ -396,7 +396,7 @@ def collect_takes(paths: list[str], recursive: bool = False) -> list[str]:
         for folder, subfolders, files in os.walk(path):
             subfolders.sort()
             for name in sorted(files):
-                if os.path.splitext(name)[1].lower() in READERS:
+                if os.path.splitext(name)[1].lower() in TAKE_EXTENSIONS:
                     take = os.path.join(folder, name)
                     annotation = take + ".xml"
                     out.append(annotation if os.path.exists(annotation) else take)

@@ -8,11 +8,13 @@ import warnings
 
 from ..errors import MocapFormatError
 from ..scene import Scene
+from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
 from .fbx import read_fbx, write_fbx
 from .fbx_tree import read_tree, write_text
 
-READERS = {".bvh": read_bvh, ".fbx": read_fbx}
+READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take}
+TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc")  # what a folder scan picks up (an .asf is a skeleton, not a take)
 
 
 class RepairWarning(UserWarning):
@@ -69,4 +71,4 @@ def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
             os.unlink(temporary)
 
 
-__all__ = ["RepairWarning", "STRICT", "convert", "load_scene", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
+__all__ = ["RepairWarning", "STRICT", "convert", "load_scene", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]

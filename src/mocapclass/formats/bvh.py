@@ -442,8 +442,22 @@ def _format_number(value: float) -> str:
 
 
 def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
-    """Write a scene as BVH (tabs, LF, 6 decimals), preserving channel layout and rotation orders."""
+    """Write a scene as BVH (tabs, LF, 6 decimals), preserving channel layout and rotation orders.
+
+    A fixed joint (no channels, e.g. an ASF bone without dofs) is written with three rotation
+    channels at 0: BVH readers expect channels on every joint."""
     skeleton, motion = scene.skeleton, scene.motion
+    if any(not c for c in skeleton.channels):
+        fixed = ("Zrotation", "Xrotation", "Yrotation")
+        columns, channels = [], []
+        for j, layout in enumerate(skeleton.channels):
+            start = skeleton.channel_starts[j]
+            columns.append(motion.values[:, start:start + len(layout)] if layout
+                           else np.zeros((motion.frame_count, 3)))
+            channels.append(layout or fixed)
+        skeleton = Skeleton(skeleton.names, skeleton.parents, skeleton.offsets, channels,
+                            skeleton.end_site_parents, skeleton.end_site_offsets)
+        motion = Motion(motion.frame_time_s, np.hstack(columns) if columns else motion.values)
     out: list[str] = ["HIERARCHY"]
     children: dict[int, list[int]] = {}
     for j, p in enumerate(skeleton.parents):
@@ -456,6 +470,7 @@ def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
         return " ".join(_format_number(x) for x in v)
 
     def emit(j: int, depth: int):
+        emitted.append(j)
         pad = "\t" * depth
         kind = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
         out.append(f"{pad}{kind} {skeleton.names[j]}")
@@ -469,10 +484,14 @@ def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
                     pad + "\t}"])
         out.append(pad + "}")
 
+    emitted: list[int] = []
     for root in children.get(-1, []):
         emit(root, 0)
+    # BVH rows follow the joints in the order written (depth first): reorder columns if ours differ
+    columns = np.concatenate([np.arange(skeleton.channel_starts[j], skeleton.channel_starts[j] + len(skeleton.channels[j]))
+                              for j in emitted]).astype(int) if emitted else np.zeros(0, int)
     out += ["MOTION", f"Frames: {motion.frame_count}", f"Frame Time: {motion.frame_time_s:.7g}"]
     with open(path, "w", encoding="utf-8", newline="\n") as f:
         f.write("\n".join(out) + "\n")
         if motion.frame_count:
-            np.savetxt(f, motion.values, fmt="%.6f", delimiter=" ")
+            np.savetxt(f, motion.values[:, columns], fmt="%.6f", delimiter=" ")

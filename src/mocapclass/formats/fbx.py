@@ -2,7 +2,9 @@
 
 Reading (:func:`read_fbx`): the skeleton is the ``Model`` objects of type ``LimbNode``, ``Limb``,
 ``Root`` or ``Null`` joined by object-object ``Connections``, from the scene root down (a mesh and
-what hangs from it is left out). Each node's transform follows the FBX convention::
+what hangs from it is left out; a file with no such objects, a rig of bone meshes, uses its
+meshes), the largest such hierarchy when there are several. FBX 6.x is first rewritten in FBX 7's
+object model (:mod:`.fbx6`). Each node's transform follows the FBX convention::
 
     T * Roff * Rp * Rpre * R * Rpost^-1 * Rp^-1 * Soff * Sp * S * Sp^-1
 
@@ -30,6 +32,7 @@ from scipy.spatial.transform import Rotation
 from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
 from .bvh import LARGEST_VALUE
+from .fbx6 import as_fbx7
 from .fbx_tree import FbxNode, object_name, read_tree, write_text
 
 TICKS_PER_SECOND = 46186158000
@@ -150,7 +153,9 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
     Nothing in an FBX file is repaired yet, so ``strict`` (kept for the readers' common signature)
     changes nothing."""
     path = os.fspath(path)
-    root, _ = read_tree(path)
+    root, version = read_tree(path)
+    if version < 7000:
+        root = as_fbx7(path, root, version)
     objects = root.find("Objects")
     if objects is None:
         raise MocapFormatError(path, None, "no Objects section")
@@ -172,15 +177,36 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
         elif kind == "OP" and len(c.values) > 3:
             properties_of.setdefault(target, []).append((source, str(c.values[3])))
 
-    def is_joint(i):
+    def model_type(i):
         node = by_id.get(i)
-        return node is not None and node.name == "Model" and len(node.values) > 2 and node.values[2] in SKELETON_TYPES
+        return node.values[2] if node is not None and node.name == "Model" and len(node.values) > 2 else None
+
+    # Skeleton nodes; a file without any (bones written as meshes, 3ds Max rigs) uses its mesh tree
+    kinds = SKELETON_TYPES if any(model_type(i) in SKELETON_TYPES for i in by_id) else SKELETON_TYPES + ("Mesh",)
+
+    def is_joint(i):
+        return model_type(i) in kinds
 
     # the joints, in hierarchy order, from the scene root (0) down; iterative (deep trees are fine)
     order, parents, seen = [], [], set()
-    stack = [(i, -1) for i in reversed(children.get(0, [])) if is_joint(i)]
-    if not stack:  # no connection to the root: joints whose parent is not a joint
-        stack = [(i, -1) for i in sorted(by_id) if is_joint(i) and not is_joint(parent_of.get(i, 0))]
+    roots = [i for i in children.get(0, []) if is_joint(i)]
+    if not roots:  # no connection to the root: joints whose parent is not a joint
+        roots = [i for i in sorted(by_id) if is_joint(i) and not is_joint(parent_of.get(i, 0))]
+
+    def tree_size(i):
+        size, todo, seen_here = 0, [i], set()
+        while todo:
+            k = todo.pop()
+            if k in seen_here:
+                break
+            seen_here.add(k)
+            size += 1
+            todo += [c for c in children.get(k, []) if is_joint(c)]
+        return size
+
+    # several hierarchies (a character beside props, lights' nulls): the largest is the performer
+    stack = [max(roots, key=tree_size)] if roots else []
+    stack = [(i, -1) for i in stack]
     while stack:
         i, parent = stack.pop()
         if i in seen:
