@@ -80,7 +80,7 @@ def main() -> None:
             total_loadtxt += loadtxt
             print(f"{path.name[:52]:52s} {size_mb:7.2f} {reader:9.4f} {size_mb / reader:7.1f} {loadtxt:10.4f} "
                   f"{reader / loadtxt:6.2f}")
-        print(f"all: reader / loadtxt = {total_reader / total_loadtxt:.2f} (target <= 1.5)")
+        print(f"all: reader / loadtxt = {total_reader / total_loadtxt:.2f} (target <= 1.3)")
 
     fbx = sorted(args.data.rglob("*.fbx"))
     if fbx:

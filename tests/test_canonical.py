@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -131,3 +133,29 @@ def test_take_without_frames_maps_from_its_rest_pose():
     empty = Scene(scene.skeleton, dataclasses.replace(scene.motion, values=scene.motion.values[:0]),
                   scene.source_path)
     assert map_joints(empty).joints == map_joints(scene).joints
+
+
+def test_any_tree_gets_a_mapping_or_a_named_refusal():
+    """Random joint trees (synthetic: this is about the mapping's control flow, not about bodies),
+    some with humanoid names, never make the mapping raise; the ones that lack core joints say which."""
+    from mocapclass.canonical import CANONICAL_JOINTS
+    from mocapclass.scene import Motion, Skeleton
+
+    rng = np.random.default_rng(14)
+    words = ["Hips", "Spine", "Chest", "Neck", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg",
+             "RightLeg", "RightFoot", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
+             "RightHand", "Breast", "Twist", "finger", "Bone", "joint"]
+    for case in range(300):
+        joints = int(rng.integers(1, 60))
+        parents = [-1] + [int(rng.integers(0, j)) for j in range(1, joints)]
+        names = [f"{words[int(rng.integers(len(words)))]}{j}" for j in range(joints)]
+        offsets = rng.normal(0, 10, (joints, 3)) * (rng.random((joints, 1)) > 0.1)
+        channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")] + [
+            ("Zrotation", "Xrotation", "Yrotation")] * (joints - 1)
+        ends = [j for j in range(joints) if j not in parents and rng.random() < 0.5]
+        skeleton = Skeleton(names, parents, offsets, channels, ends, rng.normal(0, 5, (len(ends), 3)))
+        values = rng.normal(0, 20, (3, skeleton.channel_count))
+        mapping = map_joints(Scene(skeleton, Motion(1 / 30, values), f"case{case}.bvh"))
+        assert set(mapping.joints) <= set(CANONICAL_JOINTS)
+        assert all(name in names for name in mapping.joints.values())
+        assert set(mapping.missing_core) == set(CORE_JOINTS) - set(mapping.joints)
