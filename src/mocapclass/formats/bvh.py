@@ -235,6 +235,7 @@ def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton
     raise MocapFormatError(path, len(lines), "missing MOTION section")
 
 
+_NOT_SPACE = re.compile(rb"\S")
 _MOTION_LINE = re.compile(rb"(?:^|\n)[ \t]*MOTION[ \t\r]*(?=\n|$)")
 _FRAMES_LINE = re.compile(r"(?i)frames?\s*[:=]?\s*(\S+)")
 _FRAME_TIME_LINE = re.compile(r"(?i)frames?\s*[-_]?\s*time\s*[:=]?\s*(\S+)")
@@ -328,6 +329,11 @@ def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, re
     return np.array(rows, dtype=np.float64).reshape(-1, width)
 
 
+def _finite(values: np.ndarray) -> bool:
+    """Every value a finite number up to :data:`LARGEST_VALUE` (NaN fails the comparisons)."""
+    return not values.size or bool(-LARGEST_VALUE <= values.min() and values.max() <= LARGEST_VALUE)
+
+
 def _fill_nan(path, values: np.ndarray, row_line, repairs: Repairs) -> None:
     """Fill ``nan`` (a tracker's lost joint) from the neighbouring frames of its channel, in place."""
     lost = np.isnan(values)
@@ -381,15 +387,20 @@ def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
         raise MocapFormatError(path, time_index + 1, f"Frame Time must be > 0, found {time_text}")
 
     width = skeleton.channel_count
-    block = raw[header_end:]
     first_row_line = time_index + 2
-    if any(line.strip() for line in header_lines[time_index + 1:]):  # rows the header scan took in
-        block = "\n".join(header_lines[time_index + 1:]).encode("utf-8") + b"\n" + block
+    taken = header_lines[time_index + 1:]  # rows the header scan took in, if any
+    block = ("\n".join(taken).encode("utf-8") + b"\n" + raw[header_end:]) if any(t.strip() for t in taken) else None
     try:
-        values = (np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
-                  if block.strip() else np.zeros((0, width)))
+        if block is None and _NOT_SPACE.search(raw, header_end) is None:
+            values = np.zeros((0, width))
+        else:  # numpy reads the rows straight from the file's bytes (a BytesIO of raw shares its buffer)
+            numbers = io.BytesIO(raw if block is None else block)
+            numbers.seek(header_end if block is None else 0)
+            values = np.loadtxt(numbers, dtype=np.float64, comments=None, ndmin=2)
     except ValueError:
         values = None
+    if block is None and values is None or values is not None and not _finite(values):
+        block = raw[header_end:]  # the slow paths below name lines in it
     if values is None:  # text after the last frame (an exporter's signature), or rows of other lengths
         block, trailer, at = _split_trailer(block)
         if trailer is not None:
@@ -423,7 +434,7 @@ def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
         rows = [k for k, text in enumerate(decode_text(block).splitlines()) if text.strip()]
         return first_row_line + rows[row]
 
-    if (np.abs(values) <= LARGEST_VALUE).all():
+    if _finite(values):
         return Scene(skeleton, Motion(frame_time_s, values), path, repairs.done)
     wild = ~(np.abs(values) <= LARGEST_VALUE) & ~np.isnan(values)  # inf, absurdly large
     if wild.any():
