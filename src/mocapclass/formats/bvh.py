@@ -300,11 +300,12 @@ def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, re
     """The numeric block in Python (after numpy refused it): name the first bad row, or repair it."""
     rows: list[list[float]] = []
     longer = None
+    final = max((k for k, text in enumerate(block_lines) if text.strip()), default=-1)  # the last row's line
     for k, text in enumerate(block_lines):
         tokens = text.split()
         if not tokens:
             continue
-        last = not any(t.strip() for t in block_lines[k + 1:])
+        last = k == final
         for col, token in enumerate(tokens, start=1):
             if not _is_float(token):
                 refusal = f"non-numeric token {token!r} in frame {len(rows) + 1}, value {col}"
@@ -505,4 +506,5 @@ def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
     with open(path, "w", encoding="utf-8", newline="\n") as f:
         f.write("\n".join(out) + "\n")
         if motion.frame_count:
-            np.savetxt(f, motion.values[:, columns], fmt="%.6f", delimiter=" ")
+            in_order = np.array_equal(columns, np.arange(skeleton.channel_count))
+            np.savetxt(f, motion.values if in_order else motion.values[:, columns], fmt="%.6f", delimiter=" ")

@@ -205,8 +205,7 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
         return size
 
     # several hierarchies (a character beside props, lights' nulls): the largest is the performer
-    stack = [max(roots, key=tree_size)] if roots else []
-    stack = [(i, -1) for i in stack]
+    stack = [(max(roots, key=tree_size), -1)] if roots else []
     while stack:
         i, parent = stack.pop()
         if i in seen:
