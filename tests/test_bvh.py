@@ -332,10 +332,13 @@ def _bent(kind: str) -> tuple[bytes, str]:
         return text.replace("ROOT ", "JOINT ", 1).encode(), "the root is written JOINT"
     if kind == "cut_short":
         return text.rstrip()[:-12].encode(), "values (the file is cut short); dropped"
+    if kind == "rows_after_frames":  # QAvimator appends short numeric lines after the declared frames
+        return (text + "1 1\n0\n1 1\n").encode(), "3 lines after the 79 frames the header declares are not frames"
     raise KeyError(kind)
 
 
-BENT = ["trailer", "cr_only", "frames_time", "frame_time_lower", "no_frames_line", "root_joint", "cut_short"]
+BENT = ["trailer", "cr_only", "frames_time", "frame_time_lower", "no_frames_line", "root_joint", "cut_short",
+        "rows_after_frames"]
 
 
 @pytest.mark.parametrize("kind", BENT)

@@ -40,6 +40,8 @@ _ROLE_PATTERNS = {
     "foot": r"foot|ankle",
     "toe": r"toe",
 }
+_LEG_WORDS = re.compile(r"leg|thigh|femur|knee|shin|tibia|calf|foot|ankle|toe")
+_ARM_OR_HEAD_WORDS = re.compile(r"arm|hand|wrist|elbow|shoulder|collar|clavicle|finger|thumb|neck|head")
 _BODY_WORDS = re.compile(r"(thigh|femur|hip|upleg|leg|knee|shin|tibia|foot|ankle|toe|collar|clavicle|"
                          r"shoulder|humerus|uparm|arm|forearm|elbow|radius|hand|wrist|finger|thumb)")
 
@@ -177,7 +179,11 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     def branches(j: int, joints: int) -> list[int]:
         return sorted((c for c in tree.children[j] if tree.size[c] >= joints), key=lambda c: -tree.size[c])
 
-    trunk = _trunk(skeleton.joint_count, branches)
+    def not_a_leg(b: int) -> bool:  # its names say arm or head, never leg: the rig has no legs here
+        stems = [name_stem(words.names[k]) for k in tree.subtree_points(b) if k < skeleton.joint_count]
+        return any(map(_ARM_OR_HEAD_WORDS.search, stems)) and not any(map(_LEG_WORDS.search, stems))
+
+    trunk = _trunk(skeleton.joint_count, branches, not_a_leg)
     if trunk is None:
         return _finish(skeleton, joints, methods)
     hips, spine_branch, leg_branches = trunk
@@ -231,21 +237,22 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     return _finish(skeleton, joints, methods, up_label)
 
 
-def _trunk(joint_count: int, branches) -> tuple[int, int, list[int]] | None:
+def _trunk(joint_count: int, branches, not_a_leg) -> tuple[int, int, list[int]] | None:
     """The pelvis, the spine's first joint and the two legs' first joints, or None.
 
     The first joint (parents come first) where three branches meet; or, on rigs that split the
     fork (a root holding the spine and a hips joint holding the legs), the first joint with two
-    branches one of which forks into exactly two: that one is the pelvis.
+    branches one of which forks into exactly two: that one is the pelvis. A fork whose "legs" are
+    named arms or a head (the chest of an upper-body rig) is not the pelvis.
     """
     for j in range(joint_count):
         kids = branches(j, 2)
-        if len(kids) >= 3:
+        if len(kids) >= 3 and not any(map(not_a_leg, kids[1:3])):
             return j, kids[0], kids[1:3]
         if len(kids) == 2:
             spine, pelvis = kids
             legs = branches(pelvis, 2)
-            if len(legs) == 2 and len(branches(spine, 2)) != 2:
+            if len(legs) == 2 and len(branches(spine, 2)) != 2 and not any(map(not_a_leg, legs)):
                 return pelvis, spine, legs
     return None
 

@@ -296,8 +296,13 @@ def _split_trailer(block: bytes) -> tuple[bytes, str | None, int]:
     return b"\n".join(lines[:last + 1]), decode_text(lines[trailer[0]]).strip(), trailer[0]
 
 
-def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, repairs: Repairs) -> np.ndarray:
-    """The numeric block in Python (after numpy refused it): name the first bad row, or repair it."""
+def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, repairs: Repairs,
+                declared: int | None = None) -> np.ndarray:
+    """The numeric block in Python (after numpy refused it): name the first bad row, or repair it.
+
+    Rows of another length right after the ``declared`` frames (QAvimator appends such lines) are
+    not frames: they are ignored with a repair.
+    """
     rows: list[list[float]] = []
     longer = None
     final = max((k for k, text in enumerate(block_lines) if text.strip()), default=-1)  # the last row's line
@@ -313,6 +318,12 @@ def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, re
                     raise MocapFormatError(path, first_line_no + k, refusal)
                 tokens = tokens[:-1]  # half a number: the file was cut off here
         values = [float(t) for t in tokens]
+        if len(values) != width and rows and len(rows) == declared:
+            extra = sum(1 for t in block_lines[k:] if t.strip())
+            repairs.fix(first_line_no + k, f"{extra} lines after the {declared} frames the header declares are not "
+                        f"frames ({len(values)} values, not {width}); ignored",
+                        f"frame {len(rows) + 1} has {len(values)} values, expected {width}")
+            break
         if len(values) > width and longer is None:
             longer = (first_line_no + k, len(rows) + 1, len(values))
         if len(values) < width:
@@ -414,7 +425,7 @@ def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
             except ValueError:
                 values = None
         if values is None:
-            values = _parse_rows(path, decode_text(block).splitlines(), first_row_line, width, repairs)
+            values = _parse_rows(path, decode_text(block).splitlines(), first_row_line, width, repairs, frame_count)
     fixed = [n for n, c in zip(skeleton.names, skeleton.channels) if not c]
     if values.shape[1] > width and fixed:  # the extra values may be the CHANNELS 0 joint's: ambiguous
         raise MocapFormatError(path, first_row_line, f"frame 1 has {values.shape[1]} values, expected {width} "
