@@ -44,7 +44,11 @@ def test_file_behaves_as_listed(row):
     else:
         assert verdict == "warn" and any(text in w for w in repairs), repairs
     assert scene.motion.frame_count >= 1
-    if kind != "nonhuman":
+    if kind == "partial":  # a body part only (a Second Life pose for the arms): the missing limbs are named
+        assert mapping.missing_core
+        with pytest.raises(MocapFormatError, match="joints not found: "):
+            extract_features(scene, mapping)
+    elif kind != "nonhuman":
         assert mapping.missing_core == []
         if scene.motion.frame_count >= 2:  # features need motion; a one-frame pose is refused with a reason
             assert len(extract_features(scene, mapping).values) >= 1

@@ -183,7 +183,10 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
         stems = [name_stem(words.names[k]) for k in tree.subtree_points(b) if k < skeleton.joint_count]
         return any(map(_ARM_OR_HEAD_WORDS.search, stems)) and not any(map(_LEG_WORDS.search, stems))
 
-    trunk = _trunk(skeleton.joint_count, branches, not_a_leg)
+    def named_hips(j: int) -> bool:
+        return name_stem(words.names[j]) in ("hips", "hip", "pelvis")
+
+    trunk = _trunk(skeleton.joint_count, branches, not_a_leg, named_hips)
     if trunk is None:
         return _finish(skeleton, joints, methods)
     hips, spine_branch, leg_branches = trunk
@@ -237,21 +240,32 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     return _finish(skeleton, joints, methods, up_label)
 
 
-def _trunk(joint_count: int, branches, not_a_leg) -> tuple[int, int, list[int]] | None:
+def _trunk(joint_count: int, branches, not_a_leg, named_hips) -> tuple[int, int, list[int]] | None:
     """The pelvis, the spine's first joint and the two legs' first joints, or None.
 
-    The first joint (parents come first) where three branches meet; or, on rigs that split the
-    fork (a root holding the spine and a hips joint holding the legs), the first joint with two
-    branches one of which forks into exactly two: that one is the pelvis. A fork whose "legs" are
-    named arms or a head (the chest of an upper-body rig) is not the pelvis.
+    A joint named hips or pelvis where three branches meet; else the first joint (parents come
+    first) where three branches meet, a leg being three joints or more (thigh, shin, foot: IK
+    targets and props of one or two joints are not legs); or, on rigs that split the fork (a root
+    holding the spine and a hips joint holding the legs), the first joint with two branches one of
+    which forks into two legs: that one is the pelvis. A fork whose "legs" are named arms or a
+    head (the chest of an upper-body rig) is not the pelvis.
     """
-    for j in range(joint_count):
-        kids = branches(j, 2)
+    def fork(j: int) -> tuple[int, int, list[int]] | None:
+        kids = branches(j, 3)
         if len(kids) >= 3 and not any(map(not_a_leg, kids[1:3])):
             return j, kids[0], kids[1:3]
+        return None
+
+    for j in filter(named_hips, range(joint_count)):  # an IK control rig can fork above the body
+        if (found := fork(j)) is not None:
+            return found
+    for j in range(joint_count):
+        if (found := fork(j)) is not None:
+            return found
+        kids = branches(j, 2)
         if len(kids) == 2:
             spine, pelvis = kids
-            legs = branches(pelvis, 2)
+            legs = branches(pelvis, 3)
             if len(legs) == 2 and len(branches(spine, 2)) != 2 and not any(map(not_a_leg, legs)):
                 return pelvis, spine, legs
     return None
