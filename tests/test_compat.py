@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from mocapclass.annotation import load_take
+from mocapclass.canonical import SIDES, name_side
 from mocapclass.errors import MocapFormatError
 from mocapclass.features import extract_features
 
@@ -50,6 +51,9 @@ def test_file_behaves_as_listed(row):
             extract_features(scene, mapping)
     elif kind != "nonhuman":
         assert mapping.missing_core == []
+        for canonical, joint in mapping.joints.items():  # a side the name states is the side mapped
+            side = name_side(joint)
+            assert side is None or not canonical.startswith(SIDES) or canonical.startswith(side), (canonical, joint)
         if scene.motion.frame_count >= 2:  # features need motion; a one-frame pose is refused with a reason
             assert len(extract_features(scene, mapping).values) >= 1
         else:
