@@ -159,3 +159,69 @@ def test_any_tree_gets_a_mapping_or_a_named_refusal():
         assert set(mapping.joints) <= set(CANONICAL_JOINTS)
         assert all(name in names for name in mapping.joints.values())
         assert set(mapping.missing_core) == set(CORE_JOINTS) - set(mapping.joints)
+
+
+def _skeleton_scene(tree, name="rig.bvh") -> Scene:
+    """A one-frame rest-pose scene from (name, offset, children) tuples (synthetic: a rig's layout)."""
+    from mocapclass.scene import Motion, Skeleton
+
+    names, parents, offsets = [], [], []
+
+    def add(node, parent):
+        names.append(node[0])
+        parents.append(parent)
+        offsets.append(node[1])
+        me = len(names) - 1
+        for child in node[2]:
+            add(child, me)
+
+    add(tree, -1)
+    channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")] + [
+        ("Zrotation", "Xrotation", "Yrotation")] * (len(names) - 1)
+    skeleton = Skeleton(names, parents, np.array(offsets, float), channels, [], np.zeros((0, 3)))
+    return Scene(skeleton, Motion(1 / 30, np.zeros((1, skeleton.channel_count))), name)
+
+
+def _limb(names, offsets):
+    node = (names[-1], offsets[-1], [])
+    for name, offset in zip(names[-2::-1], offsets[-2::-1]):
+        node = (name, offset, [node])
+    return node
+
+
+def test_kinect_layout_shoulder_without_clavicle_is_the_upper_arm():
+    """Kinect SDK tools write ShoulderLeft -> ElbowLeft -> WristLeft -> HandLeft off the spine's top:
+    no clavicle, so the joint named shoulder is the upper arm (CMU's LeftCollar -> LeftShoulder stays)."""
+    arm = lambda side, s: _limb([f"Shoulder{side}", f"Elbow{side}", f"Wrist{side}", f"Hand{side}"],
+                                [(18 * s, -5, 0), (28 * s, 0, 0), (25 * s, 0, 0), (8 * s, 0, 0)])
+    leg = lambda side, s: _limb([f"Hip{side}", f"Knee{side}", f"Ankle{side}", f"Foot{side}"],
+                                [(10 * s, -5, 0), (0, -42, 0), (0, -40, 0), (0, -5, 12)])
+    tree = ("Hip", (0, 90, 0), [
+        ("Spine", (0, 10, 0), [("ShoulderCenter", (0, 35, 0), [("Head", (0, 15, 0), []), arm("Left", 1),
+                                                              arm("Right", -1)])]),
+        leg("Left", 1), leg("Right", -1)])
+    mapping = map_joints(_skeleton_scene(tree))
+    assert mapping.missing_core == []
+    assert [mapping.joints[f"left_{r}"] for r in ("upper_arm", "forearm", "hand", "thigh", "shin", "foot")] == [
+        "ShoulderLeft", "ElbowLeft", "WristLeft", "HipLeft", "KneeLeft", "AnkleLeft"]
+    assert "left_shoulder" not in mapping.joints
+
+
+def test_ik_controls_above_the_hips_and_upper_body_rigs():
+    """A control rig forking at the root (foot IK controls beside the body) maps the body's legs; an
+    upper-body-only rig gets no legs from its arms."""
+    arm = lambda side, s: _limb([f"{side}Shoulder", f"{side}Arm", f"{side}ForeArm", f"{side}Hand"],
+                                [(8 * s, 28, 6), (26 * s, 0, 0), (47 * s, 0, 0), (52 * s, 0, 0)])
+    leg = lambda side, s: _limb([f"{side}UpLeg", f"{side}Leg", f"{side}Foot", f"{side}Toes"],
+                                [(20 * s, -6, 0), (0, -52, 0), (0, -60, 0), (0, -10, 30)])
+    ik = lambda side, s: (f"{side}FootCtrl", (18 * s, 10, 20), [
+        _limb([f"{side}HeelRoll", f"{side}ToeRoll", f"{side}FootIK"], [(7, 18, -2), (-3, 30, 0), (0, 24, 18)]),
+        (f"{side}KneeCtrl", (-60, -58, 13), [(f"{side}KneeCtrl_end", (0, 33, 0), [])])])
+    chest = ("Chest", (0, 30, 0), [("Neck", (0, 27, 0), [("Head", (0, 28, 0), [])]), arm("Left", 1),
+                                   arm("Right", -1)])
+    body = ("Hips", (0, 32, 0), [("Spine", (0, 32, 0), [chest]), leg("Left", 1), leg("Right", -1)])
+    mapping = map_joints(_skeleton_scene(("Root", (0, 0, 0), [ik("Left", 1), ik("Right", -1), body])))
+    assert mapping.missing_core == []
+    assert mapping.joints["hips"] == "Hips" and mapping.joints["left_thigh"] == "LeftUpLeg"
+    upper = map_joints(_skeleton_scene(("hip", (0, 90, 0), [("abdomen", (0, 10, 0), [chest])])))
+    assert not any(c.endswith(("thigh", "shin", "foot")) for c in upper.joints)

@@ -1,7 +1,8 @@
 """Canonical joints: map any skeleton's joints to one shared set of names.
 
 The tree's shape finds the body parts (the joint where the legs and the spine branch is the hips,
-the joint where the arms and the neck branch is the chest); names decide, along each limb, which
+a joint named hips first, as control rigs can fork above it; the joint where the arms and the neck
+branch is the chest); names decide, along each limb, which
 joint is which (``LeftUpLeg``, ``UpperLeg_L``, ``LThigh``, ``lfemur``, ``l_hip`` all say thigh),
 and where a name says nothing, bone lengths do. Left and right come from the names, or from the
 posed geometry (the body's left is up x forward, forward being where the feet point). Joints that
@@ -303,6 +304,14 @@ def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
                 next_role = r + 1
                 previous = (roles[r], stem)
                 break
+    for before, skipped, after in zip(roles, roles[1:], roles[2:]):
+        # names that skip a role between a joint and its child (Kinect's ShoulderLeft -> ElbowLeft, no
+        # clavicle): the first holds the skipped role when its name allows it (a shoulder is an upper arm)
+        if before in found and after in found and skipped not in found:
+            j = found[before][0]
+            if path.index(found[after][0]) == path.index(j) + 1 and re.search(
+                    _ROLE_PATTERNS[skipped], name_stem(skeleton.names[j])):
+                found[skipped] = found.pop(before)
     points = path + [end] if end != path[-1] else path
     lengths = [tree.bone_length(a, b) for a, b in zip(points, points[1:])]
     if len(lengths) >= 2:
