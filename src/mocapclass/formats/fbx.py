@@ -37,10 +37,10 @@ from .fbx_tree import FbxNode, object_name, read_tree, write_text
 
 TICKS_PER_SECOND = 46186158000
 SKELETON_TYPES = ("LimbNode", "Limb", "Root", "Null", "Skeleton")
-# GlobalSettings TimeMode -> frames per second (14: CustomFrameRate)
+# GlobalSettings TimeMode -> frames per second (14: CustomFrameRate; 0, the default mode: 30)
 TIME_MODES = {1: 120.0, 2: 100.0, 3: 60.0, 4: 50.0, 5: 48.0, 6: 30.0, 7: 30.0, 8: 30000 / 1001,
               9: 30000 / 1001, 10: 25.0, 11: 24.0, 12: 1000.0, 13: 24000 / 1001, 15: 96.0, 16: 72.0,
-              17: 60000 / 1001, 18: 120000 / 1001}
+              17: 60000 / 1001, 18: 120000 / 1001, 19: 240.0}
 ROTATION_ORDERS = ("XYZ", "XZY", "YZX", "YXZ", "ZXY", "ZYX")  # RotationOrder enum; X.. = X first
 MAX_FRAMES = 10_000_000  # and at most 4 per key plus 3600: a short file cannot ask for gigabytes
 OUR_ORDER = "ZXY"  # rotation channels written into the scene (intrinsic, as in BVH)
@@ -219,7 +219,8 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
 
     settings = _properties(root.find("GlobalSettings"))
     mode = _integer(settings.get("TimeMode", []), 0)
-    rate = TIME_MODES.get(mode) or _number(settings.get("CustomFrameRate", []), 30.0)
+    custom = _number(settings.get("CustomFrameRate", []), -1.0)  # -1 where the mode is not custom
+    rate = TIME_MODES.get(mode) or (custom if mode == 14 or custom > 0 else 30.0)  # 0: the SDK's default, 30
     if not 0.1 <= rate <= 10000:
         raise MocapFormatError(path, None, f"implausible frame rate {rate}")
     unit = _number(settings.get("UnitScaleFactor", []), 1.0)

@@ -204,7 +204,7 @@ class _BinaryReader:
 
 _TOKEN = re.compile(r"""
     (?P<space>[ \t\r]+) | (?P<newline>\n) | (?P<comment>;[^\n]*)
-  | (?P<name>[A-Za-z_][\w|]*)[ \t]*:
+  | (?P<name>[A-Za-z_][\w|-]*)[ \t]*:
   | (?P<string>"[^"\n]*")
   | (?P<count>\*\d+)
   | (?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)
