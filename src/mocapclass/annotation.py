@@ -136,7 +136,7 @@ def load_take(path: str | os.PathLike) -> tuple[Scene, JointMapping]:
 
 
 def take_info(scene: Scene, mapping: JointMapping) -> dict:
-    """What ``mocapclass info`` reports about a take: size, timing, up axis, mapping coverage."""
+    """What ``mocapclass info`` reports about a take: size, timing, up axis, mapping coverage, repairs."""
     motion = scene.motion
     return {
         "file": scene.source_path,
@@ -153,4 +153,5 @@ def take_info(scene: Scene, mapping: JointMapping) -> dict:
         "missing_core": mapping.missing_core,
         "unmapped_joints": mapping.unmapped,
         "mapping": mapping.joints,
+        "repairs": list(getattr(scene, "warnings", [])),  # what a tolerant read repaired, one line each
     }
