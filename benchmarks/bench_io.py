@@ -34,11 +34,17 @@ def numeric_block(path: Path) -> bytes:
 
 
 def best_time(work, repeat: int) -> float:
-    best = float("inf")
+    return best_times([work], repeat)[0]
+
+
+def best_times(works, repeat: int) -> list[float]:
+    """The best of ``repeat`` runs of each; the works take turns, so a noisy spell hits them alike."""
+    best = [float("inf")] * len(works)
     for _ in range(repeat):
-        start = time.perf_counter()
-        work()
-        best = min(best, time.perf_counter() - start)
+        for k, work in enumerate(works):
+            start = time.perf_counter()
+            work()
+            best[k] = min(best[k], time.perf_counter() - start)
     return best
 
 
@@ -74,8 +80,8 @@ def main() -> None:
         for path in takes:
             size_mb = path.stat().st_size / 1e6
             block = numeric_block(path)
-            reader = best_time(lambda: read_bvh(path), args.repeat)
-            loadtxt = best_time(lambda: np.loadtxt(io.BytesIO(block), ndmin=2), args.repeat)
+            reader, loadtxt = best_times([lambda: read_bvh(path), lambda: np.loadtxt(io.BytesIO(block), ndmin=2)],
+                                         args.repeat)
             total_reader += reader
             total_loadtxt += loadtxt
             print(f"{path.name[:52]:52s} {size_mb:7.2f} {reader:9.4f} {size_mb / reader:7.1f} {loadtxt:10.4f} "
