@@ -174,7 +174,7 @@ def test_minimal_binary_files_of_both_record_widths_parse(version, tmp_path):
 
 
 @pytest.mark.parametrize("case, data, message", [
-    ("unknown version", _file(5800, [("A", [_value(1)])]), "unsupported FBX version 5800"),
+    ("unknown version", _file(2500, [("A", [_value(1)])]), "unsupported FBX version 2500"),
     ("bad zlib data", _file(7400, [("A", [_array("d", [1.0] * 50, encoding=1, corrupt=True)])]), "zlib"),
     ("wrong array length, raw", _file(7400, [("A", [_array("d", [1.0, 2.0], count=3)])]), "needs 24 bytes"),
     ("wrong array length, zlib", _file(7400, [("A", [_array("d", [1.0, 2.0], encoding=1, count=5)])]),
@@ -275,3 +275,17 @@ def test_fbx6_take_curves_read_as_the_same_animation_in_fbx7():
     for scene in scenes[1:]:
         assert scene.skeleton.names == scenes[0].skeleton.names
         assert np.allclose(scene.motion.values, reference, atol=1e-9)
+
+
+def test_fbx5_models_and_takes_read_as_the_6x_export_of_the_same_scene():
+    """ufbx's 3ds Max 2009 cube animation as FBX 5.8 ASCII, 5.8 binary (header version 3000) and 6.1
+    binary: 5.8 holds Max's own Z-up inches, 6.1 the exporter's Y-up centimetres (UnitScaleFactor 2.54)."""
+    corpus = ROOT / "tests" / "compat" / "files"
+    old = [read_fbx(corpus / f"ufbx_max2009_cube_anim_5800_{kind}.fbx") for kind in ("ascii", "binary")]
+    new = read_fbx(corpus / "ufbx_max2009_cube_anim_6100_binary.fbx")
+    assert np.allclose(old[0].motion.values, old[1].motion.values, atol=1e-9)
+    (ox, oy, oz, orz, orx, ory), (nx, ny, nz, nrz, nrx, nry) = old[0].motion.values.T, new.motion.values.T
+    assert old[0].motion.frame_count == new.motion.frame_count == 61 and np.ptp(ox) > 100  # it moves
+    assert np.allclose(ox * 2.54, nx) and np.allclose(orz, nry)  # Max's turn about Z is the export's about Y
+    bones = read_fbx(corpus / "ufbx_max7_skin_5000_binary.fbx")
+    assert bones.skeleton.names[1:] == ["Bone01", "Bone02", "Bone03", "Bone04"] and bones.motion.frame_count > 1

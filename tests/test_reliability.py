@@ -32,9 +32,10 @@ from mocapclass.model import learn_class
 from mocapclass.scene import Motion, Scene
 
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1"))
-CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "annotation": 1500,
-         "model": 600, "store": 600}  # 10,100 in all
+CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,
+         "fbx5_ascii": 300, "fbx6_ascii": 300, "annotation": 1500, "model": 600, "store": 600}  # 11,000 in all
 SLOWEST_S = 5.0  # no case may take longer
+COMPAT = ROOT / "tests" / "compat" / "files"  # real FBX 5.0, 5.8 and 6.1 files
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +61,9 @@ def corpus(tmp_path_factory):
         "fbx_binary": (binary_fbx(scene_tree(short)), "case.fbx", read_fbx),  # a real take, 20 frames
         "fbx_ascii": ((folder / "short.fbx").read_bytes(), "case.fbx", read_fbx),
         "fbx_real": (sample("fbx/cmu_09_11.fbx").read_bytes(), "case.fbx", read_fbx),  # Blender's binary
+        "fbx5_binary": ((COMPAT / "ufbx_max7_skin_5000_binary.fbx").read_bytes(), "case.fbx", read_fbx),
+        "fbx5_ascii": ((COMPAT / "ufbx_max2009_cube_anim_5800_ascii.fbx").read_bytes(), "case.fbx", read_fbx),
+        "fbx6_ascii": ((COMPAT / "ufbx_maya_transform_animation_6100_ascii.fbx").read_bytes(), "case.fbx", read_fbx),
         "annotation": ((folder / "take.bvh.xml").read_bytes(), "case.bvh.xml", load_take),
         "model": (min((ROOT / "learned").glob("*.motion"), key=os.path.getsize).read_bytes(), "case.motion",
                   read_model),

@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
 from .bvh import LARGEST_VALUE
-from .fbx6 import as_fbx7
+from .fbx6 import as_fbx7, file_version, legacy_as_fbx6
 from .fbx_tree import FbxNode, object_name, read_tree, write_text
 
 TICKS_PER_SECOND = 46186158000
@@ -154,6 +154,9 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
     changes nothing."""
     path = os.fspath(path)
     root, version = read_tree(path)
+    version = file_version(path, root, version)
+    if version < 6000:
+        root = legacy_as_fbx6(path, root)
     if version < 7000:
         root = as_fbx7(path, root, version)
     objects = root.find("Objects")

@@ -9,6 +9,12 @@ follow. :func:`as_fbx7` turns that into numbered ``Model`` objects with ``Proper
 connections, and ``AnimationCurveNode``/``AnimationCurve`` objects (key times and values, constant
 keys flagged), so one reader serves both. Cubic tangents are dropped (curves are sampled linearly
 between keys, as for FBX 7: exact for captures baked at every frame).
+
+FBX 3.0-5.x (binary files say 3000 in their header, 5.x ones ``FBXVersion`` 5000/5800 in their
+header extension) has no ``Objects`` section: each ``Model`` is a top-level node with a ``Type``
+(none for a mesh), its rest transform as the defaults of its own ``Channel "Transform"``, and a
+``Children`` list of names; the frame rate is the top-level ``Settings``' ``FrameRate``.
+:func:`legacy_as_fbx6` turns that into the 6.x layout; ``Takes`` are already the 6.x ones.
 """
 
 from __future__ import annotations
@@ -62,6 +68,8 @@ def parse_keys(path: str, values: list, count: int, key_version: int) -> tuple[n
         if not isinstance(time, (int, float, np.integer, np.floating)) or not isinstance(
                 value, (int, float, np.integer, np.floating)):
             raise MocapFormatError(path, None, f"an animation key's time or value is not a number: {time!r}, {value!r}")
+        if not abs(time) < 2**62:  # KTime ticks: a key at inf or nan is no time
+            raise MocapFormatError(path, None, f"an animation key's time is {time!r}")
         times.append(int(time))
         out.append(float(value))
         mode = _mode(mode)
@@ -107,6 +115,72 @@ def _number(node: FbxNode | None, default):
         return default
     value = node.values[0]
     return value if isinstance(value, (int, float, np.integer, np.floating)) else default
+
+
+def _whole(path: str, node: FbxNode | None, default: int) -> int:
+    """A count or version field as an int; one that is not a finite number of sane size is an error."""
+    value = _number(node, default)
+    if not abs(value) < 2**62:  # also false for nan
+        raise MocapFormatError(path, None, f"{node.name} {value!r} is not a whole number")
+    return int(value)
+
+
+def file_version(path: str, root: FbxNode, version: int) -> int:
+    """The FBX version a tree says it is: a binary header's 3000 also stands for 5.x files."""
+    header = root.find("FBXHeaderExtension")
+    stated = header.find("FBXVersion") if header is not None else None
+    if version < 6000 and stated is not None and stated.values:
+        return _whole(path, stated, version)
+    return version
+
+
+def _channel_defaults(model: FbxNode) -> dict[str, list[float]]:
+    transform = next((c for c in model.find_all("Channel") if c.values and c.values[0] == "Transform"), None)
+    out: dict[str, list[float]] = {}
+    for channel in transform.find_all("Channel") if transform is not None else []:
+        prop = CHANNELS.get(channel.values[0] if channel.values else None)
+        if prop is not None:
+            axes = {a.values[0]: float(_number(a.find("Default"), 0.0)) for a in channel.find_all("Channel") if a.values}
+            out[prop] = [axes.get(axis, 1.0 if prop == "Lcl Scaling" else 0.0) for axis in "XYZ"]
+    return out
+
+
+def legacy_as_fbx6(path: str, root: FbxNode) -> FbxNode:
+    """The 6.x-shaped tree of an FBX 3.0-5.x file (see the module docstring)."""
+    models = root.find_all("Model")
+    raw = {object_name(m.values[0])[1]: m.values[0] for m in models if m.values}
+    objects, connections = FbxNode("Objects"), FbxNode("Connections")
+    children_of: dict[str, list[str]] = {}
+    for model in models:
+        if not model.values or model.values[0] not in raw.values():
+            continue
+        kind = model.find("Type")
+        kind = str(kind.values[0]) if kind is not None and kind.values else (
+            "Mesh" if model.find("Vertices") is not None else "")
+        props = FbxNode("Properties60", [], [FbxNode("Property", [name, name, "A+", *values])
+                                              for name, values in _channel_defaults(model).items()])
+        objects.children.append(FbxNode("Model", [model.values[0], kind], [props]))
+        listed = model.find("Children")
+        children_of[model.values[0]] = [raw[object_name(c)[1]] for c in (listed.values if listed else [])
+                                        if isinstance(c, str) and object_name(c)[1] in raw]
+    parented = {c for kids in children_of.values() for c in kids}
+    for parent, kids in children_of.items():
+        connections.children += [FbxNode("Connect", ["OO", kid, parent]) for kid in kids]
+        if parent not in parented:
+            connections.children.append(FbxNode("Connect", ["OO", parent, "Model::Scene"]))
+    if not objects.children:
+        raise MocapFormatError(path, None, "no Model in this FBX 3.0-5.x file")
+    out = FbxNode("", [], [objects, connections])
+    settings = root.find("Settings")
+    rate = settings.find("FrameRate") if settings is not None else None
+    try:  # written as text ("30"); a file without one is read at 30 fps, the SDK's default
+        fps = float(rate.values[0]) if rate is not None and rate.values else 30.0
+    except (TypeError, ValueError):
+        fps = 30.0
+    out.children.append(FbxNode("Version5", [], [FbxNode("Settings", [], [FbxNode("FrameRate", [fps])])]))
+    if root.find("Takes") is not None:
+        out.children.append(root.find("Takes"))
+    return out
 
 
 def as_fbx7(path: str, root: FbxNode, version: int) -> FbxNode:
@@ -187,10 +261,11 @@ def as_fbx7(path: str, root: FbxNode, version: int) -> FbxNode:
                 default = float(_number(axis.find("Default"), 0.0))
                 curve_node.children[0].children.append(FbxNode("P", [f"d|{letter}", "Number", "", "A", default]))
                 keys = axis.find("Key")
-                count = int(_number(axis.find("KeyCount"), 0))
+                count = _whole(path, axis.find("KeyCount"), 0)
                 if keys is None or count <= 0:
                     continue
-                key_version = int(_number(axis.find("KeyVer"), 4005 if version >= 6000 else 4004))
+                key_version = _whole(path, axis.find("KeyVer"), 4005 if version >= 6000 else 4004 if version >= 5000
+                                     else 4003)
                 times, values, constant = parse_keys(path, list(keys.values), count, key_version)
                 curve = FbxNode("AnimationCurve", [next_id, "AnimCurve::", ""], [
                     FbxNode("Default", [default]), FbxNode("KeyTime", [times]), FbxNode("KeyValueFloat", [values])])

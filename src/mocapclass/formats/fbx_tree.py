@@ -32,7 +32,7 @@ from .bvh import decode_text
 
 BINARY_MAGIC = b"Kaydara FBX Binary  \x00"
 TEXT_MAGIC = "; FBX "
-SUPPORTED_VERSIONS = range(6000, 8000)  # 6.x is rewritten as 7's object model (fbx6.py)
+SUPPORTED_VERSIONS = range(3000, 8000)  # 3.0-6.x are rewritten as 7's object model (fbx6.py)
 _ARRAY_TYPES = {"f": np.dtype("<f4"), "d": np.dtype("<f8"), "l": np.dtype("<i8"), "i": np.dtype("<i4"),
                 "b": np.dtype("u1")}
 _SCALARS = {"Y": struct.Struct("<h"), "C": struct.Struct("<?"), "I": struct.Struct("<i"),
@@ -97,7 +97,7 @@ class _BinaryReader:
             raise self.error(len(data), "truncated header")
         version = struct.unpack_from("<I", data, 23)[0]
         if version not in SUPPORTED_VERSIONS:
-            raise self.error(23, f"unsupported FBX version {version} (6000-7999 are read)")
+            raise self.error(23, f"unsupported FBX version {version} (3000-7999 are read)")
         wide = version >= 7500
         header = struct.Struct("<QQQB" if wide else "<IIIB")
         root = FbxNode("")
@@ -220,7 +220,7 @@ def _read_text(path: str, data: bytes) -> tuple[FbxNode, int]:
     if header:
         version = int(header.group(1)) * 1000 + int(header.group(2)) * 100 + int(header.group(3))
         if version not in SUPPORTED_VERSIONS:
-            raise MocapFormatError(path, 1, f"unsupported FBX version {version} (6000-7999 are read)")
+            raise MocapFormatError(path, 1, f"unsupported FBX version {version} (3000-7999 are read)")
     root = FbxNode("")
     stack = [root]
     node = None  # the node whose values are being read
