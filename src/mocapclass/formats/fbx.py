@@ -3,7 +3,7 @@
 Reading (:func:`read_fbx`): the skeleton is the ``Model`` objects of type ``LimbNode``, ``Limb``,
 ``Root`` or ``Null`` joined by object-object ``Connections``, from the scene root down (a mesh and
 what hangs from it is left out; a file with no such objects, a rig of bone meshes, uses its
-meshes), the largest such hierarchy when there are several. FBX 6.x is first rewritten in FBX 7's
+meshes), the largest such hierarchy when there are several. FBX 3.0-6.x is first rewritten in FBX 7's
 object model (:mod:`.fbx6`). Each node's transform follows the FBX convention::
 
     T * Roff * Rp * Rpre * R * Rpost^-1 * Rp^-1 * Soff * Sp * S * Sp^-1
