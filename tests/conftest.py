@@ -13,6 +13,20 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "data" / "samples"
 SHARED = Path(os.environ.get("MOCAPCLASS_SHARED_DATA", ROOT.parent / "shared" / "data"))
+LONG = os.environ.get("MOCAPCLASS_LONG") == "1"  # the long runs (marked ``long``) run too
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "long: a run of half a minute or more; runs with MOCAPCLASS_LONG=1")
+
+
+def pytest_collection_modifyitems(config, items):
+    if LONG:
+        return
+    skip = pytest.mark.skip(reason="a long run: set MOCAPCLASS_LONG=1 to run it")
+    for item in items:
+        if "long" in item.keywords:
+            item.add_marker(skip)
 
 
 def sample(name: str) -> Path:

@@ -94,6 +94,7 @@ def test_class_matching():
     assert not class_matches("run", "walk") and not class_matches("walk", "walk/step_left")
 
 
+@pytest.mark.long
 def test_search_walk_over_the_shared_descriptions(shared, tmp_path):
     with open(shared / "labels.csv", newline="") as f:
         labels = list(csv.DictReader(f))
