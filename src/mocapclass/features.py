@@ -179,8 +179,9 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
         raise MocapFormatError(scene.source_path, None, "needs at least 2 frames of motion")
     missing = [c for c in REQUIRED_JOINTS if c not in mapping.joints]
     if missing:
+        why = "no joint where a spine and two legs branch; " if "hips" in missing else ""  # a pose of the arms only
         raise MocapFormatError(scene.source_path, None,
-                               f"joints not found: {', '.join(missing)} (map them in an annotation file)")
+                               f"joints not found: {', '.join(missing)} ({why}map them in an annotation file)")
     if mapping.up_axis is None:
         raise MocapFormatError(scene.source_path, None, "no up axis could be found")
 
