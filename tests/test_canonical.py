@@ -225,3 +225,50 @@ def test_ik_controls_above_the_hips_and_upper_body_rigs():
     assert mapping.joints["hips"] == "Hips" and mapping.joints["left_thigh"] == "LeftUpLeg"
     upper = map_joints(_skeleton_scene(("hip", (0, 90, 0), [("abdomen", (0, 10, 0), [chest])])))
     assert not any(c.endswith(("thigh", "shin", "foot")) for c in upper.joints)
+
+
+def _rig(kind: str):
+    """Layouts of common rigs (synthetic T-poses in cm): 3ds Max Biped, Unreal's mannequin, OptiTrack Motive."""
+    def chain(names, offsets):
+        return _limb(names, offsets)
+
+    if kind == "biped":  # the legs hang off the spine, a Footsteps node beside the pelvis
+        arm = lambda s, k: chain([f"Bip01 {s} {n}" for n in ("Clavicle", "UpperArm", "Forearm", "Hand", "Finger0")],
+                                 [(3 * k, 0, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0), (5 * k, 0, 0)])
+        leg = lambda s, k: chain([f"Bip01 {s} {n}" for n in ("Thigh", "Calf", "Foot", "Toe0")],
+                                 [(10 * k, 0, 0), (0, -44, 0), (0, -42, 0), (0, -6, 14)])
+        neck = ("Bip01 Neck", (0, 20, 0), [arm("L", 1), arm("R", -1), ("Bip01 Head", (0, 8, 0), [])])
+        spine = ("Bip01 Spine", (0, 5, 0), [leg("L", 1), leg("R", -1),
+                                           ("Bip01 Spine1", (0, 15, 0), [("Bip01 Spine2", (0, 15, 0), [neck])])])
+        return ("Bip01", (0, 95, 0), [("Bip01 Pelvis", (0, 0, 0), [spine]), ("Bip01 Footsteps", (0, -95, 0), [])]), {
+            "left_thigh": "Bip01 L Thigh", "left_shin": "Bip01 L Calf", "left_upper_arm": "Bip01 L UpperArm",
+            "head": "Bip01 Head"}
+    if kind == "unreal":  # twist leaves on the limbs, IK bones under the root beside the pelvis
+        arm = lambda s, k: chain([f"{n}_{s}" for n in ("clavicle", "upperarm", "lowerarm", "hand", "index_01")],
+                                 [(3 * k, 0, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0), (5 * k, 0, 0)])
+        leg = lambda s, k: (f"thigh_{s}", (10 * k, 0, 0), [(f"thigh_twist_01_{s}", (0, -20, 0), []), (
+            f"calf_{s}", (0, -44, 0), [(f"calf_twist_01_{s}", (0, -20, 0), []),
+                                       (f"foot_{s}", (0, -42, 0), [(f"ball_{s}", (0, -6, 14), [])])])])
+        top = ("spine_03", (0, 15, 0), [arm("l", 1), arm("r", -1), ("neck_01", (0, 15, 0), [("head", (0, 8, 0), [])])])
+        pelvis = ("pelvis", (0, 95, 0), [("spine_01", (0, 10, 0), [("spine_02", (0, 15, 0), [top])]),
+                                         leg("l", 1), leg("r", -1)])
+        ik = [("ik_foot_root", (0, 0, 0), [("ik_foot_l", (10, 5, 0), []), ("ik_foot_r", (-10, 5, 0), [])]),
+              ("ik_hand_root", (0, 0, 0), [("ik_hand_gun", (-50, 130, 0), [("ik_hand_r", (0, 0, 0), []),
+                                                                           ("ik_hand_l", (20, 0, 10), [])])])]
+        return ("root", (0, 0, 0), [pelvis, *ik]), {"hips": "pelvis", "left_shin": "calf_l",
+                                                     "left_forearm": "lowerarm_l", "right_hand": "hand_r"}
+    arm = lambda s, k: chain([f"{s}{n}" for n in ("Shoulder", "UArm", "FArm", "Hand")],
+                             [(3 * k, 18, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0)])
+    leg = lambda s, k: chain([f"{s}{n}" for n in ("Thigh", "Shin", "Foot", "Toe")],
+                             [(10 * k, 0, 0), (0, -44, 0), (0, -42, 0), (0, -6, 14)])
+    chest = ("Chest", (0, 20, 0), [("Neck", (0, 22, 0), [("Head", (0, 10, 0), [])]), arm("L", 1), arm("R", -1)])
+    return ("Hip", (0, 95, 0), [("Ab", (0, 8, 0), [chest]), leg("L", 1), leg("R", -1)]), {
+        "left_upper_arm": "LUArm", "left_forearm": "LFArm", "right_upper_arm": "RUArm", "left_thigh": "LThigh"}
+
+
+@pytest.mark.parametrize("kind", ["biped", "unreal", "motive"])
+def test_common_rig_layouts_map(kind):
+    tree, expected = _rig(kind)
+    mapping = map_joints(_skeleton_scene(tree))
+    assert mapping.missing_core == []
+    assert {c: mapping.joints[c] for c in expected} == expected
