@@ -2,9 +2,9 @@
 
 The tree's shape finds the body parts (the joint where the legs and the spine branch is the hips,
 a joint named hips first, as control rigs can fork above it; the joint where the arms and the neck
-branch is the chest); names decide, along each limb, which
-joint is which (``LeftUpLeg``, ``UpperLeg_L``, ``LThigh``, ``lfemur``, ``l_hip`` all say thigh),
-and where a name says nothing, bone lengths do. Left and right come from the names, or from the
+branch is the chest); names decide, along each limb, which joint is which (``LeftUpLeg``,
+``UpperLeg_L``, ``LThigh``, ``lfemur``, ``l_hip`` all say thigh), and where a name says nothing,
+bone lengths do. Left and right come from the names, or from the
 posed geometry (the body's left is up x forward, forward being where the feet point). Joints that
 get no canonical name are reported, never guessed.
 """
