@@ -54,8 +54,4 @@ def test_file_behaves_as_listed(row):
         for canonical, joint in mapping.joints.items():  # a side the name states is the side mapped
             side = name_side(joint)
             assert side is None or not canonical.startswith(SIDES) or canonical.startswith(side), (canonical, joint)
-        if scene.motion.frame_count >= 2:  # features need motion; a one-frame pose is refused with a reason
-            assert len(extract_features(scene, mapping).values) >= 1
-        else:
-            with pytest.raises(MocapFormatError, match="at least 2 frames"):
-                extract_features(scene, mapping)
+        assert len(extract_features(scene, mapping).values) >= 1  # a one-frame pose too: held still

@@ -89,3 +89,18 @@ def test_missing_joints_are_named():
     del mapping.joints["left_hand"]
     with pytest.raises(MocapFormatError, match="joints not found: left_hand"):
         extract_features(scene, mapping)
+
+
+def test_a_one_frame_pose_is_that_pose_held_still():
+    """MakeHuman's T-pose file (one frame, real): features of the pose standing still, one take frame."""
+    from conftest import ROOT, run_cli
+
+    path = ROOT / "tests" / "compat" / "files" / "makehuman_tpose.bvh"
+    scene = read_bvh(path)
+    features = extract_features(scene, map_joints(scene))
+    assert scene.motion.frame_count == 1 and features.source_frame_count == 1
+    assert features.frame_count >= 1 and np.allclose(features.values, features.values[0])
+    empty = Scene(scene.skeleton, Motion(scene.motion.frame_time_s, scene.motion.values[:0]), "empty.bvh")
+    with pytest.raises(MocapFormatError, match="the take has no frames"):
+        extract_features(empty, map_joints(scene))
+    assert run_cli("learn", "tpose", path, "--no-save").returncode == 0

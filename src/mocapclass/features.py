@@ -18,7 +18,7 @@ similarities work per group (the thesis's per-joint comparison):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import os
 import re
@@ -167,11 +167,17 @@ def _angle(a: np.ndarray, centre: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int, int] | None = None,
                      rate_hz: float = FEATURE_RATE_HZ) -> TakeFeatures:
-    """Features of a take (or of source frames ``frame_range`` = (first, last), inclusive)."""
+    """Features of a take (or of source frames ``frame_range`` = (first, last), inclusive).
+
+    A take of one frame (a pose file, a T-pose) is that pose held still for one frame time."""
     frames = scene.motion.frame_count
+    held = frames == 1 and frame_range in (None, (0, 0))
+    if held:
+        scene = replace(scene, motion=Motion(scene.motion.frame_time_s, scene.motion.values[[0, 0]]))
+        frames, frame_range = 2, None
     start, stop = (0, frames) if frame_range is None else (frame_range[0], frame_range[1] + 1)
     if frames < 2:
-        raise MocapFormatError(scene.source_path, None, f"needs at least 2 frames of motion (the take has {frames})")
+        raise MocapFormatError(scene.source_path, None, "the take has no frames")
     if not 0 <= start < stop <= frames:
         raise MocapFormatError(scene.source_path, None,
                                f"frame range {start}-{stop - 1} is outside the take's frames 0-{frames - 1}")
@@ -238,7 +244,7 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     values = np.concatenate(columns, axis=1)
     return TakeFeatures(scene.source_path, values, rate_hz, leg_length,
                         {c: bone[c] / leg_length for c in FEATURE_JOINTS}, start, scene.motion.frame_time_s,
-                        stop - start)
+                        stop - start - held)
 
 
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
