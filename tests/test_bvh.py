@@ -335,13 +335,30 @@ def _bent(kind: str) -> tuple[bytes, str]:
         return text.replace("ROOT ", "JOINT ", 1).encode(), "the root is written JOINT"
     if kind == "cut_short":
         return text.rstrip()[:-12].encode(), "values (the file is cut short); dropped"
+    if kind == "utf16":  # C# tools writing Encoding.Unicode
+        return text.encode("utf-16"), "UTF-16 text; read as UTF-8"
+    if kind == "end_site_lower":
+        return text.replace("End Site", "End site").encode(), "'End site' read as 'End Site'"
+    if kind == "endsite":
+        return text.replace("End Site", "EndSite").encode(), "'EndSite' read as 'End Site'"
+    if kind == "keywords_lower":
+        return text.replace("HIERARCHY", "hierarchy").replace("MOTION", "motion").replace("OFFSET", "Offset").encode(), \
+            "'motion' read as 'MOTION'"
     if kind == "rows_after_frames":  # QAvimator appends short numeric lines after the declared frames
         return (text + "1 1\n0\n1 1\n").encode(), "3 lines after the 79 frames the header declares are not frames"
     raise KeyError(kind)
 
 
 BENT = ["trailer", "cr_only", "frames_time", "frame_time_lower", "no_frames_line", "root_joint", "cut_short",
-        "rows_after_frames"]
+        "rows_after_frames", "utf16", "end_site_lower", "endsite", "keywords_lower"]
+
+
+def test_a_utf8_byte_order_mark_is_no_repair(tmp_path):
+    """Windows tools (C#'s default UTF-8 writer) start files with a byte order mark: read as text, no warning."""
+    path = tmp_path / "bom.bvh"
+    path.write_bytes(b"\xef\xbb\xbf" + SMALL.read_bytes())
+    scene = load_scene(path, strict=True)
+    assert scene.warnings == [] and np.array_equal(scene.motion.values, read_bvh(SMALL).motion.values)
 
 
 @pytest.mark.parametrize("kind", BENT)

@@ -13,6 +13,7 @@ frames). With ``strict=True`` every repair is the error it would otherwise be.
 
 from __future__ import annotations
 
+import codecs
 import io
 import os
 import re
@@ -88,6 +89,21 @@ def _is_float(token: str) -> bool:
         return False
 
 
+_KEYWORDS = ("HIERARCHY", "ROOT", "JOINT", "OFFSET", "CHANNELS", "MOTION")
+
+
+def _keyword_spelling(tokens: list[str]) -> tuple[list[str], str | None]:
+    """A line's tokens with its keyword in BVH's spelling, and the other spelling found, if any."""
+    low = tokens[0].lower()
+    if low == "endsite" or (low == "end" and len(tokens) > 1 and tokens[1].lower() == "site"):
+        cut = 1 if low == "endsite" else 2
+        written = " ".join(tokens[:cut])
+        return ["End", "Site", *tokens[cut:]], (None if written == "End Site" else written)
+    if tokens[0] != tokens[0].upper() and tokens[0].upper() in _KEYWORDS:
+        return [tokens[0].upper(), *tokens[1:]], tokens[0]
+    return tokens, None
+
+
 def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton, int]:
     """Parse HIERARCHY up to MOTION; return the skeleton and the index of the MOTION line."""
     names: list[str] = []
@@ -127,11 +143,18 @@ def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton
         elif node.channels is None:
             raise MocapFormatError(path, node.line, f"joint {node.name!r} has no CHANNELS")
 
+    respelt: set[str] = set()
     for i, raw_line in enumerate(lines):
         line_no = i + 1
         tokens = raw_line.split()
         if not tokens:
             continue
+        tokens, written = _keyword_spelling(tokens)
+        if written is not None and written not in respelt:  # 'End site', 'EndSite', 'hierarchy': once per file
+            respelt.add(written)
+            canonical = " ".join(tokens[:2]) if tokens[0] == "End" else tokens[0]
+            repairs.fix(line_no, f"{written!r} read as {canonical!r} (on every line that has it)",
+                        f"unexpected {written!r} (BVH writes {canonical!r})")
         keyword = tokens[0]
         if not seen_hierarchy:
             if keyword != "HIERARCHY":
@@ -236,7 +259,7 @@ def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton
 
 
 _NOT_SPACE = re.compile(rb"\S")
-_MOTION_LINE = re.compile(rb"(?:^|\n)[ \t]*MOTION[ \t\r]*(?=\n|$)")
+_MOTION_LINE = re.compile(rb"(?i)(?:^|\n)[ \t]*MOTION[ \t\r]*(?=\n|$)")
 _FRAMES_LINE = re.compile(r"(?i)frames?\s*[:=]?\s*(\S+)")
 _FRAME_TIME_LINE = re.compile(r"(?i)frames?\s*[-_]?\s*time\s*[:=]?\s*(\S+)")
 
@@ -375,6 +398,16 @@ def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
     except OSError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc.strerror or exc}") from None
     repairs = Repairs(path, strict)
+    if raw.startswith(codecs.BOM_UTF8):  # Windows tools mark UTF-8 so; the mark is not text
+        raw = raw[len(codecs.BOM_UTF8):]
+    elif raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        try:  # (two such bytes before other text are left to the header check)
+            text = raw.decode("utf-16")
+        except UnicodeDecodeError:
+            text = None
+        if text is not None:
+            repairs.fix(None, "UTF-16 text; read as UTF-8", "UTF-16 text (BVH is ASCII)")
+            raw = text.encode("utf-8")
     head = raw[:65536].rstrip(b"\r")  # old Mac files end every line in CR; the header tells
     if b"\r" in head and head.count(b"\r") != head.count(b"\r\n"):
         repairs.fix(None, "lines end in CR alone (old Mac); read as line ends",
