@@ -36,7 +36,8 @@ SUPPORTED_VERSIONS = range(3000, 8000)  # 3.0-6.x are rewritten as 7's object mo
 _ARRAY_TYPES = {"f": np.dtype("<f4"), "d": np.dtype("<f8"), "l": np.dtype("<i8"), "i": np.dtype("<i4"),
                 "b": np.dtype("u1")}
 _SCALARS = {"Y": struct.Struct("<h"), "C": struct.Struct("<?"), "I": struct.Struct("<i"),
-            "F": struct.Struct("<f"), "D": struct.Struct("<d"), "L": struct.Struct("<q")}
+            "F": struct.Struct("<f"), "D": struct.Struct("<d"), "L": struct.Struct("<q"),
+            "B": struct.Struct("<B"), "Z": struct.Struct("<B")}  # B, Z: one byte (Maya's audio clips)
 _DEFLATE_MAX_RATIO = 1032  # the most a deflate stream can expand
 
 
