@@ -13,7 +13,7 @@ between keys, as for FBX 7: exact for captures baked at every frame).
 FBX 3.0-5.x (binary files say 3000 in their header, 5.x ones ``FBXVersion`` 5000/5800 in their
 header extension) has no ``Objects`` section: each ``Model`` is a top-level node with a ``Type``
 (none for a mesh), its rest transform as the defaults of its own ``Channel "Transform"``, and a
-``Children`` list of names; the frame rate is the top-level ``Settings``' ``FrameRate``.
+``Children`` list of names; the frame rate is the top-level ``Settings``' ``FrameRate`` (else 30).
 :func:`legacy_as_fbx6` turns that into the 6.x layout; ``Takes`` are already the 6.x ones.
 """
 
@@ -134,8 +134,13 @@ def file_version(path: str, root: FbxNode, version: int) -> int:
     return version
 
 
+def _transform(model: FbxNode) -> FbxNode | None:
+    """A model's ``Channel "Transform"`` (its T, R and S channels), in a take or, before 6.0, in itself."""
+    return next((c for c in model.find_all("Channel") if c.values and c.values[0] == "Transform"), None)
+
+
 def _channel_defaults(model: FbxNode) -> dict[str, list[float]]:
-    transform = next((c for c in model.find_all("Channel") if c.values and c.values[0] == "Transform"), None)
+    transform = _transform(model)
     out: dict[str, list[float]] = {}
     for channel in transform.find_all("Channel") if transform is not None else []:
         prop = CHANNELS.get(channel.values[0] if channel.values else None)
@@ -147,12 +152,12 @@ def _channel_defaults(model: FbxNode) -> dict[str, list[float]]:
 
 def legacy_as_fbx6(path: str, root: FbxNode) -> FbxNode:
     """The 6.x-shaped tree of an FBX 3.0-5.x file (see the module docstring)."""
-    models = root.find_all("Model")
-    raw = {object_name(m.values[0])[1]: m.values[0] for m in models if m.values}
+    models = [m for m in root.find_all("Model") if m.values]
+    raw = {object_name(m.values[0])[1]: m.values[0] for m in models}  # Children lists give bare names
     objects, connections = FbxNode("Objects"), FbxNode("Connections")
     children_of: dict[str, list[str]] = {}
     for model in models:
-        if not model.values or model.values[0] not in raw.values():
+        if model.values[0] in children_of:  # a name written twice: the first model
             continue
         kind = model.find("Type")
         kind = str(kind.values[0]) if kind is not None and kind.values else (
@@ -171,13 +176,9 @@ def legacy_as_fbx6(path: str, root: FbxNode) -> FbxNode:
     if not objects.children:
         raise MocapFormatError(path, None, "no Model in this FBX 3.0-5.x file")
     out = FbxNode("", [], [objects, connections])
-    settings = root.find("Settings")
-    rate = settings.find("FrameRate") if settings is not None else None
-    try:  # written as text ("30"); a file without one is read at 30 fps, the SDK's default
-        fps = float(rate.values[0]) if rate is not None and rate.values else 30.0
-    except (TypeError, ValueError):
-        fps = 30.0
-    out.children.append(FbxNode("Version5", [], [FbxNode("Settings", [], [FbxNode("FrameRate", [fps])])]))
+    settings = root.find("Settings")  # its FrameRate ("30") is read where 6.x keeps it, Version5/Settings
+    if settings is not None:
+        out.children.append(FbxNode("Version5", [], [settings]))
     if root.find("Takes") is not None:
         out.children.append(root.find("Takes"))
     return out
@@ -242,7 +243,7 @@ def as_fbx7(path: str, root: FbxNode, version: int) -> FbxNode:
     next_id = len(ids) + 2
     for model in chosen.find_all("Model"):
         target = ids.get(_key_name(model.values[0])) if model.values else None
-        transform = next((c for c in model.find_all("Channel") if c.values and c.values[0] == "Transform"), None)
+        transform = _transform(model)
         if target is None or transform is None:
             continue
         for channel in transform.find_all("Channel"):
