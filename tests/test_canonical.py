@@ -229,13 +229,10 @@ def test_ik_controls_above_the_hips_and_upper_body_rigs():
 
 def _rig(kind: str):
     """Layouts of common rigs (synthetic T-poses in cm): 3ds Max Biped, Unreal's mannequin, OptiTrack Motive."""
-    def chain(names, offsets):
-        return _limb(names, offsets)
-
     if kind == "biped":  # the legs hang off the spine, a Footsteps node beside the pelvis
-        arm = lambda s, k: chain([f"Bip01 {s} {n}" for n in ("Clavicle", "UpperArm", "Forearm", "Hand", "Finger0")],
+        arm = lambda s, k: _limb([f"Bip01 {s} {n}" for n in ("Clavicle", "UpperArm", "Forearm", "Hand", "Finger0")],
                                  [(3 * k, 0, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0), (5 * k, 0, 0)])
-        leg = lambda s, k: chain([f"Bip01 {s} {n}" for n in ("Thigh", "Calf", "Foot", "Toe0")],
+        leg = lambda s, k: _limb([f"Bip01 {s} {n}" for n in ("Thigh", "Calf", "Foot", "Toe0")],
                                  [(10 * k, 0, 0), (0, -44, 0), (0, -42, 0), (0, -6, 14)])
         neck = ("Bip01 Neck", (0, 20, 0), [arm("L", 1), arm("R", -1), ("Bip01 Head", (0, 8, 0), [])])
         spine = ("Bip01 Spine", (0, 5, 0), [leg("L", 1), leg("R", -1),
@@ -244,7 +241,7 @@ def _rig(kind: str):
             "left_thigh": "Bip01 L Thigh", "left_shin": "Bip01 L Calf", "left_upper_arm": "Bip01 L UpperArm",
             "head": "Bip01 Head"}
     if kind == "unreal":  # twist leaves on the limbs, IK bones under the root beside the pelvis
-        arm = lambda s, k: chain([f"{n}_{s}" for n in ("clavicle", "upperarm", "lowerarm", "hand", "index_01")],
+        arm = lambda s, k: _limb([f"{n}_{s}" for n in ("clavicle", "upperarm", "lowerarm", "hand", "index_01")],
                                  [(3 * k, 0, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0), (5 * k, 0, 0)])
         leg = lambda s, k: (f"thigh_{s}", (10 * k, 0, 0), [(f"thigh_twist_01_{s}", (0, -20, 0), []), (
             f"calf_{s}", (0, -44, 0), [(f"calf_twist_01_{s}", (0, -20, 0), []),
@@ -257,9 +254,9 @@ def _rig(kind: str):
                                                                            ("ik_hand_l", (20, 0, 10), [])])])]
         return ("root", (0, 0, 0), [pelvis, *ik]), {"hips": "pelvis", "left_shin": "calf_l",
                                                      "left_forearm": "lowerarm_l", "right_hand": "hand_r"}
-    arm = lambda s, k: chain([f"{s}{n}" for n in ("Shoulder", "UArm", "FArm", "Hand")],
+    arm = lambda s, k: _limb([f"{s}{n}" for n in ("Shoulder", "UArm", "FArm", "Hand")],
                              [(3 * k, 18, 0), (15 * k, 0, 0), (28 * k, 0, 0), (25 * k, 0, 0)])
-    leg = lambda s, k: chain([f"{s}{n}" for n in ("Thigh", "Shin", "Foot", "Toe")],
+    leg = lambda s, k: _limb([f"{s}{n}" for n in ("Thigh", "Shin", "Foot", "Toe")],
                              [(10 * k, 0, 0), (0, -44, 0), (0, -42, 0), (0, -6, 14)])
     chest = ("Chest", (0, 20, 0), [("Neck", (0, 22, 0), [("Head", (0, 10, 0), [])]), arm("L", 1), arm("R", -1)])
     return ("Hip", (0, 95, 0), [("Ab", (0, 8, 0), [chest]), leg("L", 1), leg("R", -1)]), {
