@@ -1,14 +1,16 @@
-"""The plain baseline every accuracy figure is compared with: 1-nearest-neighbour DTW over whole takes.
+"""The floor every accuracy figure is compared with: 1-nearest-neighbour DTW over whole takes.
 
 Usage: python benchmarks/bench_baseline.py LABELS.csv [the split options of ``mocapclass evaluate``]
 
-A take is its normalised, heading-aligned joint positions (the position columns of
-:mod:`mocapclass.features`: relative to the pelvis, in a frame that turns with the body, in units
-of the body part), at 10 Hz. Its class is the class of the training take nearest by dynamic time
-warping (Euclidean frame distance, path cost divided by n + m), and ``unknown`` when that distance
-is beyond the largest distance from a training take to its nearest other training take of its own
-class (no limit when no class has two takes). It runs on exactly the folds ``mocapclass evaluate``
-makes from the same options (``evaluate``'s ``method`` hook) and prints the same summary.
+A take is its posture at 30 Hz (:data:`mocapclass.features.POSTURE_JOINTS`: twelve joints relative
+to the pelvis in a frame turned with the line between the thighs, the pelvis height and horizontal
+speed, all over the body's height). Its class is the class of the training take nearest by dynamic
+time warping (:func:`mocapclass.compare.posture_distance`: sqrt of the path's squared Euclidean
+cost over n + m), and ``unknown`` when that distance is beyond ``LIMIT_FACTOR`` times the
+``LIMIT_QUANTILE`` of the training takes' leave-one-out nearest same-class distances (no limit when
+no class has two takes). One fixed setting for every protocol. It runs on exactly the folds
+``mocapclass evaluate`` makes from the same options (``evaluate``'s ``method`` hook) and prints the
+same summary.
 """
 
 from __future__ import annotations
@@ -18,37 +20,24 @@ import json
 
 import numpy as np
 
+from mocapclass.compare import posture_distance
 from mocapclass.evaluation import UNKNOWN, evaluate, read_labels
-from mocapclass.features import FEATURE_JOINTS, FEATURE_RATE_HZ, group_slices
 
-RATE_HZ = 10.0
-_STEP = int(round(FEATURE_RATE_HZ / RATE_HZ))
-_POSITIONS = np.concatenate([np.arange(group_slices()[j].start, group_slices()[j].start + 3) for j in FEATURE_JOINTS])
-
-
-def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """DTW cost of two sequences (n, D), (m, D) under Euclidean frame distance, divided by n + m."""
-    cost = np.sqrt(np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0))
-    total = np.cumsum(cost[0])
-    for row in cost[1:]:
-        entry = np.minimum(total, np.concatenate([[np.inf], total[:-1]]))
-        prefix = np.cumsum(row)
-        total = prefix + np.minimum.accumulate(entry - np.concatenate([[0.0], prefix[:-1]]))
-    return float(total[-1] / (len(a) + len(b)))
+LIMIT_FACTOR = 2.0
+LIMIT_QUANTILE = 0.95
 
 
 def nearest_neighbour(train, labels, test, classes) -> list[str]:
-    sequences = [t.values[::_STEP, _POSITIONS] for t in train]
+    sequences = [t.posture for t in train]
     own = []
     for i, (a, label) in enumerate(zip(sequences, labels)):
-        same = [dtw_distance(a, b) for j, (b, other) in enumerate(zip(sequences, labels)) if j != i and other == label]
+        same = [posture_distance(a, b) for j, (b, other) in enumerate(zip(sequences, labels)) if j != i and other == label]
         if same:
             own.append(min(same))
-    limit = max(own) if own else np.inf
+    limit = LIMIT_FACTOR * float(np.quantile(own, LIMIT_QUANTILE)) if own else np.inf
     out = []
     for take in test:
-        query = take.values[::_STEP, _POSITIONS]
-        distances = [dtw_distance(query, b) for b in sequences]
+        distances = [posture_distance(take.posture, b) for b in sequences]
         best = int(np.argmin(distances))
         out.append(labels[best] if distances[best] <= limit else UNKNOWN)
     return out

@@ -93,6 +93,7 @@ def main() -> None:
     parser.add_argument("--half", choices=tuple(HALVES), default="tune")
     parser.add_argument("--only", nargs="*")
     parser.add_argument("--no-baseline", action="store_true")
+    parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
@@ -102,10 +103,11 @@ def main() -> None:
     for name, subset, options in protocols(rows, args.half, background):
         if args.only and name not in args.only:
             continue
-        ours = evaluate(subset, jobs=args.jobs, **options)
+        ours = None if args.no_recognizer else evaluate(subset, jobs=args.jobs, **options)
         base = "-" if args.no_baseline else figure(name, evaluate(subset, jobs=args.jobs, method=nearest_neighbour,
                                                                   **{k: v for k, v in options.items() if k != "cyclic"}))
-        print(f"{name:10s} {len(ours.predictions):5d}  {figure(name, ours):40s} {base}", flush=True)
+        takes = len(ours.predictions) if ours else "-"
+        print(f"{name:10s} {takes:>5}  {figure(name, ours) if ours else '-':40s} {base}", flush=True)
 
 
 if __name__ == "__main__":

@@ -50,6 +50,23 @@ def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
     return float(total[-1, -1]), np.array(path[::-1])
 
 
+def dtw_cost(cost: np.ndarray) -> float:
+    """Total cost of the best dynamic-time-warping path through a cost matrix (n, m), without the path."""
+    total = np.cumsum(cost[0])
+    for row in cost[1:]:
+        entry = np.minimum(total, np.concatenate([[np.inf], total[:-1]]))
+        prefix = np.cumsum(row)
+        total = prefix + np.minimum.accumulate(entry - np.concatenate([[0.0], prefix[:-1]]))
+    return float(total[-1])
+
+
+def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """How far apart two posture sequences (n, D) and (m, D) are, aligned whole: the square root of
+    the dynamic-time-warping cost under squared Euclidean frame distance, over n + m."""
+    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    return float(np.sqrt(dtw_cost(squared) / (len(a) + len(b))))
+
+
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
     """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
     of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].

@@ -60,6 +60,13 @@ BONE_PARENT = {"chest": "hips", "head": "chest"} | {
 REQUIRED_JOINTS = ("hips", "chest", "head") + tuple(
     f"{side}_{part}" for side in ("left", "right")
     for part in ("upper_arm", "forearm", "hand", "thigh", "shin", "foot"))
+# The whole-body posture a stretch is aligned by, whole, against the training samples (what makes a
+# plain nearest neighbour strong across performers): these joints relative to the pelvis, in a frame
+# turned with the line between the thighs, over the body's height (leg chain plus pelvis-to-head
+# chain), then the pelvis height over the ground and its horizontal speed per second, over height.
+POSTURE_JOINTS = ("chest", "head") + tuple(f"{side}_{part}" for side in ("left", "right")
+                                           for part in ("upper_arm", "forearm", "hand", "shin", "foot"))
+POSTURE_COUNT = 3 * len(POSTURE_JOINTS) + 2
 SMOOTHING_S = 0.05  # Gaussian smoothing of positions before differentiating: removes capture jitter
 
 
@@ -122,6 +129,7 @@ class TakeFeatures:
     first_source_frame: int  # the take's frame where these features start
     source_frame_time_s: float
     source_frame_count: int = 0  # the take's frames these features cover
+    posture: np.ndarray | None = None  # (frames, POSTURE_COUNT), see :data:`POSTURE_JOINTS`
 
     @property
     def frame_count(self) -> int:
@@ -244,7 +252,23 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     values = np.concatenate(columns, axis=1)
     return TakeFeatures(scene.source_path, values, rate_hz, leg_length,
                         {c: bone[c] / leg_length for c in FEATURE_JOINTS}, start, scene.motion.frame_time_s,
-                        stop - start - held)
+                        stop - start - held, _posture(at, up, ground, dt, leg_length))
+
+
+def _posture(at: dict[str, np.ndarray], up: np.ndarray, ground: float, dt: float, leg_length: float) -> np.ndarray:
+    """:data:`POSTURE_JOINTS` relative to the pelvis in the thighs' frame, pelvis height and
+    horizontal speed, all over the body's height: (frames, POSTURE_COUNT)."""
+    pelvis = at["pelvis"]
+    length = lambda a, b: float(np.median(np.linalg.norm(at[a] - at[b], axis=1)))  # noqa: E731
+    height = leg_length + length("chest", "pelvis") + length("head", "chest")
+    across = at["left_thigh"] - at["right_thigh"]
+    left = _unit(across - np.outer(across @ up, up))
+    forward = np.cross(left, up)
+    to_body = np.stack([forward, left, np.broadcast_to(up, forward.shape)], axis=1)
+    joints = [np.einsum("fab,fb->fa", to_body, at[c] - pelvis) for c in POSTURE_JOINTS]
+    velocity = np.gradient(pelvis, dt, axis=0) if len(pelvis) > 1 else np.zeros_like(pelvis)
+    horizontal = np.linalg.norm(velocity - np.outer(velocity @ up, up), axis=1)
+    return np.column_stack(joints + [pelvis @ up - ground, horizontal]) / height
 
 
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
