@@ -63,6 +63,8 @@ def dtw_cost(cost: np.ndarray) -> float:
 def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
     """How far apart two posture sequences (n, D) and (m, D) are, aligned whole: the square root of
     the dynamic-time-warping cost under squared Euclidean frame distance, over n + m."""
+    if len(a) > len(b):  # the same cost; one vectorised step per row of the shorter
+        a, b = b, a
     squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
     return float(np.sqrt(dtw_cost(squared) / (len(a) + len(b))))
 

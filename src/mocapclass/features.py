@@ -271,6 +271,37 @@ def _posture(at: dict[str, np.ndarray], up: np.ndarray, ground: float, dt: float
     return np.column_stack(joints + [pelvis @ up - ground, horizontal]) / height
 
 
+TRACK_RATE_HZ = 10.0  # a stretch is aligned whole at this rate (30 Hz measured the same, 9x the cost)
+TRACK_VELOCITY_WEIGHT = 0.45  # body heights that one leg length per second of travel counts as
+TRACK_COUNT = POSTURE_COUNT + 1
+
+
+MOVING_SPEED = 0.3  # mean joint speed (leg lengths per second) of a frame that is not standing
+MIN_MOVING_FRAMES = 10  # fewer moving frames than this are standing with a fidget
+
+
+def moving_span(values: np.ndarray, margin: int = 3) -> tuple[int, int]:
+    """First and last frame (inclusive) of the moving part of frames (n, FEATURE_COUNT), with
+    ``margin`` frames of the standing before and after; the whole when fewer than
+    :data:`MIN_MOVING_FRAMES` move."""
+    moving = np.flatnonzero(activity(values) >= MOVING_SPEED)
+    if len(moving) < MIN_MOVING_FRAMES:
+        return 0, len(values) - 1
+    return max(int(moving[0]) - margin, 0), min(int(moving[-1]) + margin, len(values) - 1)
+
+
+def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
+    """What a stretch of feature frames ``first..last`` (inclusive) is aligned whole by, at
+    :data:`TRACK_RATE_HZ`: the posture (without the speed) and the pelvis velocity forward and left
+    relative to facing, signed, so walking back or sideways is not walking on:
+    (frames, TRACK_COUNT)."""
+    last = take.frame_count - 1 if last is None else last
+    step = max(1, int(round(take.rate_hz / TRACK_RATE_HZ)))
+    root = group_slices()["root"]
+    velocity = take.values[first:last + 1:step, root.start:root.start + 2]
+    return np.column_stack([take.posture[first:last + 1:step, :-1], TRACK_VELOCITY_WEIGHT * velocity])
+
+
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
 
 

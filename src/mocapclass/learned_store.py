@@ -1,8 +1,8 @@
 """The learned store: ``learned_data.xml`` (the class tree, as in the thesis) and one data file per model.
 
-Data file format 1 (text, in the thesis's layout; one ``name : values`` line per feature group)::
+Data file format 2 (text, in the thesis's layout; one ``name : values`` line per feature group)::
 
-    mocapclass-motion-object 1
+    mocapclass-motion-object 2
     class walk
     extractor reversal tau=0.06 smoothing_s=0.1
     cyclic false
@@ -15,7 +15,8 @@ Data file format 1 (text, in the thesis's layout; one ``name : values`` line per
     offsets 16                   # mean incoming bone length of each feature joint, in leg lengths
     keyposes 15                  # then per key pose "frame i time t" and one line per group
     exemplars 6                  # then per sample "exemplar i keyposes k rate_hz r duration_s d
-                                 #   score s source PATH", and per key pose "frame i index f" + groups
+                                 #   score s source PATH", and per key pose "frame i index f" + groups,
+                                 #   then "track n c" and n lines "t : c values" (its motion track)
 
 Writes are atomic: a data file gets a new name each time (class + content hash), the XML is
 replaced by rename, and only then is the data file it replaced deleted; a failure (or a kill) at
@@ -40,7 +41,7 @@ import numpy as np
 from lxml import etree
 
 from .errors import MocapFormatError
-from .features import BONE_PARENT, GROUPS
+from .features import BONE_PARENT, GROUPS, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import MODEL_FORMAT, ClassModel, Exemplar
@@ -111,6 +112,9 @@ def model_text(model: ClassModel) -> str:
         for i, (values, f) in enumerate(zip(kp.values, kp.frames)):
             lines.append(f"frame {i} index {int(f)}")
             lines += _key_pose_lines(values)
+        track = np.zeros((0, TRACK_COUNT)) if exemplar.track is None else exemplar.track
+        lines.append(f"track {len(track)} {TRACK_COUNT}")
+        lines += [_values_line("t", row) for row in track]
     return "\n".join(lines) + "\n"
 
 
@@ -227,8 +231,13 @@ def read_model(path: str | os.PathLike) -> ClassModel:
                 r.fail(f"expected 'frame {i} index F'")
             frames.append(r.number(head[2], int))
             values.append(r.key_pose())
+        rows, columns = (r.number(t, int) for t in r.next("track", 2))
+        if columns != TRACK_COUNT:
+            r.fail(f"a track needs {TRACK_COUNT} values per frame, not {columns}: relearn the class")
+        track = np.array([r.group_values("t", TRACK_COUNT) for _ in range(rows)]).reshape(rows, TRACK_COUNT)
         exemplars.append(Exemplar(source, KeyPoses(np.array(frames, dtype=int),
-                                                   np.array(values).reshape(count, -1), rate, duration), score))
+                                                   np.array(values).reshape(count, -1), rate, duration), score,
+                                  track if rows else None))
     return ClassModel(name=name, key_poses=np.array(key_poses).reshape(length, -1), times_s=np.array(times),
                       importances=importances, bone_lengths=bone_lengths, duration_s=duration_s,
                       extractor=extractor, extractor_params=params, cyclic=cyclic, exemplars=exemplars,

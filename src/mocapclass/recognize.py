@@ -41,11 +41,13 @@ from scipy.ndimage import uniform_filter1d
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .errors import MocapFormatError
-from .features import BODY_PARTS, TakeFeatures, activity, group_slices, part_activity, take_features
+from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices, motion_track, moving_span, part_activity,
+                       take_features)
 from .formats import TAKE_EXTENSIONS
 from .keyposes import KeyPoses, make_extractor
 from .learned_store import STORE_FILE, LearnedStore
 from .model import ClassModel, moving_key_poses, references, trim_still
+from .stretches import StretchClassifier
 
 THESIS_LIMIT = 0.5
 LIMIT_MARGIN = 0.05
@@ -61,7 +63,7 @@ MOVING_LEAD = 0.5  # a window this much more often moving than the other one des
 
 
 BACKGROUND_STORE = Path(__file__).resolve().parent / "background"
-_BACKGROUND: list[KeyPoses] = []
+_BACKGROUND: list = []  # the background store's exemplars, read once
 
 
 def class_limit(model: ClassModel) -> float:
@@ -85,9 +87,18 @@ def background_level(references: list, importances: np.ndarray, background: list
 def default_background() -> list[KeyPoses]:
     """The key poses of the background takes shipped with the package (ordinary motion that is none
     of the usual classes; see data/samples/background/ATTRIBUTION.md), read once."""
+    return [e.key_poses for e in _background_exemplars()]
+
+
+def default_background_tracks() -> list[np.ndarray]:
+    """The motion tracks of the background takes shipped with the package."""
+    return [e.track for e in _background_exemplars() if e.track is not None]
+
+
+def _background_exemplars() -> list:
     if not _BACKGROUND:
         models = LearnedStore(BACKGROUND_STORE).load() if (BACKGROUND_STORE / STORE_FILE).exists() else {}
-        _BACKGROUND.extend(e.key_poses for m in models.values() for e in m.exemplars)
+        _BACKGROUND.extend(e for m in models.values() for e in m.exemplars)
     return _BACKGROUND
 
 
@@ -203,7 +214,8 @@ class Recognizer:
     """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
 
     def __init__(self, models: dict[str, ClassModel], min_score: float | None = None,
-                 best_coverage: float = BEST_COVERAGE, background: list[KeyPoses] | None = None):
+                 best_coverage: float = BEST_COVERAGE, background: list[KeyPoses] | None = None,
+                 background_tracks: list[np.ndarray] | None = None):
         if not models:
             raise ValueError("no learned classes to recognize")
         self.models = models
@@ -211,6 +223,8 @@ class Recognizer:
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
         self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
+        if background_tracks is None:  # the shipped background, unless another (or none) is given
+            background_tracks = default_background_tracks() if background is None else []
         background = default_background() if background is None else background
         self.background_levels_ = {}
         if background and min_score is None:
@@ -226,6 +240,62 @@ class Recognizer:
                 self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(
                     {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
                          for e in models[n].exemplars] for n in members})
+        self._stretches = StretchClassifier().fit({n: m for n, m in models.items() if not _parent(n)},
+                                                  background_tracks)
+
+    def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
+        """The top-level discriminant's mean posterior over the windows of the key poses of feature
+        frames ``first..last``, as logs ({} without a discriminant)."""
+        discriminant = self._discriminants.get("")
+        inside = (timeline.frames >= first) & (timeline.frames <= last)
+        if discriminant is None or inside.sum() < 2:
+            return {}
+        windows = sample_windows(timeline.values[inside], timeline.times_s[inside], DESCRIBE_S)
+        mean = np.exp(discriminant.log_posteriors(windows)).mean(axis=0)
+        return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
+
+    def _name_stretches(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+                        matched: dict[str, np.ndarray]) -> list[Segment]:
+        """Each top-level segment takes the class its stretch is nearest, judged whole
+        (:class:`~mocapclass.stretches.StretchClassifier`); a take where no class reached its limit
+        anywhere is judged whole over its moving part, and is one segment if that names a class
+        (not when the user set ``min_score``). A segment moving in fewer than
+        :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
+        named walk)."""
+        if not self._stretches.classes_:
+            return segments
+        top = [s for s in segments if "/" not in s.class_path]
+        if not top:
+            if self.min_score is not None:  # the user's limit said no
+                return segments
+            first, last = moving_span(take.values)
+            cls, _, _ = self._stretches.decide(motion_track(take, first, last),
+                                               self._stretch_posteriors(timeline, first, last))
+            if cls is None:
+                return segments
+            top = [self._segment(take, cls, first, last, matched)]
+            return top + segments
+        for segment in top:
+            values = take.values[segment.first_feature:segment.last_feature + 1]
+            if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
+                continue  # standing: nothing to align; the windows' class stays
+            _, cls, _ = self._stretches.decide(motion_track(take, segment.first_feature, segment.last_feature),
+                                               self._stretch_posteriors(timeline, segment.first_feature,
+                                                                        segment.last_feature))
+            if cls != segment.class_path:
+                renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
+                segment.class_path, segment.score = renamed.class_path, renamed.score
+        return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
+
+    @staticmethod
+    def _segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:
+        """A segment of ``cls`` over feature frames ``first..last``, scored by its best windows there."""
+        fps = 1.0 / take.source_frame_time_s
+        start_frame = int(take.source_frame(first))
+        end_frame = (take.first_source_frame + take.source_frame_count - 1 if last == take.frame_count - 1
+                     else int(take.source_frame(last + 1)) - 1)
+        score = float(matched[cls][first:last + 1].mean()) if cls in matched else 0.0
+        return Segment(cls, start_frame, end_frame, start_frame / fps, (end_frame + 1) / fps, score, first, last)
 
     @staticmethod
     def _posteriors(discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
@@ -289,6 +359,7 @@ class Recognizer:
         halfway = np.concatenate([[0], (frames[:-1] + frames[1:] + 1) // 2, [take.frame_count]])
 
         segments = []
+        matched_by_class = {}
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
             members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
             # 2. is it a learned motion? frames covered by a window of any member reaching its limit
@@ -302,6 +373,7 @@ class Recognizer:
                     np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
                     if reached[m, k]:
                         known[first:last] = True
+                matched_by_class[names[c]] = matched[m]
             # 3. which one? the discriminant at each key pose, averaged over DESCRIBE_S of frames
             if parent in self._discriminants:
                 posterior = self._posteriors(self._discriminants[parent], timeline)
@@ -322,6 +394,7 @@ class Recognizer:
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S and s.score > 0]
+        segments = self._name_stretches(take, timeline, segments, matched_by_class)
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
 

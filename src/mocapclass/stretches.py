@@ -1,0 +1,94 @@
+"""Which class a found stretch of motion is, judged whole: its motion track aligned with every
+training sample's (what makes a plain nearest neighbour strong across performers and rigs), weighed
+together with the discriminant's view of the stretch.
+
+The recognizer finds where motions start and end from key poses and windows; this module names
+each stretch it found. Per class, the distance of the stretch is that of its nearest training
+sample (:func:`track_distance`); the class chosen maximises the discriminant's mean log-posterior
+over the stretch's windows less :data:`FUSION_WEIGHT` times the squared distance in units of the
+training samples' own typical nearest distance. A stretch is a learned motion only if its distance
+is within :data:`LIMIT_FACTOR` times the :data:`LIMIT_QUANTILE` of the training samples'
+leave-one-out nearest same-class distances, and not beyond :data:`BACKGROUND_MARGIN` times its
+distance to the nearest piece of the shipped background of other motion (the background competes
+as one more class).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .compare import posture_distance
+from .model import ClassModel
+
+FUSION_WEIGHT = 5.0
+LIMIT_FACTOR = 2.0
+LIMIT_QUANTILE = 0.95
+BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest background piece's
+
+
+def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
+    """How far a stretch's motion track is from a sample's, aligned whole; a stretch more than twice
+    the sample's length is cut into pieces of the sample's length (half overlapping) and its
+    distance is their mean, so a long walk is compared step by step, not warped onto one sample."""
+    length = len(sample)
+    if len(stretch) <= 2 * length:
+        return posture_distance(stretch, sample)
+    hop = max(length // 2, 1)
+    starts = range(0, len(stretch) - length + 1, hop)
+    return float(np.mean([posture_distance(stretch[s:s + length], sample) for s in starts]))
+
+
+def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]:
+    """The background's tracks cut into pieces of ``length`` frames, half overlapping."""
+    out = []
+    for track in tracks:
+        if len(track) <= 1.5 * length:
+            out.append(track)
+            continue
+        out += [track[s:s + length] for s in range(0, len(track) - length + 1, max(length // 2, 1))]
+    return out
+
+
+class StretchClassifier:
+    """Names stretches by their nearest training samples and the discriminant, estimator-style."""
+
+    def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
+                 limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN):
+        self.fusion_weight = fusion_weight
+        self.limit_factor = limit_factor
+        self.limit_quantile = limit_quantile
+        self.background_margin = background_margin
+
+    def fit(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> "StretchClassifier":
+        self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
+        self.samples_ = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
+                         if e.track is not None and len(e.track)]
+        own = []
+        for i, (name, track) in enumerate(self.samples_):
+            same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_) if j != i and n == name]
+            if same:
+                own.append(min(same))
+        self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
+        self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
+        length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
+        self.background_ = background_pieces(background, length)
+        return self
+
+    def distances(self, track: np.ndarray) -> np.ndarray:
+        """Distance of a stretch to each class (its nearest sample): (classes,)."""
+        nearest = {n: np.inf for n in self.classes_}
+        for name, sample in self.samples_:
+            nearest[name] = min(nearest[name], track_distance(track, sample))
+        return np.array([nearest[n] for n in self.classes_])
+
+    def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str | None, str, float]:
+        """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
+        distances = self.distances(track)
+        score = -self.fusion_weight * (distances / self.scale_) ** 2
+        if log_posteriors:
+            score = score + np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
+        best = int(np.argmax(score))
+        distance = float(distances[best])
+        known = distance <= self.limit_ and all(self.background_margin * posture_distance(track, piece) >= distance
+                                                for piece in self.background_)
+        return (self.classes_[best] if known else None), self.classes_[best], distance
