@@ -27,14 +27,13 @@ def _recognizer(takes, **kwargs):
 
 
 def test_leave_one_out_over_the_samples(sample_takes):
-    """Learn walk/run/jump from the other 17 samples, recognize the one left out. Measured: 16 of 18
-    (17 before the windowed discriminant; woody2's one-foot run 2 and m21's jump-across fail; issue
-    13's target is 18)."""
+    """Learn walk/run/jump from the other 17 samples, recognize the one left out. Measured: 17 of 18
+    since segments are named whole (16 before; m21's jump-across comes out run; the target is 18)."""
     right = []
     for k, (name, label, take) in enumerate(sample_takes):
         result = _recognizer(sample_takes[:k] + sample_takes[k + 1:]).recognize(take)
         right.append(result.best is not None and result.best[0] == label)
-    assert sum(right) >= 16, [name for (name, _, _), ok in zip(sample_takes, right) if not ok]
+    assert sum(right) >= 17, [name for (name, _, _), ok in zip(sample_takes, right) if not ok]
 
 
 def test_segments_are_consistent(sample_takes):

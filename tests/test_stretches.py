@@ -1,0 +1,53 @@
+"""Naming a stretch whole: distances, the floor's limit and the background competitor, on real takes."""
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLES, sample_labels
+from mocapclass.compare import posture_distance
+from mocapclass.features import motion_track, moving_span, take_features
+from mocapclass.model import ClassLearner
+from mocapclass.recognize import default_background_tracks
+from mocapclass.stretches import StretchClassifier, track_distance
+
+
+def _track(path):
+    take = take_features(str(path))
+    return motion_track(take, *moving_span(take.values))
+
+
+def test_track_distance_is_a_whole_alignment_and_cuts_long_stretches():
+    walk = _track(SAMPLES / "m21_walk.bvh")
+    assert track_distance(walk, walk) == pytest.approx(0.0, abs=1e-6)  # rounding of |a|^2 + |b|^2 - 2ab
+    other = _track(SAMPLES / "xia_neutral_01_000.bvh")
+    assert posture_distance(walk, other) == pytest.approx(posture_distance(other, walk))
+    short = other[:len(other) // 3]
+    pieces = [posture_distance(other[s:s + len(short)], short) for s in range(0, len(other) - len(short) + 1,
+                                                                              len(short) // 2)]
+    assert track_distance(other, short) == pytest.approx(np.mean(pieces))
+
+
+@pytest.fixture(scope="module")
+def models():
+    rows = [r for r in sample_labels() if r["file"] != "xia_neutral_01_000.bvh"]
+    takes = [take_features(str(SAMPLES / r["file"])) for r in rows]
+    return ClassLearner(cyclic=("walk", "run")).fit(takes, [r["class"] for r in rows]).models_
+
+
+@pytest.fixture(scope="module")
+def classifier(models):
+    return StretchClassifier().fit(models, default_background_tracks())
+
+
+def test_a_held_out_walk_is_named_walk(classifier):
+    known, likeliest, distance = classifier.decide(_track(SAMPLES / "xia_neutral_01_000.bvh"))
+    assert known == likeliest == "walk" and distance <= classifier.limit_
+
+
+def test_the_background_competes(classifier, models):
+    """A background take is nearer to its own pieces than to any class: unknown, though it is within
+    the floor's limit of the class it is nearest."""
+    track = _track(SAMPLES / "background" / "m21_wipe_frames0-899.bvh")
+    known, likeliest, distance = classifier.decide(track)
+    assert known is None and likeliest in classifier.classes_
+    assert StretchClassifier().fit(models, []).decide(track)[0] == likeliest
