@@ -20,6 +20,13 @@ def group_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return group_norms(a[:, None, :] - b[None, :, :])
 
 
+def _dtw_row(above: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """One row of accumulated DTW cost from the row above and this row's costs."""
+    entry = np.minimum(above, np.concatenate([[np.inf], above[:-1]]))  # from (i-1, j) or (i-1, j-1)
+    prefix = np.cumsum(cost)
+    return prefix + np.minimum.accumulate(entry - np.concatenate([[0.0], prefix[:-1]]))
+
+
 def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
     """Dynamic time warping over a cost matrix (n, m): total cost of the best path and the path (k, 2).
 
@@ -30,11 +37,7 @@ def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
     total = np.empty((n, m))
     total[0] = np.cumsum(cost[0])
     for i in range(1, n):
-        above = total[i - 1]
-        entry = np.minimum(above, np.concatenate([[np.inf], above[:-1]]))  # from (i-1, j) or (i-1, j-1)
-        prefix = np.cumsum(cost[i])
-        shifted = np.concatenate([[0.0], prefix[:-1]])
-        total[i] = prefix + np.minimum.accumulate(entry - shifted)
+        total[i] = _dtw_row(total[i - 1], cost[i])
     i, j = n - 1, m - 1
     path = [(i, j)]
     while i > 0 or j > 0:
@@ -54,9 +57,7 @@ def dtw_cost(cost: np.ndarray) -> float:
     """Total cost of the best dynamic-time-warping path through a cost matrix (n, m), without the path."""
     total = np.cumsum(cost[0])
     for row in cost[1:]:
-        entry = np.minimum(total, np.concatenate([[np.inf], total[:-1]]))
-        prefix = np.cumsum(row)
-        total = prefix + np.minimum.accumulate(entry - np.concatenate([[0.0], prefix[:-1]]))
+        total = _dtw_row(total, row)
     return float(total[-1])
 
 

@@ -279,7 +279,7 @@ class Recognizer:
             values = take.values[segment.first_feature:segment.last_feature + 1]
             if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
                 continue  # standing: nothing to align; the windows' class stays
-            _, cls, _ = self._stretches.decide(motion_track(take, segment.first_feature, segment.last_feature),
+            cls, _ = self._stretches.likeliest(motion_track(take, segment.first_feature, segment.last_feature),
                                                self._stretch_posteriors(timeline, segment.first_feature,
                                                                         segment.last_feature))
             if cls != segment.class_path:

@@ -81,14 +81,21 @@ class StretchClassifier:
             nearest[name] = min(nearest[name], track_distance(track, sample))
         return np.array([nearest[n] for n in self.classes_])
 
-    def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str | None, str, float]:
-        """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
+    def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str, float]:
+        """The most likely class of a stretch and its distance to that class."""
         distances = self.distances(track)
         score = -self.fusion_weight * (distances / self.scale_) ** 2
         if log_posteriors:
             score = score + np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
         best = int(np.argmax(score))
-        distance = float(distances[best])
-        known = distance <= self.limit_ and all(self.background_margin * posture_distance(track, piece) >= distance
-                                                for piece in self.background_)
-        return (self.classes_[best] if known else None), self.classes_[best], distance
+        return self.classes_[best], float(distances[best])
+
+    def is_known(self, track: np.ndarray, distance: float) -> bool:
+        """Whether a stretch this far from its likeliest class is a learned motion at all."""
+        return distance <= self.limit_ and all(self.background_margin * posture_distance(track, piece) >= distance
+                                               for piece in self.background_)
+
+    def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str | None, str, float]:
+        """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
+        cls, distance = self.likeliest(track, log_posteriors)
+        return (cls if self.is_known(track, distance) else None), cls, distance
