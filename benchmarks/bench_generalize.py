@@ -18,7 +18,10 @@ Protocols:
   ``VARIANTS``, which are neither); the figure is min(known accuracy, unknown rate);
 - ``cross`` / ``reverse``: walk/run/jump learned from the CMU-family (+ woody2 in the report half),
   Bandai walk and run recognized; and Bandai walk and run learned, the others' walks and runs
-  recognized.
+  recognized;
+- ``performer``: walk, run and jump learned from ONE performer on one rig (Xia et al.'s actor: 5
+  walks of three styles, 3 runs, 1 jump), every other BVH or FBX walk, run and jump of the half
+  recognized (CMU, m21, Bandai, and woody2 in the report half): other performers, rigs and styles.
 """
 
 from __future__ import annotations
@@ -79,6 +82,10 @@ def protocols(rows: list[dict], half: str, background: set[str]):
     walk_run = [r for r in loco if r["class"] in ("walk", "run")]
     yield "reverse", walk_run, dict(classes=["walk", "run"], train_filter="family=bandai",
                                     test_filter="family=cmu|woody2", cyclic=("walk", "run"))
+    performer = [dict(r, performer="xia" if Path(r["file"]).name.startswith("xia_") else "other")
+                 for r in in_half if r["class"] in LOCOMOTION]
+    yield "performer", performer, dict(classes=list(LOCOMOTION), train_filter="performer=xia",
+                                       test_filter="performer=other", cyclic=("walk", "run"))
 
 
 def figure(name: str, result) -> str:

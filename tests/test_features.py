@@ -104,3 +104,34 @@ def test_a_one_frame_pose_is_that_pose_held_still():
     with pytest.raises(MocapFormatError, match="the take has no frames"):
         extract_features(empty, map_joints(scene))
     assert run_cli("learn", "tpose", path, "--no-save").returncode == 0
+
+
+def _gait(name):
+    from mocapclass.features import gait_columns, moving_span
+    take = take_features(str(sample(name)))
+    first, last = moving_span(take.values)
+    return gait_columns(take, first, last).mean(axis=0)
+
+
+def test_gait_columns_tell_a_walk_from_a_run_on_every_rig():
+    """Pendulum (walk, pelvis highest with the feet together) against spring (run), and time in
+    the air, on Bandai-Namco, Xia (CMU family) and m21 takes: every walk below every run on both."""
+    walks = [_gait(n) for n in ("dataset-1_walk_normal_001.bvh", "xia_neutral_01_000.bvh", "m21_walk.bvh",
+                                "m21_female-walk.bvh")]
+    runs = [_gait(n) for n in ("dataset-1_run_active_001.bvh", "dataset-1_run_masculinity_001.bvh",
+                               "xia_angry_13_000.bvh", "xia_old_13_000.bvh")]
+    for column in (0, 1):
+        assert max(w[column] for w in walks) < min(r[column] for r in runs)
+    assert max(w[1] for w in walks) < 0.05 and max(w[0] for w in walks) < -0.5
+
+
+def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
+    from mocapclass.features import POSTURE_JOINTS, mirrored_track, motion_track
+    take = take_features(str(sample("m21_walk.bvh")))
+    track = motion_track(take)
+    mirrored = mirrored_track(track)
+    np.testing.assert_array_equal(mirrored_track(mirrored), track)
+    hand = 3 * POSTURE_JOINTS.index("left_hand")
+    other = 3 * POSTURE_JOINTS.index("right_hand")
+    np.testing.assert_array_equal(mirrored[:, hand:hand + 3], track[:, other:other + 3] * [1, -1, 1])
+    np.testing.assert_array_equal(mirrored[:, -2:], track[:, -2:])  # gait has no side

@@ -24,7 +24,7 @@ import os
 import re
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
 from .annotation import load_take
 from .canonical import JointMapping
@@ -273,7 +273,13 @@ def _posture(at: dict[str, np.ndarray], up: np.ndarray, ground: float, dt: float
 
 TRACK_RATE_HZ = 10.0  # a stretch is aligned whole at this rate (30 Hz measured the same, 9x the cost)
 TRACK_VELOCITY_WEIGHT = 0.45  # body heights that one leg length per second of travel counts as
-TRACK_COUNT = POSTURE_COUNT + 1
+# A style holds the body its own way (a proud chest back, a tired stoop) through the whole motion:
+# of a stretch's median posture only this share is kept, the rest of each frame is its change from it.
+TRACK_POSTURE_SHARE = 0.5
+GAIT_WINDOW_S = 1.0  # about one stride: the span the gait columns are measured over
+FLIGHT_HEIGHT = 0.03  # leg lengths above the local ground both feet must be for a frame in the air
+TRACK_GAIT_WEIGHTS = (0.3, 1.0)  # body heights that the gait columns' full range counts as
+TRACK_COUNT = POSTURE_COUNT + 1 + len(TRACK_GAIT_WEIGHTS)
 
 
 MOVING_SPEED = 0.3  # mean joint speed (leg lengths per second) of a frame that is not standing
@@ -290,16 +296,61 @@ def moving_span(values: np.ndarray, margin: int = 3) -> tuple[int, int]:
     return max(int(moving[0]) - margin, 0), min(int(moving[-1]) + margin, len(values) - 1)
 
 
+def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
+    """Two measures of gait that physics makes the same for every body and style, at each feature
+    frame ``first..last`` over the :data:`GAIT_WINDOW_S` around it: (frames, 2).
+
+    - pendulum against spring: the correlation of the pelvis's rise and fall with the feet's spread
+      (both with their moving average removed). A walk vaults over the stance leg, highest with the
+      feet together (near -1); a run lands on it like a spring, lowest there (near +1). Times the
+      pelvis speed up to one leg length per second, so standing counts as neither;
+    - flight: the share of frames with both feet :data:`FLIGHT_HEIGHT` above the lowest foot of
+      that window (a walk always has one foot down; a run, a dash, a jump leave the ground)."""
+    last = take.frame_count - 1 if last is None else last
+    span = max(3, int(round(GAIT_WINDOW_S * take.rate_hz)) | 1)
+    lo, hi = max(0, first - span), min(take.frame_count, last + 1 + span)
+    values = take.values[lo:hi]
+    root, left, right = (group_slices()[g] for g in ("root", "left_foot", "right_foot"))
+    column = {name: root.start + k for k, name in enumerate(ROOT_FEATURES)}
+    smooth = lambda x: uniform_filter1d(x, span, axis=0, mode="nearest")  # noqa: E731
+    rise = values[:, column["height"]] - smooth(values[:, column["height"]])
+    apart = np.linalg.norm(values[:, left.start:left.start + 2] - values[:, right.start:right.start + 2], axis=1)
+    spread = apart - smooth(apart)
+    correlation = smooth(rise * spread) / np.sqrt(smooth(rise * rise) * smooth(spread * spread) + 1e-12)
+    speed = np.hypot(values[:, column["velocity_forward"]], values[:, column["velocity_left"]])
+    lowest = np.minimum(values[:, column["left_foot_height"]], values[:, column["right_foot_height"]])
+    flight = smooth((lowest - minimum_filter1d(lowest, span, mode="nearest") > FLIGHT_HEIGHT).astype(float))
+    out = np.column_stack([correlation * np.clip(smooth(speed), 0.0, 1.0), flight])
+    return out[first - lo:last + 1 - lo]
+
+
 def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
     """What a stretch of feature frames ``first..last`` (inclusive) is aligned whole by, at
-    :data:`TRACK_RATE_HZ`: the posture (without the speed) and the pelvis velocity forward and left
-    relative to facing, signed, so walking back or sideways is not walking on:
+    :data:`TRACK_RATE_HZ`: the posture (without the speed; its median over the stretch kept at
+    :data:`TRACK_POSTURE_SHARE`), the pelvis velocity forward and left relative to facing, signed,
+    so walking back or sideways is not walking on, and the :func:`gait_columns`:
     (frames, TRACK_COUNT)."""
     last = take.frame_count - 1 if last is None else last
     step = max(1, int(round(take.rate_hz / TRACK_RATE_HZ)))
     root = group_slices()["root"]
+    posture = take.posture[first:last + 1:step, :-1]
+    posture = posture - (1.0 - TRACK_POSTURE_SHARE) * np.median(posture, axis=0)
     velocity = take.values[first:last + 1:step, root.start:root.start + 2]
-    return np.column_stack([take.posture[first:last + 1:step, :-1], TRACK_VELOCITY_WEIGHT * velocity])
+    gait = gait_columns(take, first, last)[::step] * np.array(TRACK_GAIT_WEIGHTS)
+    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
+
+
+MIRRORED_POSTURE = (0, 1) + tuple(range(7, 12)) + tuple(range(2, 7))  # POSTURE_JOINTS, left and right swapped
+
+
+def mirrored_track(track: np.ndarray) -> np.ndarray:
+    """A :func:`motion_track` of the same motion done the other way round (left for right)."""
+    joints = len(POSTURE_JOINTS)
+    out = track.copy()
+    mirrored = track[:, :3 * joints].reshape(len(track), joints, 3)[:, MIRRORED_POSTURE] * np.array([1.0, -1.0, 1.0])
+    out[:, :3 * joints] = mirrored.reshape(len(track), -1)
+    out[:, 3 * joints + 2] *= -1.0  # leftward speed
+    return out
 
 
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")

@@ -1,8 +1,8 @@
 """The learned store: ``learned_data.xml`` (the class tree, as in the thesis) and one data file per model.
 
-Data file format 2 (text, in the thesis's layout; one ``name : values`` line per feature group)::
+Data file format 3 (text, in the thesis's layout; one ``name : values`` line per feature group)::
 
-    mocapclass-motion-object 2
+    mocapclass-motion-object 3
     class walk
     extractor reversal tau=0.06 smoothing_s=0.1
     cyclic false

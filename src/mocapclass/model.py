@@ -22,7 +22,7 @@ from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_s
                        motion_track, moving_span, take_features)
 from .keyposes import KeyPoses, make_extractor
 
-MODEL_FORMAT = 2
+MODEL_FORMAT = 3
 AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
 BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get proportionally less weight
 STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed

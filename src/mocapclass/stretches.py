@@ -10,7 +10,8 @@ training samples' own typical nearest distance. A stretch is a learned motion on
 is within :data:`LIMIT_FACTOR` times the :data:`LIMIT_QUANTILE` of the training samples'
 leave-one-out nearest same-class distances, and not beyond :data:`BACKGROUND_MARGIN` times its
 distance to the nearest piece of the shipped background of other motion (the background competes
-as one more class).
+as one more class). Every training sample also counts mirrored (left for right,
+:func:`~mocapclass.features.mirrored_track`): a wave learned with one hand is the same class with the other.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .compare import posture_distance
+from .features import mirrored_track
 from .model import ClassModel
 
 FUSION_WEIGHT = 5.0
@@ -53,19 +55,23 @@ class StretchClassifier:
     """Names stretches by their nearest training samples and the discriminant, estimator-style."""
 
     def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
-                 limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN):
+                 limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN,
+                 mirror: bool = True):
         self.fusion_weight = fusion_weight
         self.limit_factor = limit_factor
         self.limit_quantile = limit_quantile
         self.background_margin = background_margin
+        self.mirror = mirror
 
     def fit(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> "StretchClassifier":
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
-        self.samples_ = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
-                         if e.track is not None and len(e.track)]
-        own = []
-        for i, (name, track) in enumerate(self.samples_):
-            same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_) if j != i and n == name]
+        originals = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
+                     if e.track is not None and len(e.track)]
+        self.samples_ = originals + ([(n, mirrored_track(t)) for n, t in originals] if self.mirror else [])
+        own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror)
+        for i, (name, track) in enumerate(originals):
+            same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_)
+                    if j % len(originals) != i and n == name]
             if same:
                 own.append(min(same))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
