@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, similarity_matrix
+from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, posture_distance, posture_distances, similarity_matrix
 from mocapclass.features import FEATURE_COUNT, GROUPS
 
 
@@ -70,3 +70,13 @@ def test_a_window_must_move_every_body_part_the_reference_moves():
     assert match_references([(walking, times)], walking, times, weights)[0][-1] > 0.9
     waving = poses(legs=0.1, arms=3.0)  # more joint speed in all than the reference, but legs still
     assert match_references([(walking, times)], waving, times, weights)[0].max() == 0.0
+
+
+def test_posture_distances_align_with_every_sample_at_once_as_one_by_one():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = rng.normal(size=(int(rng.integers(1, 25)), 4))
+        samples = [rng.normal(size=(int(rng.integers(1, 30)), 4)) for _ in range(int(rng.integers(1, 7)))]
+        np.testing.assert_allclose(posture_distances(a, samples), [posture_distance(a, s) for s in samples],
+                                   rtol=1e-9, atol=1e-9)
+    assert posture_distances(a, []).shape == (0,)

@@ -70,6 +70,36 @@ def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(dtw_cost(squared) / (len(a) + len(b))))
 
 
+def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
+    """:func:`posture_distance` of ``a`` (n, D) to each of ``samples`` [(m_k, D)], all at once: the
+    samples side by side as the columns of one cost matrix, ``a`` as its rows, and one vectorised
+    DTW step per row for all of them (a running minimum that does not cross from one sample into the
+    next, by a per-sample offset larger than any cost)."""
+    if not samples:
+        return np.zeros(0)
+    b = np.concatenate(samples)
+    lengths = np.array([len(x) for x in samples])
+    ends = np.cumsum(lengths)
+    first = np.zeros(len(b), dtype=bool)
+    first[ends - lengths] = True
+    which = np.repeat(np.arange(len(samples)), lengths)
+    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    offset = which * 4.0 * (squared.sum() + 1.0)
+
+    def local_cumsum(row):
+        total = np.cumsum(row)
+        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which] if len(samples) > 1 else total
+
+    total = local_cumsum(squared[0])
+    for row in squared[1:]:
+        shifted = np.concatenate([[np.inf], total[:-1]])
+        shifted[first] = np.inf
+        entry = np.minimum(total, shifted)
+        prefix = local_cumsum(row)
+        total = prefix + np.minimum.accumulate(entry - (prefix - row) - offset) + offset
+    return np.sqrt(total[ends - 1] / (len(a) + lengths))
+
+
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
     """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
     of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].

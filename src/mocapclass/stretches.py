@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compare import posture_distance
+from .compare import posture_distance, posture_distances
 from .features import mirrored_track
 from .model import ClassModel
 
-FUSION_WEIGHT = 5.0
+FUSION_WEIGHT = 10.0
 LIMIT_FACTOR = 2.0
 LIMIT_QUANTILE = 0.95
 BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest background piece's
@@ -37,7 +37,7 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
         return posture_distance(stretch, sample)
     hop = max(length // 2, 1)
     starts = range(0, len(stretch) - length + 1, hop)
-    return float(np.mean([posture_distance(stretch[s:s + length], sample) for s in starts]))
+    return float(np.mean(posture_distances(sample, [stretch[s:s + length] for s in starts])))
 
 
 def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]:
@@ -83,8 +83,11 @@ class StretchClassifier:
     def distances(self, track: np.ndarray) -> np.ndarray:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
         nearest = {n: np.inf for n in self.classes_}
-        for name, sample in self.samples_:
-            nearest[name] = min(nearest[name], track_distance(track, sample))
+        whole = [k for k, (_, sample) in enumerate(self.samples_) if len(track) <= 2 * len(sample)]
+        together = dict(zip(whole, posture_distances(track, [self.samples_[k][1] for k in whole])))
+        for k, (name, sample) in enumerate(self.samples_):
+            distance = together[k] if k in together else track_distance(track, sample)
+            nearest[name] = min(nearest[name], distance)
         return np.array([nearest[n] for n in self.classes_])
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str, float]:
@@ -98,8 +101,8 @@ class StretchClassifier:
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
         """Whether a stretch this far from its likeliest class is a learned motion at all."""
-        return distance <= self.limit_ and all(self.background_margin * posture_distance(track, piece) >= distance
-                                               for piece in self.background_)
+        return distance <= self.limit_ and bool(np.all(self.background_margin * posture_distances(
+            track, self.background_) >= distance))
 
     def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str | None, str, float]:
         """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
