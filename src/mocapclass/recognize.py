@@ -245,12 +245,14 @@ class Recognizer:
 
     def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
         """The top-level discriminant's mean posterior over the windows of the key poses of feature
-        frames ``first..last``, as logs ({} without a discriminant)."""
+        frames ``first..last`` and the one before and after, without still ones at the ends as the
+        samples it was fit on, as logs ({} without a discriminant)."""
         discriminant = self._discriminants.get("")
-        inside = (timeline.frames >= first) & (timeline.frames <= last)
-        if discriminant is None or inside.sum() < 2:
+        lo = max(int(np.searchsorted(timeline.frames, first)) - 1, 0)  # and the key pose before and after
+        hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
+        if discriminant is None or hi - lo < 2:
             return {}
-        windows = sample_windows(timeline.values[inside], timeline.times_s[inside], DESCRIBE_S)
+        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), DESCRIBE_S)
         mean = np.exp(discriminant.log_posteriors(windows)).mean(axis=0)
         return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
 

@@ -76,6 +76,7 @@ class StretchClassifier:
                 own.append(min(same))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
+        self.lengths_ = {n: float(np.median([len(t) for m, t in originals if m == n])) for n in self.classes_}
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
         return self
