@@ -51,3 +51,22 @@ def test_the_background_competes(classifier, models):
     known, likeliest, distance = classifier.decide(track)
     assert known is None and likeliest in classifier.classes_
     assert StretchClassifier().fit(models, []).decide(track)[0] == likeliest
+
+
+def test_moving_stretches_no_window_found_are_judged_whole(models):
+    """The half of a held-out walk that no segment covers becomes a walk segment; a background take
+    of other motion gives none."""
+    from mocapclass.recognize import GAP_S, Recognizer
+    recognizer = Recognizer(models)
+    take = take_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
+    timeline = next(iter(recognizer._key_poses(take).values()))
+    first, last = moving_span(take.values)
+    middle = (first + last) // 2
+    found = recognizer._segment(take, "walk", first, middle, {})
+    gaps = recognizer._name_gaps(take, timeline, [found], {})
+    assert [g.class_path for g in gaps] == ["walk"]
+    assert gaps[0].first_feature == middle + 1 and gaps[0].last_feature >= last - 3
+    assert recognizer._name_gaps(take, timeline, [recognizer._segment(take, "walk", first, last, {})], {}) == []
+    wipe = take_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
+    assert wipe.duration_s > GAP_S
+    assert recognizer._name_gaps(wipe, next(iter(recognizer._key_poses(wipe).values())), [], {}) == []

@@ -24,7 +24,10 @@ Three steps, each a question:
    every such window of the training samples, so even one take per class gives it the spread
    within the class (a class nested in another is looked for inside its parent's segments).
 
-Runs of frames given to one class become segments, without the still frames at their ends; the
+Runs of frames given to one class become segments, without the still frames at their ends. Each
+is then named whole (:class:`~mocapclass.stretches.StretchClassifier`: its motion track aligned
+with the training samples', fused with the discriminant), and moving stretches no window found,
+:data:`GAP_S` or longer, become segments where, judged whole, they are a learned motion. The
 take's best class is the one covering most frames, if it covers :data:`BEST_COVERAGE` of the moving
 ones."""
 
@@ -57,6 +60,7 @@ STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still
 STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
 DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
 MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
+GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
 BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 MOVING_LEAD = 0.5  # a window this much more often moving than the other one describes the key pose
@@ -263,7 +267,7 @@ class Recognizer:
         anywhere is judged whole over its moving part, and is one segment if that names a class
         (not when the user set ``min_score``). A segment moving in fewer than
         :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
-        named walk)."""
+        named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`)."""
         if not self._stretches.classes_:
             return segments
         top = [s for s in segments if "/" not in s.class_path]
@@ -287,7 +291,31 @@ class Recognizer:
             if cls != segment.class_path:
                 renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
                 segment.class_path, segment.score = renamed.class_path, renamed.score
+        if self.min_score is None:  # not when the user's limit said no
+            segments = segments + self._name_gaps(take, timeline, top, matched)
         return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
+
+    def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+                   matched: dict[str, np.ndarray]) -> list[Segment]:
+        """Segments for the moving stretches between and around the found ones (pauses under
+        :data:`MIN_PAUSE_S` bridged) that last :data:`GAP_S` or more and, judged whole, are a
+        learned motion (within the floor's limit, not nearer the background): where another
+        performer's motion is too unlike the samples' key poses for a window to reach its limit,
+        but aligned whole it is theirs."""
+        covered = np.zeros(take.frame_count, dtype=bool)
+        for s in top:
+            covered[s.first_feature:s.last_feature + 1] = True
+        moving = uniform_filter1d((activity(take.values) >= MOVING_SPEED).astype(float),
+                                  int(round(MIN_PAUSE_S * take.rate_hz)), mode="nearest") > 0
+        out = []
+        for label, first, last in _runs(np.where(moving & ~covered, 1, -1)):
+            if (last - first + 1) / take.rate_hz < GAP_S:
+                continue
+            cls, _, _ = self._stretches.decide(motion_track(take, first, last),
+                                               self._stretch_posteriors(timeline, first, last))
+            if cls is not None:
+                out.append(self._segment(take, cls, first, last, matched))
+        return out
 
     @staticmethod
     def _segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:
