@@ -70,3 +70,19 @@ def test_moving_stretches_no_window_found_are_judged_whole(models):
     wipe = take_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
     assert wipe.duration_s > GAP_S
     assert recognizer._name_gaps(wipe, next(iter(recognizer._key_poses(wipe).values())), [], {}) == []
+
+
+def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
+    """Bandai-Namco's walk-left goes forward and to the left: mirrored it would be walk-right, so its
+    samples count only as they are; a straight walk's count mirrored too."""
+    names = {"walk": ["dataset-1_walk_normal_001.bvh", "dataset-1_walk_happy_001.bvh"],
+             "walk-left": ["dataset-1_walk-left_normal_001.bvh", "dataset-1_walk-left_happy_001.bvh"]}
+    takes, labels = [], []
+    for label, files in names.items():
+        takes += [take_features(str(shared / "bandai1" / f)) for f in files]
+        labels += [label] * len(files)
+    models = ClassLearner(cyclic=("walk", "walk-left")).fit(takes, labels).models_
+    fitted = StretchClassifier().fit(models, [])
+    counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in names}
+    assert counts == {"walk": 4, "walk-left": 2}
+    assert sum(1 for m, _ in StretchClassifier(mirror=False).fit(models, []).samples_ if m == "walk") == 2

@@ -11,7 +11,8 @@ is within :data:`LIMIT_FACTOR` times the :data:`LIMIT_QUANTILE` of the training 
 leave-one-out nearest same-class distances, and not beyond :data:`BACKGROUND_MARGIN` times its
 distance to the nearest piece of the shipped background of other motion (the background competes
 as one more class). Every training sample also counts mirrored (left for right,
-:func:`~mocapclass.features.mirrored_track`): a wave learned with one hand is the same class with the other.
+:func:`~mocapclass.features.mirrored_track`): a wave learned with one hand is the same class with the
+other; not those of a class that travels to one side (a walk to the left mirrored is a walk to the right).
 """
 
 from __future__ import annotations
@@ -19,13 +20,15 @@ from __future__ import annotations
 import numpy as np
 
 from .compare import posture_distance, posture_distances
-from .features import mirrored_track
+from .features import POSTURE_COUNT, mirrored_track
 from .model import ClassModel
 
 FUSION_WEIGHT = 10.0
 LIMIT_FACTOR = 2.0
 LIMIT_QUANTILE = 0.95
 BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest background piece's
+SIDEWAYS_SHARE = 0.25
+TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
 
 
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
@@ -38,6 +41,14 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     hop = max(length // 2, 1)
     starts = range(0, len(stretch) - length + 1, hop)
     return float(np.mean(posture_distances(sample, [stretch[s:s + length] for s in starts])))
+
+
+def _sideways(name: str, samples: list[tuple[str, np.ndarray]]) -> bool:
+    """Whether a class's samples travel to one side (mean leftward speed over
+    :data:`SIDEWAYS_SHARE` of their speed): a walk to the left is not the same class mirrored."""
+    velocities = np.concatenate([t[:, TRACK_VELOCITY] for n, t in samples if n == name])
+    speed = float(np.linalg.norm(velocities, axis=1).mean())
+    return speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
 
 
 def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]:
@@ -67,7 +78,9 @@ class StretchClassifier:
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
         originals = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
                      if e.track is not None and len(e.track)]
-        self.samples_ = originals + ([(n, mirrored_track(t)) for n, t in originals] if self.mirror else [])
+        sideways = {n for n in self.classes_ if _sideways(n, originals)}
+        self.samples_ = originals + ([(n, mirrored_track(t)) for n, t in originals if n not in sideways]
+                                     if self.mirror else [])
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror)
         for i, (name, track) in enumerate(originals):
             same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_)
