@@ -5,7 +5,7 @@ import pytest
 
 from conftest import SAMPLES, sample_labels
 from mocapclass.compare import posture_distance
-from mocapclass.features import motion_track, moving_span, take_features
+from mocapclass.features import mirrored_track, motion_track, moving_span, take_features
 from mocapclass.model import ClassLearner
 from mocapclass.recognize import default_background_tracks
 from mocapclass.stretches import StretchClassifier, track_distance
@@ -75,8 +75,8 @@ def test_moving_stretches_no_window_found_are_judged_whole(models):
 def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
     """Bandai-Namco's walk-left goes forward and to the left: mirrored it would be walk-right, so its
     samples count only as they are; a straight walk's count mirrored too."""
-    names = {"walk": ["dataset-1_walk_normal_001.bvh", "dataset-1_walk_happy_001.bvh"],
-             "walk-left": ["dataset-1_walk-left_normal_001.bvh", "dataset-1_walk-left_happy_001.bvh"]}
+    names = {"walk-left": ["dataset-1_walk-left_normal_001.bvh", "dataset-1_walk-left_happy_001.bvh"],
+             "walk": ["dataset-1_walk_normal_001.bvh", "dataset-1_walk_happy_001.bvh"]}
     takes, labels = [], []
     for label, files in names.items():
         takes += [take_features(str(shared / "bandai1" / f)) for f in files]
@@ -84,5 +84,29 @@ def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
     models = ClassLearner(cyclic=("walk", "walk-left")).fit(takes, labels).models_
     fitted = StretchClassifier().fit(models, [])
     counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in names}
-    assert counts == {"walk": 4, "walk-left": 2}
+    assert counts == {"walk-left": 2, "walk": 4}
     assert sum(1 for m, _ in StretchClassifier(mirror=False).fit(models, []).samples_ if m == "walk") == 2
+
+
+def test_leave_one_out_never_counts_a_samples_own_mirror():
+    """Synthetic tracks: a sideways class first (not mirrored), then a class of two samples that are
+    each their own mirror: each one's nearest other sample is the other one, never itself."""
+    from types import SimpleNamespace
+    from mocapclass.features import TRACK_COUNT
+    from mocapclass.stretches import TRACK_VELOCITY
+
+    def model(*tracks):
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t) for t in tracks])
+
+    side = np.zeros((8, TRACK_COUNT))
+    side[:, TRACK_VELOCITY] = [0.1, 0.5]
+    sides = (side, side + 0.01)
+    still = np.zeros((8, TRACK_COUNT))
+    lifted = np.full((8, TRACK_COUNT), 0.05)
+    lifted[:, 1:36:3] = 0.0  # no leftward coordinate, no leftward speed: its mirror is itself
+    lifted[:, TRACK_VELOCITY.start + 1] = 0.0
+    np.testing.assert_array_equal(mirrored_track(lifted), lifted)
+    fitted = StretchClassifier().fit({"side": model(*sides), "sym": model(still, lifted)}, [])
+    assert sum(1 for n, _ in fitted.samples_ if n == "side") == 2
+    apart, across = posture_distance(*sides), posture_distance(still, lifted)
+    assert fitted.scale_ == pytest.approx(float(np.median([apart, apart, across, across])))

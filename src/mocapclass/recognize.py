@@ -308,7 +308,7 @@ class Recognizer:
         moving = uniform_filter1d((activity(take.values) >= MOVING_SPEED).astype(float),
                                   int(round(MIN_PAUSE_S * take.rate_hz)), mode="nearest") > 0
         out = []
-        for label, first, last in _runs(np.where(moving & ~covered, 1, -1)):
+        for _, first, last in _runs(np.where(moving & ~covered, 1, -1)):
             if (last - first + 1) / take.rate_hz < GAP_S:
                 continue
             cls, _, _ = self._stretches.decide(motion_track(take, first, last),

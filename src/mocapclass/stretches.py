@@ -79,17 +79,17 @@ class StretchClassifier:
         originals = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
                      if e.track is not None and len(e.track)]
         sideways = {n for n in self.classes_ if _sideways(n, originals)}
-        self.samples_ = originals + ([(n, mirrored_track(t)) for n, t in originals if n not in sideways]
-                                     if self.mirror else [])
+        mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in sideways]
+        self.samples_ = originals + [(originals[k][0], mirrored_track(originals[k][1])) for k in mirrored]
+        origin = list(range(len(originals))) + mirrored  # the original each sample comes from
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror)
         for i, (name, track) in enumerate(originals):
             same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_)
-                    if j % len(originals) != i and n == name]
+                    if origin[j] != i and n == name]
             if same:
                 own.append(min(same))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
-        self.lengths_ = {n: float(np.median([len(t) for m, t in originals if m == n])) for n in self.classes_}
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
         return self
