@@ -92,11 +92,12 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     """Synthetic tracks: a sideways class first (not mirrored), then a class of two samples that are
     each their own mirror: each one's nearest other sample is the other one, never itself."""
     from types import SimpleNamespace
-    from mocapclass.features import TRACK_COUNT
+    from mocapclass.features import FEATURE_COUNT, TRACK_COUNT
     from mocapclass.stretches import TRACK_VELOCITY
 
     def model(*tracks):
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t) for t in tracks])
+        still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses) for t in tracks])
 
     side = np.zeros((8, TRACK_COUNT))
     side[:, TRACK_VELOCITY] = [0.1, 0.5]
@@ -110,3 +111,26 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     assert sum(1 for n, _ in fitted.samples_ if n == "side") == 2
     apart, across = posture_distance(*sides), posture_distance(still, lifted)
     assert fitted.scale_ == pytest.approx(float(np.median([apart, apart, across, across])))
+
+
+def test_a_class_that_turns_one_way_is_not_mirrored():
+    """Synthetic: two classes with the same tracks, one whose key poses turn left at 0.6 rad/s (a
+    walk turning left mirrored is a walk turning right), one that turns both ways in turn."""
+    from types import SimpleNamespace
+    from mocapclass.features import FEATURE_COUNT, ROOT_FEATURES, TRACK_COUNT, group_slices
+    from mocapclass.stretches import TRACK_VELOCITY
+
+    yaw = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
+
+    def model(rates):
+        poses = np.zeros((len(rates), FEATURE_COUNT))
+        poses[:, yaw] = rates
+        tracks = [np.full((8, TRACK_COUNT), 0.05 * k) for k in (1, 2)]
+        for track in tracks:
+            track[:, TRACK_VELOCITY] = [0.3, 0.0]  # forward, not to one side
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses))
+                                          for t in tracks])
+
+    fitted = StretchClassifier().fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
+    counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in ("turn-left", "sway")}
+    assert counts == {"turn-left": 2, "sway": 4}

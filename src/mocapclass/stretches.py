@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .compare import posture_distance, posture_distances
-from .features import POSTURE_COUNT, mirrored_track
+from .features import POSTURE_COUNT, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
 
 FUSION_WEIGHT = 10.0
@@ -28,7 +28,9 @@ LIMIT_FACTOR = 2.0
 LIMIT_QUANTILE = 0.95
 BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest background piece's
 SIDEWAYS_SHARE = 0.25
+TURNING_RATE = 0.3  # radians per second: a class whose samples turn one way this fast on average
 TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
+_YAW_RATE = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
 
 
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
@@ -43,12 +45,17 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     return float(np.mean(posture_distances(sample, [stretch[s:s + length] for s in starts])))
 
 
-def _sideways(name: str, samples: list[tuple[str, np.ndarray]]) -> bool:
+def _one_sided(model: ClassModel) -> bool:
     """Whether a class's samples travel to one side (mean leftward speed over
-    :data:`SIDEWAYS_SHARE` of their speed): a walk to the left is not the same class mirrored."""
-    velocities = np.concatenate([t[:, TRACK_VELOCITY] for n, t in samples if n == name])
+    :data:`SIDEWAYS_SHARE` of their speed) or turn one way (mean turning rate at their key poses
+    over :data:`TURNING_RATE`): a walk to the left, or one turning left, is not the same class
+    mirrored."""
+    tracks = [e.track for e in model.exemplars if e.track is not None and len(e.track)]
+    velocities = np.concatenate(tracks)[:, TRACK_VELOCITY]
     speed = float(np.linalg.norm(velocities, axis=1).mean())
-    return speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
+    sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
+    turning = float(np.concatenate([e.key_poses.values[:, _YAW_RATE] for e in model.exemplars]).mean())
+    return sideways or abs(turning) > TURNING_RATE
 
 
 def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]:
@@ -78,8 +85,8 @@ class StretchClassifier:
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
         originals = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
                      if e.track is not None and len(e.track)]
-        sideways = {n for n in self.classes_ if _sideways(n, originals)}
-        mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in sideways]
+        one_sided = {n for n in self.classes_ if _one_sided(models[n])}
+        mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in one_sided]
         self.samples_ = originals + [(originals[k][0], mirrored_track(originals[k][1])) for k in mirrored]
         origin = list(range(len(originals))) + mirrored  # the original each sample comes from
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror)
