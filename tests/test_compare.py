@@ -80,3 +80,15 @@ def test_posture_distances_align_with_every_sample_at_once_as_one_by_one():
         np.testing.assert_allclose(posture_distances(a, samples), [posture_distance(a, s) for s in samples],
                                    rtol=1e-9, atol=1e-9)
     assert posture_distances(a, []).shape == (0,)
+
+
+def test_paired_posture_distances_align_every_pair_at_once_as_one_by_one():
+    from mocapclass.compare import paired_posture_distances
+
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        pairs = [(rng.normal(size=(int(rng.integers(1, 25)), 4)), rng.normal(size=(int(rng.integers(1, 30)), 4)))
+                 for _ in range(int(rng.integers(1, 12)))]
+        np.testing.assert_allclose(paired_posture_distances(pairs), [posture_distance(a, b) for a, b in pairs],
+                                   rtol=1e-9, atol=1e-9)
+    assert paired_posture_distances([]).shape == (0,)

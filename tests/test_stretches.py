@@ -82,10 +82,11 @@ def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
         takes += [take_features(str(shared / "bandai1" / f)) for f in files]
         labels += [label] * len(files)
     models = ClassLearner(cyclic=("walk", "walk-left")).fit(takes, labels).models_
-    fitted = StretchClassifier().fit(models, [])
+    fitted = StretchClassifier(tempos=()).fit(models, [])
     counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in names}
     assert counts == {"walk-left": 2, "walk": 4}
-    assert sum(1 for m, _ in StretchClassifier(mirror=False).fit(models, []).samples_ if m == "walk") == 2
+    assert sum(1 for m, _ in StretchClassifier(mirror=False, tempos=()).fit(models, []).samples_ if m == "walk") == 2
+    assert sum(1 for m, _ in StretchClassifier(tempos=(0.7, 1.4)).fit(models, []).samples_ if m == "walk") == 12
 
 
 def test_leave_one_out_never_counts_a_samples_own_mirror():
@@ -107,7 +108,7 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     lifted[:, 1:36:3] = 0.0  # no leftward coordinate, no leftward speed: its mirror is itself
     lifted[:, TRACK_VELOCITY.start + 1] = 0.0
     np.testing.assert_array_equal(mirrored_track(lifted), lifted)
-    fitted = StretchClassifier().fit({"side": model(*sides), "sym": model(still, lifted)}, [])
+    fitted = StretchClassifier(tempos=()).fit({"side": model(*sides), "sym": model(still, lifted)}, [])
     assert sum(1 for n, _ in fitted.samples_ if n == "side") == 2
     apart, across = posture_distance(*sides), posture_distance(still, lifted)
     assert fitted.scale_ == pytest.approx(float(np.median([apart, apart, across, across])))
@@ -131,6 +132,37 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
         return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses))
                                           for t in tracks])
 
-    fitted = StretchClassifier().fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
+    fitted = StretchClassifier(tempos=()).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
     counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in ("turn-left", "sway")}
     assert counts == {"turn-left": 2, "sway": 4}
+
+
+def test_a_sample_done_faster_has_fewer_frames_and_faster_travel():
+    from mocapclass.features import TRACK_COUNT
+    from mocapclass.stretches import TRACK_VELOCITY, retimed_track
+
+    track = np.zeros((21, TRACK_COUNT))
+    track[:, 0] = np.linspace(0.0, 1.0, 21)  # a joint moving steadily
+    track[:, TRACK_VELOCITY] = [0.4, -0.1]
+    faster = retimed_track(track, 2.0)
+    assert len(faster) == 10 or len(faster) == 11
+    np.testing.assert_allclose(faster[:, 0], np.linspace(0.0, 1.0, len(faster)))  # the same path
+    np.testing.assert_allclose(faster[:, TRACK_VELOCITY], [[0.8, -0.2]] * len(faster))
+    assert len(retimed_track(track, 0.5)) == 42
+
+
+def test_leave_one_out_never_counts_a_samples_own_tempo():
+    """Synthetic: a class of two different still tracks, each also counted slower and faster (a
+    still track retimed is itself): each one's nearest other sample is the other one."""
+    from types import SimpleNamespace
+    from mocapclass.features import FEATURE_COUNT, TRACK_COUNT
+
+    poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
+    tracks = [np.zeros((8, TRACK_COUNT)), np.full((8, TRACK_COUNT), 0.05)]
+    for t in tracks:
+        t[:, 1:36:3] = 0.0  # symmetric and not travelling: mirror and tempos are the track itself
+        t[:, 36:39] = 0.0
+    model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses) for t in tracks])
+    fitted = StretchClassifier(tempos=(0.7, 1.4)).fit({"still": model}, [])
+    assert len(fitted.samples_) == 2 * 2 * 3
+    assert fitted.scale_ == pytest.approx(posture_distance(*tracks)) and fitted.scale_ > 0

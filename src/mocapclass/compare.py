@@ -100,6 +100,45 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     return np.sqrt(total[ends - 1] / (len(a) + lengths))
 
 
+def paired_posture_distances(pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """:func:`posture_distance` of every pair (a_k, b_k), all at once: the b_k side by side as the
+    columns, row r of block k the cost against row r of its own a_k, one vectorised DTW step per
+    row as in :func:`posture_distances`; a block whose a_k has ended keeps its total."""
+    if not pairs:
+        return np.zeros(0)
+    pairs = [(a, b) if len(a) <= len(b) else (b, a) for a, b in pairs]  # the same cost, fewer rows
+    rows = np.array([len(a) for a, _ in pairs])
+    lengths = np.array([len(b) for _, b in pairs])
+    ends = np.cumsum(lengths)
+    first = np.zeros(int(ends[-1]), dtype=bool)
+    first[ends - lengths] = True
+    which = np.repeat(np.arange(len(pairs)), lengths)
+    squared = np.zeros((int(rows.max()), int(ends[-1])))
+    for k, (a, b) in enumerate(pairs):
+        squared[:len(a), ends[k] - lengths[k]:ends[k]] = np.maximum(
+            (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    offset = which * 4.0 * (squared.sum() + 1.0)
+
+    def local_cumsum(row):
+        total = np.cumsum(row)
+        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which]
+
+    total = local_cumsum(squared[0])
+    result = np.zeros(len(pairs))
+    done = rows == 1
+    result[done] = total[ends - 1][done]
+    for r in range(1, int(rows.max())):
+        row = squared[r]
+        shifted = np.concatenate([[np.inf], total[:-1]])
+        shifted[first] = np.inf
+        entry = np.minimum(total, shifted)
+        prefix = local_cumsum(row)
+        total = prefix + np.minimum.accumulate(entry - (prefix - row) - offset) + offset
+        now = rows == r + 1
+        result[now] = total[ends - 1][now]
+    return np.sqrt(result / (rows + lengths))
+
+
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
     """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
     of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].

@@ -13,13 +13,14 @@ distance to the nearest piece of the shipped background of other motion (the bac
 as one more class). Every training sample also counts mirrored (left for right,
 :func:`~mocapclass.features.mirrored_track`): a wave learned with one hand is the same class with the
 other; not those of a class that travels to one side (a walk to the left mirrored is a walk to the right).
+And every sample counts done slower and faster (:data:`TEMPO_FACTORS`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .compare import posture_distance, posture_distances
+from .compare import paired_posture_distances, posture_distance, posture_distances
 from .features import POSTURE_COUNT, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
 
@@ -33,16 +34,18 @@ TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's
 _YAW_RATE = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
 
 
+def _pieces(stretch: np.ndarray, length: int) -> list[np.ndarray]:
+    hop = max(length // 2, 1)
+    return [stretch[s:s + length] for s in range(0, len(stretch) - length + 1, hop)]
+
+
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     """How far a stretch's motion track is from a sample's, aligned whole; a stretch more than twice
     the sample's length is cut into pieces of the sample's length (half overlapping) and its
     distance is their mean, so a long walk is compared step by step, not warped onto one sample."""
-    length = len(sample)
-    if len(stretch) <= 2 * length:
+    if len(stretch) <= 2 * len(sample):
         return posture_distance(stretch, sample)
-    hop = max(length // 2, 1)
-    starts = range(0, len(stretch) - length + 1, hop)
-    return float(np.mean(posture_distances(sample, [stretch[s:s + length] for s in starts])))
+    return float(np.mean(posture_distances(sample, _pieces(stretch, len(sample)))))
 
 
 def _one_sided(model: ClassModel) -> bool:
@@ -56,6 +59,22 @@ def _one_sided(model: ClassModel) -> bool:
     sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
     turning = float(np.concatenate([e.key_poses.values[:, _YAW_RATE] for e in model.exemplars]).mean())
     return sideways or abs(turning) > TURNING_RATE
+
+
+# Every sample also counts done this many times as fast (fewer frames, faster travel): a proud or sad
+# walk is slower than the normal one it was learned from, a happy walk faster. Chosen on the tuning
+# half of benchmarks/bench_generalize.py from (0.9, 1.1), (0.8, 1.25), (0.7, 1.4), (0.6, 1.6),
+# (0.5, 2.0) and (0.7, 0.85, 1.2, 1.4).
+TEMPO_FACTORS = (0.7, 1.4)
+
+
+def retimed_track(track: np.ndarray, factor: float) -> np.ndarray:
+    """The track of the same motion done ``factor`` times as fast: fewer frames, faster travel."""
+    length = max(2, int(round(len(track) / factor)))
+    at = np.linspace(0, len(track) - 1, length)
+    out = np.stack([np.interp(at, np.arange(len(track)), column) for column in track.T], axis=1)
+    out[:, TRACK_VELOCITY] *= factor
+    return out
 
 
 def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]:
@@ -74,12 +93,13 @@ class StretchClassifier:
 
     def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
                  limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN,
-                 mirror: bool = True):
+                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS):
         self.fusion_weight = fusion_weight
         self.limit_factor = limit_factor
         self.limit_quantile = limit_quantile
         self.background_margin = background_margin
         self.mirror = mirror
+        self.tempos = tempos
 
     def fit(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> "StretchClassifier":
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
@@ -89,7 +109,11 @@ class StretchClassifier:
         mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in one_sided]
         self.samples_ = originals + [(originals[k][0], mirrored_track(originals[k][1])) for k in mirrored]
         origin = list(range(len(originals))) + mirrored  # the original each sample comes from
-        own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror)
+        base, base_origin = list(self.samples_), list(origin)
+        for factor in self.tempos:
+            self.samples_ += [(n, retimed_track(t, factor)) for n, t in base]
+            origin += base_origin
+        own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
         for i, (name, track) in enumerate(originals):
             same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_)
                     if origin[j] != i and n == name]
@@ -102,13 +126,21 @@ class StretchClassifier:
         return self
 
     def distances(self, track: np.ndarray) -> np.ndarray:
-        """Distance of a stretch to each class (its nearest sample): (classes,)."""
-        nearest = {n: np.inf for n in self.classes_}
+        """Distance of a stretch to each class (its nearest sample, as :func:`track_distance`):
+        (classes,). All samples in one batched alignment, the pieces of a long stretch in another."""
         whole = [k for k, (_, sample) in enumerate(self.samples_) if len(track) <= 2 * len(sample)]
-        together = dict(zip(whole, posture_distances(track, [self.samples_[k][1] for k in whole])))
-        for k, (name, sample) in enumerate(self.samples_):
-            distance = together[k] if k in together else track_distance(track, sample)
-            nearest[name] = min(nearest[name], distance)
+        distance = np.zeros(len(self.samples_))
+        distance[whole] = posture_distances(track, [self.samples_[k][1] for k in whole])
+        long = set(range(len(self.samples_))) - set(whole)
+        pieces = {k: _pieces(track, len(self.samples_[k][1])) for k in sorted(long)}
+        if pieces:
+            each = paired_posture_distances([(self.samples_[k][1], p) for k in pieces for p in pieces[k]])
+            bounds = np.cumsum([0] + [len(v) for v in pieces.values()])
+            for k, lo, hi in zip(pieces, bounds[:-1], bounds[1:]):
+                distance[k] = each[lo:hi].mean()
+        nearest = {n: np.inf for n in self.classes_}
+        for k, (name, _) in enumerate(self.samples_):
+            nearest[name] = min(nearest[name], distance[k])
         return np.array([nearest[n] for n in self.classes_])
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str, float]:
