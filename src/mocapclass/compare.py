@@ -70,63 +70,22 @@ def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(dtw_cost(squared) / (len(a) + len(b))))
 
 
-def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
-    """:func:`posture_distance` of ``a`` (n, D) to each of ``samples`` [(m_k, D)], all at once: the
-    samples side by side as the columns of one cost matrix, ``a`` as its rows, and one vectorised
-    DTW step per row for all of them (a running minimum that does not cross from one sample into the
-    next, by a per-sample offset larger than any cost)."""
-    if not samples:
-        return np.zeros(0)
-    b = np.concatenate(samples)
-    lengths = np.array([len(x) for x in samples])
-    ends = np.cumsum(lengths)
-    first = np.zeros(len(b), dtype=bool)
-    first[ends - lengths] = True
-    which = np.repeat(np.arange(len(samples)), lengths)
-    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
-    offset = which * 4.0 * (squared.sum() + 1.0)
-
-    def local_cumsum(row):
-        total = np.cumsum(row)
-        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which] if len(samples) > 1 else total
-
-    total = local_cumsum(squared[0])
-    for row in squared[1:]:
-        shifted = np.concatenate([[np.inf], total[:-1]])
-        shifted[first] = np.inf
-        entry = np.minimum(total, shifted)
-        prefix = local_cumsum(row)
-        total = prefix + np.minimum.accumulate(entry - (prefix - row) - offset) + offset
-    return np.sqrt(total[ends - 1] / (len(a) + lengths))
-
-
-def paired_posture_distances(pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    """:func:`posture_distance` of every pair (a_k, b_k), all at once: the b_k side by side as the
-    columns, row r of block k the cost against row r of its own a_k, one vectorised DTW step per
-    row as in :func:`posture_distances`; a block whose a_k has ended keeps its total."""
-    if not pairs:
-        return np.zeros(0)
-    pairs = [(a, b) if len(a) <= len(b) else (b, a) for a, b in pairs]  # the same cost, fewer rows
-    rows = np.array([len(a) for a, _ in pairs])
-    lengths = np.array([len(b) for _, b in pairs])
+def _block_dtw(squared: np.ndarray, lengths: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """DTW cost of blocks of columns side by side (``lengths`` columns each) of one cost matrix, block
+    k over its first ``rows[k]`` rows: one vectorised step per row for all blocks (a running minimum
+    that does not cross from one block into the next, by a per-block offset larger than any cost)."""
     ends = np.cumsum(lengths)
     first = np.zeros(int(ends[-1]), dtype=bool)
     first[ends - lengths] = True
-    which = np.repeat(np.arange(len(pairs)), lengths)
-    squared = np.zeros((int(rows.max()), int(ends[-1])))
-    for k, (a, b) in enumerate(pairs):
-        squared[:len(a), ends[k] - lengths[k]:ends[k]] = np.maximum(
-            (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    which = np.repeat(np.arange(len(lengths)), lengths)
     offset = which * 4.0 * (squared.sum() + 1.0)
 
     def local_cumsum(row):
         total = np.cumsum(row)
-        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which]
+        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which] if len(lengths) > 1 else total
 
     total = local_cumsum(squared[0])
-    result = np.zeros(len(pairs))
-    done = rows == 1
-    result[done] = total[ends - 1][done]
+    result = np.where(rows == 1, total[ends - 1], 0.0)
     for r in range(1, int(rows.max())):
         row = squared[r]
         shifted = np.concatenate([[np.inf], total[:-1]])
@@ -134,9 +93,35 @@ def paired_posture_distances(pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.n
         entry = np.minimum(total, shifted)
         prefix = local_cumsum(row)
         total = prefix + np.minimum.accumulate(entry - (prefix - row) - offset) + offset
-        now = rows == r + 1
-        result[now] = total[ends - 1][now]
-    return np.sqrt(result / (rows + lengths))
+        result = np.where(rows == r + 1, total[ends - 1], result)
+    return result
+
+
+def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
+    """:func:`posture_distance` of ``a`` (n, D) to each of ``samples`` [(m_k, D)], all at once: the
+    samples side by side as the columns of one cost matrix, ``a`` as its rows (:func:`_block_dtw`)."""
+    if not samples:
+        return np.zeros(0)
+    b = np.concatenate(samples)
+    lengths = np.array([len(x) for x in samples])
+    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    return np.sqrt(_block_dtw(squared, lengths, np.full(len(samples), len(a))) / (len(a) + lengths))
+
+
+def paired_posture_distances(pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """:func:`posture_distance` of every pair (a_k, b_k), all at once: the b_k side by side as the
+    columns, row r of block k the cost against row r of its own a_k (:func:`_block_dtw`)."""
+    if not pairs:
+        return np.zeros(0)
+    pairs = [(a, b) if len(a) <= len(b) else (b, a) for a, b in pairs]  # the same cost, fewer rows
+    rows = np.array([len(a) for a, _ in pairs])
+    lengths = np.array([len(b) for _, b in pairs])
+    ends = np.cumsum(lengths)
+    squared = np.zeros((int(rows.max()), int(ends[-1])))
+    for k, (a, b) in enumerate(pairs):
+        squared[:len(a), ends[k] - lengths[k]:ends[k]] = np.maximum(
+            (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+    return np.sqrt(_block_dtw(squared, lengths, rows) / (rows + lengths))
 
 
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:

@@ -48,6 +48,21 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     return float(np.mean(posture_distances(sample, _pieces(stretch, len(sample)))))
 
 
+def sample_distances(stretch: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
+    """:func:`track_distance` of a stretch to each sample: those it is aligned with whole in one
+    batched alignment, the pieces of a stretch too long for the others in another."""
+    distance = np.zeros(len(samples))
+    whole = [k for k, sample in enumerate(samples) if len(stretch) <= 2 * len(sample)]
+    distance[whole] = posture_distances(stretch, [samples[k] for k in whole])
+    pieces = {k: _pieces(stretch, len(sample)) for k, sample in enumerate(samples) if len(stretch) > 2 * len(sample)}
+    if pieces:
+        each = paired_posture_distances([(samples[k], p) for k in pieces for p in pieces[k]])
+        bounds = np.cumsum([0] + [len(v) for v in pieces.values()])
+        for k, lo, hi in zip(pieces, bounds[:-1], bounds[1:]):
+            distance[k] = each[lo:hi].mean()
+    return distance
+
+
 def _one_sided(model: ClassModel) -> bool:
     """Whether a class's samples travel to one side (mean leftward speed over
     :data:`SIDEWAYS_SHARE` of their speed) or turn one way (mean turning rate at their key poses
@@ -115,10 +130,10 @@ class StretchClassifier:
             origin += base_origin
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
         for i, (name, track) in enumerate(originals):
-            same = [track_distance(track, other) for j, (n, other) in enumerate(self.samples_)
-                    if origin[j] != i and n == name]
-            if same:
-                own.append(min(same))
+            same = sample_distances(track, [other for j, (n, other) in enumerate(self.samples_)
+                                            if origin[j] != i and n == name])
+            if len(same):
+                own.append(float(same.min()))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
@@ -126,21 +141,11 @@ class StretchClassifier:
         return self
 
     def distances(self, track: np.ndarray) -> np.ndarray:
-        """Distance of a stretch to each class (its nearest sample, as :func:`track_distance`):
-        (classes,). All samples in one batched alignment, the pieces of a long stretch in another."""
-        whole = [k for k, (_, sample) in enumerate(self.samples_) if len(track) <= 2 * len(sample)]
-        distance = np.zeros(len(self.samples_))
-        distance[whole] = posture_distances(track, [self.samples_[k][1] for k in whole])
-        long = set(range(len(self.samples_))) - set(whole)
-        pieces = {k: _pieces(track, len(self.samples_[k][1])) for k in sorted(long)}
-        if pieces:
-            each = paired_posture_distances([(self.samples_[k][1], p) for k in pieces for p in pieces[k]])
-            bounds = np.cumsum([0] + [len(v) for v in pieces.values()])
-            for k, lo, hi in zip(pieces, bounds[:-1], bounds[1:]):
-                distance[k] = each[lo:hi].mean()
+        """Distance of a stretch to each class (its nearest sample): (classes,)."""
+        distance = sample_distances(track, [sample for _, sample in self.samples_])
         nearest = {n: np.inf for n in self.classes_}
-        for k, (name, _) in enumerate(self.samples_):
-            nearest[name] = min(nearest[name], distance[k])
+        for (name, _), d in zip(self.samples_, distance):
+            nearest[name] = min(nearest[name], d)
         return np.array([nearest[n] for n in self.classes_])
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str, float]:
