@@ -17,8 +17,9 @@ import csv
 from pathlib import Path
 
 from bench_baseline import nearest_neighbour
+from mocapclass.learned_store import shipped_background
 from mocapclass.evaluation import UNKNOWN, read_labels
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.learned_store import LearnedStore
 from mocapclass.recognize import Recognizer
 
@@ -35,13 +36,13 @@ def main() -> None:
         samples = list(csv.DictReader(f))
     learned_from = {r["origin"] for r in samples if r["frames"] == "all"}
     rows = [r for r in read_labels(args.data / "labels.csv") if r["class"] in CLASSES and r["file"] not in learned_from]
-    recognizer = Recognizer(LearnedStore(ROOT / "learned").load())
-    takes = [take_features(r["path"]) for r in rows]
+    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    takes = [read_features(r["path"]) for r in rows]
     ours = []
     for row, take in zip(rows, takes):
         result = recognizer.recognize(take)
-        ours.append(result.best[0] if result.best else UNKNOWN)
-    sample_takes = [take_features(str(ROOT / "data" / "samples" / r["file"])) for r in samples]
+        ours.append(result.best.cls if result.best else UNKNOWN)
+    sample_takes = [read_features(str(ROOT / "data" / "samples" / r["file"])) for r in samples]
     base = nearest_neighbour(sample_takes, [r["class"] for r in samples], takes, list(CLASSES))
     if args.list:
         for row, mine, theirs in zip(rows, ours, base):

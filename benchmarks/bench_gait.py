@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from mocapclass.evaluation import read_labels
-from mocapclass.features import gait_columns, moving_span, take_features
+from mocapclass.features import gait_columns, moving_span
+from mocapclass.pipeline import read_features
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "dash", "jump", "hop", "walk-back", "walk-left", "walk-right")
@@ -28,7 +29,7 @@ def main() -> None:
     by_class: dict[str, list[np.ndarray]] = {c: [] for c in CLASSES}
     for row in read_labels(args.data / "labels.csv"):
         if row["class"] in by_class:
-            take = take_features(row["path"])
+            take = read_features(row["path"])
             by_class[row["class"]].append(gait_columns(take, *moving_span(take.values)).mean(axis=0))
     print(f"{'class':11s} {'takes':>5s}  {'pendulum min / median / max':30s} flight min / median / max")
     for name, rows in by_class.items():

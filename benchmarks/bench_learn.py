@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from mocapclass import read_bvh, write_bvh
-from mocapclass.model import learn_class
+from mocapclass.pipeline import learn_class
 from mocapclass.scene import Motion, Scene
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mocapclass.learned_store import shipped_background
 from mocapclass import read_bvh, write_bvh
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
 from mocapclass.recognize import Recognizer
 from mocapclass.scene import Motion, Scene
@@ -40,9 +41,9 @@ def learn_ten(data: Path) -> Recognizer:
     chosen = []
     for label in CLASSES:
         chosen += [r for r in rows if r["class"] == label][:5]
-    takes = [take_features(str(data / r["file"])) for r in chosen]
+    takes = [read_features(str(data / r["file"])) for r in chosen]
     models = ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in chosen]).models_
-    return Recognizer(models)
+    return Recognizer(models, shipped_background())
 
 
 def long_take(data: Path, minutes: float, folder: Path) -> Path:
@@ -72,7 +73,7 @@ def main() -> None:
         for minutes in args.minutes:
             path = long_take(args.data, minutes, Path(folder))
             start = time.perf_counter()
-            result = recognizer.recognize(take_features(str(path)))
+            result = recognizer.recognize(read_features(str(path)))
             times[minutes] = time.perf_counter() - start
             print(f"{minutes:g} min ({result.frames} frames at 120 fps): {times[minutes]:.2f} s, "
                   f"{times[minutes] / minutes:.2f} s per minute, {len(result.segments)} segments")

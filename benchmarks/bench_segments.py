@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mocapclass.learned_store import shipped_background
 from mocapclass import read_bvh, write_bvh
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
 from mocapclass.recognize import Recognizer
 from mocapclass.scene import Motion, Scene
@@ -77,12 +78,12 @@ def main() -> None:
         for title, parts in SEQUENCES.items():
             used = {p for p, _ in parts}
             train = [r for r in rows if r["file"] not in used]
-            takes = [take_features(str(args.data / r["file"])) for r in train]
+            takes = [read_features(str(args.data / r["file"])) for r in train]
             models = ClassLearner(cyclic=("walk", "run")).fit(takes, [r["class"] for r in train]).models_
             scene, starts = join([args.data / p for p, _ in parts], args.blend_s)
             path = Path(folder) / "joined.bvh"
             write_bvh(scene, path)
-            result = Recognizer(models).recognize(take_features(str(path)))
+            result = Recognizer(models, shipped_background()).recognize(read_features(str(path)))
             frames = scene.motion.frame_count
             truth = np.empty(frames, dtype=object)
             for (_, label), first, last in zip(parts, starts, starts[1:] + [frames]):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapclass.annotation import load_take
+from mocapclass.takes import read_take
 from mocapclass.features import extract_features
 from mocapclass.keyposes import ClusterKeyPoses, ReversalKeyPoses
 from mocapclass.scene import Motion, Scene
@@ -57,7 +57,7 @@ def main() -> None:
         chosen = [r for r in rows if r["class"] == label][:: max(1, len([r for r in rows if r["class"] == label])
                                                               // args.per_class)][:args.per_class]
         for r in chosen:
-            scene, mapping = load_take(args.data / r["file"])
+            scene, mapping = read_take(args.data / r["file"])
             takes[r["file"]] = (label, extract_features(scene, mapping),
                                 extract_features(jittered(scene, args.jitter_deg, rng), mapping))
     print(f"{len(takes)} takes; jitter {args.jitter_deg} deg on every rotation channel")

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from mocapclass.learned_store import LearnedStore
-from mocapclass.model import learn_class
+from mocapclass.pipeline import learn_class
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = {"walk": True, "run": True, "jump": False}  # class -> cyclic

@@ -10,7 +10,8 @@ from lxml import etree
 
 from conftest import run_cli, sample
 from mocapclass import MocapFormatError, read_bvh
-from mocapclass.annotation import DTD_NAME, annotation_path, export_annotation, load_take, read_annotation
+from mocapclass.annotation import DTD_NAME, annotation_path, export_annotation, read_annotation
+from mocapclass.takes import read_take
 from mocapclass.canonical import CORE_JOINTS, map_joints
 
 BANDAI = sample("dataset-1_walk_normal_001.bvh")
@@ -53,7 +54,7 @@ def test_empty_keeps_the_thesis_behaviour(tmp_path):
 def test_read_back_gives_the_mapping(tmp_path):
     scene = read_bvh(BANDAI)
     xml_path = export_annotation(scene, tmp_path / "take.xml")
-    loaded, mapping = load_take(xml_path)
+    loaded, mapping = read_take(xml_path)
     assert mapping.joints == map_joints(scene).joints
     assert loaded.skeleton.names == scene.skeleton.names
     assert set(mapping.methods.values()) == {"annotation"}
@@ -71,7 +72,7 @@ def test_user_edits_are_honoured(tmp_path):
     extra = etree.SubElement(annotation, "node", name="joint_Root", annotation="ground")
     extra.tail = "\n"
     tree.write(str(xml_path), xml_declaration=True, encoding="UTF-8")
-    _, mapping = load_take(xml_path)
+    _, mapping = read_take(xml_path)
     assert "left_toe" not in mapping.joints and "Toes_L" in mapping.unmapped
     assert mapping.joints["lower_back"] == "Spine" and "spine" not in mapping.joints
     assert mapping.joints["ground"] == "joint_Root"
@@ -84,7 +85,7 @@ def test_annotation_moves_with_its_take(tmp_path):
     shutil.copy(BANDAI, folder / BANDAI.name)
     export_annotation(read_bvh(folder / BANDAI.name), annotation_path(folder / BANDAI.name))
     moved = shutil.move(str(folder), str(tmp_path / "b"))
-    scene, mapping = load_take(annotation_path(os.path.join(moved, BANDAI.name)))
+    scene, mapping = read_take(annotation_path(os.path.join(moved, BANDAI.name)))
     assert scene.source_path == os.path.join(moved, BANDAI.name)
     assert mapping.missing_core == []
 
@@ -105,7 +106,7 @@ def test_bad_annotation_names_file_and_line(tmp_path, old, new, what, at):
     assert old in text
     xml_path.write_text(text.replace(old, new, 1))
     with pytest.raises(MocapFormatError) as info:
-        load_take(xml_path)
+        read_take(xml_path)
     assert what in info.value.what
     assert info.value.path == str(xml_path)
     assert info.value.line is not None

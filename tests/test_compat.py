@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mocapclass.annotation import load_take
+from mocapclass.takes import read_take
 from mocapclass.canonical import SIDES, name_side
 from mocapclass.errors import MocapFormatError
 from mocapclass.features import extract_features
@@ -32,13 +32,13 @@ def test_file_behaves_as_listed(row):
     verdict, _, text = expect.partition(":")
     if verdict == "error":
         with pytest.raises(MocapFormatError) as caught:
-            load_take(path)
+            read_take(path)
         message = str(caught.value)
         assert text in message and "\n" not in message and message.startswith(str(path))
         return
     with warnings.catch_warnings(record=True):
         warnings.simplefilter("always")
-        scene, mapping = load_take(path)
+        scene, mapping = read_take(path)
     repairs = getattr(scene, "warnings", [])
     if verdict == "ok":
         assert repairs == []

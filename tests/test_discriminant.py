@@ -6,7 +6,7 @@ import numpy as np
 
 from conftest import sample, sample_labels
 from mocapclass.discriminant import Discriminant, describe, describe_windows
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.keyposes import make_extractor
 from mocapclass.model import trim_still
 
@@ -42,7 +42,7 @@ def test_sample_takes_told_apart_when_each_is_left_out():
     rows = sample_labels()
     described = []
     for row in rows:
-        kp = extractor.extract(take_features(str(sample(row["file"]))))
+        kp = extractor.extract(read_features(str(sample(row["file"]))))
         described.append(describe(*trim_still(kp.values, kp.times_s)))
     described = np.array(described)
     classes = np.array([row["class"] for row in rows])

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli, sample
+from mocapclass.learned_store import shipped_background
 from mocapclass.canonical import map_joints
 from mocapclass.errors import MocapFormatError
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
 from mocapclass.formats.fbx import scene_tree
 from mocapclass.formats.fbx_tree import read_tree, write_text
@@ -113,12 +114,12 @@ def test_fbx_takes_recognized_with_classes_learned_from_bvh_only(shared):
     with open(shared / "labels.csv", newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["class"] in ("walk", "run", "jump") and r["file"].endswith(".bvh")
                 and "cmu_01_01" not in r["file"]]  # not the BVH twin of the FBX jump take
-    models = ClassLearner(cyclic=("walk", "run")).fit([take_features(str(shared / r["file"])) for r in rows],
+    models = ClassLearner(cyclic=("walk", "run")).fit([read_features(str(shared / r["file"])) for r in rows],
                                                       [r["class"] for r in rows]).models_
-    recognizer = Recognizer(models)
+    recognizer = Recognizer(models, shipped_background())
     for name, expected in (("cmu_07_01", "walk"), ("cmu_08_02", "walk"), ("cmu_09_11", "run"), ("cmu_01_01", "jump")):
-        result = recognizer.recognize(take_features(str(shared / "fbx" / f"{name}.fbx")))
-        assert result.best is not None and result.best[0] == expected, (name, result.best)
+        result = recognizer.recognize(read_features(str(shared / "fbx" / f"{name}.fbx")))
+        assert result.best is not None and result.best.cls == expected, (name, result.best)
 
 
 # --- malformed files --------------------------------------------------------------------------------

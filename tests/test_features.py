@@ -10,8 +10,9 @@ import pytest
 from conftest import sample
 from mocapclass import MocapFormatError, read_bvh
 from mocapclass.canonical import map_joints
-from mocapclass.features import (FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices,
-                                 parse_take_spec, take_features)
+from mocapclass.features import FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices
+from mocapclass.pipeline import read_features
+from mocapclass.takes import parse_take_spec
 from mocapclass.scene import Motion, Scene
 
 WALKS = {"bandai": "dataset-1_walk_normal_001.bvh", "xia": "xia_neutral_01_000.bvh", "m21": "m21_walk.bvh",
@@ -27,7 +28,7 @@ def _descriptor(features):
 def test_walks_of_different_skeletons_are_closer_than_walk_and_other_motions():
     """CMU-family (120/60 fps, 31/21 joints), Bandai-Namco (30 fps, 22 joints, bones along +X) and
     woody2 walks: every cross-skeleton walk pair is closer than any walk to a run or a jump."""
-    takes = {k: take_features(str(sample(v))) for k, v in {**WALKS, **OTHERS}.items()}
+    takes = {k: read_features(str(sample(v))) for k, v in {**WALKS, **OTHERS}.items()}
     descriptors = {k: _descriptor(f) for k, f in takes.items()}
     scale = np.std(np.array(list(descriptors.values())), axis=0) + 1e-3
 
@@ -42,7 +43,7 @@ def test_walks_of_different_skeletons_are_closer_than_walk_and_other_motions():
 def test_walk_features_agree_on_speed_height_and_stride():
     root = group_slices()["root"]
     for name in ("bandai", "xia", "m21"):
-        values = take_features(str(sample(WALKS[name]))).values
+        values = read_features(str(sample(WALKS[name]))).values
         assert 0.8 < values[:, root.start].mean() < 2.0, name  # forward speed, leg lengths per second
         assert abs(values[:, root.start + 1].mean()) < 0.2, name  # no sideways travel
         assert 0.9 < values[:, root.start + 3].mean() < 1.15, name  # pelvis height, leg lengths
@@ -56,7 +57,7 @@ def test_resampled_by_time_to_the_internal_rate():
     assert features.rate_hz == FEATURE_RATE_HZ
     assert features.values.shape == (82, FEATURE_COUNT)  # 326 frame times of 1/120 s at 30 Hz, plus one
     assert features.source_frame(81) == 324
-    bandai = take_features(str(sample(WALKS["bandai"])))
+    bandai = read_features(str(sample(WALKS["bandai"])))
     assert bandai.frame_count == 195  # 30 fps stays frame for frame, despite 'Frame Time: 0.0333333'
 
 
@@ -75,12 +76,12 @@ def test_frame_range_spec(tmp_path):
     path = str(sample("m21_walk.bvh"))
     assert parse_take_spec(path) == (path, None)
     assert parse_take_spec(path + ":10-100") == (path, (10, 100))
-    features = take_features(path + ":10-100")
+    features = read_features(path + ":10-100")
     assert features.first_source_frame == 10 and features.source_frame(features.frame_count - 1) == 100
     with pytest.raises(MocapFormatError, match="outside the take's frames 0-161"):
-        take_features(path + ":100-500")
+        read_features(path + ":100-500")
     with pytest.raises(MocapFormatError, match="ends before it starts"):
-        take_features(path + ":100-10")
+        read_features(path + ":100-10")
 
 
 def test_missing_joints_are_named():
@@ -108,7 +109,7 @@ def test_a_one_frame_pose_is_that_pose_held_still():
 
 def _gait(name):
     from mocapclass.features import gait_columns, moving_span
-    take = take_features(str(sample(name)))
+    take = read_features(str(sample(name)))
     first, last = moving_span(take.values)
     return gait_columns(take, first, last).mean(axis=0)
 
@@ -127,7 +128,7 @@ def test_gait_columns_tell_a_walk_from_a_run_on_every_rig():
 
 def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
     from mocapclass.features import POSTURE_JOINTS, mirrored_track, motion_track
-    take = take_features(str(sample("m21_walk.bvh")))
+    take = read_features(str(sample("m21_walk.bvh")))
     track = motion_track(take)
     mirrored = mirrored_track(track)
     np.testing.assert_array_equal(mirrored_track(mirrored), track)

@@ -8,7 +8,8 @@ import pytest
 from conftest import sample
 from mocapclass import read_bvh
 from mocapclass.canonical import map_joints
-from mocapclass.features import extract_features, take_features
+from mocapclass.features import extract_features
+from mocapclass.pipeline import read_features
 from mocapclass.keyposes import ClusterKeyPoses, ReversalKeyPoses, _pose_columns, make_extractor
 from mocapclass.scene import Motion, Scene
 
@@ -46,7 +47,7 @@ def test_capture_jitter_is_ignored(extractor):
 
 
 def test_reversal_key_poses_are_turns_of_a_swing_of_at_least_tau():
-    features = take_features(str(sample("dataset-1_walk_normal_001.bvh")))
+    features = read_features(str(sample("dataset-1_walk_normal_001.bvh")))
     counts = [len(ReversalKeyPoses(tau=t).key_frames(features)) for t in (0.02, 0.06, 0.15, 2.0)]
     assert counts == sorted(counts, reverse=True) and counts[0] > counts[-1]
     assert counts[-1] == 2  # no swing of 2 leg lengths in a walk: only the first and last frame
@@ -55,7 +56,7 @@ def test_reversal_key_poses_are_turns_of_a_swing_of_at_least_tau():
 
 
 def test_cluster_frames_stay_within_delta_of_their_key_frame():
-    features = take_features(str(sample("snu_wd2_WalkForwardNormal00.bvh")))
+    features = read_features(str(sample("snu_wd2_WalkForwardNormal00.bvh")))
     extractor = ClusterKeyPoses(delta=0.1)
     keys = extractor.key_frames(features)
     poses = features.values[:, _pose_columns()].reshape(features.frame_count, -1, 3)
@@ -67,6 +68,8 @@ def test_cluster_frames_stay_within_delta_of_their_key_frame():
 
 def test_make_extractor():
     assert make_extractor("reversal", tau=0.2, delta=None).tau == 0.2
-    assert make_extractor("cluster", tau=0.2, delta=0.3).params == {"delta": 0.3}
+    assert make_extractor("cluster", tau=None, delta=0.3).params == {"delta": 0.3}
+    with pytest.raises(ValueError, match="tau: not a parameter of the 'cluster' key poses"):
+        make_extractor("cluster", tau=0.2, delta=0.3)  # once silently dropped
     with pytest.raises(ValueError, match="unknown key-pose extractor"):
         make_extractor("kmeans")

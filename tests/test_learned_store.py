@@ -11,15 +11,16 @@ from lxml import etree
 from conftest import SAMPLES, sample, sample_labels
 from mocapclass import MocapFormatError
 from mocapclass import learned_store as store_module
-from mocapclass.features import take_features
+from mocapclass.pipeline import read_features
 from mocapclass.learned_store import STORE_DTD, LearnedStore, read_model, split_class_path
-from mocapclass.model import ClassLearner, learn_class
+from mocapclass.model import ClassLearner
+from mocapclass.pipeline import learn_class
 
 
 @pytest.fixture(scope="module")
 def models():
     rows = sample_labels()
-    takes = [take_features(str(SAMPLES / r["file"])) for r in rows]
+    takes = [read_features(str(SAMPLES / r["file"])) for r in rows]
     return ClassLearner().fit(takes, [r["class"] for r in rows]).models_
 
 

@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.features import FEATURE_COUNT, GROUPS, group_slices, take_features
+from mocapclass.features import FEATURE_COUNT, GROUPS, group_slices
+from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner, combine
 
 GROUP_NAMES = [g for g, _ in GROUPS]
 
 
 def _sample_takes(label):
-    return [take_features(str(SAMPLES / r["file"])) for r in sample_labels() if r["class"] == label]
+    return [read_features(str(SAMPLES / r["file"])) for r in sample_labels() if r["class"] == label]
 
 
 def test_combine_averages_vectors_and_rescales_them_to_the_mean_length():
@@ -66,7 +67,7 @@ def test_importances_rank_legs_above_toes_on_sample_walks():
 def test_importances_rank_legs_above_toes_on_shared_walks(shared):
     with open(shared / "labels.csv", newline="") as f:
         files = [r["file"] for r in csv.DictReader(f) if r["class"] == "walk" and r["file"].endswith(".bvh")]
-    takes = [take_features(str(shared / name)) for name in files]
+    takes = [read_features(str(shared / name)) for name in files]
     for keyposes in ("reversal", "cluster"):
         _assert_legs_above_toes(ClassLearner(keyposes=keyposes).fit(takes, ["walk"] * len(takes)).models_["walk"])
 

@@ -9,7 +9,8 @@ import pytest
 from lxml import etree
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.features import take_features
+from mocapclass.learned_store import shipped_background
+from mocapclass.pipeline import read_features
 from mocapclass.learned_store import LearnedStore
 from mocapclass.outputs import MPEG7_DTD, MPEG7_NAMESPACE, json_line, text_lines, write_mpeg7
 from mocapclass.recognize import Recognizer
@@ -21,8 +22,8 @@ SEGMENT_KEYS = {"class", "start_frame", "end_frame", "start_s", "end_s", "score"
 
 @pytest.fixture(scope="module")
 def result():
-    recognizer = Recognizer(LearnedStore(ROOT / "learned").load())
-    return recognizer.recognize(take_features(str(SAMPLES / "m21_walk.bvh")))
+    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    return recognizer.recognize(read_features(str(SAMPLES / "m21_walk.bvh")))
 
 
 def test_json_contract(result):
@@ -66,10 +67,10 @@ def test_mpeg7_validates_and_describes_segments(result, tmp_path):
 def test_nested_descriptors(tmp_path):
     from mocapclass.model import ClassLearner
     rows = [r for r in sample_labels() if r["class"] == "walk"]
-    walks = [take_features(str(SAMPLES / r["file"])) for r in rows]
+    walks = [read_features(str(SAMPLES / r["file"])) for r in rows]
     models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_
     models["walk/fast"] = ClassLearner().fit(walks[-1:], ["walk/fast"]).models_["walk/fast"]
-    result = Recognizer(models).recognize(take_features(str(SAMPLES / "snu_wd2_WalkForwardFast00.bvh")))
+    result = Recognizer(models, shipped_background()).recognize(read_features(str(SAMPLES / "snu_wd2_WalkForwardFast00.bvh")))
     assert any(s.class_path == "walk/fast" for s in result.segments)
     tree = etree.parse(str(write_mpeg7(result, tmp_path)))
     assert etree.DTD(str(tmp_path / MPEG7_DTD)).validate(tree)

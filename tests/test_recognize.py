@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.features import group_slices, take_features
+from mocapclass.learned_store import shipped_background
+from mocapclass.features import group_slices
+from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
 from mocapclass.recognize import THESIS_LIMIT, Recognizer, class_limit
 
@@ -18,12 +20,12 @@ CYCLIC = ("walk", "run")
 @pytest.fixture(scope="module")
 def sample_takes():
     rows = sample_labels()
-    return [(r["file"], r["class"], take_features(str(SAMPLES / r["file"]))) for r in rows]
+    return [(r["file"], r["class"], read_features(str(SAMPLES / r["file"]))) for r in rows]
 
 
-def _recognizer(takes, **kwargs):
+def _recognizer(takes, background="shipped", **kwargs):
     models = ClassLearner(cyclic=CYCLIC).fit([t for _, _, t in takes], [c for _, c, _ in takes]).models_
-    return Recognizer(models, **kwargs)
+    return Recognizer(models, shipped_background() if background == "shipped" else background, **kwargs)
 
 
 def test_leave_one_out_over_the_samples(sample_takes):
@@ -35,7 +37,7 @@ def test_leave_one_out_over_the_samples(sample_takes):
     right = []
     for k, (name, label, take) in enumerate(sample_takes):
         result = _recognizer(sample_takes[:k] + sample_takes[k + 1:]).recognize(take)
-        right.append(result.best is not None and result.best[0] == label)
+        right.append(result.best is not None and result.best.cls == label)
     assert sum(right) >= 16, [name for (name, _, _), ok in zip(sample_takes, right) if not ok]
 
 
@@ -60,7 +62,7 @@ def test_limits_come_from_the_training_takes_and_the_background(sample_takes):
     """A limit is the lower of how low the class's own samples score (less 0.05) and how high the
     shipped background scores against it, never below 0.3."""
     recognizer = _recognizer(sample_takes)
-    alone = _recognizer(sample_takes, background=[])
+    alone = _recognizer(sample_takes, background=None)
     assert set(recognizer.background_levels_) == {"walk", "run", "jump"}
     for name, model in recognizer.models.items():
         lowest = min(e.score for e in model.exemplars)
@@ -73,12 +75,12 @@ def test_limits_come_from_the_training_takes_and_the_background(sample_takes):
     assert class_limit(single) == THESIS_LIMIT
     assert sample_takes[0][0] == "dataset-1_walk_normal_001.bvh"
     strict = _recognizer(sample_takes[1:], min_score=0.999)  # the take itself is not learned
-    result = strict.recognize(take_features(str(SAMPLES / "dataset-1_walk_normal_001.bvh") + ":0-120"))
+    result = strict.recognize(read_features(str(SAMPLES / "dataset-1_walk_normal_001.bvh") + ":0-120"))
     assert result.best is None and result.segments == [] and result.unknown_frames == 121
 
 
 def test_a_stretch_of_a_take_keeps_its_frame_numbers(sample_takes):
-    result = _recognizer(sample_takes).recognize(take_features(str(SAMPLES / "m21_walk.bvh") + ":40-140"))
+    result = _recognizer(sample_takes).recognize(read_features(str(SAMPLES / "m21_walk.bvh") + ":40-140"))
     assert result.frames == 101 and result.first_frame == 40
     assert all(40 <= s.start_frame <= s.end_frame <= 140 for s in result.segments)
 
@@ -86,9 +88,9 @@ def test_a_stretch_of_a_take_keeps_its_frame_numbers(sample_takes):
 def test_nested_classes_stay_inside_their_parent(sample_takes):
     walks = [t for name, label, t in sample_takes if label == "walk"]
     models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_
-    steps = [take_features(str(SAMPLES / name) + ":0-40") for name in ("m21_walk.bvh", "m21_female-walk.bvh")]
+    steps = [read_features(str(SAMPLES / name) + ":0-40") for name in ("m21_walk.bvh", "m21_female-walk.bvh")]
     models["walk/start"] = ClassLearner().fit(steps, ["walk/start"] * 2).models_["walk/start"]
-    result = Recognizer(models).recognize(take_features(str(SAMPLES / "xia_neutral_01_000.bvh")))
+    result = Recognizer(models, shipped_background()).recognize(read_features(str(SAMPLES / "xia_neutral_01_000.bvh")))
     walk = [s for s in result.segments if s.class_path == "walk"]
     for inner in (s for s in result.segments if s.class_path == "walk/start"):
         assert any(w.start_frame <= inner.start_frame and inner.end_frame <= w.end_frame for w in walk)
@@ -101,14 +103,14 @@ def _shared_rows(shared):
 
 def _learned_without(shared, test):
     rows = [r for r in _shared_rows(shared) if r["file"] != test]
-    takes = [take_features(str(shared / r["file"])) for r in rows]
-    return Recognizer(ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in rows]).models_)
+    takes = [read_features(str(shared / r["file"])) for r in rows]
+    return Recognizer(ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in rows]).models_, shipped_background())
 
 
 def test_walk_found_between_standing_start_and_end(shared):
     """CMU 131_01 stands, walks (with a turn), stops: walk must cover the walking, not the standing."""
     test = "cmu/cmu_131_01_start_walk_stop.bvh"
-    take = take_features(str(shared / test))
+    take = read_features(str(shared / test))
     result = _learned_without(shared, test).recognize(take)
     speed = np.linalg.norm(take.values[:, group_slices()["root"]][:, :2], axis=1)
     moving = np.flatnonzero(speed > 0.3)
@@ -126,7 +128,7 @@ def test_walk_found_between_standing_start_and_end(shared):
 
 def test_separate_jumps_in_cmu_01_01(shared):
     test = "cmu/cmu_01_01_forward_jumps_turn_around.bvh"
-    result = _learned_without(shared, test).recognize(take_features(str(shared / test)))
+    result = _learned_without(shared, test).recognize(read_features(str(shared / test)))
     jumps = [s for s in result.segments if s.class_path == "jump"]
     assert len(jumps) >= 3
 
@@ -137,12 +139,12 @@ def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
     background brings it down; 131_02 walks at a third of the samples' speed, which the energy check
     refused until a slower stretch was held to moving as far, not as fast. Measured: 51% of 131_01's
     walking frames, 86% of 131_02's (target 80% each; 131_01 not met)."""
-    walks = [take_features(str(shared / f)) for f in ("cmu/xia_neutral_01_000.bvh", "cmu/m21_walk.bvh",
+    walks = [read_features(str(shared / f)) for f in ("cmu/xia_neutral_01_000.bvh", "cmu/m21_walk.bvh",
                                                       "extra/snu_wd2_WalkForwardNormal00.bvh")]
-    recognizer = Recognizer(ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_)
-    assert recognizer.limits_["walk"] < Recognizer(recognizer.models, background=[]).limits_["walk"]
+    recognizer = Recognizer(ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_, shipped_background())
+    assert recognizer.limits_["walk"] < Recognizer(recognizer.models).limits_["walk"]
     for test, share in (("cmu/cmu_131_01_start_walk_stop.bvh", 0.5), ("cmu/cmu_131_02_start_walk_stop.bvh", 0.8)):
-        take = take_features(str(shared / test))
+        take = read_features(str(shared / test))
         result = recognizer.recognize(take)
         speed = np.linalg.norm(take.values[:, group_slices()["root"]][:, :2], axis=1)
         moving = np.flatnonzero(speed > 0.3)

@@ -23,12 +23,13 @@ import pytest
 
 from conftest import ROOT, run_cli, sample
 from fuzzing import binary_fbx, deep_ascii_fbx, deep_bvh, deep_xml, mutate
-from mocapclass.annotation import export_annotation, load_take
+from mocapclass.annotation import export_annotation
+from mocapclass.takes import read_take
 from mocapclass.errors import MocapFormatError
 from mocapclass.formats import read_bvh, read_fbx, write_fbx
 from mocapclass.formats.fbx import scene_tree
 from mocapclass.learned_store import FAULT_ENV, LearnedStore, read_model
-from mocapclass.model import learn_class
+from mocapclass.pipeline import learn_class
 from mocapclass.scene import Motion, Scene
 
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1"))
@@ -64,7 +65,7 @@ def corpus(tmp_path_factory):
         "fbx5_binary": ((COMPAT / "ufbx_max7_skin_5000_binary.fbx").read_bytes(), "case.fbx", read_fbx),
         "fbx5_ascii": ((COMPAT / "ufbx_max2009_cube_anim_5800_ascii.fbx").read_bytes(), "case.fbx", read_fbx),
         "fbx6_ascii": ((COMPAT / "ufbx_maya_transform_animation_6100_ascii.fbx").read_bytes(), "case.fbx", read_fbx),
-        "annotation": ((folder / "take.bvh.xml").read_bytes(), "case.bvh.xml", load_take),
+        "annotation": ((folder / "take.bvh.xml").read_bytes(), "case.bvh.xml", read_take),
         "model": (min((ROOT / "learned").glob("*.motion"), key=os.path.getsize).read_bytes(), "case.motion",
                   read_model),
         "store": ((ROOT / "learned" / "learned_data.xml").read_bytes(), "case.xml", read_store),
@@ -215,7 +216,7 @@ def test_annotation_xml_attacks_are_refused(attack, tmp_path):
     xml = xml.replace('annotation="hips"', name.replace("name=", "annotation="), 1)
     (tmp_path / "take.bvh.xml").write_text(xml)
     with pytest.raises(MocapFormatError, match=message):
-        load_take(tmp_path / "take.bvh.xml")
+        read_take(tmp_path / "take.bvh.xml")
 
 
 @pytest.mark.parametrize("path", ["../../../../etc/passwd", "/etc/passwd", "sub/walk.motion", "walk.txt"])
@@ -296,7 +297,7 @@ def test_two_learns_at_once_both_land(tmp_path):
 def test_deeply_nested_xml_is_refused(tmp_path):
     (tmp_path / "take.bvh.xml").write_bytes(deep_xml(10_000, "motion_annotation"))
     with pytest.raises(MocapFormatError, match="depth"):
-        load_take(tmp_path / "take.bvh.xml")
+        read_take(tmp_path / "take.bvh.xml")
     (tmp_path / "learned_data.xml").write_bytes(deep_xml(10_000, "learned_data"))
     with pytest.raises(MocapFormatError, match="depth"):
         LearnedStore(tmp_path).load()

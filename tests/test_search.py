@@ -12,9 +12,11 @@ import pytest
 from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli, sample, sample_labels
-from mocapclass.features import take_features
+from mocapclass.learned_store import shipped_background
+from mocapclass.pipeline import read_features
 from mocapclass.learned_store import LearnedStore
-from mocapclass.model import ClassLearner, learn_class
+from mocapclass.model import ClassLearner
+from mocapclass.pipeline import learn_class
 from mocapclass.recognize import Recognizer
 from mocapclass.search import class_matches, describe, find_descriptions, read_description, search
 from mocapclass.timeline import SVG, timeline_svg
@@ -103,7 +105,7 @@ def test_search_walk_over_the_shared_descriptions(shared, tmp_path):
             and r["file"] != test]
     store = LearnedStore(tmp_path / "store")
     for name, model in ClassLearner(cyclic=("walk", "run")).fit(
-            [take_features(str(shared / r["file"])) for r in rows], [r["class"] for r in rows]).models_.items():
+            [read_features(str(shared / r["file"])) for r in rows], [r["class"] for r in rows]).models_.items():
         store.save(name, model)
     summary = describe([str(shared)], store, out=tmp_path / "descriptions", jobs=2)
     assert summary["described"] >= 200 and not summary["failed"]
@@ -125,7 +127,7 @@ def _svg_of(result):
 
 
 def test_timeline_svg_shows_segments_scores_limits_and_unknown():
-    result = Recognizer(DEFAULT.load()).recognize(take_features(str(sample("m21_walk.bvh"))))
+    result = Recognizer(DEFAULT.load(), shipped_background()).recognize(read_features(str(sample("m21_walk.bvh"))))
     svg, lanes = _svg_of(result)
     assert set(lanes) == {"walk", "run", "jump", "unknown"}
     rects = [r for r in lanes["walk"].iter(f"{{{SVG}}}rect") if r.get("class") == "segment"]

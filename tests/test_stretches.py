@@ -5,14 +5,15 @@ import pytest
 
 from conftest import SAMPLES, sample_labels
 from mocapclass.compare import posture_distance
-from mocapclass.features import mirrored_track, motion_track, moving_span, take_features
+from mocapclass.features import mirrored_track, motion_track, moving_span
+from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
-from mocapclass.recognize import default_background_tracks
+from mocapclass.learned_store import shipped_background
 from mocapclass.stretches import StretchClassifier, track_distance
 
 
 def _track(path):
-    take = take_features(str(path))
+    take = read_features(str(path))
     return motion_track(take, *moving_span(take.values))
 
 
@@ -30,13 +31,13 @@ def test_track_distance_is_a_whole_alignment_and_cuts_long_stretches():
 @pytest.fixture(scope="module")
 def models():
     rows = [r for r in sample_labels() if r["file"] != "xia_neutral_01_000.bvh"]
-    takes = [take_features(str(SAMPLES / r["file"])) for r in rows]
+    takes = [read_features(str(SAMPLES / r["file"])) for r in rows]
     return ClassLearner(cyclic=("walk", "run")).fit(takes, [r["class"] for r in rows]).models_
 
 
 @pytest.fixture(scope="module")
 def classifier(models):
-    return StretchClassifier().fit(models, default_background_tracks())
+    return StretchClassifier().fit(models, shipped_background().tracks)
 
 
 def test_a_held_out_walk_is_named_walk(classifier):
@@ -57,8 +58,8 @@ def test_moving_stretches_no_window_found_are_judged_whole(models):
     """The half of a held-out walk that no segment covers becomes a walk segment; a background take
     of other motion gives none."""
     from mocapclass.recognize import GAP_S, Recognizer
-    recognizer = Recognizer(models)
-    take = take_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
+    recognizer = Recognizer(models, shipped_background())
+    take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
     timeline = next(iter(recognizer._key_poses(take).values()))
     first, last = moving_span(take.values)
     middle = (first + last) // 2
@@ -67,7 +68,7 @@ def test_moving_stretches_no_window_found_are_judged_whole(models):
     assert [g.class_path for g in gaps] == ["walk"]
     assert gaps[0].first_feature == middle + 1 and gaps[0].last_feature >= last - 3
     assert recognizer._name_gaps(take, timeline, [recognizer._segment(take, "walk", first, last, {})], {}) == []
-    wipe = take_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
+    wipe = read_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
     assert wipe.duration_s > GAP_S
     assert recognizer._name_gaps(wipe, next(iter(recognizer._key_poses(wipe).values())), [], {}) == []
 
@@ -79,7 +80,7 @@ def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
              "walk": ["dataset-1_walk_normal_001.bvh", "dataset-1_walk_happy_001.bvh"]}
     takes, labels = [], []
     for label, files in names.items():
-        takes += [take_features(str(shared / "bandai1" / f)) for f in files]
+        takes += [read_features(str(shared / "bandai1" / f)) for f in files]
         labels += [label] * len(files)
     models = ClassLearner(cyclic=("walk", "walk-left")).fit(takes, labels).models_
     fitted = StretchClassifier(tempos=()).fit(models, [])

@@ -1,14 +1,34 @@
 """mocapclass: learn classes of human motion from motion-capture takes and find them in new takes.
 
+>>> import mocapclass
+>>> walks = mocapclass.learn(["a.bvh", "b.bvh"], "walk", cyclic={"walk"})
+>>> walks.recognize("c.bvh").best          # Best(cls='walk', score=0.83), or None: unknown
+
 The modules follow the data flow; each imports only the ones before it:
-``formats`` (readers, writers) -> ``scene`` (the model they produce) -> ``kinematics`` (forward
-kinematics) -> ``canonical`` (shared joint names) -> ``annotation`` (the thesis's XML export) ->
-``cli`` (argument parsing only).
+
+- reading: ``formats`` (readers, writers) -> ``scene`` (what they produce) -> ``kinematics`` ->
+  ``canonical`` (shared joint names) -> ``annotation`` (the thesis's XML export) -> ``takes``
+  (a take as the user names it: file, annotation, ``FILE:START-END``, folder);
+- computing, on what is handed to it: ``features`` -> ``keyposes`` -> ``compare`` ->
+  ``discriminant`` -> ``model`` (learning) -> ``stretches`` -> ``recognize`` (the decision);
+- around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
+  ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes) -> ``search`` /
+  ``evaluation`` -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
 """
 
+from .api import Classifier, learn
 from .errors import MocapFormatError
-from .formats import load_scene, read_bvh, write_bvh
+from .features import TakeFeatures
+from .formats import RepairWarning, load_scene, read_bvh, write_bvh
+from .learned_store import LearnedStore, shipped_background
+from .model import Background, ClassModel
+from .pipeline import TakeResult, read_features
+from .recognize import Best, Recognition, Recognizer, Segment
 from .scene import Motion, Scene, Skeleton
+from .takes import Take, collect_takes, load_take
 
 __version__ = "0.1.0"
-__all__ = ["MocapFormatError", "Motion", "Scene", "Skeleton", "load_scene", "read_bvh", "write_bvh"]
+__all__ = ["Background", "Best", "ClassModel", "Classifier", "LearnedStore", "MocapFormatError", "Motion",
+           "Recognition", "Recognizer", "RepairWarning", "Scene", "Segment", "Skeleton", "Take", "TakeFeatures",
+           "TakeResult", "collect_takes", "learn", "load_scene", "load_take", "read_bvh", "read_features",
+           "shipped_background", "write_bvh"]

@@ -17,7 +17,6 @@ from lxml import etree
 from .canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints
 from .errors import MocapFormatError
 from .files import ensure_dtd, read_valid_xml, write_atomic
-from .formats import load_scene
 from .scene import Scene
 
 DTD_NAME = "motion_annotation.dtd"
@@ -110,29 +109,6 @@ def read_annotation(path: str | os.PathLike) -> Annotation:
         joints[unified], joint_lines[name] = name, node.sourceline
     source = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), root.get("source")))
     return Annotation(path, source, joints, structure_names)
-
-
-def load_take(path: str | os.PathLike) -> tuple[Scene, JointMapping]:
-    """A take and its joint mapping, from a motion file (automatic mapping) or an annotation file."""
-    path = os.fspath(path)
-    if not path.lower().endswith(ANNOTATION_SUFFIX):
-        scene = load_scene(path)
-        return scene, map_joints(scene)
-    annotation = read_annotation(path)
-    if not os.path.exists(annotation.source_path):
-        raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
-    scene = load_scene(annotation.source_path)
-    missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
-    if missing:
-        raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
-    names = set(annotation.joints.values())
-    auto = map_joints(scene)
-    return scene, JointMapping(
-        joints=dict(annotation.joints),
-        unmapped=[n for n in scene.skeleton.names if n not in names],
-        methods={c: "annotation" for c in annotation.joints},
-        up_axis=auto.up_axis,
-    )
 
 
 def take_info(scene: Scene, mapping: JointMapping) -> dict:

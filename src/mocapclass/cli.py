@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -15,21 +13,26 @@ from pathlib import Path
 from lxml import etree
 
 from . import __version__, formats
-from .annotation import annotation_path, export_annotation, load_take, take_info
+from .annotation import annotation_path, export_annotation, take_info
+from .api import demo, find_samples, learn_unknown, unknown_stretches
 from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
-from .learned_store import DEFAULT_STORE, LearnedStore, default_store, split_class_path
-from .model import learn_class
+from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
 from .outputs import error_line, json_line, text_lines, write_mpeg7
-from .recognize import Recognizer, collect_takes, recognize_takes
+from .pipeline import learn_class, recognize_takes
+from .recognize import Recognizer
 from .search import describe, find_descriptions, read_description, search, xpath
+from .takes import collect_takes, read_take
 from .timeline import write_timeline
 
 EXIT_BAD_INPUT = 2
-DEMO_CLASSES = ("walk", "run", "jump")
-DEMO_HELD_OUT = ("xia_neutral_01_000.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_long_broad_jump.bvh")
+
+
+def _reading(args) -> dict:
+    """How the command reads motion files (--strict, --skeleton), as keyword arguments."""
+    return {"strict": getattr(args, "strict", False), "skeleton": getattr(args, "skeleton", None)}
 
 
 def _positive(text: str) -> float:
@@ -66,7 +69,7 @@ def cmd_export(args) -> int:
         if target.exists() and not args.force:
             print(f"{target}: exists, kept (use --force to overwrite)", file=sys.stderr)
             return
-        written = export_annotation(load_scene(path), target, empty=args.empty)
+        written = export_annotation(load_scene(path, **_reading(args)), target, empty=args.empty)
         print(written)
 
     return _each_file(args.files, work)
@@ -76,7 +79,7 @@ def cmd_convert(args) -> int:
     if os.path.exists(args.target) and not args.force:
         _error(f"{args.target}: exists, kept (use --force to overwrite)")
         return 1
-    status = _each_file([args.source], lambda path: convert(path, args.target))
+    status = _each_file([args.source], lambda path: convert(path, args.target, **_reading(args)))
     if status == 0:
         print(args.target)
     return status
@@ -86,7 +89,7 @@ def cmd_info(args) -> int:
     rows = []
 
     def work(path):
-        info = take_info(*load_take(path))
+        info = take_info(*read_take(path, **_reading(args)))
         if args.json:
             rows.append(info)
             return
@@ -122,8 +125,12 @@ def cmd_learn(args) -> int:
     started = time.perf_counter()
     try:
         model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
-                                   delta=args.delta, cyclic=args.cyclic, progress=progress)
+                                   delta=args.delta, cyclic=args.cyclic, progress=progress,
+                                   **_reading(args))
     except MocapFormatError as exc:
+        _error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    except ValueError as exc:  # an option out of range, e.g. --tau with --keyposes cluster
         _error(f"{exc}; nothing learned")
         return EXIT_BAD_INPUT
     elapsed = time.perf_counter() - started
@@ -209,7 +216,7 @@ def cmd_describe(args) -> int:
 
     try:
         summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
-                           progress=progress if sys.stderr.isatty() else None)
+                           progress=progress if sys.stderr.isatty() else None, **_reading(args))
     except (IsADirectoryError, FileNotFoundError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -290,10 +297,11 @@ def cmd_recognize(args) -> int:
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
-    recognizer = Recognizer(models, min_score=args.min_score)
+    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
-    failed, unknown = 0, []
-    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, specs, args.jobs), start=1):
+    failed, results = 0, []
+    for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, **_reading(args)), start=1):
+        spec, result, error = outcome
         if show_progress:
             print(f"\r[{done}/{len(specs)}] {spec[-60:]:60s}", end="", file=sys.stderr, flush=True)
         if error is not None:
@@ -317,48 +325,27 @@ def cmd_recognize(args) -> int:
                 Path(args.plot) / (Path(result.source).name + ".svg")
             write_timeline(result, plot)
         if args.learn_unknown:
-            take = spec.split(":")[0] if ":" in spec and not os.path.exists(spec) else spec
-            unknown += [f"{take}:{a}-{b}" for a, b in result.unknown_stretches()]
+            results.append(outcome)
     if show_progress:
         print(file=sys.stderr)
     if args.learn_unknown:
-        if not unknown:
+        stretches = unknown_stretches(results)
+        if not stretches:
             print(f"nothing unknown to learn as {args.learn_unknown}", file=sys.stderr)
         else:
             target = LearnedStore(args.store or DEFAULT_STORE)
-            if not target.exists() and store.directory != target.directory:  # start from the classes used
-                for name, model in models.items():
-                    target.save(name, model)
-            model, _ = learn_class(args.learn_unknown, unknown)
-            target.save(args.learn_unknown, model)
-            print(f"learned {args.learn_unknown} from {len(unknown)} unknown stretches into {target.xml_path}",
+            learn_unknown(args.learn_unknown, stretches, target, models, **_reading(args))
+            print(f"learned {args.learn_unknown} from {len(stretches)} unknown stretches into {target.xml_path}",
                   file=sys.stderr)
     return 1 if failed else 0
 
 
 def cmd_demo(args) -> int:
-    samples = Path(args.samples) if args.samples else next(
-        (p for p in (Path("data/samples"), Path(__file__).resolve().parents[2] / "data" / "samples")
-         if (p / "labels.csv").exists()), None)
-    if samples is None or not (samples / "labels.csv").exists():
+    samples = find_samples(args.samples)
+    if samples is None:
         _error("sample takes not found: run from the project folder or give --samples DIR")
         return EXIT_BAD_INPUT
-    with open(samples / "labels.csv", newline="", encoding="utf-8") as f:
-        rows = [r for r in csv.DictReader(f) if r["class"] in DEMO_CLASSES]
-    held_out = [r["file"] for r in rows if r["file"] in DEMO_HELD_OUT]
-    with tempfile.TemporaryDirectory() as folder:
-        store = LearnedStore(folder)
-        for label in DEMO_CLASSES:
-            files = [str(samples / r["file"]) for r in rows if r["class"] == label and r["file"] not in held_out]
-            model, _ = learn_class(label, files, cyclic=label in ("walk", "run"))
-            store.save(label, model)
-            print(f"learned {label} from {len(files)} sample takes ({model.length} key poses)")
-        recognizer = Recognizer(store.load())
-        for name in held_out:
-            label = next(r["class"] for r in rows if r["file"] == name)
-            print(f"\nrecognizing {name} (a {label} take not used for learning):")
-            _, result, error = next(recognize_takes(recognizer, [str(samples / name)]))
-            print("\n".join(text_lines(result)) if result else f"  error: {error}")
+    demo(samples)
     return 0
 
 
@@ -376,8 +363,8 @@ def cmd_evaluate(args) -> int:
     try:
         result = evaluate(rows, classes=_names(args.classes) or None, unknown=_names(args.unknown),
                           group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
-                          cyclic=tuple(_names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
-                          delta=args.delta, jobs=args.jobs, progress=progress)
+                          cyclic=set(_names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
+                          delta=args.delta, jobs=args.jobs, progress=progress, **_reading(args))
     except ValueError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -543,8 +530,6 @@ _python_showwarning = warnings.showwarning
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    formats.STRICT = getattr(args, "strict", False)
-    formats.asf_amc.SKELETON = getattr(args, "skeleton", None)
     warnings.showwarning = _show_repair
     warnings.simplefilter("default", formats.RepairWarning)  # each repair of each file once
     try:

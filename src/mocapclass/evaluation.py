@@ -1,8 +1,8 @@
 """Measured accuracy: learn from some labelled takes, recognize others, count what comes out.
 
-Uses the same code as the CLI: :func:`~mocapclass.features.take_features` for every take,
+Uses the same code as the CLI: :func:`~mocapclass.pipeline.read_features` for every take,
 :class:`~mocapclass.model.ClassLearner` to learn (as ``mocapclass learn``), and
-:class:`~mocapclass.recognize.Recognizer` to recognize (as ``mocapclass recognize``); a take's
+:class:`~mocapclass.recognize.Recognizer` with the shipped background to recognize (as ``mocapclass recognize``); a take's
 prediction is its best class, or ``unknown``. Features are computed once per take and reused across
 folds, which changes nothing but the time.
 """
@@ -12,12 +12,15 @@ from __future__ import annotations
 import csv
 import fnmatch
 import os
+from collections.abc import Collection
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 from .errors import MocapFormatError
-from .features import TakeFeatures, take_features
+from .features import TakeFeatures
+from .learned_store import shipped_background
 from .model import ClassLearner
+from .pipeline import read_features
 from .recognize import Recognizer
 
 UNKNOWN = "unknown"
@@ -117,8 +120,9 @@ class Evaluation:
 
 def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[str] | None = None,
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
-             cyclic: tuple[str, ...] = (), keyposes: str = "reversal", tau: float | None = None,
-             delta: float | None = None, jobs: int = 1, progress=None, method=None) -> Evaluation:
+             cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
+             delta: float | None = None, jobs: int = 1, progress=None, method=None, strict: bool = False,
+             skeleton: str | os.PathLike | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
@@ -126,6 +130,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     worker processes run folds side by side (same results, in the same order). ``method``, if given,
     replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
     returns a predicted class (or ``unknown``) per test take, so a baseline runs on the same folds.
+    Takes are read with ``strict`` and ``skeleton`` (:func:`~mocapclass.takes.load_take`).
     """
     classes = classes or sorted({r["class"] for r in rows})
     unknown = unknown or []
@@ -139,7 +144,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     features: dict[str, TakeFeatures] = {}
     for k, row in enumerate({r["path"]: r for r in train_pool + test_pool}.values(), start=1):
         try:
-            features[row["path"]] = take_features(row["path"])
+            features[row["path"]] = read_features(row["path"], strict=strict, skeleton=skeleton)
         except MocapFormatError as exc:
             result.skipped.append((row["file"], str(exc)))
         if progress:
@@ -158,7 +163,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     else:
         folds = [([t for t in train_pool if t is not r], [r]) for r in test_pool]
 
-    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=tuple(cyclic))
+    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=set(cyclic))
     work = [(train, test) for train, test in folds if test]
     for train, test in work:
         if not any(r["class"] in classes for r in train):
@@ -201,9 +206,9 @@ def _run_fold(fold) -> list[tuple[dict, str]]:
                            [features[r["path"]] for r in test], classes)
         return list(zip(test, predicted))
     models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
-    recognizer = Recognizer(models)
+    recognizer = Recognizer(models, shipped_background())
     out = []
     for row in test:
         recognition = recognizer.recognize(features[row["path"]])
-        out.append((row, recognition.best[0] if recognition.best else UNKNOWN))
+        out.append((row, recognition.best.cls if recognition.best else UNKNOWN))
     return out

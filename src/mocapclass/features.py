@@ -20,13 +20,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import os
-import re
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
-from .annotation import load_take
 from .canonical import JointMapping
 from .errors import MocapFormatError
 from .kinematics import forward_kinematics
@@ -351,24 +348,3 @@ def mirrored_track(track: np.ndarray) -> np.ndarray:
     out[:, :3 * joints] = mirrored.reshape(len(track), -1)
     out[:, 3 * joints + 2] *= -1.0  # leftward speed
     return out
-
-
-_RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
-
-
-def parse_take_spec(spec: str) -> tuple[str, tuple[int, int] | None]:
-    """``take.bvh`` -> (path, None); ``take.bvh:120-480`` -> (path, (120, 480)), frames inclusive."""
-    match = _RANGE.match(spec)
-    if match and not os.path.exists(spec):
-        first, last = int(match["first"]), int(match["last"])
-        if last < first:
-            raise MocapFormatError(match["path"], None, f"frame range {first}-{last} ends before it starts")
-        return match["path"], (first, last)
-    return spec, None
-
-
-def take_features(spec: str) -> TakeFeatures:
-    """Features of a take given as a motion file, an annotation file, or ``FILE:START-END``."""
-    path, frame_range = parse_take_spec(spec)
-    scene, mapping = load_take(path)
-    return extract_features(scene, mapping, frame_range)

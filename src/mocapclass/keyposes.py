@@ -137,8 +137,12 @@ EXTRACTORS = {"reversal": ReversalKeyPoses, "cluster": ClusterKeyPoses}
 
 
 def make_extractor(name: str = "reversal", **params) -> ReversalKeyPoses | ClusterKeyPoses:
-    """An extractor by name, with the parameters it takes (others are ignored when None)."""
+    """An extractor by name, with the parameters it takes (None for a parameter means its default;
+    a parameter the extractor does not take is refused)."""
     if name not in EXTRACTORS:
         raise ValueError(f"unknown key-pose extractor {name!r} (choose from {', '.join(EXTRACTORS)})")
     accepted = {"reversal": ("tau", "smoothing_s"), "cluster": ("delta",)}[name]
-    return EXTRACTORS[name](**{k: v for k, v in params.items() if k in accepted and v is not None})
+    refused = [k for k, v in params.items() if k not in accepted and v is not None]
+    if refused:
+        raise ValueError(f"{refused[0]}: not a parameter of the {name!r} key poses (it takes {', '.join(accepted)})")
+    return EXTRACTORS[name](**{k: v for k, v in params.items() if v is not None})

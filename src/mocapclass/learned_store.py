@@ -28,6 +28,7 @@ skips it and names it in :attr:`LearnedStore.damaged`; :meth:`LearnedStore.check
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -44,7 +45,7 @@ from .errors import MocapFormatError
 from .features import BONE_PARENT, GROUPS, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
-from .model import MODEL_FORMAT, ClassModel, Exemplar
+from .model import MODEL_FORMAT, Background, ClassModel, Exemplar
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
@@ -431,3 +432,16 @@ def default_store() -> Path | None:
     candidates = [Path(DEFAULT_STORE), Path(sys.prefix) / "share" / "mocapclass" / DEFAULT_STORE,
                   Path(__file__).resolve().parents[2] / DEFAULT_STORE]
     return next((c for c in candidates if (c / STORE_FILE).exists()), None)
+
+
+BACKGROUND_STORE = Path(__file__).resolve().parent / "background"
+
+
+@functools.lru_cache(maxsize=None)
+def shipped_background() -> Background:
+    """The background shipped with the package: ordinary motion of many kinds that is none of the
+    usual classes (see data/samples/background/ATTRIBUTION.md), read once per process. Recognizers
+    built by the CLI and :class:`mocapclass.Classifier` use it unless given another."""
+    if not (BACKGROUND_STORE / STORE_FILE).exists():
+        return Background()
+    return Background.of([e for m in LearnedStore(BACKGROUND_STORE).load().values() for e in m.exemplars])

@@ -13,14 +13,15 @@ each exemplar's leave-one-out score (how well the other samples find it) sets th
 from __future__ import annotations
 
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
 from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, keypose_motion,
-                       motion_track, moving_span, take_features)
-from .keyposes import KeyPoses, make_extractor
+                       motion_track, moving_span)
+from .keyposes import EXTRACTORS, KeyPoses, make_extractor
 
 MODEL_FORMAT = 3
 AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
@@ -207,6 +208,19 @@ def leave_one_out_score(index: int, model: "ClassModel") -> float:
     return float(np.median(valid)) if len(valid) else 0.0
 
 
+@dataclass
+class Background:
+    """Motion that is none of the learned classes (ordinary takes of many kinds), handed to the
+    recognizer as negative evidence: each take's key poses and its motion track."""
+
+    key_poses: list[KeyPoses] = field(default_factory=list)
+    tracks: list[np.ndarray] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, exemplars: list[Exemplar]) -> "Background":
+        return cls([e.key_poses for e in exemplars], [e.track for e in exemplars if e.track is not None])
+
+
 class ClassLearner:
     """Learns one :class:`ClassModel` per label, estimator-style.
 
@@ -215,11 +229,24 @@ class ClassLearner:
     """
 
     def __init__(self, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
-                 cyclic: bool | tuple[str, ...] = False):
+                 cyclic: bool | Collection[str] = False):
+        if keyposes not in EXTRACTORS:
+            raise ValueError(f"keyposes: one of {', '.join(EXTRACTORS)}, got {keyposes!r}")
+        for name, value, applies in (("tau", tau, "reversal"), ("delta", delta, "cluster")):
+            if value is None:
+                continue
+            if keyposes != applies:
+                raise ValueError(f"{name}: applies to keyposes={applies!r} only, not {keyposes!r}")
+            if not (isinstance(value, (int, float)) and 0 < value < 1):
+                raise ValueError(f"{name}: a number between 0 and 1 (exclusive), got {value!r}")
+        if isinstance(cyclic, str) or not (isinstance(cyclic, bool) or isinstance(cyclic, Collection)):
+            raise TypeError(f"cyclic: True, False or a set of class names, got {cyclic!r}")
+        if not isinstance(cyclic, bool) and not all(isinstance(n, str) for n in cyclic):
+            raise TypeError(f"cyclic: class names are strings, got {sorted(map(repr, cyclic))}")
         self.keyposes = keyposes
         self.tau = tau
         self.delta = delta
-        self.cyclic = cyclic
+        self.cyclic = cyclic if isinstance(cyclic, bool) else frozenset(cyclic)
 
     def extractor(self):
         return make_extractor(self.keyposes, tau=self.tau, delta=self.delta)
@@ -234,25 +261,10 @@ class ClassLearner:
         for take, label in zip(takes, labels):
             by_label.setdefault(label, []).append((take.source, extractor.extract(take), take.bone_lengths,
                                                    motion_track(take, *moving_span(take.values))))
-        def is_cyclic(label):  # cyclic: True/False for every label, or the labels that are cyclic
+        def is_cyclic(label):  # cyclic: True/False for every label, or the set of labels that are cyclic
             return self.cyclic if isinstance(self.cyclic, bool) else label in self.cyclic
 
         self.models_ = {label: fit_class(label, samples, extractor=extractor.name,
                                          extractor_params=extractor.params, cyclic=is_cyclic(label))
                         for label, samples in by_label.items()}
         return self
-
-
-def learn_class(class_path: str, specs: list[str], *, keyposes: str = "reversal", tau: float | None = None,
-                delta: float | None = None, cyclic: bool = False, progress=None) -> tuple[ClassModel, list]:
-    """Learn one class from take specs (motion files, annotation files, ``FILE:START-END``).
-
-    Returns the model and the takes' features. ``progress(done, total, spec)`` is called per take.
-    """
-    takes = []
-    for done, spec in enumerate(specs, start=1):
-        takes.append(take_features(spec))
-        if progress:
-            progress(done, len(specs), spec)
-    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)
-    return learner.fit(takes, [class_path] * len(takes)).models_[class_path], takes

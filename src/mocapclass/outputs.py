@@ -20,7 +20,7 @@ MPEG7_SUFFIX = ".mpeg7.xml"  # a take's description: <take name>.mpeg7.xml
 def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
     """``take: walk (score 0.83) ...`` then ``  walk from: 8 to: 56  (0.27-1.87 s)  score 0.83``."""
     if result.best:
-        head = f"{result.source}: {result.best[0]} (score {result.best[1]:.2f})"
+        head = f"{result.source}: {result.best.cls} (score {result.best.score:.2f})"
     elif result.coverage:  # segments were found, but none covers enough of the take to name it
         top = max(result.coverage, key=result.coverage.get)
         head = f"{result.source}: unknown (most: {top} over {result.coverage[top]:.0%} of the moving frames)"
@@ -48,7 +48,7 @@ def json_record(result: Recognition) -> dict:
         "frames": result.frames,
         "fps": round(result.fps, 6),
         "duration_s": round(result.duration_s, 6),
-        "best": {"class": result.best[0], "score": round(result.best[1], 6)} if result.best else None,
+        "best": {"class": result.best.cls, "score": round(result.best.score, 6)} if result.best else None,
         "segments": [{"class": s.class_path, "start_frame": s.start_frame, "end_frame": s.end_frame,
                       "start_s": round(s.start_s, 6), "end_s": round(s.end_s, 6), "score": round(s.score, 6)}
                      for s in result.segments],

@@ -33,23 +33,18 @@ ones."""
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
-from .errors import MocapFormatError
-from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices, motion_track, moving_span, part_activity,
-                       take_features)
-from .formats import TAKE_EXTENSIONS
+from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices, motion_track,
+                       moving_span, part_activity)
 from .keyposes import KeyPoses, make_extractor
-from .learned_store import STORE_FILE, LearnedStore
-from .model import ClassModel, moving_key_poses, references, trim_still
+from .model import Background, ClassModel, moving_key_poses, references, trim_still
 from .stretches import StretchClassifier
 
 THESIS_LIMIT = 0.5
@@ -64,10 +59,6 @@ GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged w
 BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 MOVING_LEAD = 0.5  # a window this much more often moving than the other one describes the key pose
-
-
-BACKGROUND_STORE = Path(__file__).resolve().parent / "background"
-_BACKGROUND: list = []  # the background store's exemplars, read once
 
 
 def class_limit(model: ClassModel) -> float:
@@ -88,22 +79,12 @@ def background_level(references: list, importances: np.ndarray, background: list
     return float(np.quantile(scores, BACKGROUND_QUANTILE)) if len(scores) else 0.0
 
 
-def default_background() -> list[KeyPoses]:
-    """The key poses of the background takes shipped with the package (ordinary motion that is none
-    of the usual classes; see data/samples/background/ATTRIBUTION.md), read once."""
-    return [e.key_poses for e in _background_exemplars()]
+@dataclass(frozen=True)
+class Best:
+    """A take's best class and its score (the mean of its segments' scores, weighted by length)."""
 
-
-def default_background_tracks() -> list[np.ndarray]:
-    """The motion tracks of the background takes shipped with the package."""
-    return [e.track for e in _background_exemplars() if e.track is not None]
-
-
-def _background_exemplars() -> list:
-    if not _BACKGROUND:
-        models = LearnedStore(BACKGROUND_STORE).load() if (BACKGROUND_STORE / STORE_FILE).exists() else {}
-        _BACKGROUND.extend(e for m in models.values() for e in m.exemplars)
-    return _BACKGROUND
+    cls: str
+    score: float
 
 
 @dataclass
@@ -122,6 +103,15 @@ class Segment:
     def frames(self) -> int:
         return self.end_frame - self.start_frame + 1
 
+    @property
+    def cls(self) -> str:
+        return self.class_path
+
+    @property
+    def steps(self) -> int | None:
+        """Steps taken (cyclic classes), else None."""
+        return self.details.get("steps")
+
 
 @dataclass
 class Recognition:
@@ -130,7 +120,7 @@ class Recognition:
     fps: float
     duration_s: float
     segments: list[Segment]
-    best: tuple[str, float] | None
+    best: Best | None
     unknown_frames: int
     probabilities: dict[str, float] = field(default_factory=dict)  # the thesis's running update
     class_scores: dict[str, float] = field(default_factory=dict)  # best window score per class
@@ -214,27 +204,57 @@ def _parent(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
 
+def check_options(min_score: float | None = None, best_coverage: float = BEST_COVERAGE) -> None:
+    """Refuse a recognizer option out of its range, with a ValueError naming it."""
+    if min_score is not None and not (isinstance(min_score, (int, float)) and 0 < min_score <= 1):
+        raise ValueError(f"min_score: a score in (0, 1], got {min_score!r}")
+    if not (isinstance(best_coverage, (int, float)) and 0 <= best_coverage <= 1):
+        raise ValueError(f"best_coverage: a share in [0, 1], got {best_coverage!r}")
+
+
+@dataclass
+class _Matches:
+    """Question 1's answer for one take: per class (``names``), the best window ending at each key
+    pose of ``timeline`` (``end_score``) and the key pose it starts at (``end_start``); ``halfway``
+    bounds the feature frames each key pose's window claims."""
+
+    scores: dict[str, tuple[np.ndarray, np.ndarray]]
+    timeline: KeyPoses
+    names: list[str]
+    end_score: np.ndarray
+    end_start: np.ndarray
+    halfway: np.ndarray
+
+
 class Recognizer:
     """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
 
-    def __init__(self, models: dict[str, ClassModel], min_score: float | None = None,
-                 best_coverage: float = BEST_COVERAGE, background: list[KeyPoses] | None = None,
-                 background_tracks: list[np.ndarray] | None = None):
+    def __init__(self, models: Mapping[str, ClassModel], background: Background | None = None, *,
+                 min_score: float | None = None, best_coverage: float = BEST_COVERAGE):
+        """``models``: class name -> :class:`~mocapclass.model.ClassModel` (a store's
+        :meth:`~mocapclass.learned_store.LearnedStore.load`, a learner's ``models_``);
+        ``background``: motion that is none of them, which calibrates the limits and competes as
+        one more class (the shipped one: :func:`~mocapclass.learned_store.shipped_background`);
+        ``min_score``: one limit for every class instead of the learned ones; ``best_coverage``:
+        the share of the moving frames the best class must cover."""
+        if not isinstance(models, Mapping) or not all(isinstance(m, ClassModel) for m in models.values()):
+            raise TypeError(f"models: a dict of class name -> ClassModel (a learner's models_), got {type(models).__name__}")
         if not models:
-            raise ValueError("no learned classes to recognize")
-        self.models = models
+            raise ValueError("models: no learned classes to recognize")
+        if background is not None and not isinstance(background, Background):
+            raise TypeError(f"background: a Background or None, got {type(background).__name__}")
+        check_options(min_score, best_coverage)
+        background = background or Background()
+        self.models = dict(models)
         self.min_score = min_score
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
         self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
-        if background_tracks is None:  # the shipped background, unless another (or none) is given
-            background_tracks = default_background_tracks() if background is None else []
-        background = default_background() if background is None else background
         self.background_levels_ = {}
-        if background and min_score is None:
+        if background.key_poses and min_score is None:
             for name, model in models.items():
                 if _extractor_key(model) == _DEFAULT_EXTRACTOR:  # the background's key poses are of this kind
-                    level = background_level(self._references[name], model.importances, background)
+                    level = background_level(self._references[name], model.importances, background.key_poses)
                     self.background_levels_[name] = level
                     self.limits_[name] = max(LOWEST_LIMIT, min(self.limits_[name], level))
         self._discriminants = {}
@@ -245,7 +265,7 @@ class Recognizer:
                     {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
                          for e in models[n].exemplars] for n in members})
         self._stretches = StretchClassifier().fit({n: m for n, m in models.items() if not _parent(n)},
-                                                  background_tracks)
+                                                  background.tracks)
 
     def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
         """The top-level discriminant's mean posterior over the windows of the key poses of feature
@@ -367,53 +387,71 @@ class Recognizer:
             scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances)
         return scores, key_poses
 
-    def recognize(self, take: TakeFeatures) -> Recognition:
+    def how_well(self, take: TakeFeatures) -> "_Matches":
+        """Question 1: how well does each class match here? The best window of each class ending at
+        each key pose of the take's timeline, and where it starts."""
         scores, key_poses = self.window_scores(take)
         # one key-pose timeline for the take: the first extractor's (all models share one by default)
         timeline = next(iter(key_poses.values()))
-        count = len(timeline)
         names = list(self.models)
-        end_score = np.zeros((len(names), count))  # best window of each class ending at key pose k
-        end_start = np.tile(np.arange(count), (len(names), 1))
+        end_score = np.zeros((len(names), len(timeline)))  # best window of each class ending at key pose k
+        end_start = np.tile(np.arange(len(timeline)), (len(names), 1))
         for c, name in enumerate(names):
             kp = key_poses[_extractor_key(self.models[name])]
             score, start = scores[name]
             on_timeline = np.searchsorted(timeline.frames, kp.frames) if kp is not timeline else np.arange(len(kp))
             end_score[c, on_timeline] = score
             end_start[c, on_timeline] = on_timeline[start]
-        limits = np.array([self.limits_[n] for n in names])
-        motion = activity(take.values)  # per feature frame
         # the frames a window from key pose s to key pose k claims: from halfway to the key pose
         # before s to halfway to the key pose after k, so consecutive windows of a class touch
         frames = timeline.frames
         halfway = np.concatenate([[0], (frames[:-1] + frames[1:] + 1) // 2, [take.frame_count]])
+        return _Matches(scores, timeline, names, end_score, end_start, halfway)
 
-        segments = []
-        matched_by_class = {}
+    def is_learned(self, take: TakeFeatures, matches: "_Matches", members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Question 2: is it a learned motion at all? Frames covered by a window of one of the
+        ``members`` classes reaching that class's limit; and per member, its best window score over
+        each frame."""
+        value = matches.end_score[members]
+        reached = value >= np.array([self.limits_[matches.names[c]] for c in members])[:, None]
+        known = np.zeros(take.frame_count, dtype=bool)
+        matched = np.zeros((len(members), take.frame_count))
+        for m, c in enumerate(members):
+            for k in np.flatnonzero(value[m] > 0):
+                first, last = matches.halfway[matches.end_start[c, k]], matches.halfway[k + 1]
+                np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
+                if reached[m, k]:
+                    known[first:last] = True
+        return known, matched
+
+    def which_one(self, take: TakeFeatures, matches: "_Matches", parent: str, known: np.ndarray) -> np.ndarray:
+        """Question 3: which one? Per frame, the index among ``parent``'s members of the class the
+        discriminant finds most probable there, averaged over :data:`DESCRIBE_S` of frames (-1 for
+        frames not known); still frames at the ends of each run are left out."""
+        if parent in self._discriminants:
+            posterior = self._posteriors(self._discriminants[parent], matches.timeline)
+            around = np.repeat(np.arange(len(matches.timeline)), np.diff(matches.halfway))  # nearest key pose
+            span = max(1, int(round(DESCRIBE_S * take.rate_hz)))
+            framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")
+            winner = np.where(known, np.argmax(framewise, axis=1), -1)
+        else:
+            winner = np.where(known, 0, -1)
+        return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
+
+    def recognize(self, take: TakeFeatures) -> Recognition:
+        """The classes found in a take, with frame ranges: the three questions, per level of
+        nesting (a nested class only inside its parent's segments), then each segment named whole."""
+        if not isinstance(take, TakeFeatures):
+            raise TypeError(f"take: the features of a take (mocapclass.read_features), got {type(take).__name__}; "
+                            "mocapclass.Classifier.recognize takes files")
+        matches = self.how_well(take)
+        names = matches.names
+        segments, matched_by_class = [], {}
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):
             members = np.array([c for c, n in enumerate(names) if _parent(n) == parent])
-            # 2. is it a learned motion? frames covered by a window of any member reaching its limit
-            value = end_score[members]
-            reached = value >= limits[members][:, None]
-            known = np.zeros(take.frame_count, dtype=bool)
-            matched = np.zeros((len(members), take.frame_count))  # best window score over each frame
-            for m, c in enumerate(members):
-                for k in np.flatnonzero(value[m] > 0):
-                    first, last = halfway[end_start[c, k]], halfway[k + 1]
-                    np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
-                    if reached[m, k]:
-                        known[first:last] = True
-                matched_by_class[names[c]] = matched[m]
-            # 3. which one? the discriminant at each key pose, averaged over DESCRIBE_S of frames
-            if parent in self._discriminants:
-                posterior = self._posteriors(self._discriminants[parent], timeline)
-                around = np.repeat(np.arange(count), np.diff(halfway))  # the key pose nearest each frame
-                span = max(1, int(round(DESCRIBE_S * take.rate_hz)))
-                framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")
-                winner = np.where(known, np.argmax(framewise, axis=1), -1)
-            else:
-                winner = np.where(known, 0, -1)
-            winner = _trim_still(winner, motion, int(round(MIN_PAUSE_S * take.rate_hz)))
+            known, matched = self.is_learned(take, matches, members)
+            matched_by_class.update({names[c]: matched[m] for m, c in enumerate(members)})
+            winner = self.which_one(take, matches, parent, known)
             if parent in self.models:  # a nested class only inside its parent's segments
                 inside = np.zeros(take.frame_count, dtype=bool)
                 for s in segments:
@@ -424,32 +462,35 @@ class Recognizer:
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S and s.score > 0]
-        segments = self._name_stretches(take, timeline, segments, matched_by_class)
+        segments = self._name_stretches(take, matches.timeline, segments, matched_by_class)
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
+        return self._result(take, matches, segments)
 
+    def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment]) -> Recognition:
+        """The take's recognition: its segments, the frames none covers, and its best class, the one
+        covering most frames if it covers :attr:`best_coverage` of the moving ones."""
         fps = 1.0 / take.source_frame_time_s
         total_frames = take.source_frame_count
+        top_level = [s for s in segments if "/" not in s.class_path]
         covered = np.zeros(total_frames, dtype=bool)
-        for s in segments:
-            if "/" not in s.class_path:
-                covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
-        best = None
         frames_by_class: dict[str, int] = {}
-        for s in segments:
-            if "/" not in s.class_path:
-                frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
+        for s in top_level:
+            covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
+            frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
         moving = _moving_frames(take)
         coverage = {name: min(count / moving, 1.0) for name, count in frames_by_class.items()}
+        best = None
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
             if frames_by_class[top] >= self.best_coverage * moving:
                 weights = [(s.score, s.frames) for s in segments if s.class_path == top]
-                best = (top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
+                best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
+        scores, names, count = matches.scores, matches.names, len(matches.timeline)
         return Recognition(
             source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps, segments=segments,
             best=best, unknown_frames=int((~covered).sum()),
-            probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=timeline,
+            probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=matches.timeline,
             first_frame=take.first_source_frame,
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},
             score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count}, coverage=coverage)
@@ -478,57 +519,3 @@ class Recognizer:
             probability *= 0.05 + np.array([scores[n][0][j] for n in names])
             probability /= probability.sum()
         return {n: float(p) for n, p in zip(names, probability)}
-
-
-# --- many takes ------------------------------------------------------------------------------------
-
-
-def collect_takes(paths: list[str], recursive: bool = False) -> list[str]:
-    """Take specs from files and folders (``-r``: folders and their subfolders), in the order given.
-
-    In a folder, every motion file is taken; where ``FILE.xml`` (its annotation) lies beside it, the
-    annotation is used instead, so the user's joint mapping applies.
-    """
-    out = []
-    for path in paths:
-        if not os.path.isdir(path):
-            out.append(path)
-            continue
-        if not recursive:
-            raise IsADirectoryError(f"{path}: is a folder (use -r to recognize the takes in it)")
-        for folder, subfolders, files in os.walk(path):
-            subfolders.sort()
-            for name in sorted(files):
-                if os.path.splitext(name)[1].lower() in TAKE_EXTENSIONS:
-                    take = os.path.join(folder, name)
-                    annotation = take + ".xml"
-                    out.append(annotation if os.path.exists(annotation) else take)
-    return out
-
-
-_worker_recognizer: Recognizer | None = None
-
-
-def _init_worker(recognizer: Recognizer) -> None:
-    global _worker_recognizer
-    _worker_recognizer = recognizer
-
-
-def _recognize_one(spec: str):
-    try:
-        return spec, _worker_recognizer.recognize(take_features(spec)), None
-    except MocapFormatError as exc:
-        return spec, None, str(exc)
-    except Exception as exc:  # one bad take must not stop a batch; report it with the file
-        return spec, None, f"{spec}: {type(exc).__name__}: {exc}"
-
-
-def recognize_takes(recognizer: Recognizer, specs: list[str], jobs: int = 1):
-    """Yield (spec, Recognition or None, error or None) for every take, in input order."""
-    if jobs <= 1 or len(specs) <= 1:
-        _init_worker(recognizer)
-        for spec in specs:
-            yield _recognize_one(spec)
-        return
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(recognizer,)) as pool:
-        yield from pool.map(_recognize_one, specs, chunksize=1)

@@ -19,9 +19,11 @@ from lxml import etree
 
 from .errors import MocapFormatError
 from .files import read_valid_xml
-from .learned_store import LearnedStore
+from .learned_store import LearnedStore, shipped_background
 from .outputs import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
-from .recognize import Recognizer, collect_takes, recognize_takes
+from .pipeline import recognize_takes
+from .recognize import Recognizer
+from .takes import collect_takes
 
 NS = {"m": MPEG7_NAMESPACE}
 
@@ -37,7 +39,7 @@ def _take_of(spec: str) -> str:
 
 
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
-             force: bool = False, progress=None) -> dict:
+             force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None) -> dict:
     """Describe every take under ``folders`` (beside each take, or mirrored under ``out`` for a
     library one cannot write into); returns counts and the takes that failed."""
     store_time = max((p.stat().st_mtime for p in [store.xml_path, *store.directory.glob("*.motion")]
@@ -58,9 +60,9 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
                 fresh += 1
                 continue
             todo[spec] = target
-    recognizer = Recognizer(store.load()) if todo else None
+    recognizer = Recognizer(store.load(), shipped_background()) if todo else None
     described, failed = 0, []
-    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, list(todo), jobs) if todo else [],
+    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton) if todo else [],
                                                  start=1):
         if error is None:
             write_mpeg7(result, todo[spec].parent)

@@ -42,7 +42,7 @@ def timeline_svg(result: Recognition) -> etree._Element:
     svg = etree.Element(f"{{{SVG}}}svg", nsmap={None: SVG}, width=str(WIDTH), height=str(height),
                         viewBox=f"0 0 {WIDTH} {height}", **{"font-family": "sans-serif", "font-size": "12"})
     etree.SubElement(svg, f"{{{SVG}}}rect", width=str(WIDTH), height=str(height), fill="white")
-    best = f"best: {result.best[0]} ({result.best[1]:.2f})" if result.best else "best: none (unknown)"
+    best = f"best: {result.best.cls} ({result.best.score:.2f})" if result.best else "best: none (unknown)"
     title = etree.SubElement(svg, f"{{{SVG}}}text", x=str(LEFT), y="22", **{"font-size": "14"})
     title.text = f"{os.path.basename(result.source)}: {result.frames} frames, {result.fps:g} fps, {best}"
 

@@ -21,14 +21,12 @@ class RepairWarning(UserWarning):
     """A motion file bent its format and was read anyway; the message says where and how."""
 
 
-STRICT = False  # the default of load_scene's ``strict``; the CLI's --strict sets it
-
-
-def load_scene(path: str | os.PathLike, strict: bool | None = None) -> Scene:
+def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None) -> Scene:
     """Read any supported motion file, choosing the reader by extension.
 
     What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
-    (one per repair); ``strict`` (default :data:`STRICT`) refuses such files instead.
+    (one per repair); ``strict`` refuses such files instead. ``skeleton`` is the ``.asf`` of an
+    ``.amc`` take (default: found beside it, :func:`~mocapclass.formats.asf_amc.find_skeleton`).
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -36,7 +34,7 @@ def load_scene(path: str | os.PathLike, strict: bool | None = None) -> Scene:
     if reader is None:
         known = ", ".join(sorted(READERS))
         raise MocapFormatError(path, None, f"unsupported file type {ext or '(none)'!r} (supported: {known})")
-    scene = reader(path, strict=STRICT if strict is None else strict)
+    scene = reader(path, strict=strict, skeleton=skeleton) if reader is read_amc else reader(path, strict=strict)
     for repair in scene.warnings:
         warnings.warn(RepairWarning(repair), stacklevel=2)
     return scene
@@ -45,9 +43,11 @@ def load_scene(path: str | os.PathLike, strict: bool | None = None) -> Scene:
 WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
 
 
-def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
+def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: bool = False,
+            skeleton: str | os.PathLike | None = None) -> None:
     """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
-    ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted.
+    ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted
+    (``source`` read as :func:`load_scene` would, with ``strict`` and ``skeleton``).
     The target appears complete or not at all (written beside it, then renamed)."""
     source, target = os.fspath(source), os.fspath(target)
     ext = os.path.splitext(target)[1].lower()
@@ -64,11 +64,11 @@ def convert(source: str | os.PathLike, target: str | os.PathLike) -> None:
             tree, version = read_tree(source)
             write_text(tree, temporary, version)
         else:
-            WRITERS[ext](load_scene(source), temporary)
+            WRITERS[ext](load_scene(source, strict=strict, skeleton=skeleton), temporary)
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):
             os.unlink(temporary)
 
 
-__all__ = ["RepairWarning", "STRICT", "convert", "load_scene", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
+__all__ = ["RepairWarning", "convert", "load_scene", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]

@@ -256,15 +256,11 @@ def find_skeleton(amc_path: str) -> str:
     raise MocapFormatError(amc_path, None, f"which skeleton? {where}; give one with --skeleton FILE.asf")
 
 
-SKELETON: str | None = None  # the .asf for every .amc read (the CLI's --skeleton); None: find_skeleton
-
-
 def read_amc(path: str | os.PathLike, strict: bool = False, skeleton: str | os.PathLike | None = None) -> Scene:
-    """Read an ``.amc`` take with its ``.asf`` skeleton (``skeleton``, else :data:`SKELETON`, else
-    :func:`find_skeleton`). Nothing is repaired in AMC yet, so ``strict`` changes nothing."""
+    """Read an ``.amc`` take with its ``.asf`` skeleton (``skeleton``, else :func:`find_skeleton`). Nothing is repaired in AMC yet, so ``strict`` changes nothing."""
     path = os.fspath(path)
     lines = _lines(path)
-    asf_path = os.fspath(skeleton or SKELETON or find_skeleton(path))
+    asf_path = os.fspath(skeleton or find_skeleton(path))
     asf = read_asf(asf_path)
     repairs = Repairs(path, strict)
     degrees = asf.degrees

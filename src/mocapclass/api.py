@@ -1,0 +1,186 @@
+"""The library as a pipeline engineer calls it, and the workflows the CLI runs.
+
+>>> import mocapclass
+>>> walks = mocapclass.learn(["a.bvh", "b.bvh"], "walk", cyclic={"walk"})
+>>> result = walks.recognize("c.bvh")          # a Recognition: .best.cls, .segments, ...
+
+Every option is a keyword argument checked where it enters (a ``ValueError`` or ``TypeError``
+naming it); how files are read (``strict``, ``skeleton``) goes with the classifier into worker
+processes.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from collections.abc import Collection, Iterable, Iterator
+from pathlib import Path
+
+from .features import TakeFeatures
+from .learned_store import LearnedStore, default_store, shipped_background
+from .model import Background, ClassLearner, ClassModel
+from .outputs import text_lines
+from .pipeline import TakeResult, learn_class, read_features, recognize_takes
+from .recognize import BEST_COVERAGE, Recognition, Recognizer, check_options
+from .takes import Take, collect_takes, parse_take_spec
+
+SHIPPED = "shipped"  # the background shipped with the package
+
+
+class Classifier:
+    """Learns motion classes from labelled takes and finds them, with frame ranges, in new takes.
+
+    Takes are paths (motion files, annotation files, ``FILE:START-END``; ``str`` or
+    ``os.PathLike``), read :class:`~mocapclass.takes.Take` objects, or their features.
+    """
+
+    def __init__(self, *, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
+                 cyclic: bool | Collection[str] = False, min_score: float | None = None,
+                 best_coverage: float = BEST_COVERAGE, background: Background | str | None = SHIPPED,
+                 strict: bool = False, skeleton: str | os.PathLike | None = None):
+        self._learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)
+        check_options(min_score, best_coverage)
+        if not (background is None or background == SHIPPED or isinstance(background, Background)):
+            raise TypeError(f"background: {SHIPPED!r}, a Background or None, got {background!r}")
+        if not isinstance(strict, bool):
+            raise TypeError(f"strict: True or False, got {strict!r}")
+        if skeleton is not None and not isinstance(skeleton, (str, os.PathLike)):
+            raise TypeError(f"skeleton: the path of an .asf file, got {type(skeleton).__name__}")
+        self.min_score = min_score
+        self.best_coverage = best_coverage
+        self.background = background
+        self.strict = strict
+        self.skeleton = skeleton
+        self.models_: dict[str, ClassModel] = {}
+        self._recognizer: Recognizer | None = None
+
+    # --- learning ------------------------------------------------------------------------------
+
+    def read(self, take: str | os.PathLike | Take | TakeFeatures) -> TakeFeatures:
+        """A take's features, read as this classifier reads files."""
+        return read_features(take, strict=self.strict, skeleton=self.skeleton)
+
+    def fit(self, takes: Iterable, labels: str | Iterable[str]) -> "Classifier":
+        """Learn one class per label from the takes (``labels`` one per take, or one for all); the
+        classes learned before stay unless learned again."""
+        takes = list(takes) if not isinstance(takes, (str, os.PathLike)) else [takes]
+        labels = [labels] * len(takes) if isinstance(labels, str) else list(labels)
+        if not all(isinstance(label, str) and label for label in labels):
+            raise TypeError("labels: class names (non-empty strings)")
+        models = self._learner.fit([self.read(t) for t in takes], labels).models_
+        self.models_ = {**self.models_, **models}
+        self._recognizer = None
+        return self
+
+    def add(self, models: dict[str, ClassModel]) -> "Classifier":
+        """Use already learned classes too (a store's :meth:`~mocapclass.learned_store.LearnedStore.load`)."""
+        self.models_ = {**self.models_, **models}
+        self._recognizer = None
+        return self
+
+    @classmethod
+    def from_store(cls, store: str | os.PathLike | LearnedStore | None = None, **options) -> "Classifier":
+        """The classes of a learned store (default: ``./learned``, else the shipped walk/run/jump
+        model); ``options`` as for the constructor."""
+        if store is None:
+            store = default_store()
+            if store is None:
+                raise FileNotFoundError("no learned store: ./learned is missing and no default model is installed")
+        store = store if isinstance(store, LearnedStore) else LearnedStore(store)
+        if not store.exists():
+            raise FileNotFoundError(f"{store.xml_path}: no learned store there")
+        return cls(**options).add(store.load())
+
+    def save(self, store: str | os.PathLike | LearnedStore) -> LearnedStore:
+        """Save every learned class into a store (created if missing); returns the store."""
+        store = store if isinstance(store, LearnedStore) else LearnedStore(store)
+        for name, model in self.models_.items():
+            store.save(name, model)
+        return store
+
+    # --- recognizing ---------------------------------------------------------------------------
+
+    @property
+    def recognizer(self) -> Recognizer:
+        """The recognizer over the learned classes (built once, after learning)."""
+        if not self.models_:
+            raise ValueError("nothing learned yet: call fit() or from_store() first")
+        if self._recognizer is None:
+            background = shipped_background() if self.background == SHIPPED else self.background
+            self._recognizer = Recognizer(self.models_, background, min_score=self.min_score,
+                                          best_coverage=self.best_coverage)
+        return self._recognizer
+
+    def recognize(self, take: str | os.PathLike | Take | TakeFeatures) -> Recognition:
+        """The learned classes found in one take, with frame ranges."""
+        return self.recognizer.recognize(self.read(take))
+
+    def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
+        """A :class:`~mocapclass.pipeline.TakeResult` per take (folders expanded with ``recursive``),
+        in order, ``jobs`` worker processes; a take that cannot be read is reported, not raised."""
+        specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
+        return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton)
+
+
+def learn(takes: Iterable, labels: str | Iterable[str], **options) -> Classifier:
+    """A :class:`Classifier` learned from takes: ``learn(["a.bvh", "b.bvh"], "walk")``."""
+    return Classifier(**options).fit(takes, labels)
+
+
+# --- workflows -------------------------------------------------------------------------------------
+
+
+def unknown_stretches(results: Iterable[TakeResult], min_s: float = 1.0) -> list[str]:
+    """``FILE:START-END`` of every stretch of at least ``min_s`` that no class claimed."""
+    out = []
+    for result in results:
+        if result.recognition is not None:
+            path = parse_take_spec(result.spec)[0]
+            out += [f"{path}:{a}-{b}" for a, b in result.recognition.unknown_stretches(min_s)]
+    return out
+
+
+def learn_unknown(name: str, stretches: list[str], target: LearnedStore, models: dict[str, ClassModel],
+                  **options) -> ClassModel:
+    """Learn the stretches nothing matched as the new class ``name`` into ``target``; a new store
+    starts with the classes that were used (``models``), so it recognizes them and the new one."""
+    if not stretches:
+        raise ValueError(f"nothing unknown to learn as {name}")
+    if not target.exists():
+        for existing, model in models.items():
+            target.save(existing, model)
+    model, _ = learn_class(name, stretches, **options)
+    target.save(name, model)
+    return model
+
+
+DEMO_CLASSES = ("walk", "run", "jump")
+DEMO_HELD_OUT = ("xia_neutral_01_000.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_long_broad_jump.bvh")
+
+
+def find_samples(samples: str | os.PathLike | None = None) -> Path | None:
+    """The bundled sample takes: ``samples``, else ./data/samples, else beside the source checkout."""
+    candidates = [Path(samples)] if samples else [Path("data/samples"), Path(__file__).resolve().parents[2] / "data" / "samples"]
+    return next((p for p in candidates if (p / "labels.csv").exists()), None)
+
+
+def demo(samples: Path, say=print) -> None:
+    """Learn walk, run and jump from the sample takes and recognize three held out, telling ``say``
+    each step as a line."""
+    with open(samples / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["class"] in DEMO_CLASSES]
+    held_out = [r["file"] for r in rows if r["file"] in DEMO_HELD_OUT]
+    with tempfile.TemporaryDirectory() as folder:
+        store = LearnedStore(folder)
+        for label in DEMO_CLASSES:
+            files = [str(samples / r["file"]) for r in rows if r["class"] == label and r["file"] not in held_out]
+            model, _ = learn_class(label, files, cyclic=label in ("walk", "run"))
+            store.save(label, model)
+            say(f"learned {label} from {len(files)} sample takes ({model.length} key poses)")
+        classifier = Classifier.from_store(store)
+        for name in held_out:
+            label = next(r["class"] for r in rows if r["file"] == name)
+            say(f"\nrecognizing {name} (a {label} take not used for learning):")
+            result = next(classifier.recognize_many([str(samples / name)]))
+            say("\n".join(text_lines(result.recognition)) if result.recognition else f"  error: {result.error}")

@@ -1,0 +1,97 @@
+"""Takes through the stages: read (:mod:`~mocapclass.takes`), measure
+(:mod:`~mocapclass.features`), then learn or recognize; one take, or many in worker processes.
+
+How files are read (``strict``, ``skeleton``) is passed as keyword arguments, into worker processes
+too, so a batch reads every take as the caller asked whatever the start method of its processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+from .errors import MocapFormatError
+from .features import TakeFeatures, extract_features
+from .model import ClassLearner, ClassModel
+from .recognize import Recognition, Recognizer
+from .takes import Take, load_take
+
+
+def read_features(take: str | os.PathLike | Take | TakeFeatures, *, strict: bool = False,
+                  skeleton: str | os.PathLike | None = None) -> TakeFeatures:
+    """The features of a take given as a path (motion file, annotation file, ``FILE:START-END``), a
+    read :class:`~mocapclass.takes.Take`, or features already (returned as they are)."""
+    if isinstance(take, TakeFeatures):
+        return take
+    if not isinstance(take, Take):
+        take = load_take(take, strict=strict, skeleton=skeleton)
+    return extract_features(take.scene, take.mapping, take.frame_range)
+
+
+def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau: float | None = None,
+                delta: float | None = None, cyclic: bool = False, progress=None, strict: bool = False,
+                skeleton: str | os.PathLike | None = None) -> tuple[ClassModel, list[TakeFeatures]]:
+    """Learn one class from takes (as :func:`read_features` takes them).
+
+    Returns the model and the takes' features. ``progress(done, total, spec)`` is called per take.
+    """
+    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)  # refuses bad options first
+    takes = []
+    for done, spec in enumerate(specs, start=1):
+        takes.append(read_features(spec, strict=strict, skeleton=skeleton))
+        if progress:
+            progress(done, len(specs), spec)
+    return learner.fit(takes, [class_path] * len(takes)).models_[class_path], takes
+
+
+@dataclass
+class TakeResult:
+    """One take of a batch: its recognition, or the one-line error that kept it from one."""
+
+    spec: str
+    recognition: Recognition | None
+    error: str | None = None
+
+    def __iter__(self):  # spec, recognition, error = result
+        return iter((self.spec, self.recognition, self.error))
+
+
+class _Worker:
+    """What every worker process holds: the recognizer and how to read takes."""
+
+    recognizer: Recognizer | None = None
+    options: dict = {}
+
+
+def _init_worker(recognizer: Recognizer, options: dict) -> None:
+    _Worker.recognizer, _Worker.options = recognizer, options
+
+
+def _recognize_one(spec: str) -> TakeResult:
+    try:
+        return TakeResult(spec, _Worker.recognizer.recognize(read_features(spec, **_Worker.options)))
+    except MocapFormatError as exc:
+        return TakeResult(spec, None, str(exc))
+    except Exception as exc:  # one bad take must not stop a batch; report it with the file
+        return TakeResult(spec, None, f"{spec}: {type(exc).__name__}: {exc}")
+
+
+def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, strict: bool = False,
+                    skeleton: str | os.PathLike | None = None, start_method: str | None = None) -> Iterator[TakeResult]:
+    """A :class:`TakeResult` for every take, in input order; ``jobs`` worker processes (started by
+    ``start_method``, default the platform's)."""
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs: a whole number >= 1, got {jobs!r}")
+    specs = [os.fspath(s) for s in specs]
+    options = {"strict": strict, "skeleton": None if skeleton is None else os.fspath(skeleton)}
+    if jobs <= 1 or len(specs) <= 1:
+        _init_worker(recognizer, options)
+        for spec in specs:
+            yield _recognize_one(spec)
+        return
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(start_method),
+                             initializer=_init_worker, initargs=(recognizer, options)) as pool:
+        yield from pool.map(_recognize_one, specs, chunksize=1)
