@@ -1,13 +1,13 @@
 """Recognition (the thesis's function 2): which learned classes occur in a take, and where.
 
-Three steps, each a question:
+Three steps, each a question and a method of :class:`Recognizer`:
 
-1. **How well does each class match here?** For every class, each of its references (the moving
+1. **How well does each class match here?** (``how_well``) For every class, each of its references (the moving
    parts of the training samples it keeps, cut into 1 s stretches for a cyclic class) is aligned,
    whole, to every stretch of the take's key poses it could match (subsequence dynamic time
    warping, :func:`~mocapclass.compare.match_references`), so slower or faster performers still
    match. A window's score is the thesis's importance-weighted similarity along the alignment.
-2. **Is it a learned motion at all?** A frame is where a window of some class reaching that
+2. **Is it a learned motion at all?** (``is_learned``) A frame is where a window of some class reaching that
    class's limit covers it; other frames are unknown.
    A limit is the lower of two scores: how low the class's own samples score when left out (the
    lowest, less :data:`LIMIT_MARGIN`; the thesis's 0.5 for a class of one take), and how high
@@ -16,7 +16,7 @@ Three steps, each a question:
    :data:`LOWEST_LIMIT`. Samples of one performer are alike, so their own scores alone make a limit
    that only that performer passes; the background says how low the limit can go before unrelated
    motion passes too. ``min_score`` overrides all limits.
-3. **Which one?** The class the :class:`~mocapclass.discriminant.Discriminant` over all learned
+3. **Which one?** (``which_one``) The class the :class:`~mocapclass.discriminant.Discriminant` over all learned
    classes finds most probable (not only those reaching their limits there, measured: 1 style
    learned 0.606 against 0.576 on the tuning half of benchmarks/bench_generalize.py), its
    posteriors taken at each key pose over the :data:`DESCRIBE_S` window before or after it,
@@ -47,18 +47,21 @@ from .keyposes import KeyPoses, make_extractor
 from .model import Background, ClassModel, moving_key_poses, references, trim_still
 from .stretches import StretchClassifier
 
-THESIS_LIMIT = 0.5
-LIMIT_MARGIN = 0.05
+# 2. is it a learned motion? (class_limit, background_level)
+THESIS_LIMIT = 0.5  # the limit of a class of one take
+LIMIT_MARGIN = 0.05  # below the lowest leave-one-out score of the class's own samples
 LOWEST_LIMIT = 0.3
+BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
+# 3. which one? (Recognizer.which_one, _posteriors, _trim_still)
+DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
+MOVING_LEAD = 0.5  # a window this much more often moving than the other one describes the key pose
+STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
+MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
+# segments and the take's answer (recognize, _name_gaps, _result)
+MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
+GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
 BEST_COVERAGE = 0.4  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
-STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
-DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
-MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
-GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
-BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
-MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
-MOVING_LEAD = 0.5  # a window this much more often moving than the other one describes the key pose
 
 
 def class_limit(model: ClassModel) -> float:
