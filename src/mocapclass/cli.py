@@ -20,10 +20,11 @@ from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
-from .outputs import error_line, json_line, text_lines, write_mpeg7
+from .outputs import MPEG7_SUFFIX, error_line, json_line, text_lines, write_mpeg7
 from .pipeline import learn_class, recognize_takes
 from .recognize import Recognizer
-from .search import describe, find_descriptions, read_description, search, xpath
+from .catalog import Catalog, default_catalog
+from .search import catalog_hits, describe, find_descriptions, read_description, search, xpath
 from .takes import collect_takes, read_take
 from .timeline import write_timeline
 
@@ -216,8 +217,9 @@ def cmd_describe(args) -> int:
 
     try:
         summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
-                           progress=progress if sys.stderr.isatty() else None, **_reading(args))
-    except (IsADirectoryError, FileNotFoundError) as exc:
+                           progress=progress if sys.stderr.isatty() else None, catalog=args.catalog,
+                           mpeg7=not args.no_mpeg7, batch=args.batch, **_reading(args))
+    except (IsADirectoryError, FileNotFoundError, ValueError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
     for path, problem in store.damaged.items():
@@ -225,11 +227,28 @@ def cmd_describe(args) -> int:
     for spec, error in summary["failed"]:
         _error(error)
     print(f"described {summary['described']} takes, {summary['up_to_date']} already up to date, "
-          f"{len(summary['failed'])} failed")
+          f"{len(summary['failed'])} failed" + (f", {summary['removed']} gone from the catalog" if summary["removed"] else ""))
     return 1 if summary["failed"] else 0
 
 
 def cmd_search(args) -> int:
+    missing = [p for p in args.paths if not os.path.exists(p)]
+    if missing:
+        _error(f"{missing[0]}: no such file or folder")
+        return EXIT_BAD_INPUT
+    catalog = args.catalog or default_catalog(args.paths)
+    descriptions_given = any(str(p).endswith(MPEG7_SUFFIX) for p in args.paths)
+    if not args.xpath and not descriptions_given and os.path.exists(catalog):
+        try:
+            with Catalog(catalog, create=False) as book:
+                hits = catalog_hits(args.query, book, under=args.paths)
+        except ValueError as exc:
+            _error(str(exc))
+            return EXIT_BAD_INPUT
+        return _print_hits(args, hits, 0)
+    if args.catalog:
+        _error(f"{args.catalog}: no catalog there (run 'mocapclass describe --catalog {args.catalog}')")
+        return EXIT_BAD_INPUT
     try:
         descriptions = find_descriptions(args.paths)
     except FileNotFoundError as exc:
@@ -253,6 +272,10 @@ def cmd_search(args) -> int:
         except MocapFormatError as exc:
             _error(str(exc))
             status = EXIT_BAD_INPUT
+    return _print_hits(args, hits, status)
+
+
+def _print_hits(args, hits, status: int) -> int:
     try:
         found = search(args.query, hits, args.min_duration, args.max_duration, args.min_score)
     except ValueError as exc:
@@ -451,13 +474,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="also print each class's best score and limit")
     p.set_defaults(run=cmd_recognize)
 
-    p = sub.add_parser("describe", help="write an MPEG-7 description beside every take under folders "
-                                        "(skips takes already described since they or the store changed)")
+    p = sub.add_parser("describe", help="write an MPEG-7 description beside every take under folders and a "
+                                        "row in the library's SQLite catalog (skips takes already described "
+                                        "since they or the store changed)")
     p.add_argument("folders", nargs="+", metavar="DIR", help="capture folders (searched with their subfolders)")
     p.add_argument("--store", metavar="DIR", help="the learned store (default: as for recognize)")
     p.add_argument("--out", metavar="DIR", help="write the descriptions under DIR (mirroring the folders) "
                                                 "instead of beside the takes")
     p.add_argument("--force", action="store_true", help="describe every take again")
+    p.add_argument("--catalog", metavar="PATH", help="the SQLite catalog to write (default: "
+                                                     "<first folder>/.mocapclass/catalog.sqlite)")
+    p.add_argument("--no-mpeg7", action="store_true", help="write no MPEG-7 files, only the catalog")
+    p.add_argument("--batch", type=int, default=50, metavar="N",
+                   help="takes recorded in the catalog per transaction (default 50): a killed run loses at most these")
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.set_defaults(run=cmd_describe)
 
@@ -472,6 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--xpath", metavar="EXPR", help="instead of QUERY's classes, this XPath (m: is the MPEG-7 "
                                                    "namespace) on every description")
     p.add_argument("--json", action="store_true", help="one JSON object per hit per line")
+    p.add_argument("--catalog", metavar="PATH", help="search this catalog (default: <first folder>/.mocapclass/"
+                                                     "catalog.sqlite when there is one, else the MPEG-7 files)")
     p.set_defaults(run=cmd_search)
 
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")

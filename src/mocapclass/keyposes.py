@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.signal import find_peaks
 
 from .features import FEATURE_JOINTS, TakeFeatures, group_slices
 
@@ -87,6 +86,8 @@ class ReversalKeyPoses:
         return np.concatenate(signals, axis=1)
 
     def key_frames(self, features: TakeFeatures) -> np.ndarray:
+        from scipy.signal import find_peaks  # here: importing scipy.signal costs a second, every command would pay it
+
         signals = self.swing_signals(features.values)
         if self.smoothing_s > 0 and len(signals) > 1:
             signals = gaussian_filter1d(signals, self.smoothing_s * features.rate_hz, axis=0, mode="nearest")

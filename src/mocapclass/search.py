@@ -17,6 +17,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from .catalog import Catalog, default_catalog, store_fingerprint
 from .errors import MocapFormatError
 from .files import read_valid_xml
 from .learned_store import LearnedStore, shipped_background
@@ -38,40 +39,68 @@ def _take_of(spec: str) -> str:
     return spec[:-4] if spec.lower().endswith(".xml") else spec
 
 
+def _source_state(spec: str) -> tuple[str, int, float]:
+    """The take a spec reads (its absolute path), its size, and the newest modification time of
+    the files read (the take, and its annotation when the spec is one)."""
+    take = os.path.abspath(_take_of(spec))
+    sources = [p for p in {spec, _take_of(spec)} if os.path.exists(p)]
+    return take, os.path.getsize(take) if os.path.exists(take) else 0, max(os.path.getmtime(p) for p in sources)
+
+
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
-             force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None) -> dict:
-    """Describe every take under ``folders`` (beside each take, or mirrored under ``out`` for a
-    library one cannot write into); returns counts and the takes that failed."""
-    store_time = max((p.stat().st_mtime for p in [store.xml_path, *store.directory.glob("*.motion")]
-                      if p.exists()), default=0.0)
-    todo, fresh = {}, 0  # take spec -> its description
+             force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None,
+             catalog: str | os.PathLike | None = None, mpeg7: bool = True, batch: int = 50) -> dict:
+    """Describe every take under ``folders``: an MPEG-7 file beside each take (or mirrored under
+    ``out`` for a library one cannot write into; none when not ``mpeg7``) and a row in the SQLite
+    catalog (``catalog``, default ``<first folder>/.mocapclass/catalog.sqlite``), ``batch`` takes a
+    transaction. A take already described since it and the store last changed is skipped; takes
+    gone from the folders leave the catalog. Returns counts and the takes that failed."""
     missing = [f for f in folders if not os.path.exists(f)]
     if missing:
         raise FileNotFoundError(f"{missing[0]}: no such file or folder")
-    for folder in folders:
-        for spec in collect_takes([folder], recursive=True):
-            take = _take_of(spec)
-            target = description_path(take)
-            if out is not None:
-                target = Path(out) / os.path.relpath(target, folder if os.path.isdir(folder) else os.path.dirname(folder))
-            sources = [p for p in {spec, take} if os.path.exists(p)]
-            if not force and target.exists() and target.stat().st_mtime > max(
-                    [store_time] + [os.path.getmtime(p) for p in sources]):
-                fresh += 1
-                continue
-            todo[spec] = target
-    recognizer = Recognizer(store.load(), shipped_background()) if todo else None
-    described, failed = 0, []
-    for done, (spec, result, error) in enumerate(recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton) if todo else [],
-                                                 start=1):
-        if error is None:
-            write_mpeg7(result, todo[spec].parent)
-            described += 1
-        else:
-            failed.append((spec, error))
-        if progress:
-            progress(done, len(todo), spec)
-    return {"described": described, "up_to_date": fresh, "failed": failed}
+    if not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch: a whole number >= 1, got {batch!r}")
+    store_time = max((p.stat().st_mtime for p in [store.xml_path, *store.directory.glob("*.motion")]
+                      if p.exists()), default=0.0)
+    fingerprint = store_fingerprint(store.directory)
+    with Catalog(catalog or default_catalog(folders)) as book:
+        recorded = book.states()
+        todo, fresh, seen = {}, 0, set()  # take spec -> its description file (None: not written)
+        for folder in folders:
+            for spec in collect_takes([folder], recursive=True):
+                take, size, mtime = _source_state(spec)
+                seen.add(take)
+                target = description_path(_take_of(spec))
+                if out is not None:
+                    target = Path(out) / os.path.relpath(target, folder if os.path.isdir(folder) else os.path.dirname(folder))
+                stale_mpeg7 = mpeg7 and not (target.exists() and target.stat().st_mtime > max(store_time, mtime))
+                stale_row = recorded.get(take, (None,) * 3)[:3] != (size, mtime, fingerprint)
+                if not force and not stale_mpeg7 and not stale_row:
+                    fresh += 1
+                    continue
+                todo[spec] = target if mpeg7 else None
+        under = [os.path.abspath(f) for f in folders]
+        gone = [p for p in recorded if p not in seen and any(p == u or p.startswith(u.rstrip(os.sep) + os.sep)
+                                                              for u in under)]
+        removed = book.forget(gone) if gone else 0
+        recognizer = Recognizer(store.load(), shipped_background()) if todo else None
+        described, failed, pending = 0, [], []
+        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton) if todo else []
+        for done, (spec, result, error) in enumerate(results, start=1):
+            if error is None:
+                written = write_mpeg7(result, todo[spec].parent) if todo[spec] is not None else None
+                pending.append((*_source_state(spec), result, None if written is None else str(written)))
+                described += 1
+            else:
+                failed.append((spec, error))
+            if len(pending) >= batch:
+                book.write(pending, fingerprint)
+                pending = []
+            if progress:
+                progress(done, len(todo), spec)
+        if pending:
+            book.write(pending, fingerprint)
+    return {"described": described, "up_to_date": fresh, "failed": failed, "removed": removed}
 
 
 @dataclass
@@ -92,8 +121,12 @@ class Hit:
         return self.end_s - self.start_s
 
     def as_dict(self) -> dict:
+        """Seconds and score to 4 decimals, as MPEG-7 descriptions hold them, whether the hit
+        comes from a description or the catalog."""
         out = asdict(self)
         out["class"] = out.pop("class_path")
+        for key in ("start_s", "end_s", "score"):
+            out[key] = round(out[key], 4)
         return out
 
 
@@ -188,6 +221,16 @@ def search(query: str, hits: list[Hit], min_duration: float | None = None, max_d
              and (max_duration is None or h.duration_s <= max_duration)
              and (min_score is None or h.score >= min_score)]
     return sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
+
+
+def catalog_hits(query: str, catalog: Catalog, under: list[str] | None = None) -> list[Hit]:
+    """The catalog's segments that may match ``query``'s classes (of takes under ``under``), as
+    hits for :func:`search`; a hit's description is its MPEG-7 file, or the catalog when none was
+    written."""
+    parts = [p.strip().strip("/") for p in query.split("+") if p.strip().strip("/")]
+    if not parts:
+        raise ValueError("empty query")
+    return [Hit(*row) for row in catalog.segments(naming=parts, under=under)]
 
 
 def xpath(expression: str, descriptions: list[Path]) -> list[tuple[Path, object]]:

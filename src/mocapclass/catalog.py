@@ -1,0 +1,203 @@
+"""A capture library's catalog: one SQLite file holding every described take, its segments and its
+key poses, so that searching a library of 100,000 takes is a query, not 100,000 XML files parsed.
+
+Written by :func:`~mocapclass.search.describe` (only the process that runs it writes; workers
+return results), one transaction a batch: a ``describe`` killed at any point leaves the catalog as
+it was after the last whole batch, and a re-run redoes the rest. A take is up to date while its
+size, modification time and the store's fingerprint (:func:`store_fingerprint`) are those recorded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sqlite3
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MocapFormatError
+from .keyposes import KeyPoses
+from .recognize import Recognition
+
+CATALOG_DIR = ".mocapclass"
+CATALOG_FILE = "catalog.sqlite"
+SCHEMA_VERSION = "1"
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS takes (
+    id INTEGER PRIMARY KEY,
+    path TEXT NOT NULL UNIQUE,          -- absolute path of the take (as described: spec)
+    size INTEGER NOT NULL,
+    mtime REAL NOT NULL,
+    frames INTEGER NOT NULL,
+    fps REAL NOT NULL,
+    duration_s REAL NOT NULL,
+    store TEXT NOT NULL,                -- the learned store's fingerprint when it was described
+    best TEXT,                          -- best class, NULL for unknown
+    best_score REAL,
+    unknown_frames INTEGER NOT NULL,
+    description TEXT                    -- its MPEG-7 file, NULL when none was written
+);
+CREATE TABLE IF NOT EXISTS segments (
+    take INTEGER NOT NULL REFERENCES takes(id) ON DELETE CASCADE,
+    class_path TEXT NOT NULL,
+    first_frame INTEGER NOT NULL,       -- source frames, inclusive
+    last_frame INTEGER NOT NULL,
+    start_s REAL NOT NULL,
+    end_s REAL NOT NULL,
+    score REAL NOT NULL,
+    steps INTEGER
+);
+CREATE INDEX IF NOT EXISTS segments_by_class ON segments (class_path);
+CREATE INDEX IF NOT EXISTS segments_by_take ON segments (take);
+CREATE TABLE IF NOT EXISTS key_poses (
+    take INTEGER PRIMARY KEY REFERENCES takes(id) ON DELETE CASCADE,
+    rate_hz REAL NOT NULL,
+    duration_s REAL NOT NULL,
+    first_frame INTEGER NOT NULL,       -- the take's source frame where its features start
+    frame_time_s REAL NOT NULL,         -- of the take's source frames
+    count INTEGER NOT NULL,
+    frames BLOB NOT NULL,               -- int32 (count,): feature frames
+    vals BLOB NOT NULL                  -- float16 (count, features)
+);
+"""
+
+
+def default_catalog(folders: list[str | os.PathLike]) -> Path:
+    """``<first folder>/.mocapclass/catalog.sqlite`` (beside a file given instead of a folder)."""
+    first = Path(folders[0])
+    return (first if first.is_dir() else first.parent) / CATALOG_DIR / CATALOG_FILE
+
+
+def store_fingerprint(directory: str | os.PathLike) -> str:
+    """A hash of the learned store's index and data files: changes when any class is relearned."""
+    digest = hashlib.sha256()
+    folder = Path(directory)
+    for path in sorted([folder / "learned_data.xml", *folder.glob("*.motion")]):
+        if path.exists():
+            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+class Catalog:
+    """The SQLite catalog of a capture library (opened, or created with its tables)."""
+
+    def __init__(self, path: str | os.PathLike, create: bool = True):
+        self.path = Path(path)
+        if not create and not self.path.exists():
+            raise FileNotFoundError(f"{self.path}: no catalog there (run 'mocapclass describe')")
+        if create:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None)  # transactions are explicit
+            self._db.execute("PRAGMA foreign_keys = ON")
+            self._db.executescript(SCHEMA)
+            version = self._db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+            if version is None:
+                self._db.execute("INSERT INTO meta VALUES ('schema', ?)", (SCHEMA_VERSION,))
+            elif version[0] != SCHEMA_VERSION:
+                raise MocapFormatError(str(self.path), None, f"catalog schema {version[0]}, this version reads {SCHEMA_VERSION}")
+        except sqlite3.DatabaseError as exc:
+            raise MocapFormatError(str(self.path), None, f"not a usable catalog: {exc}") from None
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> "Catalog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- what is there -------------------------------------------------------------------------
+
+    def states(self) -> dict[str, tuple[int, float, str, str | None]]:
+        """Per take path: (size, mtime, store fingerprint, description) as recorded."""
+        return {row[0]: row[1:] for row in self._db.execute("SELECT path, size, mtime, store, description FROM takes")}
+
+    def take_count(self) -> int:
+        return self._db.execute("SELECT COUNT(*) FROM takes").fetchone()[0]
+
+    # --- writing -------------------------------------------------------------------------------
+
+    def write(self, entries: Iterable[tuple[str, int, float, Recognition, str | None]], store: str) -> int:
+        """Record (take path, size, modification time, its recognition, its MPEG-7 file or None)
+        entries, replacing what was recorded of those takes, in one transaction; returns how many."""
+        count = 0
+        with self._transaction():
+            for path, size, mtime, result, description in entries:
+                self._db.execute("DELETE FROM takes WHERE path = ?", (path,))
+                best, best_score = (result.best.cls, result.best.score) if result.best else (None, None)
+                cursor = self._db.execute(
+                    "INSERT INTO takes (path, size, mtime, frames, fps, duration_s, store, best, best_score, "
+                    "unknown_frames, description) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    (path, size, mtime, result.frames, result.fps, result.duration_s, store, best,
+                     best_score, result.unknown_frames, description))
+                take = cursor.lastrowid
+                self._db.executemany(
+                    "INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    [(take, s.class_path, s.start_frame, s.end_frame, s.start_s, s.end_s, s.score, s.steps)
+                     for s in result.segments])
+                kp = result.key_poses
+                if kp is not None:
+                    self._db.execute("INSERT INTO key_poses VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                                     (take, kp.rate_hz, kp.duration_s, result.first_frame, 1.0 / result.fps, len(kp),
+                                      kp.frames.astype(np.int32).tobytes(), kp.values.astype(np.float16).tobytes()))
+                count += 1
+        return count
+
+    def forget(self, paths: Iterable[str]) -> int:
+        """Remove takes (e.g. deleted from the library) in one transaction; returns how many."""
+        paths = list(paths)
+        with self._transaction():
+            self._db.executemany("DELETE FROM takes WHERE path = ?", [(p,) for p in paths])
+        return len(paths)
+
+    def _transaction(self):
+        db = self._db
+
+        class _Transaction:
+            def __enter__(self):
+                db.execute("BEGIN IMMEDIATE")
+
+            def __exit__(self, kind, value, traceback):
+                db.execute("COMMIT" if kind is None else "ROLLBACK")
+
+        return _Transaction()
+
+    # --- reading -------------------------------------------------------------------------------
+
+    def segments(self, naming: list[str] | None = None, under: list[str] | None = None) -> list[tuple]:
+        """Segments whose class path contains one of the names ``naming`` (all when None; the
+        caller matches classes exactly), of takes under the folders or files ``under`` (all when
+        None), by take then first frame: (take, class path, first frame, last frame, start s, end s,
+        score, description or the catalog) each."""
+        sql = ("SELECT t.path, s.class_path, s.first_frame, s.last_frame, s.start_s, s.end_s, s.score, "
+               "COALESCE(t.description, ?) FROM segments s JOIN takes t ON t.id = s.take")
+        args: list = [str(self.path)]
+        where = []
+        if naming is not None:
+            where.append("(" + " OR ".join("instr(s.class_path, ?) > 0" for _ in naming) + ")")
+            args += list(naming)
+        if under is not None:
+            terms = []
+            for place in map(os.path.abspath, under):
+                terms.append("(t.path = ? OR substr(t.path, 1, ?) = ?)")
+                prefix = place.rstrip(os.sep) + os.sep
+                args += [place, len(prefix), prefix]
+            where.append("(" + " OR ".join(terms) + ")")
+        if where:
+            sql += " WHERE " + " AND ".join(where)
+        sql += " ORDER BY t.path, s.first_frame"
+        return self._db.execute(sql, args).fetchall()
+
+    def key_poses(self, path: str) -> KeyPoses | None:
+        row = self._db.execute("SELECT k.rate_hz, k.duration_s, k.count, k.frames, k.vals FROM key_poses k "
+                               "JOIN takes t ON t.id = k.take WHERE t.path = ?", (path,)).fetchone()
+        if row is None:
+            return None
+        rate, duration, count, frames, values = row
+        return KeyPoses(np.frombuffer(frames, np.int32).astype(int),
+                        np.frombuffer(values, np.float16).reshape(count, -1).astype(float), rate, duration)

@@ -1,0 +1,129 @@
+"""The library's SQLite catalog: what describe writes, search reads, and what survives a kill."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import ROOT, SAMPLES, run_cli
+from mocapclass.catalog import Catalog, default_catalog
+from mocapclass.learned_store import LearnedStore
+from mocapclass.search import describe
+
+DEFAULT = LearnedStore(ROOT / "learned")
+TAKES = ("m21_walk.bvh", "m21_female-walk.bvh", "xia_angry_13_000.bvh", "dataset-1_run_active_001.bvh",
+         "snu_wd2_long_broad_jump.bvh", "dataset-1_walk_normal_001.bvh")
+
+
+@pytest.fixture
+def library(tmp_path):
+    folder = tmp_path / "captures"
+    (folder / "sub").mkdir(parents=True)
+    for k, name in enumerate(TAKES):
+        shutil.copy(SAMPLES / name, folder / ("sub" if k % 2 else "") / name)
+    return folder
+
+
+def _json(result) -> list[dict]:
+    return [json.loads(line) for line in result.stdout.splitlines()]
+
+
+def test_describe_writes_what_recognize_finds(library):
+    summary = describe([str(library)], DEFAULT)
+    assert summary["described"] == len(TAKES) and not summary["failed"]
+    recognized = {os.path.abspath(r["file"]): r for r in _json(run_cli("recognize", "--json", "-r", "--store",
+                                                                        ROOT / "learned", library))}
+    with sqlite3.connect(default_catalog([library])) as db:
+        takes = {path: (frames, best) for path, frames, best in db.execute("SELECT path, frames, best FROM takes")}
+        segments = db.execute("SELECT t.path, s.class_path, s.first_frame, s.last_frame FROM segments s "
+                              "JOIN takes t ON t.id = s.take ORDER BY t.path, s.first_frame").fetchall()
+        key_poses = db.execute("SELECT COUNT(*) FROM key_poses").fetchone()[0]
+    assert set(takes) == set(recognized) and key_poses == len(TAKES)
+    for path, r in recognized.items():
+        assert takes[path] == (r["frames"], r["best"]["class"] if r["best"] else None)
+        assert [s[1:] for s in segments if s[0] == path] == \
+            [(s["class"], s["start_frame"], s["end_frame"]) for s in r["segments"]]
+    with Catalog(default_catalog([library]), create=False) as book:
+        poses = book.key_poses(str(library / "m21_walk.bvh"))
+    assert poses is not None and len(poses) > 5 and poses.values.shape[1] > 10
+
+
+def test_search_gives_the_same_lines_from_the_catalog_as_from_the_descriptions(library):
+    assert run_cli("describe", "--store", ROOT / "learned", library).returncode == 0
+    catalog = default_catalog([library])
+    for query in ("walk", "run", "jump", "walk+run"):
+        for options in ([], ["--json"], ["--min-duration", "1.5"], ["--min-score", "0.9"]):
+            from_catalog = run_cli("search", query, library, *options)
+            os.rename(catalog, catalog.with_suffix(".away"))
+            from_descriptions = run_cli("search", query, library, *options)
+            os.rename(catalog.with_suffix(".away"), catalog)
+            assert from_catalog.returncode == from_descriptions.returncode, (query, options)
+            assert from_catalog.stdout == from_descriptions.stdout, (query, options)
+    sub = _json(run_cli("search", "walk", library / "sub", "--json", "--catalog", catalog))
+    assert sub and all(h["take"].startswith(str(library / "sub") + os.sep) for h in sub)
+
+
+def test_describe_is_incremental_and_forgets_removed_takes(library, tmp_path):
+    catalog = tmp_path / "elsewhere.sqlite"
+    first = describe([str(library)], DEFAULT, catalog=catalog, mpeg7=False)
+    assert first["described"] == len(TAKES) and not list(library.rglob("*.mpeg7.xml"))
+    assert describe([str(library)], DEFAULT, catalog=catalog, mpeg7=False)["described"] == 0
+    touched = library / "m21_walk.bvh"
+    later = os.path.getmtime(touched) + 10
+    os.utime(touched, (later, later))
+    assert describe([str(library)], DEFAULT, catalog=catalog, mpeg7=False)["described"] == 1
+    (library / "sub" / "m21_female-walk.bvh").unlink()
+    again = describe([str(library)], DEFAULT, catalog=catalog, mpeg7=False)
+    assert again["removed"] == 1 and again["described"] == 0
+    hits = _json(run_cli("search", "walk", library, "--json", "--catalog", catalog))
+    assert hits and not any("female" in h["take"] for h in hits)
+    assert all(h["description"] == str(catalog) for h in hits)  # no MPEG-7 file was written
+    store = tmp_path / "store"
+    shutil.copytree(ROOT / "learned", store)
+    (store / "learned_data.xml").write_text((store / "learned_data.xml").read_text() + "\n")  # the store changed
+    assert describe([str(library)], LearnedStore(store), catalog=catalog, mpeg7=False)["described"] == len(TAKES) - 1
+
+
+def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
+    """Killed after 0.5 s to 6 s: the catalog is whole (SQLite's integrity check), search reads it,
+    and a re-run describes exactly the takes the killed run did not record."""
+    command = [sys.executable, "-m", "mocapclass", "describe", "--batch", "1", "--store", str(ROOT / "learned"),
+               str(library)]
+    partial = 0
+    for delay in (0.5, 2.0, 4.0, 6.0):
+        catalog = default_catalog([library])
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        if catalog.exists():
+            with sqlite3.connect(catalog) as db:
+                assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+                recorded = db.execute("SELECT COUNT(*) FROM takes").fetchone()[0]
+            assert run_cli("search", "walk", library).returncode in (0, 1)
+        else:
+            recorded = 0
+        partial += 0 < recorded < len(TAKES)
+        rerun = run_cli("describe", "--store", ROOT / "learned", library)
+        assert rerun.returncode == 0, rerun.stderr
+        assert f"{len(TAKES) - recorded} takes" in rerun.stdout or (recorded == len(TAKES) and "described 0" in rerun.stdout)
+        for path in list(library.rglob("*.mpeg7.xml")) + [catalog]:
+            path.unlink()
+    assert partial, "no kill landed between two batches"
+
+
+def test_an_unusable_catalog_is_a_one_line_error(library, tmp_path):
+    bad = tmp_path / "bad.sqlite"
+    bad.write_bytes(b"this is not a database" * 100)
+    out = run_cli("search", "walk", library, "--catalog", bad)
+    assert out.returncode == 2 and out.stderr.startswith("mocapclass: error: ") and "Traceback" not in out.stderr
+    out = run_cli("search", "walk", library, "--catalog", tmp_path / "missing.sqlite")
+    assert out.returncode == 2 and "no catalog there" in out.stderr
