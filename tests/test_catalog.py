@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import random
 import shutil
 import signal
 import sqlite3
@@ -92,32 +93,46 @@ def test_describe_is_incremental_and_forgets_removed_takes(library, tmp_path):
     assert describe([str(library)], LearnedStore(store), catalog=catalog, mpeg7=False)["described"] == len(TAKES) - 1
 
 
+def _recorded(catalog) -> int:
+    try:
+        with sqlite3.connect(catalog, timeout=5) as db:
+            return db.execute("SELECT COUNT(*) FROM takes").fetchone()[0]
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
 def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
-    """Killed after 0.5 s to 6 s: the catalog is whole (SQLite's integrity check), search reads it,
-    and a re-run describes exactly the takes the killed run did not record."""
+    """Killed (SIGKILL) before it records anything, after its first and after its fourth take
+    (one take a transaction), and at a random moment: the catalog is whole (SQLite's integrity
+    check), search reads it, and a re-run describes exactly the takes the killed run did not record."""
     command = [sys.executable, "-m", "mocapclass", "describe", "--batch", "1", "--store", str(ROOT / "learned"),
                str(library)]
-    partial = 0
-    for delay in (0.5, 2.0, 4.0, 6.0):
-        catalog = default_catalog([library])
+    catalog = default_catalog([library])
+    for kill_at in (0.3, 1, 4, random.uniform(0.5, 8.0)):
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(delay)
+        started = time.monotonic()
+        while process.poll() is None and time.monotonic() - started < 120:
+            if (kill_at < 1 and time.monotonic() - started >= kill_at) or \
+                    (kill_at >= 1 and isinstance(kill_at, int) and _recorded(catalog) >= kill_at) or \
+                    (isinstance(kill_at, float) and kill_at >= 0.5 and time.monotonic() - started >= kill_at):
+                break
+            time.sleep(0.05)
         process.send_signal(signal.SIGKILL)
         process.wait()
+        recorded = 0
         if catalog.exists():
             with sqlite3.connect(catalog) as db:
                 assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-                recorded = db.execute("SELECT COUNT(*) FROM takes").fetchone()[0]
+            recorded = _recorded(catalog)
             assert run_cli("search", "walk", library).returncode in (0, 1)
-        else:
-            recorded = 0
-        partial += 0 < recorded < len(TAKES)
+        if isinstance(kill_at, int):
+            assert 0 < recorded < len(TAKES), (kill_at, recorded)
         rerun = run_cli("describe", "--store", ROOT / "learned", library)
         assert rerun.returncode == 0, rerun.stderr
-        assert f"{len(TAKES) - recorded} takes" in rerun.stdout or (recorded == len(TAKES) and "described 0" in rerun.stdout)
+        assert f"described {len(TAKES) - recorded} takes" in rerun.stdout, (kill_at, recorded, rerun.stdout)
+        assert _recorded(catalog) == len(TAKES)
         for path in list(library.rglob("*.mpeg7.xml")) + [catalog]:
             path.unlink()
-    assert partial, "no kill landed between two batches"
 
 
 def test_an_unusable_catalog_is_a_one_line_error(library, tmp_path):

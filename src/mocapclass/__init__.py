@@ -22,13 +22,14 @@ from .features import TakeFeatures
 from .formats import RepairWarning, load_scene, read_bvh, write_bvh
 from .learned_store import LearnedStore, shipped_background
 from .model import Background, ClassModel
-from .pipeline import TakeResult, read_features
+from .pipeline import Scheduler, TakeResult, read_features
 from .recognize import Best, Recognition, Recognizer, Segment
 from .scene import Motion, Scene, Skeleton
+from .search import Hit, describe, search_library
 from .takes import Take, collect_takes, load_take
 
 __version__ = "0.1.0"
-__all__ = ["Background", "Best", "ClassModel", "Classifier", "LearnedStore", "MocapFormatError", "Motion",
-           "Recognition", "Recognizer", "RepairWarning", "Scene", "Segment", "Skeleton", "Take", "TakeFeatures",
-           "TakeResult", "collect_takes", "learn", "load_scene", "load_take", "read_bvh", "read_features",
-           "shipped_background", "write_bvh"]
+__all__ = ["Background", "Best", "ClassModel", "Classifier", "Hit", "LearnedStore", "MocapFormatError", "Motion",
+           "Recognition", "Recognizer", "RepairWarning", "Scene", "Scheduler", "Segment", "Skeleton", "Take", "TakeFeatures",
+           "TakeResult", "collect_takes", "describe", "learn", "load_scene", "load_take", "read_bvh", "read_features",
+           "search_library", "shipped_background", "write_bvh"]

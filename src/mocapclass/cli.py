@@ -20,15 +20,21 @@ from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
-from .outputs import MPEG7_SUFFIX, error_line, json_line, text_lines, write_mpeg7
-from .pipeline import learn_class, recognize_takes
+from .outputs import error_line, json_line, text_lines, write_mpeg7
+from .pipeline import Scheduler, learn_class, recognize_takes
 from .recognize import Recognizer
-from .catalog import Catalog, default_catalog
-from .search import catalog_hits, describe, find_descriptions, read_description, search, xpath
+from .search import describe, find_descriptions, search_library, xpath
 from .takes import collect_takes, read_take
 from .timeline import write_timeline
 
 EXIT_BAD_INPUT = 2
+
+
+def _scheduler(args) -> Scheduler | None:
+    """The Dask scheduler of --scheduler (with its --tls-* files), or None: local processes."""
+    if not getattr(args, "scheduler", None):
+        return None
+    return Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
 
 
 def _reading(args) -> dict:
@@ -218,7 +224,7 @@ def cmd_describe(args) -> int:
     try:
         summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
                            progress=progress if sys.stderr.isatty() else None, catalog=args.catalog,
-                           mpeg7=not args.no_mpeg7, batch=args.batch, **_reading(args))
+                           mpeg7=not args.no_mpeg7, batch=args.batch, scheduler=_scheduler(args), **_reading(args))
     except (IsADirectoryError, FileNotFoundError, ValueError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -232,55 +238,24 @@ def cmd_describe(args) -> int:
 
 
 def cmd_search(args) -> int:
-    missing = [p for p in args.paths if not os.path.exists(p)]
-    if missing:
-        _error(f"{missing[0]}: no such file or folder")
-        return EXIT_BAD_INPUT
-    catalog = args.catalog or default_catalog(args.paths)
-    descriptions_given = any(str(p).endswith(MPEG7_SUFFIX) for p in args.paths)
-    if not args.xpath and not descriptions_given and os.path.exists(catalog):
-        try:
-            with Catalog(catalog, create=False) as book:
-                hits = catalog_hits(args.query, book, under=args.paths)
-        except ValueError as exc:
-            _error(str(exc))
-            return EXIT_BAD_INPUT
-        return _print_hits(args, hits, 0)
-    if args.catalog:
-        _error(f"{args.catalog}: no catalog there (run 'mocapclass describe --catalog {args.catalog}')")
-        return EXIT_BAD_INPUT
-    try:
-        descriptions = find_descriptions(args.paths)
-    except FileNotFoundError as exc:
-        _error(str(exc))
-        return EXIT_BAD_INPUT
-    status = 0
     if args.xpath:
         try:
-            found = xpath(args.xpath, descriptions)
-        except ValueError as exc:
+            found = xpath(args.xpath, find_descriptions(args.paths))
+        except (ValueError, FileNotFoundError) as exc:
             _error(str(exc))
             return EXIT_BAD_INPUT
         for path, item in found:
             text = item.get("id") or etree.QName(item).localname if hasattr(item, "tag") else str(item)
             print(json.dumps({"description": str(path), "result": text}) if args.json else f"{path}  {text}")
         return 0 if found else 1
-    hits = []
-    for path in descriptions:
-        try:
-            hits += read_description(path)
-        except MocapFormatError as exc:
-            _error(str(exc))
-            status = EXIT_BAD_INPUT
-    return _print_hits(args, hits, status)
-
-
-def _print_hits(args, hits, status: int) -> int:
     try:
-        found = search(args.query, hits, args.min_duration, args.max_duration, args.min_score)
-    except ValueError as exc:
+        found, errors = search_library(args.query, args.paths, args.catalog, args.min_duration, args.max_duration,
+                                       args.min_score)
+    except (ValueError, FileNotFoundError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
+    for message in errors:
+        _error(message)
     for hit in found:
         if args.json:
             print(json.dumps(hit.as_dict()))
@@ -289,7 +264,7 @@ def _print_hits(args, hits, status: int) -> int:
             take = hit.take if take.startswith("..") else take
             print(f"{take}  {hit.class_path}  {hit.first_frame}-{hit.last_frame}  "
                   f"{hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")
-    return status or (0 if found else 1)
+    return EXIT_BAD_INPUT if errors else (0 if found else 1)
 
 
 def _open_store(directory) -> LearnedStore | None:
@@ -323,7 +298,8 @@ def cmd_recognize(args) -> int:
     recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
-    for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, **_reading(args)), start=1):
+    for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args),
+                                                   **_reading(args)), start=1):
         spec, result, error = outcome
         if show_progress:
             print(f"\r[{done}/{len(specs)}] {spec[-60:]:60s}", end="", file=sys.stderr, flush=True)
@@ -387,7 +363,8 @@ def cmd_evaluate(args) -> int:
         result = evaluate(rows, classes=_names(args.classes) or None, unknown=_names(args.unknown),
                           group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
                           cyclic=set(_names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
-                          delta=args.delta, jobs=args.jobs, progress=progress, **_reading(args))
+                          delta=args.delta, jobs=args.jobs, progress=progress, scheduler=_scheduler(args),
+                          **_reading(args))
     except ValueError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -538,6 +515,14 @@ def build_parser() -> argparse.ArgumentParser:
     _store_option(p)
     p.set_defaults(run=cmd_forget)
 
+    for name in ("recognize", "describe", "evaluate"):
+        group = sub.choices[name].add_argument_group("cluster (pip install 'mocapclass[cluster]')")
+        group.add_argument("--scheduler", metavar="ADDRESS",
+                           help="run on the workers of this dask.distributed scheduler (tcp://HOST:8786, tls://...) "
+                                "instead of local processes; they read the takes by path")
+        group.add_argument("--tls-ca-file", metavar="PEM", help="the CA certificate of a TLS cluster")
+        group.add_argument("--tls-cert", metavar="PEM", help="this client's certificate for a TLS cluster")
+        group.add_argument("--tls-key", metavar="PEM", help="this client's private key for a TLS cluster")
     for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
@@ -571,6 +556,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. `head`, which stopped reading (before OSError: a subclass)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except ImportError as exc:  # an optional extra not installed (--scheduler without mocapclass[cluster])
+        _error(str(exc))
+        return EXIT_BAD_INPUT
     except OSError as exc:  # e.g. an output folder that cannot be written
         _error(f"{str(exc.filename) + ': ' if exc.filename else ''}{exc.strerror or exc}")
         return 1

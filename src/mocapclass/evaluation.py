@@ -20,7 +20,7 @@ from .errors import MocapFormatError
 from .features import TakeFeatures
 from .learned_store import shipped_background
 from .model import ClassLearner
-from .pipeline import read_features
+from .pipeline import Scheduler, on_cluster, read_features
 from .recognize import Recognizer
 
 UNKNOWN = "unknown"
@@ -122,7 +122,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
              delta: float | None = None, jobs: int = 1, progress=None, method=None, strict: bool = False,
-             skeleton: str | os.PathLike | None = None) -> Evaluation:
+             skeleton: str | os.PathLike | None = None, scheduler: Scheduler | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
@@ -130,7 +130,8 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     worker processes run folds side by side (same results, in the same order). ``method``, if given,
     replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
     returns a predicted class (or ``unknown``) per test take, so a baseline runs on the same folds.
-    Takes are read with ``strict`` and ``skeleton`` (:func:`~mocapclass.takes.load_take`).
+    Takes are read with ``strict`` and ``skeleton`` (:func:`~mocapclass.takes.load_take`); with a
+    Dask ``scheduler`` the folds run on its workers (the takes' features sent to each once).
     """
     classes = classes or sorted({r["class"] for r in rows})
     unknown = unknown or []
@@ -169,6 +170,14 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         if not any(r["class"] in classes for r in train):
             result.skipped += [(r["file"], "no training takes in this fold") for r in test]
     work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
+    if scheduler is not None and work:
+        state = (features, learner, classes, method)
+        for number, predictions in enumerate(on_cluster(scheduler, _run_fold, work, state=state), start=1):
+            result.predictions += predictions
+            result.folds += 1
+            if progress:
+                progress(f"fold {number}/{len(work)}")
+        return result
     if jobs > 1 and len(work) > 1:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
                                  initargs=(features, learner, classes, method)) as pool:
@@ -196,9 +205,9 @@ def _init_fold_worker(features, learner, classes, method) -> None:
     _fold_state = (features, learner, classes, method)
 
 
-def _run_fold(fold) -> list[tuple[dict, str]]:
+def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
-    features, learner, classes, method = _fold_state
+    features, learner, classes, method = state or _fold_state
     train, test = fold
     learned = [r for r in train if r["class"] in classes]
     if method is not None:

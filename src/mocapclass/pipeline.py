@@ -79,14 +79,65 @@ def _recognize_one(spec: str) -> TakeResult:
         return TakeResult(spec, None, f"{spec}: {type(exc).__name__}: {exc}")
 
 
+def _recognize_on_worker(spec: str, recognizer: Recognizer, options: dict) -> TakeResult:
+    _init_worker(recognizer, options)
+    return _recognize_one(spec)
+
+
+@dataclass(frozen=True)
+class Scheduler:
+    """A ``dask.distributed`` scheduler to run on (``pip install 'mocapclass[cluster]'``): its
+    address (``tcp://host:8786``, ``tls://...``) and, for TLS, the client's certificate files."""
+
+    address: str
+    tls_ca_file: str | None = None
+    tls_cert: str | None = None
+    tls_key: str | None = None
+
+    def client(self):
+        """A connected ``distributed.Client`` (closed by the caller)."""
+        try:
+            from distributed import Client
+            from distributed.security import Security
+        except ImportError:
+            raise ImportError("a Dask scheduler needs dask.distributed: pip install 'mocapclass[cluster]'") from None
+        security = None
+        if self.tls_ca_file or self.tls_cert or self.tls_key:
+            security = Security(tls_ca_file=self.tls_ca_file, tls_client_cert=self.tls_cert,
+                                tls_client_key=self.tls_key, require_encryption=True)
+        try:
+            return Client(self.address, security=security, set_as_default=False, timeout=30)
+        except (OSError, TimeoutError) as exc:
+            raise OSError(f"scheduler {self.address}: cannot connect ({exc})") from None
+
+
+def on_cluster(scheduler: Scheduler, function, items: list, **shared) -> Iterator:
+    """``function(item, **shared)`` for every item on the cluster's workers, results in input order.
+    ``shared`` values go to every worker once. A worker lost mid-run: the scheduler runs its items
+    again elsewhere; each result reaches this process once."""
+    with scheduler.client() as client:
+        sent = {name: client.scatter(value, broadcast=True) for name, value in shared.items()}
+        futures = client.map(function, items, pure=False, **sent)
+        try:
+            for future in futures:
+                yield future.result()
+        finally:
+            client.cancel(futures)
+
+
 def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, strict: bool = False,
-                    skeleton: str | os.PathLike | None = None, start_method: str | None = None) -> Iterator[TakeResult]:
+                    skeleton: str | os.PathLike | None = None, start_method: str | None = None,
+                    scheduler: Scheduler | None = None) -> Iterator[TakeResult]:
     """A :class:`TakeResult` for every take, in input order; ``jobs`` worker processes (started by
-    ``start_method``, default the platform's)."""
+    ``start_method``, default the platform's), or the workers of a Dask ``scheduler`` (which read
+    the takes by path: a file system they share)."""
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: a whole number >= 1, got {jobs!r}")
     specs = [os.fspath(s) for s in specs]
     options = {"strict": strict, "skeleton": None if skeleton is None else os.fspath(skeleton)}
+    if scheduler is not None and specs:
+        yield from on_cluster(scheduler, _recognize_on_worker, specs, recognizer=recognizer, options=options)
+        return
     if jobs <= 1 or len(specs) <= 1:
         _init_worker(recognizer, options)
         for spec in specs:

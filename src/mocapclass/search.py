@@ -22,7 +22,7 @@ from .errors import MocapFormatError
 from .files import read_valid_xml
 from .learned_store import LearnedStore, shipped_background
 from .outputs import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
-from .pipeline import recognize_takes
+from .pipeline import Scheduler, recognize_takes
 from .recognize import Recognizer
 from .takes import collect_takes
 
@@ -49,12 +49,14 @@ def _source_state(spec: str) -> tuple[str, int, float]:
 
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
              force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None,
-             catalog: str | os.PathLike | None = None, mpeg7: bool = True, batch: int = 50) -> dict:
+             catalog: str | os.PathLike | None = None, mpeg7: bool = True, batch: int = 50,
+             scheduler: Scheduler | None = None) -> dict:
     """Describe every take under ``folders``: an MPEG-7 file beside each take (or mirrored under
     ``out`` for a library one cannot write into; none when not ``mpeg7``) and a row in the SQLite
     catalog (``catalog``, default ``<first folder>/.mocapclass/catalog.sqlite``), ``batch`` takes a
     transaction. A take already described since it and the store last changed is skipped; takes
-    gone from the folders leave the catalog. Returns counts and the takes that failed."""
+    gone from the folders leave the catalog. With a Dask ``scheduler`` its workers recognize the
+    takes (read by path) and only this process writes. Returns counts and the takes that failed."""
     missing = [f for f in folders if not os.path.exists(f)]
     if missing:
         raise FileNotFoundError(f"{missing[0]}: no such file or folder")
@@ -85,7 +87,8 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         removed = book.forget(gone) if gone else 0
         recognizer = Recognizer(store.load(), shipped_background()) if todo else None
         described, failed, pending = 0, [], []
-        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton) if todo else []
+        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton,
+                                  scheduler=scheduler) if todo else []
         for done, (spec, result, error) in enumerate(results, start=1):
             if error is None:
                 written = write_mpeg7(result, todo[spec].parent) if todo[spec] is not None else None
@@ -231,6 +234,32 @@ def catalog_hits(query: str, catalog: Catalog, under: list[str] | None = None) -
     if not parts:
         raise ValueError("empty query")
     return [Hit(*row) for row in catalog.segments(naming=parts, under=under)]
+
+
+def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None,
+                   min_duration: float | None = None, max_duration: float | None = None,
+                   min_score: float | None = None) -> tuple[list[Hit], list[str]]:
+    """:func:`search` over a described library: its catalog (``catalog``, default
+    ``<first path>/.mocapclass/catalog.sqlite``) when there is one, restricted to the takes under
+    ``paths``; else the MPEG-7 descriptions under ``paths``. Returns the hits and the one-line
+    errors of descriptions that could not be read (the others are still searched)."""
+    paths = [os.fspath(p) for p in paths]
+    missing = [p for p in paths if not os.path.exists(p)]
+    if missing:
+        raise FileNotFoundError(f"{missing[0]}: no such file or folder")
+    chosen = catalog or default_catalog(paths)
+    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+        with Catalog(chosen, create=False) as book:
+            return search(query, catalog_hits(query, book, under=paths), min_duration, max_duration, min_score), []
+    if catalog is not None:
+        raise FileNotFoundError(f"{catalog}: no catalog there (run 'mocapclass describe --catalog {catalog}')")
+    hits, errors = [], []
+    for path in find_descriptions(paths):
+        try:
+            hits += read_description(path)
+        except MocapFormatError as exc:
+            errors.append(str(exc))
+    return search(query, hits, min_duration, max_duration, min_score), errors
 
 
 def xpath(expression: str, descriptions: list[Path]) -> list[tuple[Path, object]]:
