@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from conftest import ROOT, SAMPLES, run_cli
@@ -142,3 +143,52 @@ def test_an_unusable_catalog_is_a_one_line_error(library, tmp_path):
     assert out.returncode == 2 and out.stderr.startswith("mocapclass: error: ") and "Traceback" not in out.stderr
     out = run_cli("search", "walk", library, "--catalog", tmp_path / "missing.sqlite")
     assert out.returncode == 2 and "no catalog there" in out.stderr
+
+
+@pytest.fixture(scope="module")
+def described(tmp_path_factory):
+    """Every sample take described into a catalog (no MPEG-7 files)."""
+    folder = tmp_path_factory.mktemp("samples") / "library"
+    shutil.copytree(SAMPLES, folder, ignore=shutil.ignore_patterns("*.md", "*.csv", "background"))
+    describe([str(folder)], DEFAULT, mpeg7=False, jobs=2)
+    return folder
+
+
+def test_similar_finds_walks_for_a_walk_and_prunes_without_losing_any(described, monkeypatch):
+    """The four stretches most like a walk, from other takes, are walks; aligning every candidate
+    (no pruning) gives the same ranking the lower bound let through."""
+    import mocapclass.similar as module
+    from conftest import sample_labels
+
+    labels = {r["file"]: r["class"] for r in sample_labels()}
+    catalog = default_catalog([described])
+    clip = described / "m21_walk.bvh"
+    found = module.similar(clip, catalog, k=4, exclude=clip)
+    assert [labels[os.path.basename(m.take)] for m in found.matches] == ["walk"] * 4
+    assert all(a.distance <= b.distance for a, b in zip(found.matches, found.matches[1:]))
+    monkeypatch.setattr(module, "CHUNK", 2)  # small chunks: the bound can stop early
+    pruned = module.similar(clip, catalog, k=4, exclude=clip)
+    monkeypatch.setattr(module, "_box_bound", lambda query, low, high: np.zeros(len(low)))  # no bound: align all
+    everything = module.similar(clip, catalog, k=4, exclude=clip)
+    assert everything.aligned == everything.candidates and pruned.aligned < pruned.candidates
+    assert [m.as_dict() for m in pruned.matches] == [m.as_dict() for m in everything.matches]
+
+
+def test_similar_cli_class_filter_and_lines(described):
+    out = run_cli("similar", described / "xia_angry_13_000.bvh", "-k", "3", "--class", "run", "--others")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert len(lines) == 3 and "stretches aligned" in out.stderr
+    for line in lines:
+        take, frames, seconds, unit, distance = line.split()
+        first, last = map(int, frames.split("-"))
+        assert last >= first and unit == "s" and float(distance) >= 0 and "xia_angry_13_000" not in take
+    records = [json.loads(line) for line in run_cli("similar", described / "xia_angry_13_000.bvh", "-k", "3", "--class",
+                                                    "run", "--json").stdout.splitlines()]
+    with sqlite3.connect(default_catalog([described])) as db:
+        runs = db.execute("SELECT t.path, s.first_frame, s.last_frame FROM segments s JOIN takes t ON t.id = s.take "
+                          "WHERE s.class_path = 'run'").fetchall()
+    for r in records:  # every stretch lies inside a run segment
+        assert any(r["take"] == path and first <= r["first_frame"] <= r["last_frame"] <= last for path, first, last in runs)
+    missing = run_cli("similar", described / "m21_walk.bvh", "--catalog", described / "none.sqlite")
+    assert missing.returncode == 2 and "Traceback" not in missing.stderr

@@ -12,8 +12,9 @@ The modules follow the data flow; each imports only the ones before it:
 - computing, on what is handed to it: ``features`` -> ``keyposes`` -> ``compare`` ->
   ``discriminant`` -> ``model`` (learning) -> ``stretches`` -> ``recognize`` (the decision);
 - around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
-  ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes) -> ``search`` /
-  ``evaluation`` -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
+  ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes or on a Dask
+  cluster) -> ``catalog`` (a library's SQLite file) -> ``search`` / ``evaluation`` -> ``similar``
+  (search by example) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
 """
 
 from .api import Classifier, learn
@@ -26,10 +27,12 @@ from .pipeline import Scheduler, TakeResult, read_features
 from .recognize import Best, Recognition, Recognizer, Segment
 from .scene import Motion, Scene, Skeleton
 from .search import Hit, describe, search_library
+from .similar import Match
+from .similar import similar as find_similar  # the module keeps its name: mocapclass.similar
 from .takes import Take, collect_takes, load_take
 
 __version__ = "0.1.0"
-__all__ = ["Background", "Best", "ClassModel", "Classifier", "Hit", "LearnedStore", "MocapFormatError", "Motion",
+__all__ = ["Background", "Best", "ClassModel", "Classifier", "Hit", "LearnedStore", "Match", "MocapFormatError", "Motion",
            "Recognition", "Recognizer", "RepairWarning", "Scene", "Scheduler", "Segment", "Skeleton", "Take", "TakeFeatures",
-           "TakeResult", "collect_takes", "describe", "learn", "load_scene", "load_take", "read_bvh", "read_features",
+           "TakeResult", "collect_takes", "describe", "find_similar", "learn", "load_scene", "load_take", "read_bvh", "read_features",
            "search_library", "shipped_background", "write_bvh"]

@@ -18,9 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MocapFormatError
+from .features import FEATURE_JOINTS, group_slices
 from .keyposes import KeyPoses
 from .recognize import Recognition
 
+# the columns a take is compared by when searching by example: joint positions relative to the
+# pelvis in the body's frame (units of the body's parts) and the pelvis's forward and leftward speed
+SHAPE_COLUMNS = np.concatenate([np.arange(group_slices()[j].start, group_slices()[j].start + 3) for j in FEATURE_JOINTS]
+                               + [np.arange(group_slices()["root"].start, group_slices()["root"].start + 2)])
 CATALOG_DIR = ".mocapclass"
 CATALOG_FILE = "catalog.sqlite"
 SCHEMA_VERSION = "1"
@@ -60,7 +65,9 @@ CREATE TABLE IF NOT EXISTS key_poses (
     frame_time_s REAL NOT NULL,         -- of the take's source frames
     count INTEGER NOT NULL,
     frames BLOB NOT NULL,               -- int32 (count,): feature frames
-    vals BLOB NOT NULL                  -- float16 (count, features)
+    vals BLOB NOT NULL,                 -- float16 (count, features)
+    low BLOB NOT NULL,                  -- float32 (shape columns,): the box bounding its key poses
+    high BLOB NOT NULL
 );
 """
 
@@ -69,6 +76,18 @@ def default_catalog(folders: list[str | os.PathLike]) -> Path:
     """``<first folder>/.mocapclass/catalog.sqlite`` (beside a file given instead of a folder)."""
     first = Path(folders[0])
     return (first if first.is_dir() else first.parent) / CATALOG_DIR / CATALOG_FILE
+
+
+def find_catalog(*places: str | os.PathLike) -> Path | None:
+    """The nearest catalog at or above each place in turn (a folder, or a file's folder): the
+    library a clip belongs to, or the one the user stands in."""
+    for place in places:
+        folder = Path(place).resolve()
+        folder = folder if folder.is_dir() else folder.parent
+        for candidate in [folder, *folder.parents]:
+            if (candidate / CATALOG_DIR / CATALOG_FILE).exists():
+                return candidate / CATALOG_DIR / CATALOG_FILE
+    return None
 
 
 def store_fingerprint(directory: str | os.PathLike) -> str:
@@ -141,10 +160,13 @@ class Catalog:
                     [(take, s.class_path, s.start_frame, s.end_frame, s.start_s, s.end_s, s.score, s.steps)
                      for s in result.segments])
                 kp = result.key_poses
-                if kp is not None:
-                    self._db.execute("INSERT INTO key_poses VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                if kp is not None and len(kp):
+                    values = kp.values.astype(np.float16)
+                    shape = values[:, SHAPE_COLUMNS].astype(np.float32)
+                    self._db.execute("INSERT INTO key_poses VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                                      (take, kp.rate_hz, kp.duration_s, result.first_frame, 1.0 / result.fps, len(kp),
-                                      kp.frames.astype(np.int32).tobytes(), kp.values.astype(np.float16).tobytes()))
+                                      kp.frames.astype(np.int32).tobytes(), values.tobytes(),
+                                      shape.min(axis=0).tobytes(), shape.max(axis=0).tobytes()))
                 count += 1
         return count
 
@@ -192,6 +214,32 @@ class Catalog:
             sql += " WHERE " + " AND ".join(where)
         sql += " ORDER BY t.path, s.first_frame"
         return self._db.execute(sql, args).fetchall()
+
+    def boxes(self) -> list[tuple[int, str, np.ndarray, np.ndarray]]:
+        """(take id, path, low, high) of every take with key poses: the box bounding them on
+        :data:`SHAPE_COLUMNS`."""
+        return [(take, path, np.frombuffer(low, np.float32), np.frombuffer(high, np.float32)) for take, path, low, high
+                in self._db.execute("SELECT t.id, t.path, k.low, k.high FROM key_poses k JOIN takes t ON t.id = k.take")]
+
+    def class_spans(self, matches) -> list[tuple[int, str, int, int]]:
+        """(take id, path, first frame, last frame) of every segment whose class ``matches(class_path)``."""
+        rows = self._db.execute("SELECT t.id, t.path, s.class_path, s.first_frame, s.last_frame FROM segments s "
+                                "JOIN takes t ON t.id = s.take ORDER BY t.id, s.first_frame")
+        return [(take, path, first, last) for take, path, name, first, last in rows if matches(name)]
+
+    def timed_key_poses(self, takes: list[int]) -> dict[int, tuple[np.ndarray, float, np.ndarray]]:
+        """Per take id: its key poses' source frames, the take's frame time and the key poses' values."""
+        out = {}
+        for start in range(0, len(takes), 500):  # SQLite's limit on bound parameters
+            chunk = takes[start:start + 500]
+            rows = self._db.execute(
+                f"SELECT take, rate_hz, first_frame, frame_time_s, count, frames, vals FROM key_poses "
+                f"WHERE take IN ({','.join('?' * len(chunk))})", chunk)
+            for take, rate, first_frame, frame_time, count, frames, values in rows:
+                seconds = np.frombuffer(frames, np.int32) / rate
+                source = first_frame + np.rint(seconds / frame_time).astype(int)
+                out[take] = (source, frame_time, np.frombuffer(values, np.float16).reshape(count, -1).astype(float))
+        return out
 
     def key_poses(self, path: str) -> KeyPoses | None:
         row = self._db.execute("SELECT k.rate_hz, k.duration_s, k.count, k.frames, k.vals FROM key_poses k "

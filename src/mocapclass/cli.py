@@ -23,8 +23,10 @@ from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_b
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .pipeline import Scheduler, learn_class, recognize_takes
 from .recognize import Recognizer
+from .catalog import Catalog, find_catalog
 from .search import describe, find_descriptions, search_library, xpath
-from .takes import collect_takes, read_take
+from .similar import similar
+from .takes import collect_takes, parse_take_spec, read_take
 from .timeline import write_timeline
 
 EXIT_BAD_INPUT = 2
@@ -267,6 +269,33 @@ def cmd_search(args) -> int:
     return EXIT_BAD_INPUT if errors else (0 if found else 1)
 
 
+def cmd_similar(args) -> int:
+    clip_path = parse_take_spec(args.clip)[0]
+    catalog = args.catalog or find_catalog(clip_path, ".")
+    if catalog is None or not os.path.exists(catalog):
+        _error(f"{args.catalog or 'no catalog'}: not found at or above {clip_path}'s folder or here "
+               "(run 'mocapclass describe' on the library, or give --catalog PATH)")
+        return EXIT_BAD_INPUT
+    try:
+        with Catalog(catalog, create=False) as book:
+            found = similar(args.clip, book, k=args.k, cls=args.cls, exclude=clip_path if args.others else None,
+                            **_reading(args))
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    for match in found.matches:
+        if args.json:
+            print(json.dumps(match.as_dict()))
+        else:
+            take = os.path.relpath(match.take)
+            take = match.take if take.startswith("..") else take
+            print(f"{take}  {match.first_frame}-{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s  "
+                  f"{match.distance:.3f}")
+    print(f"{found.aligned} of {found.candidates} stretches aligned, {found.pruned_share:.0%} pruned by the "
+          "lower bound", file=sys.stderr)
+    return 0 if found.matches else 1
+
+
 def _open_store(directory) -> LearnedStore | None:
     """The store to recognize with: --store, else ./learned, else the shipped default model."""
     if directory is not None:
@@ -482,6 +511,17 @@ def build_parser() -> argparse.ArgumentParser:
                                                      "catalog.sqlite when there is one, else the MPEG-7 files)")
     p.set_defaults(run=cmd_search)
 
+    p = sub.add_parser("similar", help="the stretches of a described library most like a clip, nearest first: "
+                                       "take, frames, seconds, distance")
+    p.add_argument("clip", metavar="CLIP", help="a take or take.bvh:START-END")
+    p.add_argument("--catalog", metavar="PATH", help="the library's catalog (default: the nearest "
+                                                     ".mocapclass/catalog.sqlite at or above the clip's folder, or here)")
+    p.add_argument("-k", type=int, default=10, help="how many stretches (default 10)")
+    p.add_argument("--class", dest="cls", metavar="C", help="only inside segments of class C")
+    p.add_argument("--others", action="store_true", help="leave out the clip's own take")
+    p.add_argument("--json", action="store_true", help="one JSON object per stretch per line")
+    p.set_defaults(run=cmd_similar)
+
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
     p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")
     p.set_defaults(run=cmd_demo)
@@ -523,7 +563,7 @@ def build_parser() -> argparse.ArgumentParser:
         group.add_argument("--tls-ca-file", metavar="PEM", help="the CA certificate of a TLS cluster")
         group.add_argument("--tls-cert", metavar="PEM", help="this client's certificate for a TLS cluster")
         group.add_argument("--tls-key", metavar="PEM", help="this client's private key for a TLS cluster")
-    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate"):
+    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse motion files that bend their format instead of reading them with a warning")
