@@ -56,7 +56,8 @@ CREATE TABLE IF NOT EXISTS segments (
     steps INTEGER
 );
 CREATE INDEX IF NOT EXISTS segments_by_class ON segments (class_path);
-CREATE INDEX IF NOT EXISTS segments_by_take ON segments (take);
+CREATE TABLE IF NOT EXISTS classes (class_path TEXT PRIMARY KEY);  -- every class path a segment has had
+CREATE INDEX IF NOT EXISTS segments_by_take ON segments (take, class_path, first_frame);  -- overlaps: a+b
 CREATE TABLE IF NOT EXISTS key_poses (
     take INTEGER PRIMARY KEY REFERENCES takes(id) ON DELETE CASCADE,
     rate_hz REAL NOT NULL,
@@ -155,6 +156,8 @@ class Catalog:
                     (path, size, mtime, result.frames, result.fps, result.duration_s, store, best,
                      best_score, result.unknown_frames, description))
                 take = cursor.lastrowid
+                self._db.executemany("INSERT OR IGNORE INTO classes VALUES (?)",
+                                     [(s.class_path,) for s in result.segments])
                 self._db.executemany(
                     "INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                     [(take, s.class_path, s.start_frame, s.end_frame, s.start_s, s.end_s, s.score, s.steps)
@@ -191,28 +194,52 @@ class Catalog:
 
     # --- reading -------------------------------------------------------------------------------
 
-    def segments(self, naming: list[str] | None = None, under: list[str] | None = None) -> list[tuple]:
-        """Segments whose class path contains one of the names ``naming`` (all when None; the
-        caller matches classes exactly), of takes under the folders or files ``under`` (all when
-        None), by take then first frame: (take, class path, first frame, last frame, start s, end s,
-        score, description or the catalog) each."""
-        sql = ("SELECT t.path, s.class_path, s.first_frame, s.last_frame, s.start_s, s.end_s, s.score, "
-               "COALESCE(t.description, ?) FROM segments s JOIN takes t ON t.id = s.take")
-        args: list = [str(self.path)]
+    def class_paths(self) -> list[str]:
+        """Every class path the catalog's segments have had."""
+        return [row[0] for row in self._db.execute("SELECT class_path FROM classes")]
+
+    def find(self, groups: list[list[str]], under: list[str] | None = None, min_duration: float | None = None,
+             max_duration: float | None = None, min_score: float | None = None, label: str | None = None,
+             limit: int | None = None) -> list[tuple]:
+        """Stretches where segments of one class of each group overlap (one group: the segments of
+        its classes; two: where a segment of the first and one of the second overlap), of takes under
+        ``under``, filtered by duration and score, by take, first frame and class: (take, class or
+        ``label``, first frame, last frame, start s, end s, score, description or the catalog) each,
+        at most ``limit``."""
+        if not 1 <= len(groups) <= 2:
+            raise ValueError("groups: one or two lists of class paths")
+        tables = ["segments x"] + (["segments y"] if len(groups) == 2 else [])
+        if len(groups) == 1:
+            first, last, start, end, score, name = "x.first_frame", "x.last_frame", "x.start_s", "x.end_s", "x.score", "x.class_path"
+        else:
+            first, last = "max(x.first_frame, y.first_frame)", "min(x.last_frame, y.last_frame)"
+            start, end, score, name = "max(x.start_s, y.start_s)", "min(x.end_s, y.end_s)", "min(x.score, y.score)", "?"
+        args: list = [] if label is None or len(groups) == 1 else [label]
+        sql = (f"SELECT t.path, {name}, {first}, {last}, {start}, {end}, {score}, COALESCE(t.description, ?) "
+               f"FROM {' JOIN '.join(tables)}" + (" ON y.take = x.take AND x.first_frame <= y.last_frame AND "
+                                                    "y.first_frame <= x.last_frame" if len(groups) == 2 else "")
+               + " JOIN takes t ON t.id = x.take")
+        args.append(str(self.path))
         where = []
-        if naming is not None:
-            where.append("(" + " OR ".join("instr(s.class_path, ?) > 0" for _ in naming) + ")")
-            args += list(naming)
+        for alias, group in zip("xy", groups):
+            where.append(f"{alias}.class_path IN ({','.join('?' * len(group))})" if group else "0")
+            args += list(group)
         if under is not None:
             terms = []
             for place in map(os.path.abspath, under):
-                terms.append("(t.path = ? OR substr(t.path, 1, ?) = ?)")
                 prefix = place.rstrip(os.sep) + os.sep
+                terms.append("(t.path = ? OR substr(t.path, 1, ?) = ?)")
                 args += [place, len(prefix), prefix]
             where.append("(" + " OR ".join(terms) + ")")
-        if where:
-            sql += " WHERE " + " AND ".join(where)
-        sql += " ORDER BY t.path, s.first_frame"
+        for condition, value in ((f"{end} - {start} >= ?", min_duration), (f"{end} - {start} <= ?", max_duration),
+                                 (f"{score} >= ?", min_score)):
+            if value is not None:
+                where.append(condition)
+                args.append(value)
+        sql += " WHERE " + " AND ".join(where) + " ORDER BY 1, 3, 2"  # take, first frame, class
+        if limit is not None:
+            sql += " LIMIT ?"
+            args.append(limit)
         return self._db.execute(sql, args).fetchall()
 
     def boxes(self) -> list[tuple[int, str, np.ndarray, np.ndarray]]:

@@ -180,7 +180,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         return result
     if jobs > 1 and len(work) > 1:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
-                                 initargs=(features, learner, classes, method)) as pool:
+                                 initargs=(features, learner, classes, method, True)) as pool:
             outcomes = pool.map(_run_fold, work)
             for number, predictions in enumerate(outcomes, start=1):
                 result.predictions += predictions
@@ -200,13 +200,21 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
 _fold_state: tuple | None = None
 
 
-def _init_fold_worker(features, learner, classes, method) -> None:
+def _init_fold_worker(features, learner, classes, method, one_thread: bool = False) -> None:
     global _fold_state
     _fold_state = (features, learner, classes, method)
+    if one_thread:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
 
 
 def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
+    if state is not None:  # on a cluster's worker
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
     features, learner, classes, method = state or _fold_state
     train, test = fold
     learned = [r for r in train if r["class"] in classes]

@@ -10,14 +10,14 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from .errors import MocapFormatError
 from .features import TakeFeatures, extract_features
 from .model import ClassLearner, ClassModel
 from .recognize import Recognition, Recognizer
-from .takes import Take, load_take
+from .takes import Take, load_take, parse_take_spec
 
 
 def read_features(take: str | os.PathLike | Take | TakeFeatures, *, strict: bool = False,
@@ -64,10 +64,24 @@ class _Worker:
 
     recognizer: Recognizer | None = None
     options: dict = {}
+    limited = False  # to one BLAS thread
 
 
-def _init_worker(recognizer: Recognizer, options: dict) -> None:
+def _one_blas_thread() -> None:
+    """Worker processes each keep to one BLAS thread: N workers on N cores, not N times the cores'
+    threads fighting (measured on 2 cores: describe -j 2 1.19x the speed of -j 1 with numpy's
+    default threads, 1.80x with one each)."""
+    if not _Worker.limited:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+        _Worker.limited = True
+
+
+def _init_worker(recognizer: Recognizer, options: dict, one_thread: bool = False) -> None:
     _Worker.recognizer, _Worker.options = recognizer, options
+    if one_thread:
+        _one_blas_thread()
 
 
 def _recognize_one(spec: str) -> TakeResult:
@@ -80,7 +94,7 @@ def _recognize_one(spec: str) -> TakeResult:
 
 
 def _recognize_on_worker(spec: str, recognizer: Recognizer, options: dict) -> TakeResult:
-    _init_worker(recognizer, options)
+    _init_worker(recognizer, options, one_thread=True)
     return _recognize_one(spec)
 
 
@@ -111,32 +125,47 @@ class Scheduler:
             raise OSError(f"scheduler {self.address}: cannot connect ({exc})") from None
 
 
-def on_cluster(scheduler: Scheduler, function, items: list, **shared) -> Iterator:
-    """``function(item, **shared)`` for every item on the cluster's workers, results in input order.
-    ``shared`` values go to every worker once. A worker lost mid-run: the scheduler runs its items
-    again elsewhere; each result reaches this process once."""
+def on_cluster(scheduler: Scheduler, function, items: list, ordered: bool = True, **shared) -> Iterator:
+    """``function(item, **shared)`` for every item on the cluster's workers, results in input order
+    (or as they finish, not ``ordered``). ``shared`` values go to every worker once. A worker lost
+    mid-run: the scheduler runs its items again elsewhere; each result reaches this process once."""
+    from distributed import as_completed
+
     with scheduler.client() as client:
         sent = {name: client.scatter(value, broadcast=True) for name, value in shared.items()}
         futures = client.map(function, items, pure=False, **sent)
         try:
-            for future in futures:
+            for future in (futures if ordered else as_completed(futures, loop=client.loop)):
                 yield future.result()
         finally:
             client.cancel(futures)
 
 
+def _largest_first(specs: list[str]) -> list[str]:
+    """Longest work first, so that no worker is left with one long take at the end."""
+    def size(spec):
+        try:
+            return os.path.getsize(parse_take_spec(spec)[0])
+        except (OSError, MocapFormatError):
+            return 0
+    return sorted(specs, key=size, reverse=True)
+
+
 def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, strict: bool = False,
                     skeleton: str | os.PathLike | None = None, start_method: str | None = None,
-                    scheduler: Scheduler | None = None) -> Iterator[TakeResult]:
-    """A :class:`TakeResult` for every take, in input order; ``jobs`` worker processes (started by
+                    scheduler: Scheduler | None = None, ordered: bool = True) -> Iterator[TakeResult]:
+    """A :class:`TakeResult` for every take, in input order (or, not ``ordered``, the largest
+    takes started first and results as they finish); ``jobs`` worker processes (started by
     ``start_method``, default the platform's), or the workers of a Dask ``scheduler`` (which read
     the takes by path: a file system they share)."""
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: a whole number >= 1, got {jobs!r}")
     specs = [os.fspath(s) for s in specs]
     options = {"strict": strict, "skeleton": None if skeleton is None else os.fspath(skeleton)}
+    if not ordered:
+        specs = _largest_first(specs)
     if scheduler is not None and specs:
-        yield from on_cluster(scheduler, _recognize_on_worker, specs, recognizer=recognizer, options=options)
+        yield from on_cluster(scheduler, _recognize_on_worker, specs, ordered, recognizer=recognizer, options=options)
         return
     if jobs <= 1 or len(specs) <= 1:
         _init_worker(recognizer, options)
@@ -144,5 +173,9 @@ def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, stric
             yield _recognize_one(spec)
         return
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(start_method),
-                             initializer=_init_worker, initargs=(recognizer, options)) as pool:
-        yield from pool.map(_recognize_one, specs, chunksize=1)
+                             initializer=_init_worker, initargs=(recognizer, options, True)) as pool:
+        if ordered:
+            yield from pool.map(_recognize_one, specs, chunksize=1)
+        else:
+            for future in as_completed([pool.submit(_recognize_one, spec) for spec in specs]):
+                yield future.result()

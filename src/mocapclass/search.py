@@ -88,7 +88,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         recognizer = Recognizer(store.load(), shipped_background()) if todo else None
         described, failed, pending = 0, [], []
         results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton,
-                                  scheduler=scheduler) if todo else []
+                                  scheduler=scheduler, ordered=False) if todo else []
         for done, (spec, result, error) in enumerate(results, start=1):
             if error is None:
                 written = write_mpeg7(result, todo[spec].parent) if todo[spec] is not None else None
@@ -103,6 +103,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
                 progress(done, len(todo), spec)
         if pending:
             book.write(pending, fingerprint)
+    failed.sort()
     return {"described": described, "up_to_date": fresh, "failed": failed, "removed": removed}
 
 
@@ -226,14 +227,30 @@ def search(query: str, hits: list[Hit], min_duration: float | None = None, max_d
     return sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
 
 
-def catalog_hits(query: str, catalog: Catalog, under: list[str] | None = None) -> list[Hit]:
-    """The catalog's segments that may match ``query``'s classes (of takes under ``under``), as
-    hits for :func:`search`; a hit's description is its MPEG-7 file, or the catalog when none was
-    written."""
-    parts = [p.strip().strip("/") for p in query.split("+") if p.strip().strip("/")]
+def catalog_search(query: str, catalog: Catalog, under: list[str] | None = None, min_duration: float | None = None,
+                   max_duration: float | None = None, min_score: float | None = None,
+                   limit: int | None = None) -> list[Hit]:
+    """:func:`search` answered by the catalog's SQL: the same hits, in the same order, without
+    reading every segment (queries of more than two overlapping classes overlap the rest here)."""
+    parts = [p for p in query.split("+") if p.strip()]
     if not parts:
         raise ValueError("empty query")
-    return [Hit(*row) for row in catalog.segments(naming=parts, under=under)]
+    names = catalog.class_paths()
+    groups = [[n for n in names if class_matches(n, part)] for part in parts]
+    if len(parts) <= 2:
+        label = "+".join(parts[:2])
+        return [Hit(*row) for row in catalog.find(groups, under, min_duration, max_duration, min_score,
+                                                  label=label, limit=limit)]
+    found = [Hit(*row) for row in catalog.find(groups[:2], under, label="+".join(parts[:2]))]
+    hits = [Hit(*row) for row in catalog.find([sorted({n for g in groups[2:] for n in g})], under)]
+    label = "+".join(parts[:2])
+    for part in parts[2:]:
+        label = f"{label}+{part}"
+        found = _overlaps(found, [h for h in hits if class_matches(h.class_path, part)], label)
+    found = [h for h in found if (min_duration is None or h.duration_s >= min_duration)
+             and (max_duration is None or h.duration_s <= max_duration) and (min_score is None or h.score >= min_score)]
+    found = sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
+    return found[:limit] if limit is not None else found
 
 
 def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None,
@@ -250,7 +267,7 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
     chosen = catalog or default_catalog(paths)
     if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
         with Catalog(chosen, create=False) as book:
-            return search(query, catalog_hits(query, book, under=paths), min_duration, max_duration, min_score), []
+            return catalog_search(query, book, paths, min_duration, max_duration, min_score), []
     if catalog is not None:
         raise FileNotFoundError(f"{catalog}: no catalog there (run 'mocapclass describe --catalog {catalog}')")
     hits, errors = [], []

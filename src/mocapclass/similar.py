@@ -121,21 +121,24 @@ def _candidates(catalog: Catalog, cls: str | None):
     return out
 
 
-def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | None = None, exclude: str | os.PathLike | None = None,
-            **reading) -> SimilarResult:
+def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | None = None,
+            exclude: str | os.PathLike | None = None, among: set[str] | None = None, **reading) -> SimilarResult:
     """The ``k`` stretches of the catalog's takes most like ``clip`` (nearest first), at most one a
     take (or a segment, with ``cls``: only inside segments of that class or classes nested in it);
-    ``exclude``: a take to leave out (the clip's own). ``reading`` as for
+    ``exclude``: a take to leave out (the clip's own); ``among``: only these takes (absolute
+    paths). ``reading`` as for
     :func:`~mocapclass.pipeline.read_features`."""
     if not isinstance(k, int) or isinstance(k, bool) or k < 1:
         raise ValueError(f"k: a whole number >= 1, got {k!r}")
     if not isinstance(catalog, Catalog):
         with Catalog(catalog, create=False) as opened:
-            return similar(clip, opened, k, cls, exclude, **reading)
+            return similar(clip, opened, k, cls, exclude, among, **reading)
     query = clip_key_poses(clip, **reading)
     candidates = _candidates(catalog, cls)
     if exclude is not None:
         candidates = [c for c in candidates if c[1] != os.path.abspath(exclude)]
+    if among is not None:
+        candidates = [c for c in candidates if c[1] in among]
     if not candidates or len(query) == 0:
         return SimilarResult([], len(candidates), 0)
     bound = _box_bound(query, np.array([c[3] for c in candidates]), np.array([c[4] for c in candidates]))
