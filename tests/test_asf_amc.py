@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import numpy as np
@@ -141,3 +142,30 @@ def test_a_broken_take_is_named_with_its_line(tmp_path):
     (tmp_path / "s_01.amc").write_text(":FULLY-SPECIFIED\n:DEGREES\n")
     with pytest.raises(MocapFormatError, match="no frames"):
         load_scene(tmp_path / "s_01.amc")
+
+
+def test_a_subject_whose_name_holds_underscores_finds_its_skeleton(tmp_path):
+    """SUBJECT_A.asf and SUBJECT_B.asf beside SUBJECT_A_trial_01.amc: the longest prefix of the
+    take's name, not the part before the first underscore (once 'which skeleton?')."""
+    shutil.copy(ASF, tmp_path / "SUBJECT_A.asf")
+    shutil.copy(CORPUS / "backflip.asf", tmp_path / "SUBJECT_B.asf")
+    shutil.copy(CORPUS / "backflip.asf", tmp_path / "SUBJECT.asf")  # a shorter prefix loses to the longer
+    shutil.copy(AMC, tmp_path / "SUBJECT_A_trial_01.amc")
+    assert load_scene(tmp_path / "SUBJECT_A_trial_01.amc").skeleton.joint_count == read_amc(AMC).skeleton.joint_count
+    assert run_cli("info", tmp_path / "SUBJECT_A_trial_01.amc").returncode == 0
+
+
+def test_fps_sets_the_rate_of_a_take_that_holds_none(tmp_path):
+    """AMC holds no rate (read at 120 Hz); --fps 60 makes the same frames last twice as long, on
+    every command that reads takes, and info says which rate it used."""
+    assert load_scene(AMC, fps=60).motion.frame_rate_hz == 60
+    assert load_scene(AMC, fps=60).motion.frame_count == load_scene(AMC).motion.frame_count
+    info = json.loads(run_cli("info", "--json", "--fps", "60", AMC).stdout)[0]
+    assert info["frame_rate_hz"] == 60 and info["frame_rate_from"] == "--fps"
+    assert info["duration_s"] == pytest.approx(2 * json.loads(run_cli("info", "--json", AMC).stdout)[0]["duration_s"], abs=0.002)
+    assert "60 fps (--fps)" in run_cli("info", "--fps", "60", AMC).stdout
+    out = tmp_path / "take.bvh"
+    assert run_cli("convert", "--fps", "60", AMC, out).returncode == 0
+    assert load_scene(out).motion.frame_rate_hz == pytest.approx(60)
+    bad = run_cli("info", "--fps", "0", AMC)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr

@@ -230,6 +230,18 @@ def _case_nan_value():
     return *_with_value(3, 3, "nan"), "frame 3, value 3 is nan"
 
 
+def _case_nan_channel():
+    """A channel nan in every frame (a Kinect recorder's untracked joint)."""
+    lines = _lines()
+    first = _motion_index(lines) + 3
+    for at in range(first, len(lines)):
+        if lines[at].strip():
+            row = lines[at].split()
+            row[32] = "nan"
+            lines[at] = " ".join(row)
+    return lines, first + 1, "frame 1, value 33 is nan"
+
+
 def _case_huge_offset():
     lines = _lines()
     at = next(i for i, line in enumerate(lines) if line.strip().startswith("OFFSET") and i > 3)
@@ -245,6 +257,8 @@ REPAIRED = {
     "frames_mismatch": "header says 79 frames, 76 follow; reading 76",
     "nan_value": "1 nan values (lost tracking) in 1 channels, filled from the neighbouring frames",
     "row_too_long": "frame 1 has 64 values for 63 channels; values past 63 ignored",
+    "nan_channel": "value 33 is nan in every frame (an untracked joint); read as 0, its rest value",
+    "duplicate_name": _case_duplicate_name()[2] + "; read as LeftUpLeg.1",
 }
 
 

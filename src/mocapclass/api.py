@@ -38,7 +38,7 @@ class Classifier:
     def __init__(self, *, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
                  cyclic: bool | Collection[str] = False, min_score: float | None = None,
                  best_coverage: float = BEST_COVERAGE, background: Background | str | None = SHIPPED,
-                 strict: bool = False, skeleton: str | os.PathLike | None = None):
+                 strict: bool = False, skeleton: str | os.PathLike | None = None, fps: float | None = None):
         self._learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)
         check_options(min_score, best_coverage)
         if not (background is None or background == SHIPPED or isinstance(background, Background)):
@@ -50,8 +50,11 @@ class Classifier:
         self.min_score = min_score
         self.best_coverage = best_coverage
         self.background = background
+        if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
+            raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
         self.strict = strict
         self.skeleton = skeleton
+        self.fps = fps
         self.models_: dict[str, ClassModel] = {}
         self._recognizer: Recognizer | None = None
 
@@ -59,7 +62,7 @@ class Classifier:
 
     def read(self, take: str | os.PathLike | Take | TakeFeatures) -> TakeFeatures:
         """A take's features, read as this classifier reads files."""
-        return read_features(take, strict=self.strict, skeleton=self.skeleton)
+        return read_features(take, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
 
     def fit(self, takes: Iterable, labels: str | Iterable[str]) -> "Classifier":
         """Learn one class per label from the takes (``labels`` one per take, or one for all); the
@@ -120,7 +123,7 @@ class Classifier:
         """A :class:`~mocapclass.pipeline.TakeResult` per take (folders expanded with ``recursive``),
         in order, ``jobs`` worker processes; a take that cannot be read is reported, not raised."""
         specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
-        return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton)
+        return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
 
 
 def learn(takes: Iterable, labels: str | Iterable[str], **options) -> Classifier:

@@ -40,8 +40,9 @@ def _scheduler(args) -> Scheduler | None:
 
 
 def _reading(args) -> dict:
-    """How the command reads motion files (--strict, --skeleton), as keyword arguments."""
-    return {"strict": getattr(args, "strict", False), "skeleton": getattr(args, "skeleton", None)}
+    """How the command reads motion files (--strict, --skeleton, --fps), as keyword arguments."""
+    return {"strict": getattr(args, "strict", False), "skeleton": getattr(args, "skeleton", None),
+            "fps": getattr(args, "fps", None)}
 
 
 def _positive(text: str) -> float:
@@ -99,10 +100,12 @@ def cmd_info(args) -> int:
 
     def work(path):
         info = take_info(*read_take(path, **_reading(args)))
+        info["frame_rate_from"] = "--fps" if args.fps else "the file"
         if args.json:
             rows.append(info)
             return
-        print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:.4g} fps, {info['duration_s']:g} s, "
+        print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:.4g} fps"
+              f"{' (--fps)' if args.fps else ''}, {info['duration_s']:g} s, "
               f"{info['joints']} joints, up {info['up_axis']}, canonical {info['canonical_mapped']}/"
               f"{info['canonical_total']} (core {info['core_mapped']}/{info['core_total']})")
         if info["missing_core"]:
@@ -571,6 +574,9 @@ def build_parser() -> argparse.ArgumentParser:
             "--skeleton", metavar="FILE.asf",
             help="the Acclaim skeleton of .amc takes (default: SUBJECT.asf beside SUBJECT_TRIAL.amc, else the "
                  "only .asf in the take's folder)")
+        sub.choices[name].add_argument(
+            "--fps", type=_positive, metavar="N",
+            help="the takes' frame rate, where the file holds none or a wrong one (AMC holds none: read at 120)")
     return parser
 
 

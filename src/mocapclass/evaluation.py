@@ -122,7 +122,8 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
              delta: float | None = None, jobs: int = 1, progress=None, method=None, strict: bool = False,
-             skeleton: str | os.PathLike | None = None, scheduler: Scheduler | None = None) -> Evaluation:
+             skeleton: str | os.PathLike | None = None, fps: float | None = None,
+             scheduler: Scheduler | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
@@ -130,7 +131,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     worker processes run folds side by side (same results, in the same order). ``method``, if given,
     replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
     returns a predicted class (or ``unknown``) per test take, so a baseline runs on the same folds.
-    Takes are read with ``strict`` and ``skeleton`` (:func:`~mocapclass.takes.load_take`); with a
+    Takes are read with ``strict``, ``skeleton`` and ``fps`` (:func:`~mocapclass.takes.load_take`); with a
     Dask ``scheduler`` the folds run on its workers (the takes' features sent to each once).
     """
     classes = classes or sorted({r["class"] for r in rows})
@@ -145,7 +146,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     features: dict[str, TakeFeatures] = {}
     for k, row in enumerate({r["path"]: r for r in train_pool + test_pool}.values(), start=1):
         try:
-            features[row["path"]] = read_features(row["path"], strict=strict, skeleton=skeleton)
+            features[row["path"]] = read_features(row["path"], strict=strict, skeleton=skeleton, fps=fps)
         except MocapFormatError as exc:
             result.skipped.append((row["file"], str(exc)))
         if progress:

@@ -21,19 +21,19 @@ from .takes import Take, load_take, parse_take_spec
 
 
 def read_features(take: str | os.PathLike | Take | TakeFeatures, *, strict: bool = False,
-                  skeleton: str | os.PathLike | None = None) -> TakeFeatures:
+                  skeleton: str | os.PathLike | None = None, fps: float | None = None) -> TakeFeatures:
     """The features of a take given as a path (motion file, annotation file, ``FILE:START-END``), a
     read :class:`~mocapclass.takes.Take`, or features already (returned as they are)."""
     if isinstance(take, TakeFeatures):
         return take
     if not isinstance(take, Take):
-        take = load_take(take, strict=strict, skeleton=skeleton)
+        take = load_take(take, strict=strict, skeleton=skeleton, fps=fps)
     return extract_features(take.scene, take.mapping, take.frame_range)
 
 
 def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau: float | None = None,
                 delta: float | None = None, cyclic: bool = False, progress=None, strict: bool = False,
-                skeleton: str | os.PathLike | None = None) -> tuple[ClassModel, list[TakeFeatures]]:
+                skeleton: str | os.PathLike | None = None, fps: float | None = None) -> tuple[ClassModel, list[TakeFeatures]]:
     """Learn one class from takes (as :func:`read_features` takes them).
 
     Returns the model and the takes' features. ``progress(done, total, spec)`` is called per take.
@@ -41,7 +41,7 @@ def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau
     learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)  # refuses bad options first
     takes = []
     for done, spec in enumerate(specs, start=1):
-        takes.append(read_features(spec, strict=strict, skeleton=skeleton))
+        takes.append(read_features(spec, strict=strict, skeleton=skeleton, fps=fps))
         if progress:
             progress(done, len(specs), spec)
     return learner.fit(takes, [class_path] * len(takes)).models_[class_path], takes
@@ -152,7 +152,7 @@ def _largest_first(specs: list[str]) -> list[str]:
 
 
 def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, strict: bool = False,
-                    skeleton: str | os.PathLike | None = None, start_method: str | None = None,
+                    skeleton: str | os.PathLike | None = None, fps: float | None = None, start_method: str | None = None,
                     scheduler: Scheduler | None = None, ordered: bool = True) -> Iterator[TakeResult]:
     """A :class:`TakeResult` for every take, in input order (or, not ``ordered``, the largest
     takes started first and results as they finish); ``jobs`` worker processes (started by
@@ -161,7 +161,7 @@ def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, stric
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: a whole number >= 1, got {jobs!r}")
     specs = [os.fspath(s) for s in specs]
-    options = {"strict": strict, "skeleton": None if skeleton is None else os.fspath(skeleton)}
+    options = {"strict": strict, "skeleton": None if skeleton is None else os.fspath(skeleton), "fps": fps}
     if not ordered:
         specs = _largest_first(specs)
     if scheduler is not None and specs:

@@ -49,6 +49,7 @@ def _source_state(spec: str) -> tuple[str, int, float]:
 
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
              force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None,
+             fps: float | None = None,
              catalog: str | os.PathLike | None = None, mpeg7: bool = True, batch: int = 50,
              scheduler: Scheduler | None = None) -> dict:
     """Describe every take under ``folders``: an MPEG-7 file beside each take (or mirrored under
@@ -87,7 +88,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         removed = book.forget(gone) if gone else 0
         recognizer = Recognizer(store.load(), shipped_background()) if todo else None
         described, failed, pending = 0, [], []
-        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton,
+        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton, fps=fps,
                                   scheduler=scheduler, ordered=False) if todo else []
         for done, (spec, result, error) in enumerate(results, start=1):
             if error is None:

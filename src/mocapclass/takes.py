@@ -48,18 +48,18 @@ def parse_take_spec(spec: str | os.PathLike) -> tuple[str, tuple[int, int] | Non
     return spec, None
 
 
-def read_take(path: str | os.PathLike, *, strict: bool = False,
-              skeleton: str | os.PathLike | None = None) -> tuple[Scene, JointMapping]:
+def read_take(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+              fps: float | None = None) -> tuple[Scene, JointMapping]:
     """A take and its joint mapping, from a motion file (automatic mapping) or an annotation file
-    (the user's mapping); ``strict`` and ``skeleton`` as :func:`~mocapclass.formats.load_scene`."""
+    (the user's mapping); ``strict``, ``skeleton`` and ``fps`` as :func:`~mocapclass.formats.load_scene`."""
     path = os.fspath(path)
     if not path.lower().endswith(ANNOTATION_SUFFIX):
-        scene = load_scene(path, strict=strict, skeleton=skeleton)
+        scene = load_scene(path, strict=strict, skeleton=skeleton, fps=fps)
         return scene, map_joints(scene)
     annotation = read_annotation(path)
     if not os.path.exists(annotation.source_path):
         raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
-    scene = load_scene(annotation.source_path, strict=strict, skeleton=skeleton)
+    scene = load_scene(annotation.source_path, strict=strict, skeleton=skeleton, fps=fps)
     missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
     if missing:
         raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
@@ -73,16 +73,18 @@ def read_take(path: str | os.PathLike, *, strict: bool = False,
     )
 
 
-def load_take(spec: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None) -> Take:
+def load_take(spec: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+              fps: float | None = None) -> Take:
     """Read a take given as a motion file, an annotation file, or ``FILE:START-END``.
 
     ``strict`` refuses files that bend their format (else they are read with a
-    :class:`~mocapclass.formats.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes."""
+    :class:`~mocapclass.formats.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes;
+    ``fps`` the frame rate when the file holds none or a wrong one."""
     if not isinstance(spec, (str, os.PathLike)):
         raise TypeError(f"spec: a path or 'FILE:START-END', got {type(spec).__name__}")
     spec = os.fspath(spec)
     path, frame_range = parse_take_spec(spec)
-    scene, mapping = read_take(path, strict=strict, skeleton=skeleton)
+    scene, mapping = read_take(path, strict=strict, skeleton=skeleton, fps=fps)
     return Take(spec, scene, mapping, frame_range)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 import warnings
+from dataclasses import replace
 
 from ..errors import MocapFormatError
 from ..scene import Scene
@@ -21,12 +22,15 @@ class RepairWarning(UserWarning):
     """A motion file bent its format and was read anyway; the message says where and how."""
 
 
-def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None) -> Scene:
+def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+               fps: float | None = None) -> Scene:
     """Read any supported motion file, choosing the reader by extension.
 
     What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
     (one per repair); ``strict`` refuses such files instead. ``skeleton`` is the ``.asf`` of an
     ``.amc`` take (default: found beside it, :func:`~mocapclass.formats.asf_amc.find_skeleton`).
+    ``fps`` is the take's frame rate when the file holds none or a wrong one (AMC holds none and is
+    read at 120 Hz).
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -37,6 +41,10 @@ def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str |
     scene = reader(path, strict=strict, skeleton=skeleton) if reader is read_amc else reader(path, strict=strict)
     for repair in scene.warnings:
         warnings.warn(RepairWarning(repair), stacklevel=2)
+    if fps is not None:
+        if not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
+            raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
+        scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / fps))
     return scene
 
 
@@ -44,10 +52,10 @@ WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
 
 
 def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: bool = False,
-            skeleton: str | os.PathLike | None = None) -> None:
+            skeleton: str | os.PathLike | None = None, fps: float | None = None) -> None:
     """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
     ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted
-    (``source`` read as :func:`load_scene` would, with ``strict`` and ``skeleton``).
+    (``source`` read as :func:`load_scene` would, with ``strict``, ``skeleton`` and ``fps``).
     The target appears complete or not at all (written beside it, then renamed)."""
     source, target = os.fspath(source), os.fspath(target)
     ext = os.path.splitext(target)[1].lower()
@@ -64,7 +72,7 @@ def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: boo
             tree, version = read_tree(source)
             write_text(tree, temporary, version)
         else:
-            WRITERS[ext](load_scene(source, strict=strict, skeleton=skeleton), temporary)
+            WRITERS[ext](load_scene(source, strict=strict, skeleton=skeleton, fps=fps), temporary)
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):

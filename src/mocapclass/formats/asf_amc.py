@@ -238,8 +238,10 @@ def skeleton_scene(asf: AsfSkeleton, amc_path: str, frames: dict[str, np.ndarray
 
 
 def find_skeleton(amc_path: str) -> str:
-    """The ``.asf`` of an ``.amc`` take: ``SUBJECT.asf`` beside ``SUBJECT_TRIAL.amc`` (CMU's naming),
-    else the only ``.asf`` in its folder."""
+    """The ``.asf`` of an ``.amc`` take: the one whose name is the longest prefix of the take's,
+    ending where the take's name has an underscore (``SUBJECT.asf`` beside ``SUBJECT_TRIAL.amc``,
+    CMU's naming, also when the subject's name holds underscores: ``SUBJECT_A.asf`` beside
+    ``SUBJECT_A_trial_01.amc``), else the only ``.asf`` in its folder."""
     folder = os.path.dirname(os.path.abspath(amc_path))
     stem = os.path.basename(amc_path).rsplit(".", 1)[0]
     subject = stem.split("_", 1)[0]
@@ -247,9 +249,9 @@ def find_skeleton(amc_path: str) -> str:
         found = sorted(n for n in os.listdir(folder) if n.lower().endswith(".asf"))
     except OSError:
         found = []
-    for name in found:
-        if name.rsplit(".", 1)[0] in (subject, stem):
-            return os.path.join(os.path.dirname(amc_path), name)
+    prefixes = [n for n in found if stem == n.rsplit(".", 1)[0] or stem.startswith(n.rsplit(".", 1)[0] + "_")]
+    if prefixes:
+        return os.path.join(os.path.dirname(amc_path), max(prefixes, key=len))
     if len(found) == 1:
         return os.path.join(os.path.dirname(amc_path), found[0])
     where = f"{len(found)} .asf files there, none named {subject}.asf" if found else "no .asf file beside it"

@@ -123,10 +123,6 @@ def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton
         if pending is None:
             raise MocapFormatError(path, line_no, "'{' without a ROOT, JOINT or End Site before it")
         if pending.kind != "End Site":
-            if pending.name in name_lines:
-                raise MocapFormatError(
-                    path, pending.line,
-                    f"duplicate joint name {pending.name!r} (first at line {name_lines[pending.name]})")
             name_lines[pending.name] = pending.line
         stack.append(pending)
         pending = None
@@ -198,14 +194,20 @@ def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton
                     keyword = "ROOT"
                 if stack and stack[-1].kind == "End Site":
                     raise MocapFormatError(path, line_no, "JOINT inside an End Site")
+                if name in name_lines:  # a hand-edited T-pose names its leaf joints alike: renamed
+                    number = 1
+                    while f"{name}.{number}" in name_lines:
+                        number += 1
+                    refusal = f"duplicate joint name {name!r} (first at line {name_lines[name]})"
+                    repairs.fix(line_no, f"{refusal}; read as {name}.{number}", refusal)
+                    name = f"{name}.{number}"
                 parent = stack[-1].index if stack else -1
                 pending = _Node(keyword, name, line_no, parent, len(names))
-                if name not in name_lines:
-                    # reserve the index now so children can refer to it; offset/channels follow
-                    names.append(name)
-                    parents.append(parent)
-                    offsets.append((0.0, 0.0, 0.0))
-                    channels.append(())
+                # reserve the index now so children can refer to it; offset/channels follow
+                names.append(name)
+                parents.append(parent)
+                offsets.append((0.0, 0.0, 0.0))
+                channels.append(())
             if opens:
                 open_pending(line_no)
             continue
@@ -370,14 +372,21 @@ def _finite(values: np.ndarray) -> bool:
 
 
 def _fill_nan(path, values: np.ndarray, row_line, repairs: Repairs) -> None:
-    """Fill ``nan`` (a tracker's lost joint) from the neighbouring frames of its channel, in place."""
+    """Fill ``nan`` (a tracker's lost joint) from the neighbouring frames of its channel, in place;
+    a channel nan in every frame (a recorder's untracked joint) is its rest value, 0."""
     lost = np.isnan(values)
     row, col = (int(i) for i in np.argwhere(lost)[0])
     refusal = f"frame {row + 1}, value {col + 1} is nan, not a finite number up to {LARGEST_VALUE:g}"
     empty = np.flatnonzero(lost.all(axis=0))
     if len(empty):
-        raise MocapFormatError(path, row_line(row), f"value {empty[0] + 1} is nan in every frame; nothing to fill "
-                               "it from" if not repairs.strict else refusal)
+        more = f" (and {len(empty) - 1} more channels)" if len(empty) > 1 else ""
+        repairs.fix(row_line(0), f"value {empty[0] + 1} is nan in every frame{more} (an untracked joint); read as "
+                    "0, its rest value", refusal)
+        values[:, empty] = 0.0
+        lost[:, empty] = False
+        if not lost.any():
+            return
+        row = int(np.argwhere(lost)[0][0])
     columns = np.flatnonzero(lost.any(axis=0))
     repairs.fix(row_line(row), f"{int(lost.sum())} nan values (lost tracking) in {len(columns)} channels, filled "
                 "from the neighbouring frames", refusal)
