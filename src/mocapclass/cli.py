@@ -262,14 +262,15 @@ def cmd_search(args) -> int:
     for message in errors:
         _error(message)
     for hit in found:
-        if args.json:
-            print(json.dumps(hit.as_dict()))
-        else:
-            take = os.path.relpath(hit.take)
-            take = hit.take if take.startswith("..") else take
-            print(f"{take}  {hit.class_path}  {hit.first_frame}-{hit.last_frame}  "
-                  f"{hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")
+        print(json.dumps(hit.as_dict()) if args.json else f"{_shown(hit.take)}  {hit.class_path}  "
+              f"{hit.first_frame}-{hit.last_frame}  {hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")
     return EXIT_BAD_INPUT if errors else (0 if found else 1)
+
+
+def _shown(take: str) -> str:
+    """A take's path as lines show it: relative to here when it is below here."""
+    relative = os.path.relpath(take)
+    return take if relative.startswith("..") else relative
 
 
 def cmd_similar(args) -> int:
@@ -287,13 +288,8 @@ def cmd_similar(args) -> int:
         _error(str(exc))
         return EXIT_BAD_INPUT
     for match in found.matches:
-        if args.json:
-            print(json.dumps(match.as_dict()))
-        else:
-            take = os.path.relpath(match.take)
-            take = match.take if take.startswith("..") else take
-            print(f"{take}  {match.first_frame}-{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s  "
-                  f"{match.distance:.3f}")
+        print(json.dumps(match.as_dict()) if args.json else f"{_shown(match.take)}  {match.first_frame}-"
+              f"{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s  {match.distance:.3f}")
     print(f"{found.aligned} of {found.candidates} stretches aligned, {found.pruned_share:.0%} pruned by the "
           "lower bound", file=sys.stderr)
     return 0 if found.matches else 1
