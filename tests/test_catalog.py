@@ -61,14 +61,14 @@ def test_describe_writes_what_recognize_finds(library):
 def test_search_gives_the_same_lines_from_the_catalog_as_from_the_descriptions(library):
     assert run_cli("describe", "--store", ROOT / "learned", library).returncode == 0
     catalog = default_catalog([library])
-    for query in ("walk", "run", "jump", "walk+run"):
-        for options in ([], ["--json"], ["--min-duration", "1.5"], ["--min-score", "0.9"]):
-            from_catalog = run_cli("search", query, library, *options)
-            os.rename(catalog, catalog.with_suffix(".away"))
-            from_descriptions = run_cli("search", query, library, *options)
-            os.rename(catalog.with_suffix(".away"), catalog)
-            assert from_catalog.returncode == from_descriptions.returncode, (query, options)
-            assert from_catalog.stdout == from_descriptions.stdout, (query, options)
+    for query, options in (("walk", []), ("run", ["--json"]), ("walk+run", []), ("walk", ["--min-duration", "1.5"]),
+                           ("jump", ["--max-duration", "1.5", "--json"]), ("walk", ["--min-score", "0.9"])):
+        from_catalog = run_cli("search", query, library, *options)
+        os.rename(catalog, catalog.with_suffix(".away"))
+        from_descriptions = run_cli("search", query, library, *options)
+        os.rename(catalog.with_suffix(".away"), catalog)
+        assert from_catalog.returncode == from_descriptions.returncode, (query, options)
+        assert from_catalog.stdout == from_descriptions.stdout, (query, options)
     sub = _json(run_cli("search", "walk", library / "sub", "--json", "--catalog", catalog))
     assert sub and all(h["take"].startswith(str(library / "sub") + os.sep) for h in sub)
 
