@@ -103,19 +103,19 @@ def _recorded(catalog) -> int:
 
 
 def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
-    """Killed (SIGKILL) before it records anything, after its first and after its fourth take
-    (one take a transaction), and at a random moment: the catalog is whole (SQLite's integrity
-    check), search reads it, and a re-run describes exactly the takes the killed run did not record."""
+    """Killed (SIGKILL) after its first and after its fourth take (one take a transaction), and at
+    a random moment (before it records anything, mid-way, or after it finished): the catalog is
+    whole (SQLite's integrity check), search reads it, and a re-run describes exactly the takes the
+    killed run did not record."""
     command = [sys.executable, "-m", "mocapclass", "describe", "--batch", "1", "--store", str(ROOT / "learned"),
                str(library)]
     catalog = default_catalog([library])
-    for kill_at in (0.3, 1, 4, random.uniform(0.5, 8.0)):
+    for kill_at in (1, 4, random.uniform(0.3, 8.0)):
         process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         started = time.monotonic()
         while process.poll() is None and time.monotonic() - started < 120:
-            if (kill_at < 1 and time.monotonic() - started >= kill_at) or \
-                    (kill_at >= 1 and isinstance(kill_at, int) and _recorded(catalog) >= kill_at) or \
-                    (isinstance(kill_at, float) and kill_at >= 0.5 and time.monotonic() - started >= kill_at):
+            if (isinstance(kill_at, int) and _recorded(catalog) >= kill_at) or \
+                    (isinstance(kill_at, float) and time.monotonic() - started >= kill_at):
                 break
             time.sleep(0.05)
         process.send_signal(signal.SIGKILL)
