@@ -129,16 +129,24 @@ def _extreme_files(folder: Path) -> dict[str, Path]:
     return out
 
 
+def _read(reader, path) -> None:
+    try:
+        reader(path)
+    except MocapFormatError:
+        pass
+
+
 def test_hostile_files_are_refused_quickly_without_big_allocations(tmp_path):
+    """Each hostile file is read or refused within SLOWEST_S (timed without tracemalloc, which slows
+    Python several times over: 10,000 nested joints took 0.34 s alone and 3.4-5.7 s traced on the
+    2-core machine, once past the limit), and its peak allocation stays near its size (traced)."""
     for name, path in _extreme_files(tmp_path).items():
         reader = read_fbx if name.endswith(".fbx") else read_bvh
-        tracemalloc.start()
         started = time.perf_counter()
-        try:
-            reader(path)
-        except MocapFormatError:
-            pass
+        _read(reader, path)
         elapsed = time.perf_counter() - started
+        tracemalloc.start()
+        _read(reader, path)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         assert elapsed < SLOWEST_S, name
