@@ -9,6 +9,7 @@ size, modification time and the store's fingerprint (:func:`store_fingerprint`) 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import sqlite3
@@ -180,17 +181,15 @@ class Catalog:
             self._db.executemany("DELETE FROM takes WHERE path = ?", [(p,) for p in paths])
         return len(paths)
 
+    @contextlib.contextmanager
     def _transaction(self):
-        db = self._db
-
-        class _Transaction:
-            def __enter__(self):
-                db.execute("BEGIN IMMEDIATE")
-
-            def __exit__(self, kind, value, traceback):
-                db.execute("COMMIT" if kind is None else "ROLLBACK")
-
-        return _Transaction()
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        self._db.execute("COMMIT")
 
     # --- reading -------------------------------------------------------------------------------
 

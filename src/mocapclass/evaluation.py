@@ -20,7 +20,7 @@ from .errors import MocapFormatError
 from .features import TakeFeatures
 from .learned_store import shipped_background
 from .model import ClassLearner
-from .pipeline import Scheduler, on_cluster, read_features
+from .pipeline import Scheduler, on_cluster, one_blas_thread, read_features
 from .recognize import Recognizer
 
 UNKNOWN = "unknown"
@@ -205,17 +205,13 @@ def _init_fold_worker(features, learner, classes, method, one_thread: bool = Fal
     global _fold_state
     _fold_state = (features, learner, classes, method)
     if one_thread:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
+        one_blas_thread()
 
 
 def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
     if state is not None:  # on a cluster's worker
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
+        one_blas_thread()
     features, learner, classes, method = state or _fold_state
     train, test = fold
     learned = [r for r in train if r["class"] in classes]

@@ -67,7 +67,7 @@ class _Worker:
     limited = False  # to one BLAS thread
 
 
-def _one_blas_thread() -> None:
+def one_blas_thread() -> None:
     """Worker processes each keep to one BLAS thread: N workers on N cores, not N times the cores'
     threads fighting (measured on 2 cores: describe -j 2 1.19x the speed of -j 1 with numpy's
     default threads, 1.80x with one each)."""
@@ -81,7 +81,7 @@ def _one_blas_thread() -> None:
 def _init_worker(recognizer: Recognizer, options: dict, one_thread: bool = False) -> None:
     _Worker.recognizer, _Worker.options = recognizer, options
     if one_thread:
-        _one_blas_thread()
+        one_blas_thread()
 
 
 def _recognize_one(spec: str) -> TakeResult:

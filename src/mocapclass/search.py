@@ -68,7 +68,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
     fingerprint = store_fingerprint(store.directory)
     with Catalog(catalog or default_catalog(folders)) as book:
         recorded = book.states()
-        todo, fresh, seen = {}, 0, set()  # take spec -> its description file (None: not written)
+        todo, fresh, seen = {}, 0, set()  # take spec -> (its description file or None, its state)
         for folder in folders:
             for spec in collect_takes([folder], recursive=True):
                 take, size, mtime = _source_state(spec)
@@ -81,7 +81,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
                 if not force and not stale_mpeg7 and not stale_row:
                     fresh += 1
                     continue
-                todo[spec] = target if mpeg7 else None
+                todo[spec] = (target if mpeg7 else None, (take, size, mtime))
         under = [os.path.abspath(f) for f in folders]
         gone = [p for p in recorded if p not in seen and any(p == u or p.startswith(u.rstrip(os.sep) + os.sep)
                                                               for u in under)]
@@ -92,8 +92,9 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
                                   scheduler=scheduler, ordered=False) if todo else []
         for done, (spec, result, error) in enumerate(results, start=1):
             if error is None:
-                written = write_mpeg7(result, todo[spec].parent) if todo[spec] is not None else None
-                pending.append((*_source_state(spec), result, None if written is None else str(written)))
+                target, state = todo[spec]
+                written = write_mpeg7(result, target.parent) if target is not None else None
+                pending.append((*state, result, None if written is None else str(written)))
                 described += 1
             else:
                 failed.append((spec, error))
