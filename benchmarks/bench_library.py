@@ -1,14 +1,16 @@
 """A capture library at scale: describe throughput, search on a large catalog, search by example.
 
 Usage: python benchmarks/bench_library.py [--data DIR] [--takes 100000] [--similar-takes 10000] [--skip-describe]
-       [--parts 2,3,4]
+       [--repeats 2] [--parts 2,3,4]
 
 1. ``describe`` of every shared take (the shipped model, catalog only, no MPEG-7) with 1 and 2
-   local worker processes and on a dask.distributed LocalCluster of 1 and 2 workers: takes per
-   second and the ratio (target >= 1.7x with 2 workers).
+   local worker processes and on a dask.distributed LocalCluster of 1 and 2 workers, ``--repeats``
+   runs of each interleaved (the machine is noisy): takes per second of the median run and the
+   ratio (target >= 1.7x with 2 workers).
 2. ``search`` on a catalog of ``--takes`` takes with ten segments each, made by replicating the real
-   catalog's takes (new paths) and each take's segments (shifted in time): a class query and an
-   overlap query (``a+b``), all hits and the first 100 (targets 50 ms and 200 ms).
+   catalog's takes (new paths) and each take's segments (shifted in time): class queries and
+   overlap queries (``a+b``), the first 100 hits (``search --limit 100``) and all of them
+   (targets 50 ms and 200 ms), beside the time to read a class's rows alone.
 3. ``similar`` over ``--similar-takes`` takes (the real ones replicated): seconds per query and the
    share of the library its lower bound pruned (target 2 s).
 4. Retrieval quality on the real catalog: each labelled take's moving stretch queried, the top 10
@@ -48,62 +50,76 @@ def _describe(takes_folder: Path, catalog: Path, jobs: int = 1, scheduler=None) 
     return summary["described"], time.perf_counter() - started
 
 
-def throughput(data: Path, work: Path) -> Path:
-    print("1. describe throughput on the shared takes (shipped model, catalog only)")
-    results = {}
-    for jobs in (1, 2):
-        count, seconds = _describe(data, work / f"local{jobs}.sqlite", jobs=jobs)
-        results[f"local -j {jobs}"] = count / seconds
-        print(f"   local processes -j {jobs}: {count} takes in {seconds:.1f} s, {count / seconds:.1f} takes/s", flush=True)
+def throughput(data: Path, work: Path, repeats: int) -> Path:
+    print(f"1. describe throughput on the shared takes (shipped model, catalog only; {repeats} runs each, "
+          "interleaved, median)")
     try:
+        import dask
         import distributed
     except ImportError:
+        distributed = None
         print("   dask.distributed not installed: cluster runs skipped")
-    else:
-        for workers in (1, 2):
-            with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                          dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+    times: dict[str, list[float]] = {}
+    count = 0
+    for _ in range(repeats):
+        for jobs in (1, 2):
+            count, seconds = _describe(data, work / f"local{jobs}.sqlite", jobs=jobs)
+            times.setdefault(f"local processes -j {jobs}", []).append(seconds)
+        if distributed is None:
+            continue
+        for workers in (1, 2):  # workers as the README starts them: one thread, no statistical profiler
+            with dask.config.set({"distributed.worker.profile.enabled": False}), \
+                    distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=None, silence_logs=logging.ERROR) as cluster:
                 count, seconds = _describe(data, work / f"dask{workers}.sqlite", scheduler=Scheduler(cluster.scheduler_address))
-            results[f"dask {workers}"] = count / seconds
-            print(f"   dask LocalCluster, {workers} worker{'s' * (workers > 1)}: {count} takes in {seconds:.1f} s, "
-                  f"{count / seconds:.1f} takes/s", flush=True)
-    print(f"   2 against 1: local {results['local -j 2'] / results['local -j 1']:.2f}x"
-          + (f", dask {results['dask 2'] / results['dask 1']:.2f}x" if "dask 2" in results else "") + " (target 1.7x)")
+            times.setdefault(f"dask LocalCluster, {workers} worker{'s' * (workers > 1)}", []).append(seconds)
+    rate = {}
+    for name, runs in times.items():
+        rate[name] = count / statistics.median(runs)
+        print(f"   {name:30s} {count} takes in {', '.join(f'{t:.1f}' for t in runs)} s, {rate[name]:.1f} takes/s", flush=True)
+    names = list(rate)
+    print(f"   2 against 1: local {rate[names[1]] / rate[names[0]]:.2f}x"
+          + (f", dask {rate[names[3]] / rate[names[2]]:.2f}x" if len(names) == 4 else "") + " (target 1.7x)")
     return work / "local2.sqlite"
 
 
 def replicate(real: Path, target: Path, takes: int, segments_per_take: int = 10) -> None:
-    """A catalog of ``takes`` takes: the real ones copied under new paths, each copy's segments
-    repeated end to end (shifted by the take's length) up to ``segments_per_take``."""
+    """A catalog of ``takes`` takes: the real ones copied under new paths, each copy's segments (and
+    their overlaps) repeated end to end (shifted by the take's length) up to ``segments_per_take``."""
     shutil.copy(real, target)
     db = sqlite3.connect(target, isolation_level=None)
-    originals = db.execute("SELECT id FROM takes").fetchall()
+    originals = [t for (t,) in db.execute("SELECT id FROM takes")]
     per_take = {t: db.execute("SELECT class_path, first_frame, last_frame, start_s, end_s, score, steps FROM segments "
-                              "WHERE take = ?", (t,)).fetchall() for (t,) in originals}
+                              "WHERE take = ? ORDER BY n", (t,)).fetchall() for t in originals}
+    overlaps = {t: db.execute("SELECT a, b, first_frame, last_frame, start_s, end_s, score FROM overlaps WHERE take = ?",
+                              (t,)).fetchall() for t in originals}
     info = {t: db.execute("SELECT path, size, mtime, frames, fps, duration_s, store, best, best_score, unknown_frames "
-                          "FROM takes WHERE id = ?", (t,)).fetchone() for (t,) in originals}
-    db.execute("DELETE FROM segments")
-    db.execute("DELETE FROM key_poses")
-    db.execute("DELETE FROM takes")
+                          "FROM takes WHERE id = ?", (t,)).fetchone() for t in originals}
+    for table in ("overlaps", "segments", "key_poses", "takes"):
+        db.execute(f"DELETE FROM {table}")
     db.execute("BEGIN")
-    ids = [t for (t,) in originals if per_take[t]]
+    ids = [t for t in originals if per_take[t]]
     for n in range(takes):
         source = ids[n % len(ids)]
         path, size, mtime, frames, fps, duration, store, best, best_score, unknown = info[source]
+        path = f"/library/{n // 1000:03d}/{n:06d}_{os.path.basename(path)}"
         cursor = db.execute("INSERT INTO takes (path, size, mtime, frames, fps, duration_s, store, best, best_score, "
                             "unknown_frames, description) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, NULL)",
-                            (f"/library/{n // 1000:03d}/{n:06d}_{os.path.basename(path)}", size, mtime,
-                             frames * segments_per_take, fps, duration * segments_per_take, store, best, best_score,
-                             unknown))
-        rows = []
-        repeat = 0
+                            (path, size, mtime, frames * segments_per_take, fps, duration * segments_per_take, store,
+                             best, best_score, unknown))
+        take = cursor.lastrowid
+        rows, stretches, repeat = [], [], 0
         while len(rows) < segments_per_take:
+            shift, seconds = repeat * frames, repeat * duration
             for cls, first, last, start, end, score, steps in per_take[source]:
                 if len(rows) < segments_per_take:
-                    rows.append((cursor.lastrowid, cls, first + repeat * frames, last + repeat * frames,
-                                 start + repeat * duration, end + repeat * duration, score, steps))
+                    rows.append((cls, path, first + shift, len(rows), last + shift, start + seconds, end + seconds,
+                                 score, steps, take))
+            stretches += [(a, b, take, first + shift, last + shift, start + seconds, end + seconds, score)
+                          for a, b, first, last, start, end, score in overlaps[source]]
             repeat += 1
-        db.executemany("INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?)", rows)
+        db.executemany("INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
+        db.executemany("INSERT INTO overlaps VALUES (?, ?, ?, ?, ?, ?, ?, ?)", stretches)
     db.execute("COMMIT")
     db.close()
 
@@ -122,14 +138,17 @@ def search_speed(real: Path, work: Path, takes: int) -> None:
     started = time.perf_counter()
     replicate(real, big, takes)
     with Catalog(big, create=False) as book:
-        total = book._db.execute("SELECT COUNT(*) FROM segments").fetchone()[0]
-        print(f"\n2. search on a catalog of {book.take_count()} takes, {total} segments "
+        total, overlaps = (book._db.execute(f"SELECT COUNT(*) FROM {t}").fetchone()[0] for t in ("segments", "overlaps"))
+        print(f"\n2. search on a catalog of {book.take_count()} takes, {total} segments, {overlaps} overlapping pairs "
               f"(built in {time.perf_counter() - started:.0f} s)")
-        for query, target in (("jump", 50), ("walk+run", 200)):
-            for limit in (None, 100):
+        for query, target in (("jump", 50), ("walk", 50), ("walk+run", 200), ("jump+walk", 200)):
+            for limit in (100, None):
                 seconds, count = _timed(lambda: catalog_search(query, book, limit=limit))
                 print(f"   {query:9s} {'all hits' if limit is None else 'first 100':9s}: {count:7d} hits in "
                       f"{seconds * 1000:7.1f} ms (target {target} ms)", flush=True)
+        seconds, count = _timed(lambda: book._db.execute("SELECT path, class_path, first_frame, last_frame, start_s, "
+                                                         "end_s, score FROM segments WHERE class_path = 'jump'").fetchall())
+        print(f"   (reading the {count} jump rows alone, no join and no hits made: {seconds * 1000:.1f} ms)")
 
 
 def replicate_key_poses(real: Path, target: Path, takes: int) -> None:
@@ -195,7 +214,8 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
     parser.add_argument("--takes", type=int, default=100_000)
     parser.add_argument("--similar-takes", type=int, default=10_000)
-    parser.add_argument("--skip-describe", action="store_true", help="one describe with -j 2 instead of four runs")
+    parser.add_argument("--skip-describe", action="store_true", help="one describe with -j 2 instead of part 1")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each describe in part 1 (default 2)")
     parser.add_argument("--parts", default="2,3,4", help="which of parts 2-4 to run after describing (default all)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
@@ -204,7 +224,7 @@ def main() -> None:
             _describe(args.data, work / "local2.sqlite", jobs=2)
             real = work / "local2.sqlite"
         else:
-            real = throughput(args.data, work)
+            real = throughput(args.data, work, args.repeats)
         parts = set(args.parts.split(","))
         if "2" in parts:
             search_speed(real, work, args.takes)

@@ -143,6 +143,16 @@ def test_an_unusable_catalog_is_a_one_line_error(library, tmp_path):
     assert out.returncode == 2 and out.stderr.startswith("mocapclass: error: ") and "Traceback" not in out.stderr
     out = run_cli("search", "walk", library, "--catalog", tmp_path / "missing.sqlite")
     assert out.returncode == 2 and "no catalog there" in out.stderr
+    old = tmp_path / "old.sqlite"  # a catalog an older version wrote: search says so, describe rebuilds it
+    with sqlite3.connect(old) as db:
+        db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+        db.execute("INSERT INTO meta VALUES ('schema', '1')")
+        db.execute("CREATE TABLE segments (take INTEGER, class_path TEXT)")
+    out = run_cli("search", "walk", library, "--catalog", old)
+    assert out.returncode == 2 and "run 'mocapclass describe' to rebuild it" in out.stderr
+    out = run_cli("describe", "--no-mpeg7", "--store", ROOT / "learned", library, "--catalog", old)
+    assert out.returncode == 0 and "rebuilt" in out.stderr
+    assert run_cli("search", "walk", library, "--catalog", old).returncode == 0
 
 
 @pytest.fixture(scope="module")
@@ -192,3 +202,34 @@ def test_similar_cli_class_filter_and_lines(described):
         assert any(r["take"] == path and first <= r["first_frame"] <= r["last_frame"] <= last for path, first, last in runs)
     missing = run_cli("similar", described / "m21_walk.bvh", "--catalog", described / "none.sqlite")
     assert missing.returncode == 2 and "Traceback" not in missing.stderr
+
+
+def test_overlap_queries_of_nested_classes_agree_with_the_descriptions(tmp_path):
+    """Segments of a nested class overlap their parent's: the catalog's recorded overlaps answer
+    ``a+b`` with the hits the descriptions give (also a class overlapping itself, and a page)."""
+    from mocapclass import read_features
+    from mocapclass.model import ClassLearner
+    walks = [read_features(str(SAMPLES / name)) for name in ("m21_walk.bvh", "m21_female-walk.bvh",
+                                                             "dataset-1_walk_normal_001.bvh")]
+    store = LearnedStore(tmp_path / "store")
+    store.save("walk", ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_["walk"])
+    store.save("walk/fast", ClassLearner().fit(walks[-1:], ["walk/fast"]).models_["walk/fast"])
+    library = tmp_path / "captures"
+    library.mkdir()
+    for name in ("snu_wd2_WalkForwardFast00.bvh", "m21_walk.bvh", "xia_angry_13_000.bvh"):
+        shutil.copy(SAMPLES / name, library / name)
+    assert run_cli("describe", "--store", store.directory, library).returncode == 0
+    catalog = default_catalog([library])
+    with sqlite3.connect(catalog) as db:
+        assert db.execute("SELECT COUNT(*) FROM overlaps WHERE a = 'walk' AND b = 'walk/fast'").fetchone()[0] > 0
+    answers = []
+    for query, options in (("walk+fast", []), ("fast+walk", ["--json"]), ("walk+walk", []), ("fast", []),
+                           ("walk+fast", ["--min-duration", "1.0", "--limit", "2"])):
+        from_catalog = run_cli("search", query, library, *options)
+        os.rename(catalog, catalog.with_suffix(".away"))
+        from_descriptions = run_cli("search", query, library, *options)
+        os.rename(catalog.with_suffix(".away"), catalog)
+        assert from_catalog.returncode == from_descriptions.returncode == 0, (query, options)
+        assert from_catalog.stdout == from_descriptions.stdout, (query, options)
+        answers.append(from_catalog.stdout.splitlines())
+    assert len(answers[-1]) == 2 and len(answers[0]) > len(answers[3])  # each fast segment with its walk, and itself

@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import os
 import sqlite3
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -29,9 +30,8 @@ SHAPE_COLUMNS = np.concatenate([np.arange(group_slices()[j].start, group_slices(
                                + [np.arange(group_slices()["root"].start, group_slices()["root"].start + 2)])
 CATALOG_DIR = ".mocapclass"
 CATALOG_FILE = "catalog.sqlite"
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS takes (
     id INTEGER PRIMARY KEY,
     path TEXT NOT NULL UNIQUE,          -- absolute path of the take (as described: spec)
@@ -46,19 +46,33 @@ CREATE TABLE IF NOT EXISTS takes (
     unknown_frames INTEGER NOT NULL,
     description TEXT                    -- its MPEG-7 file, NULL when none was written
 );
-CREATE TABLE IF NOT EXISTS segments (
-    take INTEGER NOT NULL REFERENCES takes(id) ON DELETE CASCADE,
+CREATE TABLE IF NOT EXISTS segments (  -- stored by class, then in the order search lists them
     class_path TEXT NOT NULL,
+    path TEXT NOT NULL,                 -- the take's path, again: a class query reads no other table
     first_frame INTEGER NOT NULL,       -- source frames, inclusive
+    n INTEGER NOT NULL,                 -- its place among the take's segments
     last_frame INTEGER NOT NULL,
     start_s REAL NOT NULL,
     end_s REAL NOT NULL,
     score REAL NOT NULL,
-    steps INTEGER
+    steps INTEGER,
+    take INTEGER NOT NULL REFERENCES takes(id) ON DELETE CASCADE,
+    PRIMARY KEY (class_path, path, first_frame, n)
+) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS segments_by_take ON segments (take, class_path, first_frame);
+CREATE TABLE IF NOT EXISTS overlaps (  -- each two overlapping segments of a take, both ways round
+    a TEXT NOT NULL,                    -- class paths
+    b TEXT NOT NULL,
+    take INTEGER NOT NULL REFERENCES takes(id) ON DELETE CASCADE,
+    first_frame INTEGER NOT NULL,       -- the stretch both cover
+    last_frame INTEGER NOT NULL,
+    start_s REAL NOT NULL,
+    end_s REAL NOT NULL,
+    score REAL NOT NULL                 -- the lower of the two
 );
-CREATE INDEX IF NOT EXISTS segments_by_class ON segments (class_path);
+CREATE INDEX IF NOT EXISTS overlaps_by_classes ON overlaps (a, b);
+CREATE INDEX IF NOT EXISTS overlaps_by_take ON overlaps (take);
 CREATE TABLE IF NOT EXISTS classes (class_path TEXT PRIMARY KEY);  -- every class path a segment has had
-CREATE INDEX IF NOT EXISTS segments_by_take ON segments (take, class_path, first_frame);  -- overlaps: a+b
 CREATE TABLE IF NOT EXISTS key_poses (
     take INTEGER PRIMARY KEY REFERENCES takes(id) ON DELETE CASCADE,
     rate_hz REAL NOT NULL,
@@ -102,6 +116,21 @@ def store_fingerprint(directory: str | os.PathLike) -> str:
     return digest.hexdigest()[:16]
 
 
+def _overlapping(segments) -> list[tuple[str, str, tuple]]:
+    """(class a, class b, (first frame, last frame, start s, end s, score)) of each two segments that
+    overlap, both ways round."""
+    ordered = sorted(segments, key=lambda s: s.start_frame)
+    out = []
+    for i, x in enumerate(ordered):
+        for y in ordered[i + 1:]:
+            if y.start_frame > x.end_frame:
+                break
+            stretch = (max(x.start_frame, y.start_frame), min(x.end_frame, y.end_frame),
+                       max(x.start_s, y.start_s), min(x.end_s, y.end_s), min(x.score, y.score))
+            out += [(x.class_path, y.class_path, stretch), (y.class_path, x.class_path, stretch)]
+    return out
+
+
 class Catalog:
     """The SQLite catalog of a capture library (opened, or created with its tables)."""
 
@@ -114,14 +143,31 @@ class Catalog:
         try:
             self._db = sqlite3.connect(self.path, isolation_level=None)  # transactions are explicit
             self._db.execute("PRAGMA foreign_keys = ON")
-            self._db.executescript(SCHEMA)
+            self._db.execute("PRAGMA cache_size = -65536")  # 64 MB of pages: a large library's indexes stay read
+            self._db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             version = self._db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+            if version is not None and version[0] != SCHEMA_VERSION:
+                if not create:
+                    raise MocapFormatError(str(self.path), None, f"catalog schema {version[0]}, this version reads "
+                                                                 f"{SCHEMA_VERSION}: run 'mocapclass describe' to rebuild it")
+                warnings.warn(f"{self.path}: catalog schema {version[0]} of an older version: rebuilt, every take "
+                              "is described again")
+                self._drop_tables()
+                version = None
+            self._db.executescript(SCHEMA)
             if version is None:
-                self._db.execute("INSERT INTO meta VALUES ('schema', ?)", (SCHEMA_VERSION,))
-            elif version[0] != SCHEMA_VERSION:
-                raise MocapFormatError(str(self.path), None, f"catalog schema {version[0]}, this version reads {SCHEMA_VERSION}")
+                self._db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (SCHEMA_VERSION,))
         except sqlite3.DatabaseError as exc:
             raise MocapFormatError(str(self.path), None, f"not a usable catalog: {exc}") from None
+
+    def _drop_tables(self) -> None:
+        self._db.execute("PRAGMA foreign_keys = OFF")
+        with self._transaction():
+            tables = [r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table' "
+                                                     "AND name != 'meta' AND name NOT LIKE 'sqlite_%'")]
+            for table in tables:
+                self._db.execute(f'DROP TABLE "{table}"')
+        self._db.execute("PRAGMA foreign_keys = ON")
 
     def close(self) -> None:
         self._db.close()
@@ -160,9 +206,11 @@ class Catalog:
                 self._db.executemany("INSERT OR IGNORE INTO classes VALUES (?)",
                                      [(s.class_path,) for s in result.segments])
                 self._db.executemany(
-                    "INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    [(take, s.class_path, s.start_frame, s.end_frame, s.start_s, s.end_s, s.score, s.steps)
-                     for s in result.segments])
+                    "INSERT INTO segments VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    [(s.class_path, path, s.start_frame, n, s.end_frame, s.start_s, s.end_s, s.score, s.steps, take)
+                     for n, s in enumerate(result.segments)])
+                self._db.executemany("INSERT INTO overlaps VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                                     [(a, b, take, *stretch) for a, b, stretch in _overlapping(result.segments)])
                 kp = result.key_poses
                 if kp is not None and len(kp):
                     values = kp.values.astype(np.float16)
@@ -207,39 +255,55 @@ class Catalog:
         at most ``limit``."""
         if not 1 <= len(groups) <= 2:
             raise ValueError("groups: one or two lists of class paths")
-        tables = ["segments x"] + (["segments y"] if len(groups) == 2 else [])
-        if len(groups) == 1:
-            first, last, start, end, score, name = "x.first_frame", "x.last_frame", "x.start_s", "x.end_s", "x.score", "x.class_path"
-        else:
-            first, last = "max(x.first_frame, y.first_frame)", "min(x.last_frame, y.last_frame)"
-            start, end, score, name = "max(x.start_s, y.start_s)", "min(x.end_s, y.end_s)", "min(x.score, y.score)", "?"
-        args: list = [] if label is None or len(groups) == 1 else [label]
-        sql = (f"SELECT t.path, {name}, {first}, {last}, {start}, {end}, {score}, COALESCE(t.description, ?) "
-               f"FROM {' JOIN '.join(tables)}" + (" ON y.take = x.take AND x.first_frame <= y.last_frame AND "
-                                                    "y.first_frame <= x.last_frame" if len(groups) == 2 else "")
-               + " JOIN takes t ON t.id = x.take")
-        args.append(str(self.path))
-        where = []
-        for alias, group in zip("xy", groups):
-            where.append(f"{alias}.class_path IN ({','.join('?' * len(group))})" if group else "0")
-            args += list(group)
-        if under is not None:
-            terms = []
-            for place in map(os.path.abspath, under):
-                prefix = place.rstrip(os.sep) + os.sep
-                terms.append("(t.path = ? OR substr(t.path, 1, ?) = ?)")
-                args += [place, len(prefix), prefix]
-            where.append("(" + " OR ".join(terms) + ")")
-        for condition, value in ((f"{end} - {start} >= ?", min_duration), (f"{end} - {start} <= ?", max_duration),
-                                 (f"{score} >= ?", min_score)):
-            if value is not None:
-                where.append(condition)
-                args.append(value)
-        sql += " WHERE " + " AND ".join(where) + " ORDER BY 1, 3, 2"  # take, first frame, class
+        filters = self._filters(under, min_duration, max_duration, min_score)
+        if len(groups) == 1:  # a class's segments are stored in the order listed: read in order, no sort
+            sql, args = self._rows("segments", "x.class_path", None, groups[0], filters)
+            sql += " ORDER BY x.path, x.first_frame, x.class_path"
+        else:  # overlapping pairs were found when recorded; a segment in both groups overlaps itself
+            if label is None:
+                raise ValueError("label: the class name an overlap's hits are given")
+            sql, args = self._rows("overlaps", "x.a", label, groups[0], filters, ("x.b", groups[1]))
+            both = sorted(set(groups[0]) & set(groups[1]))
+            if both:
+                more, more_args = self._rows("segments", "x.class_path", label, both, filters)
+                sql, args = f"{sql} UNION ALL {more}", args + more_args
+            sql += " ORDER BY 1, 3, 4, 7"  # take, first frame, last frame, score
         if limit is not None:
             sql += " LIMIT ?"
             args.append(limit)
         return self._db.execute(sql, args).fetchall()
+
+    def _rows(self, table: str, column: str, label: str | None, group: list[str], filters: tuple[str, list],
+              also: tuple[str, list[str]] | None = None) -> tuple[str, list]:
+        """The SELECT of ``table``'s rows (segments or overlaps) whose ``column`` is in ``group`` (and
+        ``also``'s column in its group), as hits, and its arguments."""
+        path = "x.path" if table == "segments" else "t.path"
+        sql = (f"SELECT {path}, {'x.class_path' if label is None else '?'}, x.first_frame, x.last_frame, x.start_s, "
+               f"x.end_s, x.score, COALESCE(t.description, ?) FROM {table} x JOIN takes t ON t.id = x.take WHERE ")
+        args: list = ([] if label is None else [label]) + [str(self.path)]
+        conditions = []
+        for name, members in [(column, group)] + ([also] if also else []):
+            conditions.append(f"{name} IN ({','.join('?' * len(members))})" if members else "0")
+            args += list(members)
+        where, values = filters
+        return sql + " AND ".join(conditions + [w.format(path=path) for w in where]), args + values
+
+    @staticmethod
+    def _filters(under, min_duration, max_duration, min_score) -> tuple[list[str], list]:
+        where, args = [], []
+        if under is not None:
+            terms = []
+            for place in map(os.path.abspath, under):
+                prefix = place.rstrip(os.sep) + os.sep
+                terms.append("({path} = ? OR substr({path}, 1, ?) = ?)")
+                args += [place, len(prefix), prefix]
+            where.append("(" + " OR ".join(terms) + ")")
+        for condition, value in (("x.end_s - x.start_s >= ?", min_duration), ("x.end_s - x.start_s <= ?", max_duration),
+                                 ("x.score >= ?", min_score)):
+            if value is not None:
+                where.append(condition)
+                args.append(value)
+        return where, args
 
     def boxes(self) -> list[tuple[int, str, np.ndarray, np.ndarray]]:
         """(take id, path, low, high) of every take with key poses: the box bounding them on

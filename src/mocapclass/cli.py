@@ -255,7 +255,7 @@ def cmd_search(args) -> int:
         return 0 if found else 1
     try:
         found, errors = search_library(args.query, args.paths, args.catalog, args.min_duration, args.max_duration,
-                                       args.min_score)
+                                       args.min_score, args.limit)
     except (ValueError, FileNotFoundError) as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT
@@ -503,6 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-duration", type=float, metavar="S", help="segments of at least S seconds")
     p.add_argument("--max-duration", type=float, metavar="S", help="segments of at most S seconds")
     p.add_argument("--min-score", type=float, metavar="S", help="segments scoring at least S")
+    p.add_argument("--limit", type=int, metavar="N", help="the first N hits only (a page of a large library)")
     p.add_argument("--xpath", metavar="EXPR", help="instead of QUERY's classes, this XPath (m: is the MPEG-7 "
                                                    "namespace) on every description")
     p.add_argument("--json", action="store_true", help="one JSON object per hit per line")

@@ -7,6 +7,8 @@ too, so a batch reads every take as the caller asked whatever the start method o
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import multiprocessing
 import os
 from collections.abc import Iterator
@@ -94,8 +96,26 @@ def _recognize_one(spec: str) -> TakeResult:
 
 
 def _recognize_on_worker(spec: str, recognizer: Recognizer, options: dict) -> TakeResult:
+    if not _Worker.limited:
+        _reuse_freed_memory()
     _init_worker(recognizer, options, one_thread=True)
     return _recognize_one(spec)
+
+
+def _reuse_freed_memory() -> None:
+    """Dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which also fixes glibc's
+    threshold for mapping an allocation on its own at 128 kB: each of recognition's temporary arrays
+    was then mapped and unmapped afresh (a Dask worker 57.5-58.2 s for the 217 shared takes, 45.5 s
+    without that setting). Freed memory is kept for reuse here instead (up to 32 MB a block)."""
+    if "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # not glibc
+        return
+    mallopt(-3, 32 * 2 ** 20)  # M_MMAP_THRESHOLD
+    mallopt(-1, 64 * 2 ** 20)  # M_TRIM_THRESHOLD
 
 
 @dataclass(frozen=True)

@@ -211,6 +211,12 @@ def _overlaps(a: list[Hit], b: list[Hit], label: str) -> list[Hit]:
     return out
 
 
+def _listed(hit: Hit) -> tuple:
+    """The order hits are listed in: by take, then time (then the rest, so that ties are listed alike
+    whether from descriptions or the catalog)."""
+    return hit.take, hit.first_frame, hit.class_path, hit.last_frame, hit.score
+
+
 def search(query: str, hits: list[Hit], min_duration: float | None = None, max_duration: float | None = None,
            min_score: float | None = None) -> list[Hit]:
     """The hits matching ``query`` (``walk``, or ``walk+wave`` for overlapping segments of both),
@@ -226,7 +232,7 @@ def search(query: str, hits: list[Hit], min_duration: float | None = None, max_d
     found = [h for h in found if (min_duration is None or h.duration_s >= min_duration)
              and (max_duration is None or h.duration_s <= max_duration)
              and (min_score is None or h.score >= min_score)]
-    return sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
+    return sorted(found, key=_listed)
 
 
 def catalog_search(query: str, catalog: Catalog, under: list[str] | None = None, min_duration: float | None = None,
@@ -251,17 +257,20 @@ def catalog_search(query: str, catalog: Catalog, under: list[str] | None = None,
         found = _overlaps(found, [h for h in hits if class_matches(h.class_path, part)], label)
     found = [h for h in found if (min_duration is None or h.duration_s >= min_duration)
              and (max_duration is None or h.duration_s <= max_duration) and (min_score is None or h.score >= min_score)]
-    found = sorted(found, key=lambda h: (h.take, h.first_frame, h.class_path))
+    found = sorted(found, key=_listed)
     return found[:limit] if limit is not None else found
 
 
 def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None,
                    min_duration: float | None = None, max_duration: float | None = None,
-                   min_score: float | None = None) -> tuple[list[Hit], list[str]]:
+                   min_score: float | None = None, limit: int | None = None) -> tuple[list[Hit], list[str]]:
     """:func:`search` over a described library: its catalog (``catalog``, default
     ``<first path>/.mocapclass/catalog.sqlite``) when there is one, restricted to the takes under
-    ``paths``; else the MPEG-7 descriptions under ``paths``. Returns the hits and the one-line
-    errors of descriptions that could not be read (the others are still searched)."""
+    ``paths``; else the MPEG-7 descriptions under ``paths``. Returns the first ``limit`` hits (all
+    by default) and the one-line errors of descriptions that could not be read (the others are
+    still searched)."""
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
+        raise ValueError(f"limit: a whole number of hits, at least 1 (got {limit!r})")
     paths = [os.fspath(p) for p in paths]
     missing = [p for p in paths if not os.path.exists(p)]
     if missing:
@@ -269,7 +278,7 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
     chosen = catalog or default_catalog(paths)
     if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
         with Catalog(chosen, create=False) as book:
-            return catalog_search(query, book, paths, min_duration, max_duration, min_score), []
+            return catalog_search(query, book, paths, min_duration, max_duration, min_score, limit), []
     if catalog is not None:
         raise FileNotFoundError(f"{catalog}: no catalog there (run 'mocapclass describe --catalog {catalog}')")
     hits, errors = [], []
@@ -278,7 +287,7 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
             hits += read_description(path)
         except MocapFormatError as exc:
             errors.append(str(exc))
-    return search(query, hits, min_duration, max_duration, min_score), errors
+    return search(query, hits, min_duration, max_duration, min_score)[:limit], errors
 
 
 def xpath(expression: str, descriptions: list[Path]) -> list[tuple[Path, object]]:
