@@ -191,22 +191,28 @@ def retrieval(real: Path, data: Path) -> None:
         rows = [dict(r, path=os.path.abspath(data / r["file"])) for r in csv.DictReader(f)]
     bandai = [r for r in rows if r["file"].startswith("bandai1/") and r["class"] in CONTENTS]
     locomotion = [r for r in rows if r["class"] in ("walk", "run", "jump")]
-    print("\n4. retrieval on the shared takes: top 10 stretches of other takes, mean precision@10")
+    print("\n4. retrieval on the shared takes: top 10 stretches of other takes, mean precision@10 (all queries; "
+          "the half of each class's takes, in file order, the columns were chosen on / the other half)")
     with Catalog(real, create=False) as book:
         for title, group in (("Bandai-Namco, ten contents", bandai), ("walk, run and jump, every rig", locomotion)):
             label = {r["path"]: r["class"] for r in group}
             among = set(label)
-            precisions, chance = [], []
+            order = {}
+            for r in sorted(group, key=lambda r: r["file"]):
+                order.setdefault(r["class"], []).append(r["path"])
+            tune = {p for paths in order.values() for p in paths[0::2]}
+            precisions, chance = {}, []
             started = time.perf_counter()
             for r in group:
                 found = similar(r["path"], book, k=10, exclude=r["path"], among=among)
                 if found.matches:
-                    precisions.append(sum(label[m.take] == r["class"] for m in found.matches) / len(found.matches))
+                    precisions[r["path"]] = sum(label[m.take] == r["class"] for m in found.matches) / len(found.matches)
                 same = sum(c == r["class"] for p, c in label.items() if p != r["path"])
                 chance.append(same / (len(label) - 1))
-            print(f"   {title:32s} {statistics.mean(precisions):.3f} over {len(precisions)} queries "
-                  f"(random ranking {statistics.mean(chance):.3f}; {time.perf_counter() - started:.0f} s; target 0.85)",
-                  flush=True)
+            halves = [statistics.mean(v for p, v in precisions.items() if (p in tune) == side) for side in (True, False)]
+            print(f"   {title:32s} {statistics.mean(precisions.values()):.3f} over {len(precisions)} queries "
+                  f"(tune half {halves[0]:.3f}, report half {halves[1]:.3f}; random ranking "
+                  f"{statistics.mean(chance):.3f}; {time.perf_counter() - started:.0f} s; target 0.85)", flush=True)
 
 
 def main() -> None:

@@ -20,14 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MocapFormatError
-from .features import FEATURE_JOINTS, group_slices
 from .keyposes import KeyPoses
 from .recognize import Recognition
 
-# the columns a take is compared by when searching by example: joint positions relative to the
-# pelvis in the body's frame (units of the body's parts) and the pelvis's forward and leftward speed
-SHAPE_COLUMNS = np.concatenate([np.arange(group_slices()[j].start, group_slices()[j].start + 3) for j in FEATURE_JOINTS]
-                               + [np.arange(group_slices()["root"].start, group_slices()["root"].start + 2)])
 CATALOG_DIR = ".mocapclass"
 CATALOG_FILE = "catalog.sqlite"
 SCHEMA_VERSION = "2"
@@ -82,7 +77,8 @@ CREATE TABLE IF NOT EXISTS key_poses (
     count INTEGER NOT NULL,
     frames BLOB NOT NULL,               -- int32 (count,): feature frames
     vals BLOB NOT NULL,                 -- float16 (count, features)
-    low BLOB NOT NULL,                  -- float32 (shape columns,): the box bounding its key poses
+    track BLOB NOT NULL,                -- float16 (count, track columns): what search by example compares
+    low BLOB NOT NULL,                  -- float32 (track columns,): the box bounding its track
     high BLOB NOT NULL
 );
 """
@@ -211,14 +207,14 @@ class Catalog:
                      for n, s in enumerate(result.segments)])
                 self._db.executemany("INSERT INTO overlaps VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                                      [(a, b, take, *stretch) for a, b, stretch in _overlapping(result.segments)])
-                kp = result.key_poses
-                if kp is not None and len(kp):
-                    values = kp.values.astype(np.float16)
-                    shape = values[:, SHAPE_COLUMNS].astype(np.float32)
-                    self._db.execute("INSERT INTO key_poses VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                kp, track = result.key_poses, result.key_pose_track
+                if kp is not None and len(kp) and track is not None:
+                    track = track.astype(np.float16)
+                    box = track.astype(np.float32)
+                    self._db.execute("INSERT INTO key_poses VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                                      (take, kp.rate_hz, kp.duration_s, result.first_frame, 1.0 / result.fps, len(kp),
-                                      kp.frames.astype(np.int32).tobytes(), values.tobytes(),
-                                      shape.min(axis=0).tobytes(), shape.max(axis=0).tobytes()))
+                                      kp.frames.astype(np.int32).tobytes(), kp.values.astype(np.float16).tobytes(),
+                                      track.tobytes(), box.min(axis=0).tobytes(), box.max(axis=0).tobytes()))
                 count += 1
         return count
 
@@ -306,8 +302,7 @@ class Catalog:
         return where, args
 
     def boxes(self) -> list[tuple[int, str, np.ndarray, np.ndarray]]:
-        """(take id, path, low, high) of every take with key poses: the box bounding them on
-        :data:`SHAPE_COLUMNS`."""
+        """(take id, path, low, high) of every take with key poses: the box bounding its track."""
         return [(take, path, np.frombuffer(low, np.float32), np.frombuffer(high, np.float32)) for take, path, low, high
                 in self._db.execute("SELECT t.id, t.path, k.low, k.high FROM key_poses k JOIN takes t ON t.id = k.take")]
 
@@ -318,12 +313,13 @@ class Catalog:
         return [(take, path, first, last) for take, path, name, first, last in rows if matches(name)]
 
     def timed_key_poses(self, takes: list[int]) -> dict[int, tuple[np.ndarray, float, np.ndarray]]:
-        """Per take id: its key poses' source frames, the take's frame time and the key poses' values."""
+        """Per take id: its key poses' source frames, the take's frame time and its track at them
+        (:func:`~mocapclass.features.key_pose_track`)."""
         out = {}
         for start in range(0, len(takes), 500):  # SQLite's limit on bound parameters
             chunk = takes[start:start + 500]
             rows = self._db.execute(
-                f"SELECT take, rate_hz, first_frame, frame_time_s, count, frames, vals FROM key_poses "
+                f"SELECT take, rate_hz, first_frame, frame_time_s, count, frames, track FROM key_poses "
                 f"WHERE take IN ({','.join('?' * len(chunk))})", chunk)
             for take, rate, first_frame, frame_time, count, frames, values in rows:
                 seconds = np.frombuffer(frames, np.int32) / rate

@@ -337,6 +337,20 @@ def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
 
 
+def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
+    """The :func:`motion_track`'s columns at feature frames ``frames`` (a take's key poses), the
+    share of the median posture that is removed taken over the take's moving part: what search by
+    example compares takes by, (len(frames), TRACK_COUNT)."""
+    frames = np.asarray(frames, dtype=int)
+    first, last = moving_span(take.values)
+    root = group_slices()["root"]
+    posture = take.posture[:, :-1]
+    posture = posture[frames] - (1.0 - TRACK_POSTURE_SHARE) * np.median(posture[first:last + 1], axis=0)
+    velocity = take.values[frames, root.start:root.start + 2]
+    gait = gait_columns(take)[frames] * np.array(TRACK_GAIT_WEIGHTS)
+    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
+
+
 MIRRORED_POSTURE = (0, 1) + tuple(range(7, 12)) + tuple(range(2, 7))  # POSTURE_JOINTS, left and right swapped
 
 

@@ -41,8 +41,8 @@ from scipy.ndimage import uniform_filter1d
 
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
-from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices, motion_track,
-                       moving_span, part_activity)
+from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices,
+                       key_pose_track, motion_track, moving_span, part_activity)
 from .keyposes import KeyPoses, make_extractor
 from .model import Background, ClassModel, moving_key_poses, references, trim_still
 from .stretches import StretchClassifier
@@ -132,6 +132,7 @@ class Recognition:
     first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
     score_curves: dict[str, np.ndarray] = field(default_factory=dict)  # per class, at each key pose
     coverage: dict[str, float] = field(default_factory=dict)  # share of the moving frames per top-level class
+    key_pose_track: np.ndarray | None = None  # (key poses, TRACK_COUNT): what search by example compares
 
     def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
         """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""
@@ -496,7 +497,8 @@ class Recognizer:
             probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=matches.timeline,
             first_frame=take.first_source_frame,
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},
-            score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count}, coverage=coverage)
+            score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count}, coverage=coverage,
+            key_pose_track=None if take.posture is None else key_pose_track(take, matches.timeline.frames))
 
     @staticmethod
     def _segments(take, winner, names, matched) -> list[Segment]:

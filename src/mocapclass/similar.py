@@ -3,12 +3,13 @@ catalog's key poses.
 
 A clip's moving key poses are aligned, whole, with some stretch of each candidate (a take, or a
 segment of one class): subsequence alignment (:func:`~mocapclass.compare.subsequence_alignment`)
-minimising the mean distance between aligned key poses over :data:`SHAPE_COLUMNS` (joint positions
-relative to the pelvis in the body's frame, in units of the body's parts, and the pelvis's speed
-over the ground in leg lengths per second), so the rig, the performer's size and the facing do not
-count. Most of a library is never aligned: a candidate's lower bound (each clip key pose's distance
-to the box bounding the candidate's key poses, in the manner of LB_Keogh with the whole candidate
-as the envelope) already exceeds the k-th best distance found.
+minimising the mean distance between aligned key poses on the recognizer's motion track at them
+(:func:`~mocapclass.features.key_pose_track`: the body's posture in its own frame over its height,
+half of the take's median posture removed, its speed forward and leftward, and two measures of
+gait), so the rig, the performer's size and build, the style and the facing count little. Most of
+a library is never aligned: a candidate's lower bound (each clip key pose's distance to the box
+bounding the candidate's track, in the manner of LB_Keogh with the whole candidate as the
+envelope) already exceeds the k-th best distance found.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .catalog import SHAPE_COLUMNS, Catalog
+from .catalog import Catalog
 from .compare import subsequence_alignment
+from .features import TRACK_COUNT, key_pose_track
 from .keyposes import make_extractor
 from .model import trim_still
 from .pipeline import read_features
@@ -58,12 +60,15 @@ class SimilarResult:
 
 
 def clip_key_poses(clip, **reading) -> np.ndarray:
-    """The moving key poses of a clip (a take, ``take.bvh:START-END``, or features), on
-    :data:`SHAPE_COLUMNS`."""
+    """The track (:func:`~mocapclass.features.key_pose_track`) at the moving key poses of a clip (a
+    take, ``take.bvh:START-END``, or features)."""
     features = read_features(clip, **reading)
     kp = make_extractor("reversal").extract(features)
-    values, _ = trim_still(kp.values, kp.times_s)
-    return values[:, SHAPE_COLUMNS]
+    if len(kp) == 0:
+        return np.zeros((0, TRACK_COUNT))
+    _, times = trim_still(kp.values, kp.times_s)
+    moving = (kp.times_s >= times[0]) & (kp.times_s <= times[-1])
+    return key_pose_track(features, kp.frames[moving])
 
 
 def _box_bound(query: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -116,7 +121,7 @@ def _candidates(catalog: Catalog, cls: str | None):
         frames, _, values = poses[take]
         inside = np.flatnonzero((frames >= first) & (frames <= last))
         if len(inside) >= 2:
-            shape = values[inside[0]:inside[-1] + 1][:, SHAPE_COLUMNS]
+            shape = values[inside[0]:inside[-1] + 1]
             out.append((take, path, (int(inside[0]), int(inside[-1])), shape.min(axis=0), shape.max(axis=0)))
     return out
 
@@ -153,7 +158,7 @@ def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | 
         timing.update(catalog.timed_key_poses(sorted({candidates[i][0] for i in chunk} - set(timing))))
         pieces = []
         for i in chunk:
-            values = timing[candidates[i][0]][2][:, SHAPE_COLUMNS]
+            values = timing[candidates[i][0]][2]
             span = candidates[i][2] or (0, len(values) - 1)
             pieces.append(values[span[0]:span[1] + 1])
         for i, (distance, first, last) in zip(chunk, _align(query, pieces)):
