@@ -162,7 +162,7 @@ def replicate_key_poses(real: Path, target: Path, takes: int) -> None:
                             "unknown_frames, description) SELECT ?, size, mtime, frames, fps, duration_s, store, best, "
                             "best_score, unknown_frames, NULL FROM takes WHERE id = ?",
                             (f"/library/copy{n:06d}_{os.path.basename(path)}", source))
-        db.execute("INSERT INTO key_poses SELECT ?, rate_hz, duration_s, first_frame, frame_time_s, count, frames, vals, "
+        db.execute("INSERT INTO key_poses SELECT ?, rate_hz, duration_s, first_frame, frame_time_s, count, frames, vals, track, "
                    "low, high FROM key_poses WHERE take = ?", (cursor.lastrowid, source))
     db.execute("COMMIT")
     db.close()

@@ -233,3 +233,5 @@ def test_overlap_queries_of_nested_classes_agree_with_the_descriptions(tmp_path)
         assert from_catalog.stdout == from_descriptions.stdout, (query, options)
         answers.append(from_catalog.stdout.splitlines())
     assert len(answers[-1]) == 2 and len(answers[0]) > len(answers[3])  # each fast segment with its walk, and itself
+    out = run_cli("search", "walk", library, "--limit", "0")
+    assert out.returncode == 2 and "limit" in out.stderr and "Traceback" not in out.stderr

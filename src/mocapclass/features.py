@@ -337,10 +337,20 @@ def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
 
 
+# Search by example also weighs the direction of travel relative to facing, whatever the speed (a
+# style walks fast or slow, but to the left is to the left): body heights the direction counts as
+# (chosen among 0.3, 0.6, 1.0 on half of the shared labelled takes), in full once moving faster
+# than DIRECTION_FULL_SPEED leg lengths per second and less below.
+DIRECTION_WEIGHT = 0.6
+DIRECTION_FULL_SPEED = 0.5
+KEY_POSE_TRACK_COUNT = TRACK_COUNT + 2
+
+
 def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     """The :func:`motion_track`'s columns at feature frames ``frames`` (a take's key poses), the
-    share of the median posture that is removed taken over the take's moving part: what search by
-    example compares takes by, (len(frames), TRACK_COUNT)."""
+    share of the median posture that is removed taken over the take's moving part, and the
+    direction of travel (:data:`DIRECTION_WEIGHT`): what search by example compares takes by,
+    (len(frames), KEY_POSE_TRACK_COUNT)."""
     frames = np.asarray(frames, dtype=int)
     first, last = moving_span(take.values)
     root = group_slices()["root"]
@@ -348,7 +358,8 @@ def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     posture = posture[frames] - (1.0 - TRACK_POSTURE_SHARE) * np.median(posture[first:last + 1], axis=0)
     velocity = take.values[frames, root.start:root.start + 2]
     gait = gait_columns(take)[frames] * np.array(TRACK_GAIT_WEIGHTS)
-    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
+    speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), DIRECTION_FULL_SPEED)
+    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait, DIRECTION_WEIGHT * velocity / speed])
 
 
 MIRRORED_POSTURE = (0, 1) + tuple(range(7, 12)) + tuple(range(2, 7))  # POSTURE_JOINTS, left and right swapped

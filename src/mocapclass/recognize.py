@@ -132,7 +132,7 @@ class Recognition:
     first_frame: int = 0  # the take's frame where the recognized stretch starts (FILE:START-END)
     score_curves: dict[str, np.ndarray] = field(default_factory=dict)  # per class, at each key pose
     coverage: dict[str, float] = field(default_factory=dict)  # share of the moving frames per top-level class
-    key_pose_track: np.ndarray | None = None  # (key poses, TRACK_COUNT): what search by example compares
+    key_pose_track: np.ndarray | None = None  # (key poses, KEY_POSE_TRACK_COUNT): what search by example compares
 
     def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
         """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""

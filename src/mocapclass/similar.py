@@ -5,8 +5,8 @@ A clip's moving key poses are aligned, whole, with some stretch of each candidat
 segment of one class): subsequence alignment (:func:`~mocapclass.compare.subsequence_alignment`)
 minimising the mean distance between aligned key poses on the recognizer's motion track at them
 (:func:`~mocapclass.features.key_pose_track`: the body's posture in its own frame over its height,
-half of the take's median posture removed, its speed forward and leftward, and two measures of
-gait), so the rig, the performer's size and build, the style and the facing count little. Most of
+half of the take's median posture removed, its speed forward and leftward, two measures of gait,
+and the direction of travel), so the rig, the performer's size and build, the style and the facing count little. Most of
 a library is never aligned: a candidate's lower bound (each clip key pose's distance to the box
 bounding the candidate's track, in the manner of LB_Keogh with the whole candidate as the
 envelope) already exceeds the k-th best distance found.
@@ -21,7 +21,7 @@ import numpy as np
 
 from .catalog import Catalog
 from .compare import subsequence_alignment
-from .features import TRACK_COUNT, key_pose_track
+from .features import KEY_POSE_TRACK_COUNT, key_pose_track
 from .keyposes import make_extractor
 from .model import trim_still
 from .pipeline import read_features
@@ -65,7 +65,7 @@ def clip_key_poses(clip, **reading) -> np.ndarray:
     features = read_features(clip, **reading)
     kp = make_extractor("reversal").extract(features)
     if len(kp) == 0:
-        return np.zeros((0, TRACK_COUNT))
+        return np.zeros((0, KEY_POSE_TRACK_COUNT))
     _, times = trim_still(kp.values, kp.times_s)
     moving = (kp.times_s >= times[0]) & (kp.times_s <= times[-1])
     return key_pose_track(features, kp.frames[moving])
