@@ -8,6 +8,8 @@ import os
 import shutil
 import signal
 import sqlite3
+import subprocess
+import sys
 
 import pytest
 
@@ -98,5 +100,9 @@ def test_recognize_and_evaluate_on_the_cluster_answer_as_locally(cluster):
 
 
 def test_a_scheduler_that_is_not_there_is_a_one_line_error():
-    out = run_cli("recognize", "--store", ROOT / "learned", "--scheduler", "tcp://127.0.0.1:9", SAMPLES / "m21_walk.bvh")
+    # Dask retries a refused connection for its connect timeout (30 s by default); 2 s here
+    env = dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s")
+    out = subprocess.run([sys.executable, "-m", "mocapclass", "recognize", "--store", str(ROOT / "learned"),
+                          "--scheduler", "tcp://127.0.0.1:9", str(SAMPLES / "m21_walk.bvh")],
+                         capture_output=True, text=True, env=env)
     assert out.returncode != 0 and out.stderr.startswith("mocapclass: error: ") and "Traceback" not in out.stderr

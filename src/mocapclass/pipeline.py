@@ -140,7 +140,7 @@ class Scheduler:
             security = Security(tls_ca_file=self.tls_ca_file, tls_client_cert=self.tls_cert,
                                 tls_client_key=self.tls_key, require_encryption=True)
         try:
-            return Client(self.address, security=security, set_as_default=False, timeout=30)
+            return Client(self.address, security=security, set_as_default=False)  # Dask's connect timeout, 30 s
         except (OSError, TimeoutError) as exc:
             raise OSError(f"scheduler {self.address}: cannot connect ({exc})") from None
 
