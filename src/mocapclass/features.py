@@ -328,13 +328,18 @@ def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     so walking back or sideways is not walking on, and the :func:`gait_columns`:
     (frames, TRACK_COUNT)."""
     last = take.frame_count - 1 if last is None else last
-    step = max(1, int(round(take.rate_hz / TRACK_RATE_HZ)))
+    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / TRACK_RATE_HZ))))
+    return _track_at(take, frames, np.median(take.posture[frames, :-1], axis=0),
+                     gait_columns(take, first, last)[frames - first])
+
+
+def _track_at(take: TakeFeatures, frames: np.ndarray, median_posture: np.ndarray, gait: np.ndarray) -> np.ndarray:
+    """The track's columns at feature frames ``frames``: posture less its share of
+    ``median_posture``, velocity, and the frames' ``gait`` columns, weighted."""
     root = group_slices()["root"]
-    posture = take.posture[first:last + 1:step, :-1]
-    posture = posture - (1.0 - TRACK_POSTURE_SHARE) * np.median(posture, axis=0)
-    velocity = take.values[first:last + 1:step, root.start:root.start + 2]
-    gait = gait_columns(take, first, last)[::step] * np.array(TRACK_GAIT_WEIGHTS)
-    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait])
+    posture = take.posture[frames, :-1] - (1.0 - TRACK_POSTURE_SHARE) * median_posture
+    velocity = take.values[frames, root.start:root.start + 2]
+    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait * np.array(TRACK_GAIT_WEIGHTS)])
 
 
 # Search by example also weighs the direction of travel relative to facing, whatever the speed (a
@@ -353,13 +358,10 @@ def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     (len(frames), KEY_POSE_TRACK_COUNT)."""
     frames = np.asarray(frames, dtype=int)
     first, last = moving_span(take.values)
-    root = group_slices()["root"]
-    posture = take.posture[:, :-1]
-    posture = posture[frames] - (1.0 - TRACK_POSTURE_SHARE) * np.median(posture[first:last + 1], axis=0)
-    velocity = take.values[frames, root.start:root.start + 2]
-    gait = gait_columns(take)[frames] * np.array(TRACK_GAIT_WEIGHTS)
+    track = _track_at(take, frames, np.median(take.posture[first:last + 1, :-1], axis=0), gait_columns(take)[frames])
+    velocity = take.values[frames, group_slices()["root"].start:group_slices()["root"].start + 2]
     speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), DIRECTION_FULL_SPEED)
-    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait, DIRECTION_WEIGHT * velocity / speed])
+    return np.column_stack([track, DIRECTION_WEIGHT * velocity / speed])
 
 
 MIRRORED_POSTURE = (0, 1) + tuple(range(7, 12)) + tuple(range(2, 7))  # POSTURE_JOINTS, left and right swapped
