@@ -72,23 +72,62 @@ def test_a_window_must_move_every_body_part_the_reference_moves():
     assert match_references([(walking, times)], waving, times, weights)[0].max() == 0.0
 
 
-def test_posture_distances_align_with_every_sample_at_once_as_one_by_one():
+def test_posture_distances_are_the_plain_dynamic_programme_over_squared_distances():
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        a = rng.normal(size=(int(rng.integers(1, 25)), 4))
-        samples = [rng.normal(size=(int(rng.integers(1, 30)), 4)) for _ in range(int(rng.integers(1, 7)))]
-        np.testing.assert_allclose(posture_distances(a, samples), [posture_distance(a, s) for s in samples],
-                                   rtol=1e-9, atol=1e-9)
+    for _ in range(10):
+        a = rng.normal(size=(int(rng.integers(1, 20)), 5))
+        samples = [rng.normal(size=(int(rng.integers(1, 25)), 5)) for _ in range(int(rng.integers(1, 8)))]
+        plain = [np.sqrt(_reference_dtw(((a[:, None] - b[None]) ** 2).sum(-1)) / (len(a) + len(b))) for b in samples]
+        np.testing.assert_allclose(posture_distances(a, samples), plain, rtol=1e-9, atol=1e-12)
+        assert np.isclose(posture_distance(a, samples[0]), posture_distance(samples[0], a))
     assert posture_distances(a, []).shape == (0,)
 
 
-def test_paired_posture_distances_align_every_pair_at_once_as_one_by_one():
-    from mocapclass.compare import paired_posture_distances
+def test_piece_distances_are_each_piece_aligned_alone():
+    from mocapclass.compare import piece_distances
 
     rng = np.random.default_rng(4)
     for _ in range(10):
-        pairs = [(rng.normal(size=(int(rng.integers(1, 25)), 4)), rng.normal(size=(int(rng.integers(1, 30)), 4)))
-                 for _ in range(int(rng.integers(1, 12)))]
-        np.testing.assert_allclose(paired_posture_distances(pairs), [posture_distance(a, b) for a, b in pairs],
-                                   rtol=1e-9, atol=1e-9)
-    assert paired_posture_distances([]).shape == (0,)
+        sample = rng.normal(size=(int(rng.integers(1, 12)), 4))
+        stretch = rng.normal(size=(len(sample) + int(rng.integers(0, 40)), 4))
+        starts = np.arange(0, len(stretch) - len(sample) + 1, max(len(sample) // 2, 1))
+        np.testing.assert_allclose(piece_distances(sample, stretch, starts),
+                                   [posture_distance(sample, stretch[s:s + len(sample)]) for s in starts],
+                                   rtol=1e-9, atol=1e-12)
+
+
+def test_similarity_matrix_is_the_formula_for_every_pair():
+    rng = np.random.default_rng(5)
+    reference, take = rng.normal(size=(7, FEATURE_COUNT)) * 0.3, rng.normal(size=(11, FEATURE_COUNT)) * 0.3
+    weights = rng.uniform(0.1, 2, len(GROUPS))
+    bounds = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
+    expected = np.zeros((7, 11))
+    for r in range(7):
+        for n in range(11):
+            for g in range(len(GROUPS)):
+                w, v = reference[r, bounds[g]:bounds[g + 1]], take[n, bounds[g]:bounds[g + 1]]
+                expected[r, n] += weights[g] / weights.sum() * (
+                    1 - min(np.linalg.norm(w - v) / max(np.linalg.norm(w), SIMILARITY_FLOOR), 1))
+    np.testing.assert_allclose(similarity_matrix(reference, take, weights), expected, rtol=1e-9, atol=1e-12)
+
+
+def test_subsequence_alignment_is_the_best_path_found_by_brute_force():
+    from itertools import product
+
+    from mocapclass.compare import subsequence_alignment
+
+    rng = np.random.default_rng(6)
+    for rows, columns in ((1, 4), (3, 6), (4, 9)):
+        sims = rng.random((rows, columns))
+        score, start = subsequence_alignment(sims)
+        for end in range(columns):
+            best, best_start = -np.inf, None
+            for steps in product(range(3), repeat=rows - 1):  # advance 0, 1 or 2 between rows
+                first = end - sum(steps)
+                if first < 0:
+                    continue
+                at = np.concatenate([[first], first + np.cumsum(steps)]).astype(int)
+                value = sims[np.arange(rows), at].mean()
+                if value > best + 1e-12:
+                    best, best_start = value, first
+            assert np.isclose(score[end], best) and start[end] == best_start

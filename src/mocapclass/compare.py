@@ -1,7 +1,12 @@
-"""Comparing key-pose sequences: dynamic time warping and the thesis's importance-weighted similarity."""
+"""Comparing key-pose sequences: dynamic time warping and the thesis's importance-weighted similarity.
+
+The recurrences (DTW, the subsequence alignment) and the similarity of every reference key pose with
+every take key pose are compiled loops (numba): one pass over the numbers, where numpy needed a
+temporary array per operation and a Python step per row."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .features import GROUPS, part_activity
@@ -53,95 +58,104 @@ def dtw(cost: np.ndarray) -> tuple[float, np.ndarray]:
     return float(total[-1, -1]), np.array(path[::-1])
 
 
-def dtw_cost(cost: np.ndarray) -> float:
-    """Total cost of the best dynamic-time-warping path through a cost matrix (n, m), without the path."""
-    total = np.cumsum(cost[0])
-    for row in cost[1:]:
-        total = _dtw_row(total, row)
-    return float(total[-1])
+def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distance of every row of a (n, D) to every row of b (m, D): (n, m), from
+    |a|^2 + |b|^2 - 2 a.b (one matrix product), at least 0."""
+    return np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _block_dtw(cost, starts, stops, rows):
+    """DTW cost of blocks of one cost matrix: block k is columns starts[k]..stops[k] of its first
+    rows[k] rows; one row of accumulated cost kept."""
+    out = np.empty(len(starts))
+    total = np.empty(cost.shape[1])
+    for k in range(len(starts)):
+        first, width = starts[k], stops[k] - starts[k]
+        for i in range(rows[k]):
+            diagonal = 0.0  # the row before's total at j - 1
+            for j in range(width):
+                here = cost[i, first + j]
+                if i == 0:
+                    best = 0.0 if j == 0 else total[j - 1]
+                elif j == 0:
+                    best = total[0]
+                else:
+                    best = min(total[j], diagonal, total[j - 1])
+                diagonal = total[j]
+                total[j] = here + best
+        out[k] = total[width - 1]
+    return out
 
 
 def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
     """How far apart two posture sequences (n, D) and (m, D) are, aligned whole: the square root of
     the dynamic-time-warping cost under squared Euclidean frame distance, over n + m."""
-    if len(a) > len(b):  # the same cost; one vectorised step per row of the shorter
-        a, b = b, a
-    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
-    return float(np.sqrt(dtw_cost(squared) / (len(a) + len(b))))
-
-
-def _block_dtw(squared: np.ndarray, lengths: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """DTW cost of blocks of columns side by side (``lengths`` columns each) of one cost matrix, block
-    k over its first ``rows[k]`` rows: one vectorised step per row for all blocks (a running minimum
-    that does not cross from one block into the next, by a per-block offset larger than any cost)."""
-    ends = np.cumsum(lengths)
-    first = np.zeros(int(ends[-1]), dtype=bool)
-    first[ends - lengths] = True
-    which = np.repeat(np.arange(len(lengths)), lengths)
-    offset = which * 4.0 * (squared.sum() + 1.0)
-
-    def local_cumsum(row):
-        total = np.cumsum(row)
-        return total - np.concatenate([[0.0], total[ends - 1][:-1]])[which] if len(lengths) > 1 else total
-
-    total = local_cumsum(squared[0])
-    result = np.where(rows == 1, total[ends - 1], 0.0)
-    for r in range(1, int(rows.max())):
-        row = squared[r]
-        shifted = np.concatenate([[np.inf], total[:-1]])
-        shifted[first] = np.inf
-        entry = np.minimum(total, shifted)
-        prefix = local_cumsum(row)
-        total = prefix + np.minimum.accumulate(entry - (prefix - row) - offset) + offset
-        result = np.where(rows == r + 1, total[ends - 1], result)
-    return result
+    return float(posture_distances(a, [b])[0])
 
 
 def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     """:func:`posture_distance` of ``a`` (n, D) to each of ``samples`` [(m_k, D)], all at once: the
-    samples side by side as the columns of one cost matrix, ``a`` as its rows (:func:`_block_dtw`)."""
+    samples side by side as the columns of one cost matrix (one matrix product), ``a`` its rows."""
     if not samples:
         return np.zeros(0)
-    b = np.concatenate(samples)
     lengths = np.array([len(x) for x in samples])
-    squared = np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
-    return np.sqrt(_block_dtw(squared, lengths, np.full(len(samples), len(a))) / (len(a) + lengths))
+    stops = np.cumsum(lengths)
+    cost = squared_distances(a, np.concatenate(samples))
+    return np.sqrt(_block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))) / (len(a) + lengths))
 
 
-def paired_posture_distances(pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    """:func:`posture_distance` of every pair (a_k, b_k), all at once: the b_k side by side as the
-    columns, row r of block k the cost against row r of its own a_k (:func:`_block_dtw`)."""
-    if not pairs:
-        return np.zeros(0)
-    pairs = [(a, b) if len(a) <= len(b) else (b, a) for a, b in pairs]  # the same cost, fewer rows
-    rows = np.array([len(a) for a, _ in pairs])
-    lengths = np.array([len(b) for _, b in pairs])
-    ends = np.cumsum(lengths)
-    squared = np.zeros((int(rows.max()), int(ends[-1])))
-    for k, (a, b) in enumerate(pairs):
-        squared[:len(a), ends[k] - lengths[k]:ends[k]] = np.maximum(
-            (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
-    return np.sqrt(_block_dtw(squared, lengths, rows) / (rows + lengths))
+def piece_distances(sample: np.ndarray, stretch: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """:func:`posture_distance` of ``sample`` (m, D) to each piece ``stretch[s:s + m]`` for s in
+    ``starts``: one cost matrix of the sample against the whole stretch, the pieces its blocks."""
+    starts = np.asarray(starts, dtype=np.int64)
+    cost = squared_distances(sample, stretch)
+    return np.sqrt(_block_dtw(cost, starts, starts + len(sample), np.full(len(starts), len(sample)))
+                   / (2 * len(sample)))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _similarities(reference, take_columns, starts, weights, scales):
+    """The loops of :func:`similarity_matrix`: ``take_columns`` is the take transposed (D, N) so that
+    each reference key pose meets all take key poses along contiguous rows."""
+    count, dims = reference.shape
+    columns = take_columns.shape[1]
+    groups = len(weights)
+    take_norms = np.zeros((groups, columns))
+    for g in range(groups):
+        for k in range(starts[g], starts[g + 1]):
+            for n in range(columns):
+                take_norms[g, n] += take_columns[k, n] * take_columns[k, n]
+    out = np.zeros((count, columns))
+    dot = np.empty(columns)
+    for r in range(count):
+        for g in range(groups):
+            norm = 0.0
+            dot[:] = 0.0
+            for k in range(starts[g], starts[g + 1]):
+                value = reference[r, k]
+                norm += value * value
+                for n in range(columns):
+                    dot[n] += value * take_columns[k, n]
+            weight, scale = weights[g], scales[r, g]
+            for n in range(columns):
+                distance = np.sqrt(max(norm + take_norms[g, n] - 2.0 * dot[n], 0.0))
+                out[r, n] += weight * (1.0 - min(distance / scale, 1.0))
+    return out
 
 
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
     """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
     of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].
 
-    Per group, squared distances come from |a|^2 + |b|^2 - 2 a.b, one small matrix product per group,
-    so a long take costs L x N x groups numbers, never L x N x D.
+    Per group, squared distances come from |a|^2 + |b|^2 - 2 a.b, so a long take costs L x N x D
+    multiply-adds and L x N x groups square roots, in one compiled pass.
     """
     weights = importances / importances.sum()
-    total = np.zeros((reference.shape[0], take.shape[0]))
-    start = 0
-    for g, (_, size) in enumerate(GROUPS):
-        a, b = reference[:, start:start + size], take[:, start:start + size]
-        start += size
-        squared = (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * (a @ b.T)
-        distance = np.sqrt(np.maximum(squared, 0.0))
-        scale = np.maximum(np.sqrt((a * a).sum(axis=1)), SIMILARITY_FLOOR)[:, None]
-        total += weights[g] * (1.0 - np.minimum(distance / scale, 1.0))
-    return total
+    starts = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
+    scales = np.maximum(group_norms(reference), SIMILARITY_FLOOR)
+    return _similarities(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
+                         starts, np.asarray(weights, dtype=float), scales)
 
 
 def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -156,21 +170,34 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
     """
     stacked = similarities.ndim == 3
     sims = similarities if stacked else similarities[None]
-    count, rows, columns = sims.shape
-    score = sims[:, 0].copy()
-    start = np.broadcast_to(np.arange(columns), (count, columns)).copy()
-    candidates = np.full((max_advance + 1, count, columns), -np.inf)
-    starts = np.zeros((max_advance + 1, count, columns), dtype=int)
-    pick = np.arange(count)[:, None], np.arange(columns)[None, :]
-    for i in range(1, rows):
-        for advance in range(max_advance + 1):
-            candidates[advance, :, advance:] = score[:, :columns - advance]
-            starts[advance, :, advance:] = start[:, :columns - advance]
-        best = np.argmax(candidates, axis=0)
-        score = candidates[best, pick[0], pick[1]] + sims[:, i]
-        start = starts[best, pick[0], pick[1]]
-    score /= rows
+    score, start = _alignment(np.ascontiguousarray(sims, dtype=float), max_advance)
     return (score, start) if stacked else (score[0], start[0])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _alignment(sims, max_advance):
+    """The recurrence of :func:`subsequence_alignment` over a stack (R, rows, columns): per column,
+    from the row before, the best of staying or advancing up to ``max_advance`` (the least advance
+    on a tie); right to left, so the row before is still there to read."""
+    count, rows, columns = sims.shape
+    scores = np.empty((count, columns))
+    starts = np.empty((count, columns), dtype=np.int64)
+    for r in range(count):
+        score, start = scores[r], starts[r]
+        for j in range(columns):
+            score[j] = sims[r, 0, j]
+            start[j] = j
+        for i in range(1, rows):
+            for j in range(columns - 1, -1, -1):
+                best, from_column = score[j], j
+                for advance in range(1, min(max_advance, j) + 1):
+                    if score[j - advance] > best:
+                        best, from_column = score[j - advance], j - advance
+                score[j] = best + sims[r, i, j]
+                start[j] = start[from_column]
+        for j in range(columns):
+            score[j] /= rows
+    return scores, starts
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference

@@ -155,7 +155,7 @@ def _resampled_positions(scene: Scene, joints: list[int], rate_hz: float, start:
     weight = source - lower
     upper = np.where(weight > 0, upper, lower)  # on a source frame: no neighbour needed
     needed, inverse = np.unique(np.concatenate([lower, upper]), return_inverse=True)
-    positions = forward_kinematics(scene.skeleton, Motion(frame_time, scene.motion.values[needed]))[:, joints]
+    positions = forward_kinematics(scene.skeleton, Motion(frame_time, scene.motion.values[needed]), joints)
     low, high = positions[inverse[:count]], positions[inverse[count:]]
     return low + (high - low) * weight[:, None, None]
 

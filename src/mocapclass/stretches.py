@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compare import paired_posture_distances, posture_distance, posture_distances
+from .compare import piece_distances, posture_distance, posture_distances
 from .features import POSTURE_COUNT, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
 
@@ -34,9 +34,8 @@ TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's
 _YAW_RATE = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
 
 
-def _pieces(stretch: np.ndarray, length: int) -> list[np.ndarray]:
-    hop = max(length // 2, 1)
-    return [stretch[s:s + length] for s in range(0, len(stretch) - length + 1, hop)]
+def _piece_starts(stretch: np.ndarray, length: int) -> np.ndarray:
+    return np.arange(0, len(stretch) - length + 1, max(length // 2, 1))
 
 
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
@@ -45,21 +44,18 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     distance is their mean, so a long walk is compared step by step, not warped onto one sample."""
     if len(stretch) <= 2 * len(sample):
         return posture_distance(stretch, sample)
-    return float(np.mean(posture_distances(sample, _pieces(stretch, len(sample)))))
+    return float(np.mean(piece_distances(sample, stretch, _piece_starts(stretch, len(sample)))))
 
 
 def sample_distances(stretch: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     """:func:`track_distance` of a stretch to each sample: those it is aligned with whole in one
-    batched alignment, the pieces of a stretch too long for the others in another."""
+    batched alignment, each one too short for it against its pieces."""
     distance = np.zeros(len(samples))
     whole = [k for k, sample in enumerate(samples) if len(stretch) <= 2 * len(sample)]
     distance[whole] = posture_distances(stretch, [samples[k] for k in whole])
-    pieces = {k: _pieces(stretch, len(sample)) for k, sample in enumerate(samples) if len(stretch) > 2 * len(sample)}
-    if pieces:
-        each = paired_posture_distances([(samples[k], p) for k in pieces for p in pieces[k]])
-        bounds = np.cumsum([0] + [len(v) for v in pieces.values()])
-        for k, lo, hi in zip(pieces, bounds[:-1], bounds[1:]):
-            distance[k] = each[lo:hi].mean()
+    for k, sample in enumerate(samples):
+        if len(stretch) > 2 * len(sample):
+            distance[k] = piece_distances(sample, stretch, _piece_starts(stretch, len(sample))).mean()
     return distance
 
 
