@@ -1,31 +1,44 @@
-"""Recognition speed against 10 learned classes, on long 120 fps takes.
+"""Recognition speed against 10 learned classes, on long 120 fps takes, beside an older revision's.
 
-Usage: python benchmarks/bench_recognize.py [--data DIR] [--minutes 1 2 10]
+Usage: python benchmarks/bench_recognize.py [--data DIR] [--minutes 1 2 10] [--against REV] [--repeats N]
 
 Classes: the ten Bandai-Namco contents with all 15 styles (walk, run, dash, walk-back, walk-left,
 walk-right, bow, bye, byebye, guide), each learned from 5 styles. Long takes: the real frames of the
 CMU 120 fps takes (01_01, 131_01-03) laid end to end until the length is reached, written as BVH.
-Printed per take: the time of ``take_features`` + ``Recognizer.recognize`` (parse, joints, features,
-key poses, comparison), the time per minute of capture, and the ratio between the 2- and 1-minute
-takes (linear: 2.0; target at most 2.2). Target for 10 minutes: under 10 s on this machine.
+Each measurement is a fresh process that learns the classes, recognizes one short take (so
+compiled code is loaded, as in any process that has recognized once), then times
+``read_features`` + ``Recognizer.recognize`` (parse, joints, features, key poses, comparison) of the
+long take. The same is run with the code of ``--against`` (default 8dfde6e, the code before the
+speed work of issue 23; its ``src`` is taken from git), interleaved, ``--repeats`` times each;
+medians are printed, with the time per minute of capture, the ratio of this code's time to the
+older one's (target for 10 minutes: at most 0.25) and between the 2- and 1-minute takes
+(linear: 2.0; target at most 2.1).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import io
+import os
+import subprocess
+import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from mocapclass.learned_store import shipped_background
-from mocapclass import read_bvh, write_bvh
-from mocapclass.pipeline import read_features
-from mocapclass.model import ClassLearner
-from mocapclass.recognize import Recognizer
-from mocapclass.scene import Motion, Scene
+if __name__ == "__main__" and "--time-one" in sys.argv:  # a measuring process: the code under test first
+    sys.path.insert(0, sys.argv[sys.argv.index("--time-one") + 2])
+
+from mocapclass.learned_store import shipped_background  # noqa: E402
+from mocapclass import read_bvh, write_bvh  # noqa: E402
+from mocapclass.pipeline import read_features  # noqa: E402
+from mocapclass.model import ClassLearner  # noqa: E402
+from mocapclass.recognize import Recognizer  # noqa: E402
+from mocapclass.scene import Motion, Scene  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")
@@ -61,26 +74,60 @@ def long_take(data: Path, minutes: float, folder: Path) -> Path:
     return path
 
 
+def time_one(data: Path, path: Path) -> None:
+    """In a measuring process: learn, warm up on a short take, time the long one; print the seconds."""
+    recognizer = learn_ten(data)
+    recognizer.recognize(read_features(str(data / "cmu" / LONG_SOURCES[1])))
+    start = time.perf_counter()
+    result = recognizer.recognize(read_features(str(path)))
+    print(f"{time.perf_counter() - start:.4f} {len(result.segments)}")
+
+
+def measure(data: Path, path: Path, src: Path) -> tuple[float, int]:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    out = subprocess.run([sys.executable, __file__, "--data", str(data), "--time-one", str(path), str(src)],
+                         env=env, check=True, capture_output=True, text=True).stdout.split()
+    return float(out[0]), int(out[1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
     parser.add_argument("--minutes", type=float, nargs="+", default=[1, 2, 10])
+    parser.add_argument("--against", default="8dfde6e", help="the older revision to time beside this code")
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--time-one", nargs=2, type=Path, metavar=("TAKE", "SRC"), help=argparse.SUPPRESS)
     args = parser.parse_args()
-    recognizer = learn_ten(args.data)
-    print(f"{len(recognizer.models)} classes, {sum(len(r) for r in recognizer._references.values())} references")
-    times = {}
+    if args.time_one:
+        time_one(args.data, args.time_one[0])
+        return
+    times: dict[str, dict[float, float]] = {"this code": {}, args.against: {}}
     with tempfile.TemporaryDirectory() as folder:
+        old_src = Path(folder) / "old"
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.against, "src"], check=True,
+                                 capture_output=True).stdout
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(old_src, filter="data")
+        sources = {"this code": ROOT / "src", args.against: old_src / "src"}
         for minutes in args.minutes:
             path = long_take(args.data, minutes, Path(folder))
-            start = time.perf_counter()
-            result = recognizer.recognize(read_features(str(path)))
-            times[minutes] = time.perf_counter() - start
-            print(f"{minutes:g} min ({result.frames} frames at 120 fps): {times[minutes]:.2f} s, "
-                  f"{times[minutes] / minutes:.2f} s per minute, {len(result.segments)} segments")
-    if 1 in times and 2 in times:
-        print(f"2 min / 1 min = {times[2] / times[1]:.2f} (target <= 2.2)")
-    if 10 in times:
-        print(f"10 min: {times[10]:.2f} s (target < 10 s)")
+            runs: dict[str, list[float]] = {name: [] for name in sources}
+            for _ in range(args.repeats):
+                for name, src in sources.items():
+                    seconds, segments = measure(args.data, path, src)
+                    runs[name].append(seconds)
+                    print(f"  {minutes:g} min, {name}: {seconds:.2f} s, {segments} segments", flush=True)
+            for name in sources:
+                times[name][minutes] = float(np.median(runs[name]))
+            new, old = times["this code"][minutes], times[args.against][minutes]
+            print(f"{minutes:g} min ({int(round(minutes * 60 * 120))} frames at 120 fps): {new:.2f} s "
+                  f"({new / minutes:.2f} s per minute); {args.against}: {old:.2f} s; ratio {new / old:.2f}")
+    for name, by_length in times.items():
+        if 1 in by_length and 2 in by_length:
+            print(f"{name}: 2 min / 1 min = {by_length[2] / by_length[1]:.2f} (target <= 2.1)")
+    if 10 in times["this code"]:
+        print(f"10 min: {times['this code'][10]:.2f} s against {times[args.against][10]:.2f} s: "
+              f"{times['this code'][10] / times[args.against][10]:.2f} of it (target <= 0.25)")
 
 
 if __name__ == "__main__":

@@ -83,17 +83,22 @@ def test_posture_distances_are_the_plain_dynamic_programme_over_squared_distance
     assert posture_distances(a, []).shape == (0,)
 
 
-def test_piece_distances_are_each_piece_aligned_alone():
-    from mocapclass.compare import piece_distances
+def test_track_distances_align_whole_or_average_the_pieces_of_a_long_stretch():
+    from mocapclass.compare import SampleBank, track_distances
 
     rng = np.random.default_rng(4)
-    for _ in range(10):
-        sample = rng.normal(size=(int(rng.integers(1, 12)), 4))
-        stretch = rng.normal(size=(len(sample) + int(rng.integers(0, 40)), 4))
-        starts = np.arange(0, len(stretch) - len(sample) + 1, max(len(sample) // 2, 1))
-        np.testing.assert_allclose(piece_distances(sample, stretch, starts),
-                                   [posture_distance(sample, stretch[s:s + len(sample)]) for s in starts],
-                                   rtol=1e-9, atol=1e-12)
+    for _ in range(20):
+        samples = [rng.normal(size=(int(rng.integers(1, 12)), 4)) for _ in range(int(rng.integers(1, 6)))]
+        stretch = rng.normal(size=(int(rng.integers(1, 60)), 4))
+        expected = []
+        for sample in samples:
+            m = len(sample)
+            if len(stretch) <= 2 * m:
+                expected.append(posture_distance(stretch, sample))
+            else:
+                starts = range(0, len(stretch) - m + 1, max(m // 2, 1))
+                expected.append(np.mean([posture_distance(sample, stretch[s:s + m]) for s in starts]))
+        np.testing.assert_allclose(track_distances(stretch, SampleBank(samples)), expected, rtol=1e-9, atol=1e-12)
 
 
 def test_similarity_matrix_is_the_formula_for_every_pair():

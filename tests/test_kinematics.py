@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from conftest import SAMPLES, sample, shared_bvh_files
 from mocapclass import Motion, Skeleton, read_bvh
 from mocapclass.canonical import map_joints, reference_positions
-from mocapclass.kinematics import forward_kinematics, local_transforms, rest_positions, up_axis
+from mocapclass.kinematics import forward_kinematics, rest_positions, up_axis
 
 
 def _elementary(axis: str, degrees: float) -> np.ndarray:
@@ -20,11 +20,12 @@ def _elementary(axis: str, degrees: float) -> np.ndarray:
 
 
 def test_local_rotation_is_the_product_in_listed_order():
-    skeleton = Skeleton(["root"], [-1], [[0, 0, 0]], [("Zrotation", "Xrotation", "Yrotation")])
+    skeleton = Skeleton(["root", "child"], [-1, 0], [[0, 0, 0], [1.0, 2.0, 3.0]],
+                        [("Zrotation", "Xrotation", "Yrotation"), ()])
     motion = Motion(0.01, np.array([[30.0, -50.0, 70.0]]))
-    rotations, _ = local_transforms(skeleton, motion)
     expected = _elementary("Z", 30) @ _elementary("X", -50) @ _elementary("Y", 70)
-    assert np.allclose(rotations[0, 0], expected)
+    assert np.allclose(forward_kinematics(skeleton, motion)[0, 1], expected @ [1.0, 2.0, 3.0])
+    assert np.allclose(forward_kinematics(skeleton, motion, [1]), forward_kinematics(skeleton, motion)[:, [1]])
 
 
 def _reference_fk(skeleton: Skeleton, motion: Motion) -> np.ndarray:

@@ -105,13 +105,87 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     return np.sqrt(_block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))) / (len(a) + lengths))
 
 
-def piece_distances(sample: np.ndarray, stretch: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """:func:`posture_distance` of ``sample`` (m, D) to each piece ``stretch[s:s + m]`` for s in
-    ``starts``: one cost matrix of the sample against the whole stretch, the pieces its blocks."""
-    starts = np.asarray(starts, dtype=np.int64)
-    cost = squared_distances(sample, stretch)
-    return np.sqrt(_block_dtw(cost, starts, starts + len(sample), np.full(len(starts), len(sample)))
-                   / (2 * len(sample)))
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dtw_step(cost, total, first_row):
+    """One row of accumulated DTW cost, in place: ``total`` holds the row before (unless
+    ``first_row``) and becomes this one, for this row's ``cost``."""
+    diagonal = 0.0  # the row before's total at j - 1
+    for j in range(len(cost)):
+        if first_row:
+            best = 0.0 if j == 0 else total[j - 1]
+        elif j == 0:
+            best = total[0]
+        else:
+            best = min(total[j], diagonal, total[j - 1])
+        diagonal = total[j]
+        total[j] = cost[j] + best
+
+
+TRACK_BLOCK = 1 << 20  # dot products computed at once (8 MB)
+SLOTS = 4  # pieces of one sample that overlap a stretch frame: at most 3 (hop half the length, rounded down)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _track_rows(dots, first, n, stretch_norms, norms, bounds, whole, pieces, sums):
+    """:func:`track_distances` over stretch frames first.. (``dots`` their dot products with every
+    sample frame): each frame's squared distances, then one DTW row of each alignment it is in;
+    the rows so far are kept in ``whole`` and ``pieces`` between calls."""
+    row = np.empty(dots.shape[1])
+    for r in range(dots.shape[0]):
+        i = first + r
+        for j in range(len(row)):
+            row[j] = max(stretch_norms[i] + norms[j] - 2.0 * dots[r, j], 0.0)
+        for s in range(len(bounds) - 1):
+            lo, hi = bounds[s], bounds[s + 1]
+            m = hi - lo
+            if n <= 2 * m:  # aligned whole
+                _dtw_step(row[lo:hi], whole[lo:hi], i == 0)
+                if i == n - 1:
+                    sums[s] = np.sqrt(whole[hi - 1] / (n + m))
+                continue
+            hop = max(m // 2, 1)
+            for p in range(max(0, (i - m) // hop + 1), min(i // hop, (n - m) // hop) + 1):
+                start = p * hop  # the pieces with start <= i < start + m
+                total = pieces[p % SLOTS, lo:hi]
+                _dtw_step(row[lo:hi], total, i == start)
+                if i == start + m - 1:
+                    sums[s] += np.sqrt(total[m - 1] / (2 * m))
+
+
+class SampleBank:
+    """Sequences (m_k, D) packed for :func:`track_distances`: side by side, transposed."""
+
+    def __init__(self, samples: list[np.ndarray]):
+        self.lengths = np.array([len(x) for x in samples], dtype=np.int64)
+        self.bounds = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
+        frames = np.concatenate(samples) if samples else np.zeros((0, 1))
+        self.columns = np.ascontiguousarray(frames.T, dtype=float)
+        self.norms = (frames * frames).sum(axis=1)
+
+    def __len__(self) -> int:
+        return len(self.lengths)
+
+
+def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
+    """How far a stretch (n, D) is from each sample of ``bank``: :func:`posture_distance` aligned
+    whole when the stretch is at most twice the sample's length; else the mean over pieces of the
+    stretch of the sample's length (starting every half length) of each piece's distance to it."""
+    if not len(bank):
+        return np.zeros(0)
+    stretch = np.ascontiguousarray(stretch, dtype=float)
+    n, total = len(stretch), bank.columns.shape[1]
+    whole, pieces, sums = np.empty(total), np.empty((SLOTS, total)), np.zeros(len(bank))
+    norms = (stretch * stretch).sum(axis=1)
+    block = max(1, TRACK_BLOCK // max(total, 1))  # stretch frames per matrix product
+    for first in range(0, n, block):
+        _track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms, bank.bounds,
+                    whole, pieces, sums)
+    cut = n > 2 * bank.lengths
+    sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1  # the mean over pieces
+    return sums
+
+
+SIMILARITY_CHUNK = 512
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -127,20 +201,25 @@ def _similarities(reference, take_columns, starts, weights, scales):
             for n in range(columns):
                 take_norms[g, n] += take_columns[k, n] * take_columns[k, n]
     out = np.zeros((count, columns))
-    dot = np.empty(columns)
-    for r in range(count):
-        for g in range(groups):
-            norm = 0.0
-            dot[:] = 0.0
-            for k in range(starts[g], starts[g + 1]):
-                value = reference[r, k]
-                norm += value * value
-                for n in range(columns):
-                    dot[n] += value * take_columns[k, n]
-            weight, scale = weights[g], scales[r, g]
-            for n in range(columns):
-                distance = np.sqrt(max(norm + take_norms[g, n] - 2.0 * dot[n], 0.0))
-                out[r, n] += weight * (1.0 - min(distance / scale, 1.0))
+    dot = np.empty(SIMILARITY_CHUNK)
+    for first in range(0, columns, SIMILARITY_CHUNK):  # take key poses that stay in cache together
+        width = min(columns, first + SIMILARITY_CHUNK) - first
+        products = dot[:width]
+        for r in range(count):
+            row = out[r, first:first + width]
+            for g in range(groups):
+                norm = 0.0
+                products[:] = 0.0
+                for k in range(starts[g], starts[g + 1]):
+                    value = reference[r, k]
+                    norm += value * value
+                    column = take_columns[k, first:first + width]
+                    for n in range(width):
+                        products[n] += value * column[n]
+                weight, scale, norms = weights[g], scales[r, g], take_norms[g, first:first + width]
+                for n in range(width):
+                    distance = np.sqrt(max(norm + norms[n] - 2.0 * products[n], 0.0))
+                    row[n] += weight * (1.0 - min(distance / scale, 1.0))
     return out
 
 

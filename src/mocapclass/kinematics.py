@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Skeleton
@@ -9,100 +10,93 @@ from .scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Skeleton
 AXIS_NAMES = ("X", "Y", "Z")
 
 
-def local_transforms(skeleton: Skeleton, motion: Motion,
-                     needed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-joint local rotation matrices (F, J, 3, 3) and translations (F, J, 3) (of the joints
-    ``needed`` marks, a boolean mask; the others are left at rest).
-
-    A joint's translation is its position channels where it has them (they replace the offset, as
-    in every BVH exporter we read), else its rest offset. Its rotation is the product of its
-    rotation channels in file order, intrinsic (``Z X Y`` gives Rz @ Rx @ Ry).
-    """
-    frames, joints = motion.frame_count, skeleton.joint_count
-    rotations = np.broadcast_to(np.eye(3), (frames, joints, 3, 3)).copy()
-    translations = np.broadcast_to(skeleton.offsets, (frames, joints, 3)).copy()
-    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}  # one call per rotation order
-    for j, layout in enumerate(skeleton.channels):
-        if needed is not None and not needed[j]:
-            continue
-        start = skeleton.channel_starts[j]
-        for axis, name in enumerate(POSITION_CHANNELS):
-            if name in layout:
-                translations[:, j, axis] = motion.values[:, start + layout.index(name)]
-        rotation_columns = [start + k for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
-        if rotation_columns:
-            order = "".join(layout[c - start][0] for c in rotation_columns)
-            group = by_order.setdefault(order, ([], []))
-            group[0].append(j)
-            group[1].append(rotation_columns)
-    for order, (group_joints, columns) in by_order.items():
-        if frames:
-            rotations[:, group_joints] = euler_matrices(order, motion.values[:, np.array(columns)])
-    return rotations, translations
-
-
-def euler_matrices(order: str, degrees: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of intrinsic Euler angles (..., len(order)) in degrees, about the
-    axes ``order`` names in turn (``"ZXY"``: Rz @ Rx @ Ry). Turning about an axis mixes two columns
-    of the product so far, so each axis is two multiply-adds over all frames at once."""
-    radians = np.moveaxis(np.radians(degrees), -1, 0)  # (axes, ...): each axis's angles contiguous
-    out = np.zeros((3, 3) + radians.shape[1:])  # out[row, column]: one contiguous array per entry
-    out[0, 0] = out[1, 1] = out[2, 2] = 1.0
-    for k, name in enumerate(order):
-        i = "XYZ".index(name.upper())
-        a, b = (i + 1) % 3, (i + 2) % 3  # the plane the axis turns, right-handed
-        c, s = np.cos(radians[k]), np.sin(radians[k])
-        column_a = out[:, a].copy()
-        out[:, a] *= c
-        out[:, a] += out[:, b] * s
-        out[:, b] *= c
-        out[:, b] -= column_a * s
-    return np.moveaxis(out, (0, 1), (-2, -1))
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _positions(values, parents, offsets, position_columns, rotation_columns, rotation_axes, needed,
+               point_joints, point_offsets):
+    """World positions (F, P, 3) of points hung at ``point_offsets`` from ``point_joints``: per
+    frame, the joints ``needed`` in hierarchy order (a parent before its children), each joint's
+    rotation its channels' turns in file order (intrinsic), its translation its position channels
+    where it has them (they replace the offset), else its offset."""
+    frames, joints = values.shape[0], len(parents)
+    out = np.empty((frames, len(point_joints), 3))
+    rotation = np.empty((joints, 3, 3))
+    position = np.empty((joints, 3))
+    local = np.empty((3, 3))
+    for f in range(frames):
+        for j in range(joints):
+            if not needed[j]:
+                continue
+            for a in range(3):
+                for b in range(3):
+                    local[a, b] = 1.0 if a == b else 0.0
+            for r in range(rotation_columns.shape[1]):
+                column = rotation_columns[j, r]
+                if column < 0:
+                    break
+                i = rotation_axes[j, r]
+                a, b = (i + 1) % 3, (i + 2) % 3  # the plane the axis turns, right-handed
+                angle = values[f, column] * (np.pi / 180.0)
+                c, s = np.cos(angle), np.sin(angle)
+                for row in range(3):  # local @ (turn about axis i): mixes columns a and b
+                    column_a, column_b = local[row, a], local[row, b]
+                    local[row, a] = column_a * c + column_b * s
+                    local[row, b] = column_b * c - column_a * s
+            t0, t1, t2 = offsets[j, 0], offsets[j, 1], offsets[j, 2]
+            if position_columns[j, 0] >= 0:
+                t0 = values[f, position_columns[j, 0]]
+            if position_columns[j, 1] >= 0:
+                t1 = values[f, position_columns[j, 1]]
+            if position_columns[j, 2] >= 0:
+                t2 = values[f, position_columns[j, 2]]
+            p = parents[j]
+            if p < 0:
+                rotation[j] = local
+                position[j, 0], position[j, 1], position[j, 2] = t0, t1, t2
+                continue
+            for a in range(3):
+                position[j, a] = position[p, a] + rotation[p, a, 0] * t0 + rotation[p, a, 1] * t1 + rotation[p, a, 2] * t2
+                for b in range(3):
+                    rotation[j, a, b] = (rotation[p, a, 0] * local[0, b] + rotation[p, a, 1] * local[1, b]
+                                         + rotation[p, a, 2] * local[2, b])
+        for k in range(len(point_joints)):
+            j = point_joints[k]
+            for a in range(3):
+                out[f, k, a] = position[j, a] + (rotation[j, a, 0] * point_offsets[k, 0] + rotation[j, a, 1]
+                                                 * point_offsets[k, 1] + rotation[j, a, 2] * point_offsets[k, 2])
+    return out
 
 
 def forward_kinematics(skeleton: Skeleton, motion: Motion, points: np.ndarray | None = None) -> np.ndarray:
     """World positions (F, J + E, 3): the J joints in hierarchy order, then the E end sites; or
     only those of ``points`` (indices into that order), computing just the joints they hang from.
-
-    Vectorised over frames, and over all joints of one tree depth at a time.
-    """
+    One compiled pass over the frames (:func:`_positions`)."""
     joints = skeleton.joint_count
-    needed = None
-    if points is not None:
-        points = np.asarray(points, dtype=int)
-        needed = np.zeros(joints, dtype=bool)
-        for p in points:
-            j = p if p < joints else skeleton.end_site_parents[p - joints]
-            while j >= 0 and not needed[j]:
-                needed[j] = True
-                j = skeleton.parents[j]
-    local_rot, local_pos = local_transforms(skeleton, motion, needed)
-    world_rot = np.empty_like(local_rot)
-    world_pos = np.empty_like(local_pos)
-    depths = skeleton.depths()
-    for depth in range(depths.max() + 1 if joints else 0):
-        level = np.flatnonzero((depths == depth) & (True if needed is None else needed))
-        if depth == 0:
-            world_rot[:, level] = local_rot[:, level]
-            world_pos[:, level] = local_pos[:, level]
-            continue
-        parents = skeleton.parents[level]
-        parent_rot = world_rot[:, parents]
-        world_rot[:, level] = parent_rot @ local_rot[:, level]
-        world_pos[:, level] = world_pos[:, parents] + np.einsum("fjab,fjb->fja", parent_rot, local_pos[:, level])
-    ends = skeleton.end_site_parents
-    if points is not None:  # only the end sites asked for
-        ends = ends[points[points >= joints] - joints]
-        offsets = skeleton.end_site_offsets[points[points >= joints] - joints]
-    else:
-        offsets = skeleton.end_site_offsets
-    end_pos = world_pos[:, ends] + np.einsum("fjab,jb->fja", world_rot[:, ends], offsets)
-    if points is None:
-        return np.concatenate([world_pos, end_pos], axis=1)
-    out = np.empty((world_pos.shape[0], len(points), 3))
-    out[:, points < joints] = world_pos[:, points[points < joints]]
-    out[:, points >= joints] = end_pos
-    return out
+    points = np.arange(joints + len(skeleton.end_site_parents)) if points is None else np.asarray(points, dtype=int)
+    point_joints, point_offsets = points.copy(), np.zeros((len(points), 3))
+    ends = points >= joints
+    point_joints[ends] = skeleton.end_site_parents[points[ends] - joints]
+    point_offsets[ends] = skeleton.end_site_offsets[points[ends] - joints]
+    needed = np.zeros(joints, dtype=bool)
+    for j in point_joints:
+        while j >= 0 and not needed[j]:
+            needed[j] = True
+            j = skeleton.parents[j]
+    position_columns = np.full((joints, 3), -1)
+    rotation_columns = np.full((joints, max([len(c) for c in skeleton.channels] + [1])), -1)
+    rotation_axes = np.zeros_like(rotation_columns)
+    for j, layout in enumerate(skeleton.channels):
+        start = skeleton.channel_starts[j]
+        turns = [(start + k, "XYZ".index(c[0])) for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
+        for r, (column, axis) in enumerate(turns):
+            rotation_columns[j, r], rotation_axes[j, r] = column, axis
+        for axis, name in enumerate(POSITION_CHANNELS):
+            if name in layout:
+                position_columns[j, axis] = start + layout.index(name)
+    if np.any(skeleton.parents >= np.arange(joints)):
+        raise ValueError("joints must come after their parents")
+    return _positions(np.ascontiguousarray(motion.values, dtype=float), np.asarray(skeleton.parents, dtype=np.int64),
+                      np.ascontiguousarray(skeleton.offsets, dtype=float), position_columns, rotation_columns,
+                      rotation_axes, needed, point_joints.astype(np.int64), np.ascontiguousarray(point_offsets, dtype=float))
 
 
 def rest_positions(skeleton: Skeleton) -> np.ndarray:

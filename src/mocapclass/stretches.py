@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compare import piece_distances, posture_distance, posture_distances
+from .compare import SampleBank, posture_distances, track_distances
 from .features import POSTURE_COUNT, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
 
@@ -34,29 +34,17 @@ TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's
 _YAW_RATE = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
 
 
-def _piece_starts(stretch: np.ndarray, length: int) -> np.ndarray:
-    return np.arange(0, len(stretch) - length + 1, max(length // 2, 1))
-
-
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     """How far a stretch's motion track is from a sample's, aligned whole; a stretch more than twice
     the sample's length is cut into pieces of the sample's length (half overlapping) and its
-    distance is their mean, so a long walk is compared step by step, not warped onto one sample."""
-    if len(stretch) <= 2 * len(sample):
-        return posture_distance(stretch, sample)
-    return float(np.mean(piece_distances(sample, stretch, _piece_starts(stretch, len(sample)))))
+    distance is their mean, so a long walk is compared step by step, not warped onto one sample
+    (:func:`~mocapclass.compare.track_distances`)."""
+    return float(track_distances(stretch, SampleBank([sample]))[0])
 
 
 def sample_distances(stretch: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
-    """:func:`track_distance` of a stretch to each sample: those it is aligned with whole in one
-    batched alignment, each one too short for it against its pieces."""
-    distance = np.zeros(len(samples))
-    whole = [k for k, sample in enumerate(samples) if len(stretch) <= 2 * len(sample)]
-    distance[whole] = posture_distances(stretch, [samples[k] for k in whole])
-    for k, sample in enumerate(samples):
-        if len(stretch) > 2 * len(sample):
-            distance[k] = piece_distances(sample, stretch, _piece_starts(stretch, len(sample))).mean()
-    return distance
+    """:func:`track_distance` of a stretch to each sample, in one pass."""
+    return track_distances(stretch, SampleBank(samples))
 
 
 def _one_sided(model: ClassModel) -> bool:
@@ -134,11 +122,12 @@ class StretchClassifier:
         self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
+        self._bank = SampleBank([sample for _, sample in self.samples_])
         return self
 
     def distances(self, track: np.ndarray) -> np.ndarray:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
-        distance = sample_distances(track, [sample for _, sample in self.samples_])
+        distance = track_distances(track, self._bank)
         nearest = {n: np.inf for n in self.classes_}
         for (name, _), d in zip(self.samples_, distance):
             nearest[name] = min(nearest[name], d)
