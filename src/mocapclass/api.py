@@ -23,6 +23,8 @@ from .model import Background, ClassLearner, ClassModel
 from .outputs import text_lines
 from .pipeline import TakeResult, learn_class, read_features, recognize_takes
 from .recognize import BEST_COVERAGE, Recognition, Recognizer, check_options
+from .scene import Skeleton
+from .stream import StreamRecognizer
 from .takes import Take, collect_takes, parse_take_spec
 
 SHIPPED = "shipped"  # the background shipped with the package
@@ -118,6 +120,13 @@ class Classifier:
     def recognize(self, take: str | os.PathLike | Take | TakeFeatures) -> Recognition:
         """The learned classes found in one take, with frame ranges."""
         return self.recognizer.recognize(self.read(take))
+
+    def stream(self, skeleton: Skeleton, frame_time_s: float, **options) -> StreamRecognizer:
+        """A :class:`~mocapclass.stream.StreamRecognizer` over the learned classes for frames of
+        ``skeleton`` arriving every ``frame_time_s``: ``push(frames)`` returns events, ``close()``
+        ends it, ``result()`` gives its segments (``options``: ``window_s``, ``hop_s``,
+        ``settle_s``, ``source``)."""
+        return StreamRecognizer(self.recognizer, skeleton, frame_time_s, **options)
 
     def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
         """A :class:`~mocapclass.pipeline.TakeResult` per take (folders expanded with ``recursive``),

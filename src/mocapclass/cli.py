@@ -14,7 +14,8 @@ from lxml import etree
 
 from . import __version__, formats
 from .annotation import annotation_path, export_annotation, take_info
-from .api import demo, find_samples, learn_unknown, unknown_stretches
+from . import sources
+from .api import Classifier, demo, find_samples, learn_unknown, unknown_stretches
 from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
@@ -304,6 +305,8 @@ def _open_store(directory) -> LearnedStore | None:
 
 
 def cmd_recognize(args) -> int:
+    if args.follow:
+        return _follow(args)
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
@@ -365,6 +368,76 @@ def cmd_recognize(args) -> int:
             print(f"learned {args.learn_unknown} from {len(stretches)} unknown stretches into {target.xml_path}",
                   file=sys.stderr)
     return 1 if failed else 0
+
+
+def _stream_store(args):
+    """The classifier for listen / recognize --follow, or None (the error printed)."""
+    store = _open_store(args.store)
+    if store is None or not store.exists():
+        _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
+        return None
+    models = store.load()
+    if not models:
+        _error(f"{store.xml_path}: holds no usable class with a model")
+        return None
+    return Classifier(min_score=args.min_score).add(models)
+
+
+def _run_stream(stream, frames, args, rows) -> int:
+    """Push the frames into the stream, one JSON event a line; at the end (of the frames, or on
+    Ctrl-C) the final segments as ``recognize`` prints them."""
+    def emit(events):
+        for event in events:
+            print(json.dumps(event.record()), flush=True)
+
+    try:
+        for block in frames:
+            emit(stream.push(block))
+    except KeyboardInterrupt:
+        print("mocapclass: stopped; the segments so far:", file=sys.stderr)
+    except ConnectionError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    emit(stream.close())
+    if rows.bad:
+        print(f"mocapclass: warning: {rows.bad} rows that were not frames were skipped ({rows.frames} frames read)",
+              file=sys.stderr)
+    if stream.frames_received < 2:
+        _error(f"{stream.source}: no frames received")
+        return EXIT_BAD_INPUT
+    result = stream.result()
+    print(json_line(result) if args.json else "\n".join(text_lines(result, getattr(args, "verbose", False))),
+          flush=True)
+    return 0
+
+
+def cmd_listen(args) -> int:
+    try:
+        host, port = sources.parse_address(args.address)
+    except ValueError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    header = sources.read_header(args.skeleton, args.fps)
+    classifier = _stream_store(args)
+    if classifier is None:
+        return EXIT_BAD_INPUT
+    rows = sources.FrameRows(header.skeleton.channel_count, lambda m: print(f"mocapclass: warning: {m}", file=sys.stderr),
+                             source=f"tcp://{host}:{port}")
+    stream = classifier.stream(header.skeleton, header.motion.frame_time_s, source=f"tcp://{host}:{port}")
+    return _run_stream(stream, sources.tcp_frames(host, port, rows), args, rows)
+
+
+def _follow(args) -> int:
+    if len(args.files) != 1:
+        _error("--follow: one file at a time")
+        return EXIT_BAD_INPUT
+    classifier = _stream_store(args)
+    if classifier is None:
+        return EXIT_BAD_INPUT
+    warn = lambda m: print(f"mocapclass: warning: {m}", file=sys.stderr)  # noqa: E731
+    header, rows, frames = sources.follow_file(args.files[0], args.idle, warn=warn, fps=args.fps)
+    stream = classifier.stream(header.skeleton, header.motion.frame_time_s, source=args.files[0])
+    return _run_stream(stream, frames, args, rows)
 
 
 def cmd_demo(args) -> int:
@@ -477,7 +550,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="OUT.svg|DIR", help="draw each take's timeline as SVG (a folder for several takes)")
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print each class's best score and limit")
+    p.add_argument("--follow", action="store_true",
+                   help="FILE is still being written: recognize as it grows, one JSON event a line, until it "
+                        "has not grown for --idle seconds")
+    p.add_argument("--idle", type=_positive, default=5.0, metavar="S", help="with --follow: seconds without growth "
+                   "that end it (default 5)")
     p.set_defaults(run=cmd_recognize)
+
+    p = sub.add_parser("listen", help="recognize a live capture: BVH frame rows from a TCP server (Axis Neuron / "
+                       "Axis Studio BVH broadcasting, or one frame a line), one JSON event a line")
+    p.add_argument("address", nargs="?", default=f"tcp://localhost:{sources.AXIS_PORT}",
+                   help=f"tcp://HOST:PORT of the capture program's server (default tcp://localhost:{sources.AXIS_PORT})")
+    p.add_argument("--skeleton", required=True, metavar="HEADER.bvh",
+                   help="a BVH file whose HIERARCHY is the streamed skeleton (a take, or the header alone)")
+    p.add_argument("--fps", type=_positive, metavar="F", help="the frame rate, when the header has no Frame Time")
+    p.add_argument("--store", metavar="DIR",
+                   help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
+    p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
+    p.add_argument("--json", action="store_true", help="the final segments as recognize --json prints them")
+    p.set_defaults(run=cmd_listen)
 
     p = sub.add_parser("describe", help="write an MPEG-7 description beside every take under folders and a "
                                         "row in the library's SQLite catalog (skips takes already described "

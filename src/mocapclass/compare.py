@@ -233,8 +233,9 @@ def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.n
     weights = importances / importances.sum()
     starts = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
     scales = np.maximum(group_norms(reference), SIMILARITY_FLOOR)
-    return _similarities(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
-                         starts, np.asarray(weights, dtype=float), scales)
+    out = _similarities(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
+                        starts, np.asarray(weights, dtype=float), scales)
+    return np.minimum(out, 1.0, out=out)  # the weights' sum may round above 1
 
 
 def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -302,14 +303,16 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
         return best, best_start
     take_energy = np.concatenate([np.zeros((1, 3)), np.cumsum(part_activity(take), axis=0)])
     ends = np.arange(len(take))
-    # one similarity matrix for all references together, and one alignment per reference length
-    similarities = similarity_matrix(np.concatenate([values for values, _ in references]), take, importances)
+    # one similarity matrix for all references' key poses together (each distinct one once: the
+    # 1 s references of a cyclic class overlap), and one alignment per reference length
+    distinct, row_of = np.unique(np.concatenate([values for values, _ in references]), axis=0, return_inverse=True)
+    similarities = similarity_matrix(distinct, take, importances)
     offsets = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])])
     by_length: dict[int, list[int]] = {}
     for r, (values, _) in enumerate(references):
         by_length.setdefault(len(values), []).append(r)
     for length, members in by_length.items():
-        stack = np.stack([similarities[offsets[r]:offsets[r] + length] for r in members])
+        stack = similarities[np.stack([row_of.reshape(-1)[offsets[r]:offsets[r] + length] for r in members])]
         scores, starts = subsequence_alignment(stack)
         for r, score, start in zip(members, scores, starts):
             values, times = references[r]

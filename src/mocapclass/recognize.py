@@ -36,6 +36,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
@@ -195,6 +196,25 @@ def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int) -> np.ndarra
                 keep[gap_start:gap_end] = True
         winner[first:last + 1][~keep] = -1
     return winner
+
+
+@numba.njit(cache=True, nogil=True)
+def _cover(value, start, halfway, limits, frames):
+    """The loops of :meth:`Recognizer.is_learned`: window k of class m claims frames
+    halfway[start[m, k]]..halfway[k + 1] - 1 with its score ``value[m, k]``; a frame is known where
+    such a window reaches its class's limit."""
+    known = np.zeros(frames, dtype=np.bool_)
+    matched = np.zeros((value.shape[0], frames))
+    for m in range(value.shape[0]):
+        for k in range(value.shape[1]):
+            if value[m, k] <= 0:
+                continue
+            reached = value[m, k] >= limits[m]
+            for f in range(halfway[start[m, k]], halfway[k + 1]):
+                matched[m, f] = max(matched[m, f], value[m, k])
+                if reached:
+                    known[f] = True
+    return known, matched
 
 
 def _extractor_key(model: ClassModel) -> tuple:
@@ -417,16 +437,8 @@ class Recognizer:
         ``members`` classes reaching that class's limit; and per member, its best window score over
         each frame."""
         value = matches.end_score[members]
-        reached = value >= np.array([self.limits_[matches.names[c]] for c in members])[:, None]
-        known = np.zeros(take.frame_count, dtype=bool)
-        matched = np.zeros((len(members), take.frame_count))
-        for m, c in enumerate(members):
-            for k in np.flatnonzero(value[m] > 0):
-                first, last = matches.halfway[matches.end_start[c, k]], matches.halfway[k + 1]
-                np.maximum(matched[m, first:last], value[m, k], out=matched[m, first:last])
-                if reached[m, k]:
-                    known[first:last] = True
-        return known, matched
+        limits = np.array([self.limits_[matches.names[c]] for c in members])
+        return _cover(value, matches.end_start[members], matches.halfway, limits, take.frame_count)
 
     def which_one(self, take: TakeFeatures, matches: "_Matches", parent: str, known: np.ndarray) -> np.ndarray:
         """Question 3: which one? Per frame, the index among ``parent``'s members of the class the

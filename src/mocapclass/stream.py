@@ -1,0 +1,291 @@
+"""Recognition while the frames arrive: a capture stream or a file still being written.
+
+:class:`StreamRecognizer` keeps the last :data:`WINDOW_S` seconds of frames and, every
+:data:`HOP_S` of new capture, recognizes that window with the same
+:class:`~mocapclass.recognize.Recognizer` as a finished file (one path, no second recognizer).
+A frame's class is decided by the recognition in which it has just become :data:`SETTLE_S` old
+(it has that much capture after it and the rest of the window before it, as the offline decision
+looks about 2 s either way); segments are the runs of decided frames. What is newer is
+provisional: a class seen there first is announced as ``started`` (withdrawn if the decided
+frames never take it), a segment is ``ended`` with its decided frames and score, and a moving
+stretch with no class is reported once as ``unknown``. Work per frame is one recognition of the
+window per hop, and memory the window, whatever the length of the stream.
+
+When the whole stream still fits in the window at its end (a take shorter than :data:`WINDOW_S`),
+the final segments are the offline recognition of it, exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .canonical import map_joints
+from .errors import MocapFormatError
+from .features import FEATURE_RATE_HZ, activity, extract_features
+from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recognizer, Segment
+from .scene import Motion, Scene, Skeleton
+
+WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
+HOP_S = 0.25  # recognized again after this much new capture
+SETTLE_S = 2.5  # what is newer than this may still change (the discriminant looks 2 s ahead of a key pose)
+FIRST_S = 1.0  # no recognition before this much capture (the joints' up axis is found from it)
+UNKNOWN_S = 1.0  # an unclaimed moving stretch this long, settled, is reported once as unknown motion
+
+
+@dataclass(frozen=True)
+class StreamEvent:
+    """One thing that happened in the stream: ``kind`` is ``started`` (a segment of ``cls`` from
+    ``frame``), ``ended`` (the segment of ``cls`` from ``start_frame`` to ``frame``, with its
+    ``score``) or ``unknown`` (moving from ``frame`` with no learned class). ``at_frame`` is the
+    newest frame received when it was known."""
+
+    kind: str
+    frame: int
+    time_s: float
+    at_frame: int
+    cls: str | None = None
+    score: float | None = None
+    start_frame: int | None = None
+
+    def record(self) -> dict:
+        """The event as a JSON object (``mocapclass listen`` prints one a line)."""
+        out = {"event": self.kind, "frame": self.frame, "time_s": round(self.time_s, 6), "at_frame": self.at_frame}
+        if self.cls is not None:
+            out["class"] = self.cls
+        if self.start_frame is not None:
+            out["start_frame"] = self.start_frame
+        if self.score is not None:
+            out["score"] = round(self.score, 6)
+        return out
+
+
+@dataclass
+class _Open:
+    """The segment under way: its class, first frame, the last frame a recognition gave it, and its
+    score weighted by the frames each recognition added."""
+
+    cls: str
+    start: int
+    end: int
+    score_sum: float = 0.0
+    weight: int = 0
+    details: dict = field(default_factory=dict)
+
+    @property
+    def score(self) -> float:
+        return self.score_sum / self.weight if self.weight else 0.0
+
+
+class StreamRecognizer:
+    """Recognize frames of one skeleton as they arrive: :meth:`push` returns the events they cause,
+    :meth:`close` ends the stream and :meth:`result` gives its segments as ``recognize`` would."""
+
+    def __init__(self, recognizer: Recognizer, skeleton: Skeleton, frame_time_s: float, *, source: str = "stream",
+                 window_s: float = WINDOW_S, hop_s: float = HOP_S, settle_s: float = SETTLE_S):
+        if not isinstance(recognizer, Recognizer):
+            raise TypeError(f"recognizer: a Recognizer (a Classifier's .recognizer), got {type(recognizer).__name__}")
+        if not isinstance(skeleton, Skeleton):
+            raise TypeError(f"skeleton: a Skeleton (a BVH header's), got {type(skeleton).__name__}")
+        if not (isinstance(frame_time_s, (int, float)) and 0 < frame_time_s <= 1):
+            raise ValueError(f"frame_time_s: seconds per frame in (0, 1], got {frame_time_s!r}")
+        for name, value in (("window_s", window_s), ("hop_s", hop_s), ("settle_s", settle_s)):
+            if not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"{name}: seconds > 0, got {value!r}")
+        if not settle_s + hop_s < window_s:
+            raise ValueError(f"window_s ({window_s}) must be longer than settle_s + hop_s ({settle_s + hop_s})")
+        self.recognizer, self.skeleton, self.frame_time_s, self.source = recognizer, skeleton, float(frame_time_s), source
+        fps = 1.0 / self.frame_time_s
+        self._window = max(int(round(window_s * fps)), 2)
+        self._hop = max(int(round(hop_s * fps)), 1)
+        self._settle = int(round(settle_s * fps))
+        self._first_frames = max(int(round(FIRST_S * fps)), 2)
+        self._values = np.zeros((0, skeleton.channel_count))
+        self._first = 0  # the stream's frame number of _values[0]
+        self._count = 0  # frames received
+        self._last_run = 0  # _count at the last recognition
+        self._mapping = None
+        self._run: _Open | None = None  # the settled segment under way
+        self._announced: str | None = None  # the class last announced as started
+        self._done: list[Segment] = []
+        self._last_end = -1  # the last frame of the last ended segment
+        self._unknown_reported = False
+        self._class_scores: dict[str, float] = {}
+        self._moving = 0.0  # moving frames of the settled part
+        self._feature_step = max(1.0, FEATURE_RATE_HZ ** -1 / self.frame_time_s)  # stream frames per feature frame
+        self._settled = 0  # frames before this are final
+        self._whole: Recognition | None = None
+        self.closed = False
+
+    @property
+    def frames_received(self) -> int:
+        return self._count
+
+    # --- frames in -------------------------------------------------------------------------------
+    def push(self, frames) -> list[StreamEvent]:
+        """Take new frames (F, channels) (or one frame) and return the events they cause."""
+        if self.closed:
+            raise ValueError("the stream is closed")
+        frames = np.asarray(frames, dtype=float)
+        if frames.ndim == 1:
+            frames = frames[None]
+        if frames.ndim != 2 or frames.shape[1] != self.skeleton.channel_count:
+            raise ValueError(f"frames: rows of {self.skeleton.channel_count} values (the skeleton's channels), "
+                             f"got shape {frames.shape}")
+        events = []
+        for part in np.array_split(frames, max(1, -(-len(frames) // self._hop))):  # a recognition per hop
+            self._append(part)
+            if self._count >= self._first_frames and self._count - self._last_run >= self._hop:
+                events += self._step()
+        return events
+
+    def _append(self, frames: np.ndarray) -> None:
+        self._values = np.concatenate([self._values, frames])
+        self._count += len(frames)
+        if len(self._values) > 2 * self._window:  # keep the window (copied once per window of frames)
+            drop = len(self._values) - self._window
+            self._values = self._values[drop:].copy()
+            self._first += drop
+
+    # --- one recognition of the window -----------------------------------------------------------
+    def _recognize(self) -> tuple[Recognition, np.ndarray] | None:
+        """The window recognized (its frames numbered as the stream's), and the stream frames where
+        a feature frame is moving; None while the frames cannot be measured (no motion yet)."""
+        start = max(0, len(self._values) - self._window)
+        scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values[start:]), self.source)
+        if self._mapping is None:
+            self._mapping = map_joints(scene)
+        try:
+            features = extract_features(scene, self._mapping)
+        except MocapFormatError:
+            return None
+        result = self.recognizer.recognize(features)
+        offset = self._first + start
+        for s in result.segments:
+            s.start_frame += offset
+            s.end_frame += offset
+            s.start_s, s.end_s = s.start_frame * self.frame_time_s, (s.end_frame + 1) * self.frame_time_s
+        result.first_frame = offset
+        moving = np.flatnonzero(activity(features.values) >= STANDING_SPEED)
+        for name, score in result.class_scores.items():
+            self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
+        return result, offset + np.asarray(features.source_frame(moving)) - features.first_source_frame
+
+    def _step(self) -> list[StreamEvent]:
+        self._last_run = self._count
+        recognized = self._recognize()
+        return [] if recognized is None else self._follow(*recognized, final=False)
+
+    def _follow(self, result: Recognition, moving: np.ndarray, final: bool) -> list[StreamEvent]:
+        """Events from one recognition of the window. The frames that have just settled take their
+        class from it (the segment covering each, if any); a class newly seen in the provisional
+        newest part is announced as started."""
+        now = self._count - 1
+        settled = now + 1 if final else max(self._settled, now - self._settle + 1)
+        top = [s for s in result.segments if "/" not in s.class_path]
+        events = []
+        for s in top:  # the settled frames, segment by segment
+            first, last = max(s.start_frame, self._settled), min(s.end_frame, settled - 1)
+            if first > last:
+                continue
+            if self._run is not None and (self._run.cls != s.class_path or first > self._run.end + 1
+                                          or first == s.start_frame):
+                events += self._end_run(now)
+            if self._run is None:
+                events += self._unclaimed(moving, first, now)
+                if self._announced != s.class_path:
+                    events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
+                self._announced = s.class_path
+                self._run = _Open(s.class_path, first, last)
+            self._run.end = last
+            self._run.score_sum += s.score * (last - first + 1)
+            self._run.weight += last - first + 1
+        if self._run is not None and (final or self._run.end < settled - 1):
+            events += self._end_run(now)
+        if final:
+            events += self._unclaimed(moving, settled, now)
+        newly = moving[(moving >= self._settled) & (moving < settled)]
+        self._moving += len(newly) * self._feature_step
+        self._settled = settled
+        live = [s for s in top if s.end_frame >= settled]
+        if not final and live and (self._run is None or live[-1].class_path != self._run.cls):
+            s = live[-1]
+            if s.class_path != self._announced:
+                if self._announced is not None and (self._run is None or self._run.cls != self._announced):
+                    events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now,
+                                              cls=self._announced))
+                first = max(s.start_frame, settled)
+                events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
+                self._announced = s.class_path
+        elif not live and self._run is None and self._announced is not None:
+            events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
+            self._announced = None
+        if self._run is None and not final:
+            events += self._unclaimed(moving, settled, now)
+        return events
+
+    def _unclaimed(self, moving: np.ndarray, before: int, now: int) -> list[StreamEvent]:
+        """An unknown event for moving frames since the last segment, up to ``before``, lasting
+        :data:`UNKNOWN_S` (once per stretch between segments)."""
+        if self._unknown_reported:
+            return []
+        unclaimed = moving[(moving > self._last_end) & (moving < before)]
+        if not len(unclaimed) or (unclaimed[-1] - unclaimed[0]) * self.frame_time_s < UNKNOWN_S:
+            return []
+        self._unknown_reported = True
+        first = int(unclaimed[0])
+        return [StreamEvent("unknown", first, first * self.frame_time_s, now)]
+
+    def _end_run(self, now: int) -> list[StreamEvent]:
+        o, self._run = self._run, None
+        fps = 1.0 / self.frame_time_s
+        self._last_end = o.end
+        self._unknown_reported = False
+        if self._announced == o.cls:
+            self._announced = None
+        if (o.end - o.start + 1) / fps < MIN_SEGMENT_S:  # a sliver where windows disagreed
+            return []
+        self._done.append(Segment(o.cls, o.start, o.end, o.start / fps, (o.end + 1) / fps, o.score, -1, -1))
+        return [StreamEvent("ended", o.end, (o.end + 1) / fps, now, cls=o.cls, score=o.score, start_frame=o.start)]
+
+    # --- the end ---------------------------------------------------------------------------------
+    def close(self) -> list[StreamEvent]:
+        """End the stream: the last frames recognized, every segment ended."""
+        if self.closed:
+            return []
+        self.closed = True
+        if self._count < 2:
+            return []
+        recognized = self._recognize()
+        if recognized is None:
+            return self._end_run(self._count - 1) if self._run else []
+        if self._first == 0 and len(self._values) <= self._window:  # it all fits: the offline answer
+            self._whole = recognized[0]
+        return self._follow(*recognized, final=True)
+
+    def result(self) -> Recognition:
+        """The stream's segments as ``recognize`` gives them for a file (after :meth:`close`: all)."""
+        if self._whole is not None:
+            return self._whole
+        fps = 1.0 / self.frame_time_s
+        segments = list(self._done)
+        if self._run is not None:
+            o = self._run
+            segments.append(Segment(o.cls, o.start, o.end, o.start / fps, (o.end + 1) / fps, o.score, -1, -1))
+        covered = np.zeros(self._count, dtype=bool)
+        by_class: dict[str, int] = {}
+        for s in segments:
+            covered[s.start_frame:s.end_frame + 1] = True
+            by_class[s.class_path] = by_class.get(s.class_path, 0) + s.frames
+        best = None
+        if by_class:
+            top = max(by_class, key=by_class.get)
+            if by_class[top] >= self.recognizer.best_coverage * max(self._moving, 1.0):
+                weights = [(s.score, s.frames) for s in segments if s.class_path == top]
+                best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
+        return Recognition(source=self.source, frames=self._count, fps=fps, duration_s=self._count / fps,
+                           segments=segments, best=best, unknown_frames=int((~covered).sum()),
+                           class_scores={n: self._class_scores.get(n, 0.0) for n in self.recognizer.models},
+                           limits=dict(self.recognizer.limits_),
+                           coverage={n: min(c / max(self._moving, 1.0), 1.0) for n, c in by_class.items()})
