@@ -285,9 +285,35 @@ MIN_ENERGY_RATIO = 0.5  # and every body part (legs, arms, torso) moves at least
 STILL_PART_SPEED = 0.2  # unless the reference hardly moves it (a wave's legs): then it need not move
 
 
-def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.ndarray, take_times: np.ndarray,
-                     importances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Best score, over references (key poses, times), of a whole reference ending at each take key pose.
+class ReferenceSet:
+    """A class's references (key poses, times) prepared once for :func:`match_references`: their
+    distinct key poses (the 1 s references of a cyclic class overlap, so many repeat), the rows of
+    each, grouped by length for one alignment per length, and each one's span and needed motion."""
+
+    def __init__(self, references: list[tuple[np.ndarray, np.ndarray]]):
+        self.count = len(references)
+        if not references:
+            return
+        distinct, row_of = np.unique(np.concatenate([values for values, _ in references]), axis=0,
+                                     return_inverse=True)
+        self.distinct, row_of = distinct, row_of.reshape(-1)
+        offsets = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])])
+        by_length: dict[int, list[int]] = {}
+        for r, (values, _) in enumerate(references):
+            by_length.setdefault(len(values), []).append(r)
+        self.groups = []  # (rows of each member (R, length), spans (R,), needed (R, 3))
+        for length, members in by_length.items():
+            rows = np.stack([row_of[offsets[r]:offsets[r] + length] for r in members])
+            spans = np.array([max(references[r][1][-1] - references[r][1][0], 1e-6) for r in members])
+            energy = np.stack([part_activity(references[r][0]).mean(axis=0) for r in members])
+            needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
+            self.groups.append((rows, spans, needed))
+
+
+def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarray]], take: np.ndarray,
+                     take_times: np.ndarray, importances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best score, over references (key poses, times; or a :class:`ReferenceSet` of them), of a
+    whole reference ending at each take key pose.
 
     Returns (score, start) per take key pose; a stretch whose duration is off by more than
     :data:`MAX_TEMPO_RATIO` from its reference's, or in which a body part moves less than
@@ -296,35 +322,28 @@ def match_references(references: list[tuple[np.ndarray, np.ndarray]], take: np.n
     Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15. A
     stretch slower than its reference is held to moving as far, not as fast: CMU 131_02 walks at
     a third of the samples' speed (0.4 leg lengths per second), and its walking failed the check.
+    On a tie the earlier reference (in the order given) wins.
     """
+    if not isinstance(references, ReferenceSet):
+        references = ReferenceSet(references)
     best = np.zeros(len(take))
     best_start = np.arange(len(take))
-    if not references or not len(take):
+    if not references.count or not len(take):
         return best, best_start
     take_energy = np.concatenate([np.zeros((1, 3)), np.cumsum(part_activity(take), axis=0)])
     ends = np.arange(len(take))
-    # one similarity matrix for all references' key poses together (each distinct one once: the
-    # 1 s references of a cyclic class overlap), and one alignment per reference length
-    distinct, row_of = np.unique(np.concatenate([values for values, _ in references]), axis=0, return_inverse=True)
-    similarities = similarity_matrix(distinct, take, importances)
-    offsets = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])])
-    by_length: dict[int, list[int]] = {}
-    for r, (values, _) in enumerate(references):
-        by_length.setdefault(len(values), []).append(r)
-    for length, members in by_length.items():
-        stack = similarities[np.stack([row_of.reshape(-1)[offsets[r]:offsets[r] + length] for r in members])]
-        scores, starts = subsequence_alignment(stack)
-        for r, score, start in zip(members, scores, starts):
-            values, times = references[r]
-            reference_span = max(times[-1] - times[0], 1e-6)
-            span = take_times - take_times[start]
-            tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-            window_energy = (take_energy[ends + 1] - take_energy[start]) / (ends + 1 - start)[:, None]
-            window_energy *= np.maximum(span / reference_span, 1.0)[:, None]  # slower: as far, not as fast
-            reference_energy = part_activity(values).mean(axis=0)
-            needed = np.where(reference_energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * reference_energy, 0.0)
-            moving_ok = np.all(window_energy >= needed, axis=1)
-            score = np.where(tempo_ok & moving_ok, score, 0.0)
-            better = score > best
-            best[better], best_start[better] = score[better], start[better]
+    similarities = similarity_matrix(references.distinct, take, importances)
+    for rows, spans, needed in references.groups:
+        scores, starts = subsequence_alignment(similarities[rows])  # (R, take key poses) each
+        reference_span = spans[:, None]
+        span = take_times[None, :] - take_times[starts]
+        tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
+        window_energy = (take_energy[ends + 1][None] - take_energy[starts]) / (ends + 1 - starts)[:, :, None]
+        window_energy *= np.maximum(span / reference_span, 1.0)[:, :, None]  # slower: as far, not as fast
+        moving_ok = np.all(window_energy >= needed[:, None, :], axis=2)
+        scores = np.where(tempo_ok & moving_ok, scores, 0.0)
+        first_best = np.argmax(scores, axis=0)  # the earliest reference of the group on a tie
+        score, start = scores[first_best, ends], starts[first_best, ends]
+        better = score > best
+        best[better], best_start[better] = score[better], start[better]
     return best, best_start

@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from .compare import match_references
+from .compare import ReferenceSet, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices,
                        key_pose_track, motion_track, moving_span, part_activity)
@@ -273,7 +273,8 @@ class Recognizer:
         self.min_score = min_score
         self.best_coverage = best_coverage
         self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
-        self._references = {name: references(m) or [(m.key_poses, m.times_s)] for name, m in models.items()}
+        self._references = {name: ReferenceSet(references(m) or [(m.key_poses, m.times_s)])
+                            for name, m in models.items()}
         self.background_levels_ = {}
         if background.key_poses and min_score is None:
             for name, model in models.items():

@@ -1,0 +1,105 @@
+"""Stream recognition: throughput, latency, memory over a long stream, and agreement with offline.
+
+Usage: python benchmarks/bench_stream.py [--data DIR] [--minutes 2] [--memory-minutes 0]
+
+Classes: the ten Bandai-Namco contents of bench_recognize.py (10 classes). Stream: the real frames
+of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, pushed 12 frames
+(0.1 s) at a time, on one thread (one BLAS thread). Printed:
+- throughput: seconds of capture per second of computing (target >= 20x);
+- latency: per segment of the stream's final answer, from its first frame to the newest frame
+  received when its ``started`` event came, in seconds of capture (median and 90th percentile);
+  the time until the motion's first key pose can be known is not subtracted, so this bounds the
+  issue's measure from above (target <= 0.5 s);
+- agreement with offline recognition of the same frames as one file: the share of offline
+  segments the stream gives with the same class and both boundaries within 0.2 s;
+- with ``--memory-minutes M``: the process's resident memory every minute of an M-minute stream
+  (target: flat).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_recognize import learn_ten, long_take  # noqa: E402
+
+from mocapclass import read_bvh  # noqa: E402
+from mocapclass.pipeline import read_features  # noqa: E402
+from mocapclass.stream import StreamRecognizer  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def run(recognizer, scene, block: int = 12, memory_every: int | None = None):
+    stream = StreamRecognizer(recognizer, scene.skeleton, scene.motion.frame_time_s)
+    events, memory = [], []
+    values = scene.motion.values
+    start = time.perf_counter()
+    for k in range(0, len(values), block):
+        events += stream.push(values[k:k + block])
+        if memory_every and (k // block) % memory_every == 0:
+            memory.append((k * scene.motion.frame_time_s / 60, rss_mb()))
+    events += stream.close()
+    return stream, events, time.perf_counter() - start, memory
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    parser.add_argument("--minutes", type=float, default=2.0)
+    parser.add_argument("--memory-minutes", type=float, default=0.0)
+    args = parser.parse_args()
+    threadpool_limits(1)
+    recognizer = learn_ten(args.data)
+    with tempfile.TemporaryDirectory() as folder:
+        path = long_take(args.data, args.minutes, Path(folder))
+        scene = read_bvh(path)
+        offline = recognizer.recognize(read_features(str(path)))
+        stream, events, seconds, _ = run(recognizer, scene)
+    capture = scene.motion.frame_count * scene.motion.frame_time_s
+    fps = 1 / scene.motion.frame_time_s
+    print(f"{len(recognizer.models)} classes; {capture:.0f} s of 120 fps capture in {seconds:.1f} s: "
+          f"throughput {capture / seconds:.1f}x real time (target >= 20x)")
+    final = stream.result().segments
+    started = [e for e in events if e.kind == "started"]
+    latencies = []
+    for s in final:
+        announced = [e.at_frame for e in started if e.cls == s.class_path and e.at_frame >= s.start_frame - fps]
+        if announced:
+            latencies.append((min(announced) - s.start_frame) / fps)
+    if latencies:
+        print(f"latency, first frame to started event: median {np.median(latencies):.2f} s, 90th percentile "
+              f"{np.percentile(latencies, 90):.2f} s over {len(latencies)} segments (target <= 0.5 s)")
+    kinds = {k: sum(e.kind == k for e in events) for k in ("started", "ended", "withdrawn", "unknown")}
+    print("events: " + ", ".join(f"{k} {v}" for k, v in kinds.items()))
+    top = [s for s in offline.segments if "/" not in s.class_path]
+    close = sum(1 for b in top if any(a.class_path == b.class_path and abs(a.start_frame - b.start_frame) <= 0.2 * fps
+                                      and abs(a.end_frame - b.end_frame) <= 0.2 * fps for a in final))
+    print(f"agreement with offline: {close} of {len(top)} offline segments given by the stream, same class and "
+          f"both boundaries within 0.2 s ({close / max(len(top), 1):.0%}); stream segments {len(final)}")
+    if args.memory_minutes:
+        with tempfile.TemporaryDirectory() as folder:
+            scene = read_bvh(long_take(args.data, args.memory_minutes, Path(folder)))
+        _, _, seconds, memory = run(recognizer, scene, memory_every=int(60 * fps / 12))
+        print(f"memory over a {args.memory_minutes:g}-minute stream ({seconds:.0f} s): "
+              + ", ".join(f"{m:.0f} min {mb:.0f} MB" for m, mb in memory))
+
+
+if __name__ == "__main__":
+    main()
