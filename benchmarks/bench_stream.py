@@ -46,8 +46,8 @@ def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def run(recognizer, scene, block: int = 12, memory_every: int | None = None):
-    stream = StreamRecognizer(recognizer, scene.skeleton, scene.motion.frame_time_s)
+def run(recognizer, scene, block: int = 12, memory_every: int | None = None, **options):
+    stream = StreamRecognizer(recognizer, scene.skeleton, scene.motion.frame_time_s, **options)
     events, memory = [], []
     values = scene.motion.values
     start = time.perf_counter()
@@ -64,14 +64,18 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
     parser.add_argument("--minutes", type=float, default=2.0)
     parser.add_argument("--memory-minutes", type=float, default=0.0)
+    parser.add_argument("--window", type=float, help="StreamRecognizer window_s (default its own)")
+    parser.add_argument("--hop", type=float, help="StreamRecognizer hop_s")
+    parser.add_argument("--settle", type=float, help="StreamRecognizer settle_s")
     args = parser.parse_args()
+    options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
     threadpool_limits(1)
     recognizer = learn_ten(args.data)
     with tempfile.TemporaryDirectory() as folder:
         path = long_take(args.data, args.minutes, Path(folder))
         scene = read_bvh(path)
         offline = recognizer.recognize(read_features(str(path)))
-        stream, events, seconds, _ = run(recognizer, scene)
+        stream, events, seconds, _ = run(recognizer, scene, **options)
     capture = scene.motion.frame_count * scene.motion.frame_time_s
     fps = 1 / scene.motion.frame_time_s
     print(f"{len(recognizer.models)} classes; {capture:.0f} s of 120 fps capture in {seconds:.1f} s: "
@@ -96,7 +100,7 @@ def main() -> None:
     if args.memory_minutes:
         with tempfile.TemporaryDirectory() as folder:
             scene = read_bvh(long_take(args.data, args.memory_minutes, Path(folder)))
-        _, _, seconds, memory = run(recognizer, scene, memory_every=int(60 * fps / 12))
+        _, _, seconds, memory = run(recognizer, scene, memory_every=int(60 * fps / 12), **options)
         print(f"memory over a {args.memory_minutes:g}-minute stream ({seconds:.0f} s): "
               + ", ".join(f"{m:.0f} min {mb:.0f} MB" for m, mb in memory))
 

@@ -28,8 +28,8 @@ from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recogni
 from .scene import Motion, Scene, Skeleton
 
 WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
-HOP_S = 0.25  # recognized again after this much new capture
-SETTLE_S = 2.5  # what is newer than this may still change (the discriminant looks 2 s ahead of a key pose)
+HOP_S = 0.5  # recognized again after this much new capture (0.25: half the throughput, latency the same)
+SETTLE_S = 4.0  # what is newer may still change: the decision looks about 2 s either way, smoothed over 2 s
 FIRST_S = 1.0  # no recognition before this much capture (the joints' up axis is found from it)
 UNKNOWN_S = 1.0  # an unclaimed moving stretch this long, settled, is reported once as unknown motion
 
@@ -106,7 +106,7 @@ class StreamRecognizer:
         self._count = 0  # frames received
         self._last_run = 0  # _count at the last recognition
         self._mapping = None
-        self._run: _Open | None = None  # the settled segment under way
+        self._pending: tuple[str, int] | None = None  # (class, start) of the segment under way at the settled line
         self._announced: str | None = None  # the class last announced as started
         self._done: list[Segment] = []
         self._last_end = -1  # the last frame of the last ended segment
@@ -178,50 +178,54 @@ class StreamRecognizer:
         return [] if recognized is None else self._follow(*recognized, final=False)
 
     def _follow(self, result: Recognition, moving: np.ndarray, final: bool) -> list[StreamEvent]:
-        """Events from one recognition of the window. The frames that have just settled take their
-        class from it (the segment covering each, if any); a class newly seen in the provisional
-        newest part is announced as started."""
+        """Events from one recognition of the window. A segment whose end has settled is decided
+        as this recognition gives it (class, start, end, score: named with all of it in view);
+        one that began before the window began keeps the start it had in the recognition before;
+        a class newly seen reaching into the provisional newest part is announced as started."""
         now = self._count - 1
         settled = now + 1 if final else max(self._settled, now - self._settle + 1)
-        top = [s for s in result.segments if "/" not in s.class_path]
-        events = []
-        for s in top:  # the settled frames, segment by segment
-            first, last = max(s.start_frame, self._settled), min(s.end_frame, settled - 1)
-            if first > last:
+        window_start = result.first_frame
+        truncated = window_start + int(round(MIN_SEGMENT_S / self.frame_time_s))
+        top = sorted((s for s in result.segments if "/" not in s.class_path), key=lambda s: s.start_frame)
+        events, pending = [], None
+        for s in top:
+            if s.end_frame <= self._last_end:
+                continue  # decided already
+            start = max(s.start_frame, self._last_end + 1)
+            if s.start_frame <= truncated and self._pending is not None and self._pending[0] == s.class_path:
+                start = max(self._pending[1], self._last_end + 1)  # it began before this window
+            if s.end_frame >= settled:
+                if pending is None and start < settled:
+                    pending = (s.class_path, start)
                 continue
-            if self._run is not None and (self._run.cls != s.class_path or first > self._run.end + 1
-                                          or first == s.start_frame):
-                events += self._end_run(now)
-            if self._run is None:
-                events += self._unclaimed(moving, first, now)
-                if self._announced != s.class_path:
-                    events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
-                self._announced = s.class_path
-                self._run = _Open(s.class_path, first, last)
-            self._run.end = last
-            self._run.score_sum += s.score * (last - first + 1)
-            self._run.weight += last - first + 1
-        if self._run is not None and (final or self._run.end < settled - 1):
-            events += self._end_run(now)
+            events += self._unclaimed(moving, start, now)
+            if self._announced != s.class_path:
+                if self._announced is not None:
+                    events.append(StreamEvent("withdrawn", start, start * self.frame_time_s, now, cls=self._announced))
+                events.append(StreamEvent("started", start, start * self.frame_time_s, now, cls=s.class_path))
+            self._announced = s.class_path
+            events += self._decide(_Open(s.class_path, start, s.end_frame, s.score, 1), now)
+        self._pending = pending
         if final:
             events += self._unclaimed(moving, settled, now)
+            if self._announced is not None:
+                events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
+                self._announced = None
         newly = moving[(moving >= self._settled) & (moving < settled)]
         self._moving += len(newly) * self._feature_step
         self._settled = settled
-        live = [s for s in top if s.end_frame >= settled]
-        if not final and live and (self._run is None or live[-1].class_path != self._run.cls):
+        live = [s for s in top if s.end_frame >= settled and s.end_frame > self._last_end]
+        if not final and live and live[-1].class_path != self._announced:
             s = live[-1]
-            if s.class_path != self._announced:
-                if self._announced is not None and (self._run is None or self._run.cls != self._announced):
-                    events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now,
-                                              cls=self._announced))
-                first = max(s.start_frame, settled)
-                events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
-                self._announced = s.class_path
-        elif not live and self._run is None and self._announced is not None:
+            if self._announced is not None:
+                events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
+            first = max(s.start_frame, self._last_end + 1)
+            events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
+            self._announced = s.class_path
+        elif not final and not live and self._announced is not None:
             events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
             self._announced = None
-        if self._run is None and not final:
+        if not final and not live:
             events += self._unclaimed(moving, settled, now)
         return events
 
@@ -237,14 +241,13 @@ class StreamRecognizer:
         first = int(unclaimed[0])
         return [StreamEvent("unknown", first, first * self.frame_time_s, now)]
 
-    def _end_run(self, now: int) -> list[StreamEvent]:
-        o, self._run = self._run, None
+    def _decide(self, o: _Open, now: int) -> list[StreamEvent]:
+        """A segment decided: kept (unless a sliver), ended."""
         fps = 1.0 / self.frame_time_s
         self._last_end = o.end
         self._unknown_reported = False
-        if self._announced == o.cls:
-            self._announced = None
-        if (o.end - o.start + 1) / fps < MIN_SEGMENT_S:  # a sliver where windows disagreed
+        self._announced = None
+        if (o.end - o.start + 1) / fps < MIN_SEGMENT_S:  # a sliver left where windows disagreed
             return []
         self._done.append(Segment(o.cls, o.start, o.end, o.start / fps, (o.end + 1) / fps, o.score, -1, -1))
         return [StreamEvent("ended", o.end, (o.end + 1) / fps, now, cls=o.cls, score=o.score, start_frame=o.start)]
@@ -259,7 +262,7 @@ class StreamRecognizer:
             return []
         recognized = self._recognize()
         if recognized is None:
-            return self._end_run(self._count - 1) if self._run else []
+            return []
         if self._first == 0 and len(self._values) <= self._window:  # it all fits: the offline answer
             self._whole = recognized[0]
         return self._follow(*recognized, final=True)
@@ -270,9 +273,6 @@ class StreamRecognizer:
             return self._whole
         fps = 1.0 / self.frame_time_s
         segments = list(self._done)
-        if self._run is not None:
-            o = self._run
-            segments.append(Segment(o.cls, o.start, o.end, o.start / fps, (o.end + 1) / fps, o.score, -1, -1))
         covered = np.zeros(self._count, dtype=bool)
         by_class: dict[str, int] = {}
         for s in segments:
