@@ -288,7 +288,7 @@ STILL_PART_SPEED = 0.2  # unless the reference hardly moves it (a wave's legs): 
 class ReferenceSet:
     """A class's references (key poses, times) prepared once for :func:`match_references`: their
     distinct key poses (the 1 s references of a cyclic class overlap, so many repeat), the rows of
-    each, grouped by length for one alignment per length, and each one's span and needed motion."""
+    each, and each one's span and needed motion."""
 
     def __init__(self, references: list[tuple[np.ndarray, np.ndarray]]):
         self.count = len(references)
@@ -296,18 +296,52 @@ class ReferenceSet:
             return
         distinct, row_of = np.unique(np.concatenate([values for values, _ in references]), axis=0,
                                      return_inverse=True)
-        self.distinct, row_of = distinct, row_of.reshape(-1)
-        offsets = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])])
-        by_length: dict[int, list[int]] = {}
-        for r, (values, _) in enumerate(references):
-            by_length.setdefault(len(values), []).append(r)
-        self.groups = []  # (rows of each member (R, length), spans (R,), needed (R, 3))
-        for length, members in by_length.items():
-            rows = np.stack([row_of[offsets[r]:offsets[r] + length] for r in members])
-            spans = np.array([max(references[r][1][-1] - references[r][1][0], 1e-6) for r in members])
-            energy = np.stack([part_activity(references[r][0]).mean(axis=0) for r in members])
-            needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
-            self.groups.append((rows, spans, needed))
+        self.distinct, self.rows = distinct, row_of.reshape(-1).astype(np.int64)
+        self.bounds = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])]).astype(np.int64)
+        self.spans = np.array([max(times[-1] - times[0], 1e-6) for _, times in references])
+        energy = np.stack([part_activity(values).mean(axis=0) for values, _ in references])
+        self.needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _match(similarities, rows, bounds, spans, needed, take_times, take_energy, max_advance):
+    """The loops of :func:`match_references`: per reference in turn, its alignment ending at each
+    take key pose (:func:`_alignment`), the tempo and motion checks, and the best so far."""
+    columns = similarities.shape[1]
+    best = np.zeros(columns)
+    best_start = np.arange(columns)
+    score = np.empty(columns)
+    start = np.empty(columns, dtype=np.int64)
+    for r in range(len(bounds) - 1):
+        first, length = bounds[r], bounds[r + 1] - bounds[r]
+        for j in range(columns):
+            score[j] = similarities[rows[first], j]
+            start[j] = j
+        for i in range(1, length):
+            row = rows[first + i]
+            for j in range(columns - 1, -1, -1):
+                value, from_column = score[j], j
+                for advance in range(1, min(max_advance, j) + 1):
+                    if score[j - advance] > value:
+                        value, from_column = score[j - advance], j - advance
+                score[j] = value + similarities[row, j]
+                start[j] = start[from_column]
+        reference_span = spans[r]
+        for j in range(columns):
+            value = score[j] / length
+            span = take_times[j] - take_times[start[j]]
+            if not (span <= MAX_TEMPO_RATIO * reference_span and span >= reference_span / MAX_TEMPO_RATIO):
+                continue
+            stretch = max(span / reference_span, 1.0)  # slower: as far, not as fast
+            moving = True
+            for p in range(take_energy.shape[1]):
+                energy = (take_energy[j + 1, p] - take_energy[start[j], p]) / (j + 1 - start[j])
+                if not energy * stretch >= needed[r, p]:
+                    moving = False
+                    break
+            if moving and value > best[j]:
+                best[j], best_start[j] = value, start[j]
+    return best, best_start
 
 
 def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarray]], take: np.ndarray,
@@ -326,24 +360,9 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
     """
     if not isinstance(references, ReferenceSet):
         references = ReferenceSet(references)
-    best = np.zeros(len(take))
-    best_start = np.arange(len(take))
     if not references.count or not len(take):
-        return best, best_start
+        return np.zeros(len(take)), np.arange(len(take))
     take_energy = np.concatenate([np.zeros((1, 3)), np.cumsum(part_activity(take), axis=0)])
-    ends = np.arange(len(take))
     similarities = similarity_matrix(references.distinct, take, importances)
-    for rows, spans, needed in references.groups:
-        scores, starts = subsequence_alignment(similarities[rows])  # (R, take key poses) each
-        reference_span = spans[:, None]
-        span = take_times[None, :] - take_times[starts]
-        tempo_ok = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-        window_energy = (take_energy[ends + 1][None] - take_energy[starts]) / (ends + 1 - starts)[:, :, None]
-        window_energy *= np.maximum(span / reference_span, 1.0)[:, :, None]  # slower: as far, not as fast
-        moving_ok = np.all(window_energy >= needed[:, None, :], axis=2)
-        scores = np.where(tempo_ok & moving_ok, scores, 0.0)
-        first_best = np.argmax(scores, axis=0)  # the earliest reference of the group on a tie
-        score, start = scores[first_best, ends], starts[first_best, ends]
-        better = score > best
-        best[better], best_start[better] = score[better], start[better]
-    return best, best_start
+    return _match(similarities, references.rows, references.bounds, references.spans, references.needed,
+                  np.ascontiguousarray(take_times, dtype=float), take_energy, 2)

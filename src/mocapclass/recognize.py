@@ -455,9 +455,11 @@ class Recognizer:
             winner = np.where(known, 0, -1)
         return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
 
-    def recognize(self, take: TakeFeatures) -> Recognition:
+    def recognize(self, take: TakeFeatures, *, track: bool = True) -> Recognition:
         """The classes found in a take, with frame ranges: the three questions, per level of
-        nesting (a nested class only inside its parent's segments), then each segment named whole."""
+        nesting (a nested class only inside its parent's segments), then each segment named whole.
+        ``track=False`` leaves out the motion track at the key poses (what a catalog stores for
+        search by example)."""
         if not isinstance(take, TakeFeatures):
             raise TypeError(f"take: the features of a take (mocapclass.read_features), got {type(take).__name__}; "
                             "mocapclass.Classifier.recognize takes files")
@@ -482,9 +484,9 @@ class Recognizer:
         segments = self._name_stretches(take, matches.timeline, segments, matched_by_class)
         for segment in segments:
             segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
-        return self._result(take, matches, segments)
+        return self._result(take, matches, segments, track)
 
-    def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment]) -> Recognition:
+    def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment], track: bool) -> Recognition:
         """The take's recognition: its segments, the frames none covers, and its best class, the one
         covering most frames if it covers :attr:`best_coverage` of the moving ones."""
         fps = 1.0 / take.source_frame_time_s
@@ -511,7 +513,7 @@ class Recognizer:
             first_frame=take.first_source_frame,
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},
             score_curves={n: scores[n][0] for n in names if len(scores[n][0]) == count}, coverage=coverage,
-            key_pose_track=None if take.posture is None else key_pose_track(take, matches.timeline.frames))
+            key_pose_track=None if take.posture is None or not track else key_pose_track(take, matches.timeline.frames))
 
     @staticmethod
     def _segments(take, winner, names, matched) -> list[Segment]:

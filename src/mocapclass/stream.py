@@ -160,7 +160,7 @@ class StreamRecognizer:
             features = extract_features(scene, self._mapping)
         except MocapFormatError:
             return None
-        result = self.recognizer.recognize(features)
+        result = self.recognizer.recognize(features, track=False)
         offset = self._first + start
         for s in result.segments:
             s.start_frame += offset
