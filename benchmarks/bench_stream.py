@@ -2,7 +2,8 @@
 
 Usage: python benchmarks/bench_stream.py [--data DIR] [--minutes 2] [--memory-minutes 0]
 
-Classes: the ten Bandai-Namco contents of bench_recognize.py (10 classes). Stream: the real frames
+Classes: the ten Bandai-Namco contents of bench_recognize.py (10 classes), or a store's
+(``--store learned``: the shipped walk/run/jump). Stream: the real frames
 of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, pushed 12 frames
 (0.1 s) at a time, on one thread (one BLAS thread). Printed:
 - throughput: seconds of capture per second of computing (target >= 20x);
@@ -31,7 +32,7 @@ from threadpoolctl import threadpool_limits
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_recognize import learn_ten, long_take  # noqa: E402
 
-from mocapclass import read_bvh  # noqa: E402
+from mocapclass import Classifier, read_bvh  # noqa: E402
 from mocapclass.pipeline import read_features  # noqa: E402
 from mocapclass.stream import StreamRecognizer  # noqa: E402
 
@@ -67,10 +68,11 @@ def main() -> None:
     parser.add_argument("--window", type=float, help="StreamRecognizer window_s (default its own)")
     parser.add_argument("--hop", type=float, help="StreamRecognizer hop_s")
     parser.add_argument("--settle", type=float, help="StreamRecognizer settle_s")
+    parser.add_argument("--store", type=Path, help="recognize with this learned store instead of the 10 classes")
     args = parser.parse_args()
     options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
     threadpool_limits(1)
-    recognizer = learn_ten(args.data)
+    recognizer = learn_ten(args.data) if args.store is None else Classifier.from_store(args.store).recognizer
     with tempfile.TemporaryDirectory() as folder:
         path = long_take(args.data, args.minutes, Path(folder))
         scene = read_bvh(path)
