@@ -15,7 +15,7 @@ import pytest
 
 from conftest import SHARED, sample
 from mocapclass import Classifier, read_bvh
-from mocapclass.sources import MAX_ROW_BYTES, FrameRows, follow_file, parse_address, tcp_frames
+from mocapclass.sources import MAX_ROW_BYTES, FrameRows, parse_address, tcp_frames
 from mocapclass.stream import StreamRecognizer
 
 CLASSIFIER = Classifier.from_store()  # the shipped walk/run/jump model (or ./learned)

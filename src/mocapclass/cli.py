@@ -304,19 +304,28 @@ def _open_store(directory) -> LearnedStore | None:
     return LearnedStore(found) if found else None
 
 
-def cmd_recognize(args) -> int:
-    if args.follow:
-        return _follow(args)
+def _load_models(args) -> dict | None:
+    """The classes to recognize with (--store, else ./learned, else the shipped model); None with
+    the error printed when there are none. Damaged classes are left out with a warning."""
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
-        return EXIT_BAD_INPUT
+        return None
     models = store.load()
     for path, problem in store.damaged.items():
         print(f"mocapclass: warning: {problem} (class {path} left out; relearn it, see 'mocapclass check')",
               file=sys.stderr)
     if not models:
         _error(f"{store.xml_path}: holds no usable class with a model")
+        return None
+    return models
+
+
+def cmd_recognize(args) -> int:
+    if args.follow:
+        return _follow(args)
+    models = _load_models(args)
+    if models is None:
         return EXIT_BAD_INPUT
     try:
         specs = collect_takes(args.files, args.recursive)
@@ -370,17 +379,10 @@ def cmd_recognize(args) -> int:
     return 1 if failed else 0
 
 
-def _stream_store(args):
+def _stream_store(args) -> Classifier | None:
     """The classifier for listen / recognize --follow, or None (the error printed)."""
-    store = _open_store(args.store)
-    if store is None or not store.exists():
-        _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
-        return None
-    models = store.load()
-    if not models:
-        _error(f"{store.xml_path}: holds no usable class with a model")
-        return None
-    return Classifier(min_score=args.min_score).add(models)
+    models = _load_models(args)
+    return None if models is None else Classifier(min_score=args.min_score).add(models)
 
 
 def _run_stream(stream, frames, args, rows) -> int:

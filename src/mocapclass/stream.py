@@ -17,7 +17,7 @@ the final segments are the offline recognition of it, exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,23 +59,6 @@ class StreamEvent:
         if self.score is not None:
             out["score"] = round(self.score, 6)
         return out
-
-
-@dataclass
-class _Open:
-    """The segment under way: its class, first frame, the last frame a recognition gave it, and its
-    score weighted by the frames each recognition added."""
-
-    cls: str
-    start: int
-    end: int
-    score_sum: float = 0.0
-    weight: int = 0
-    details: dict = field(default_factory=dict)
-
-    @property
-    def score(self) -> float:
-        return self.score_sum / self.weight if self.weight else 0.0
 
 
 class StreamRecognizer:
@@ -204,7 +187,7 @@ class StreamRecognizer:
                     events.append(StreamEvent("withdrawn", start, start * self.frame_time_s, now, cls=self._announced))
                 events.append(StreamEvent("started", start, start * self.frame_time_s, now, cls=s.class_path))
             self._announced = s.class_path
-            events += self._decide(_Open(s.class_path, start, s.end_frame, s.score, 1), now)
+            events += self._decide(s.class_path, start, s.end_frame, s.score, now)
         self._pending = pending
         if final:
             events += self._unclaimed(moving, settled, now)
@@ -241,16 +224,16 @@ class StreamRecognizer:
         first = int(unclaimed[0])
         return [StreamEvent("unknown", first, first * self.frame_time_s, now)]
 
-    def _decide(self, o: _Open, now: int) -> list[StreamEvent]:
+    def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
         """A segment decided: kept (unless a sliver), ended."""
         fps = 1.0 / self.frame_time_s
-        self._last_end = o.end
+        self._last_end = end
         self._unknown_reported = False
         self._announced = None
-        if (o.end - o.start + 1) / fps < MIN_SEGMENT_S:  # a sliver left where windows disagreed
+        if (end - start + 1) / fps < MIN_SEGMENT_S:  # a sliver left where windows disagreed
             return []
-        self._done.append(Segment(o.cls, o.start, o.end, o.start / fps, (o.end + 1) / fps, o.score, -1, -1))
-        return [StreamEvent("ended", o.end, (o.end + 1) / fps, now, cls=o.cls, score=o.score, start_frame=o.start)]
+        self._done.append(Segment(cls, start, end, start / fps, (end + 1) / fps, score, -1, -1))
+        return [StreamEvent("ended", end, (end + 1) / fps, now, cls=cls, score=score, start_frame=start)]
 
     # --- the end ---------------------------------------------------------------------------------
     def close(self) -> list[StreamEvent]:
