@@ -64,6 +64,22 @@ def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _dtw_step(cost, total, first_row):
+    """One row of accumulated DTW cost, in place: ``total`` holds the row before (unless
+    ``first_row``) and becomes this one, for this row's ``cost``."""
+    diagonal = 0.0  # the row before's total at j - 1
+    for j in range(len(cost)):
+        if first_row:
+            best = 0.0 if j == 0 else total[j - 1]
+        elif j == 0:
+            best = total[0]
+        else:
+            best = min(total[j], diagonal, total[j - 1])
+        diagonal = total[j]
+        total[j] = cost[j] + best
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _block_dtw(cost, starts, stops, rows):
     """DTW cost of blocks of one cost matrix: block k is columns starts[k]..stops[k] of its first
@@ -73,17 +89,7 @@ def _block_dtw(cost, starts, stops, rows):
     for k in range(len(starts)):
         first, width = starts[k], stops[k] - starts[k]
         for i in range(rows[k]):
-            diagonal = 0.0  # the row before's total at j - 1
-            for j in range(width):
-                here = cost[i, first + j]
-                if i == 0:
-                    best = 0.0 if j == 0 else total[j - 1]
-                elif j == 0:
-                    best = total[0]
-                else:
-                    best = min(total[j], diagonal, total[j - 1])
-                diagonal = total[j]
-                total[j] = here + best
+            _dtw_step(cost[i, first:first + width], total[:width], i == 0)
         out[k] = total[width - 1]
     return out
 
@@ -103,22 +109,6 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     stops = np.cumsum(lengths)
     cost = squared_distances(a, np.concatenate(samples))
     return np.sqrt(_block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))) / (len(a) + lengths))
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _dtw_step(cost, total, first_row):
-    """One row of accumulated DTW cost, in place: ``total`` holds the row before (unless
-    ``first_row``) and becomes this one, for this row's ``cost``."""
-    diagonal = 0.0  # the row before's total at j - 1
-    for j in range(len(cost)):
-        if first_row:
-            best = 0.0 if j == 0 else total[j - 1]
-        elif j == 0:
-            best = total[0]
-        else:
-            best = min(total[j], diagonal, total[j - 1])
-        diagonal = total[j]
-        total[j] = cost[j] + best
 
 
 TRACK_BLOCK = 1 << 20  # dot products computed at once (8 MB)
