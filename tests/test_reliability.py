@@ -2,7 +2,8 @@
 
 Fuzzing: real files (sample takes, an exported annotation, the shipped store) are mutated many
 times (tests/fuzzing.py); every case must load or raise MocapFormatError, quickly. The number of
-cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 1: 10,100 cases, about 40 s).
+cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 2,525 cases, about 45 s; with
+MOCAPCLASS_LONG=1 it is 1: 10,100 cases, about 3 minutes), as are the random kill points.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from mocapclass.learned_store import FAULT_ENV, LearnedStore, read_model
 from mocapclass.pipeline import learn_class
 from mocapclass.scene import Motion, Scene
 
-SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1"))
+SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1" if os.environ.get("MOCAPCLASS_LONG") == "1" else "0.25"))
 CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,
          "fbx5_ascii": 300, "fbx6_ascii": 300, "annotation": 1500, "model": 600, "store": 600}  # 11,000 in all
 SLOWEST_S = 5.0  # no case may take longer
@@ -266,7 +267,8 @@ def test_learn_killed_at_any_moment_leaves_the_old_or_the_new_store(tmp_path):
     started = time.perf_counter()
     assert _learn(store, LEARN_NEW).wait() == 0
     full_run = time.perf_counter() - started
-    kills = [("env", step) for step in ("before-data", "after-data", "after-xml", "after-cleanup") for _ in range(3)]
+    repeats = 3 if SCALE >= 1 else 1  # each step the learn can die at, and random moments
+    kills = [("env", step) for step in ("before-data", "after-data", "after-xml", "after-cleanup") for _ in range(repeats)]
     rng = np.random.default_rng(11)
     kills += [("delay", float(d)) for d in rng.uniform(0.3 * full_run, 1.1 * full_run, size=int(round(12 * SCALE)))]
     seen = {"old": 0, "new": 0}
@@ -288,7 +290,7 @@ def test_learn_killed_at_any_moment_leaves_the_old_or_the_new_store(tmp_path):
         assert is_old or is_new, (kind, point)
         seen["old" if is_old else "new"] += 1
     print(f"\n{len(kills)} kill points: store held the old class {seen['old']} times, the new {seen['new']}")
-    assert len(kills) >= 24 and seen["old"] and seen["new"]
+    assert len(kills) >= 4 * repeats + int(round(12 * SCALE)) and seen["old"] and seen["new"]
 
 
 def test_two_learns_at_once_both_land(tmp_path):

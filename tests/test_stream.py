@@ -144,7 +144,8 @@ def test_a_hostile_server_is_counted_warned_once_and_survived():
     warnings = [line for line in out.stderr.splitlines() if "warning" in line]
     assert len(warnings) == 2, out.stderr  # the first bad row, and the count at the end
     assert "6 rows that were not frames were skipped" in warnings[-1] and f"({len(good)} frames read)" in warnings[-1]
-    assert "run" in out.stdout.splitlines()[-2]  # the final segments still printed
+    final = [line for line in out.stdout.splitlines() if line.startswith(f"tcp://127.0.0.1:{server.port}: ")]
+    assert final and "run" in final[0]  # the final segments still printed
 
 
 def test_a_dropped_connection_ends_cleanly_with_the_segments_so_far():
@@ -155,7 +156,7 @@ def test_a_dropped_connection_ends_cleanly_with_the_segments_so_far():
                           f"tcp://127.0.0.1:{server.port}"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "Traceback" not in out.stderr
-    assert out.stdout.splitlines()[-2].startswith(f"tcp://127.0.0.1:{server.port}: ")  # the final segments
+    assert any(line.startswith(f"tcp://127.0.0.1:{server.port}: ") for line in out.stdout.splitlines())  # the final
 
 
 def test_row_reader_memory_stays_bounded_whatever_arrives():
@@ -222,3 +223,23 @@ def test_a_take_longer_than_the_window_is_stitched_close_to_the_offline_segments
     fps = 1 / scene.motion.frame_time_s
     matched = sum(1 for a in streamed if any(_close_enough([a], [b], fps) for b in offline))
     assert matched >= 0.75 * len(offline), (streamed, offline)
+
+
+def test_ctrl_c_stops_listen_cleanly_with_the_segments_so_far():
+    import signal
+
+    path = sample("dataset-1_walk_normal_001.bvh")  # 6.5 s, sent at real speed: stopped half way
+    scene = read_bvh(path)
+    server = _Server(_rows(scene), pace_s=scene.motion.frame_time_s)
+    listen = subprocess.Popen([sys.executable, "-m", "mocapclass", "listen", "--skeleton", str(path),
+                               f"tcp://127.0.0.1:{server.port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    first = listen.stdout.readline()  # the first event: frames are flowing
+    assert json.loads(first)["event"] in ("started", "unknown")
+    listen.send_signal(signal.SIGINT)
+    out, err = listen.communicate(timeout=60)
+    assert listen.returncode == 0, err
+    assert "Traceback" not in err and "stopped" in err
+    final = next(line for line in out.splitlines() if line.startswith(f"tcp://127.0.0.1:{server.port}: "))
+    frames = int(final.split(" frames,")[0].rsplit(" ", 1)[1])
+    assert 0 < frames < scene.motion.frame_count
