@@ -57,6 +57,10 @@ def _error(message: str) -> None:
     print(f"mocapclass: error: {message}", file=sys.stderr)
 
 
+def _warning(message: str) -> None:
+    print(f"mocapclass: warning: {message}", file=sys.stderr, flush=True)
+
+
 def _each_file(files, work) -> int:
     """Run ``work(path)`` on every file; a bad file is reported and the others still run."""
     status = 0
@@ -402,8 +406,7 @@ def _run_stream(stream, frames, args, rows) -> int:
         return EXIT_BAD_INPUT
     emit(stream.close())
     if rows.bad:
-        print(f"mocapclass: warning: {rows.bad} rows that were not frames were skipped ({rows.frames} frames read)",
-              file=sys.stderr)
+        _warning(f"{rows.bad} rows that were not frames were skipped ({rows.frames} frames read)")
     if stream.frames_received < 2:
         _error(f"{stream.source}: no frames received")
         return EXIT_BAD_INPUT
@@ -423,8 +426,7 @@ def cmd_listen(args) -> int:
     classifier = _stream_store(args)
     if classifier is None:
         return EXIT_BAD_INPUT
-    rows = sources.FrameRows(header.skeleton.channel_count, lambda m: print(f"mocapclass: warning: {m}", file=sys.stderr),
-                             source=f"tcp://{host}:{port}")
+    rows = sources.FrameRows(header.skeleton.channel_count, _warning, source=f"tcp://{host}:{port}")
     stream = classifier.stream(header.skeleton, header.motion.frame_time_s, source=f"tcp://{host}:{port}")
     return _run_stream(stream, sources.tcp_frames(host, port, rows), args, rows)
 
@@ -436,8 +438,7 @@ def _follow(args) -> int:
     classifier = _stream_store(args)
     if classifier is None:
         return EXIT_BAD_INPUT
-    warn = lambda m: print(f"mocapclass: warning: {m}", file=sys.stderr)  # noqa: E731
-    header, rows, frames = sources.follow_file(args.files[0], args.idle, warn=warn, fps=args.fps)
+    header, rows, frames = sources.follow_file(args.files[0], args.idle, warn=_warning, fps=args.fps)
     stream = classifier.stream(header.skeleton, header.motion.frame_time_s, source=args.files[0])
     return _run_stream(stream, frames, args, rows)
 

@@ -120,7 +120,9 @@ def read_header(path: str | os.PathLike, fps: float | None = None) -> Scene:
 
 
 def header_scene(path: str, raw: bytes, fps: float | None = None) -> Scene:
-    """:func:`read_header` of a file's bytes (its frames, if any, are read too and kept)."""
+    """:func:`read_header` of a file's bytes (a whole take's frames are not read)."""
+    end = header_end(raw)
+    raw = raw if end is None else raw[:end]
     if b"MOTION" not in raw:
         if fps is None:
             raise MocapFormatError(path, None, "the header has no MOTION section with a Frame Time: give --fps")
@@ -202,7 +204,7 @@ def follow_file(path: str | os.PathLike, idle_s: float, *, poll_s: float = 0.1, 
             raise MocapFormatError(path, None, f"no complete BVH header (to 'Frame Time:') after {idle_s:g} s")
         time.sleep(poll_s)
         waited += poll_s
-    header = header_scene(path, head[:end], fps)
+    header = header_scene(path, head, fps)
     rows = FrameRows(header.skeleton.channel_count, warn, source=path)
 
     def frames() -> Iterator[np.ndarray]:

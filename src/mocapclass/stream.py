@@ -84,7 +84,8 @@ class StreamRecognizer:
         self._hop = max(int(round(hop_s * fps)), 1)
         self._settle = int(round(settle_s * fps))
         self._first_frames = max(int(round(FIRST_S * fps)), 2)
-        self._values = np.zeros((0, skeleton.channel_count))
+        self._buffer = np.zeros((2 * self._window, skeleton.channel_count))  # pushed a hop at most at a time
+        self._size = 0
         self._first = 0  # the stream's frame number of _values[0]
         self._count = 0  # frames received
         self._last_run = 0  # _count at the last recognition
@@ -124,12 +125,20 @@ class StreamRecognizer:
         return events
 
     def _append(self, frames: np.ndarray) -> None:
-        self._values = np.concatenate([self._values, frames])
+        """Frames into the buffer of two windows; when it is full, its last window moves to the
+        front (one copy per window of frames)."""
+        if self._size + len(frames) > len(self._buffer):
+            drop = self._size - self._window
+            self._buffer[:self._window] = self._buffer[drop:self._size]
+            self._size, self._first = self._window, self._first + drop
+        self._buffer[self._size:self._size + len(frames)] = frames
+        self._size += len(frames)
         self._count += len(frames)
-        if len(self._values) > 2 * self._window:  # keep the window (copied once per window of frames)
-            drop = len(self._values) - self._window
-            self._values = self._values[drop:].copy()
-            self._first += drop
+
+    @property
+    def _values(self) -> np.ndarray:
+        """The frames kept: at least the last window's."""
+        return self._buffer[:self._size]
 
     # --- one recognition of the window -----------------------------------------------------------
     def _recognize(self) -> tuple[Recognition, np.ndarray] | None:
@@ -183,34 +192,33 @@ class StreamRecognizer:
                 continue
             events += self._unclaimed(moving, start, now)
             if self._announced != s.class_path:
-                if self._announced is not None:
-                    events.append(StreamEvent("withdrawn", start, start * self.frame_time_s, now, cls=self._announced))
-                events.append(StreamEvent("started", start, start * self.frame_time_s, now, cls=s.class_path))
-            self._announced = s.class_path
+                events += self._withdraw(start, now) + self._announce(s.class_path, start, now)
             events += self._decide(s.class_path, start, s.end_frame, s.score, now)
         self._pending = pending
         if final:
             events += self._unclaimed(moving, settled, now)
-            if self._announced is not None:
-                events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
-                self._announced = None
+            events += self._withdraw(settled, now)
         newly = moving[(moving >= self._settled) & (moving < settled)]
         self._moving += len(newly) * self._feature_step
         self._settled = settled
         live = [s for s in top if s.end_frame >= settled and s.end_frame > self._last_end]
         if not final and live and live[-1].class_path != self._announced:
-            s = live[-1]
-            if self._announced is not None:
-                events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
-            first = max(s.start_frame, self._last_end + 1)
-            events.append(StreamEvent("started", first, first * self.frame_time_s, now, cls=s.class_path))
-            self._announced = s.class_path
-        elif not final and not live and self._announced is not None:
-            events.append(StreamEvent("withdrawn", settled, settled * self.frame_time_s, now, cls=self._announced))
-            self._announced = None
+            events += self._withdraw(settled, now)
+            events += self._announce(live[-1].class_path, max(live[-1].start_frame, self._last_end + 1), now)
+        elif not final and not live:
+            events += self._withdraw(settled, now)
         if not final and not live:
             events += self._unclaimed(moving, settled, now)
         return events
+
+    def _announce(self, cls: str, frame: int, now: int) -> list[StreamEvent]:
+        self._announced = cls
+        return [StreamEvent("started", frame, frame * self.frame_time_s, now, cls=cls)]
+
+    def _withdraw(self, frame: int, now: int) -> list[StreamEvent]:
+        """The class announced, if any, taken back (its frames were not decided to be it)."""
+        cls, self._announced = self._announced, None
+        return [] if cls is None else [StreamEvent("withdrawn", frame, frame * self.frame_time_s, now, cls=cls)]
 
     def _unclaimed(self, moving: np.ndarray, before: int, now: int) -> list[StreamEvent]:
         """An unknown event for moving frames since the last segment, up to ``before``, lasting
