@@ -167,6 +167,13 @@ def _moving_frames(take: TakeFeatures) -> float:
     return max(moving * take.source_frame_count, 1.0)
 
 
+def _end_frame(take: TakeFeatures, last: int) -> int:
+    """The last source frame (inclusive) of a stretch ending at feature frame ``last``."""
+    if last == take.frame_count - 1:
+        return take.first_source_frame + take.source_frame_count - 1
+    return int(take.source_frame(last + 1)) - 1
+
+
 def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     """(label, first, last) of every run of one label >= 0."""
     edges = np.flatnonzero(np.diff(labels)) + 1
@@ -306,13 +313,14 @@ class Recognizer:
         return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
 
     def _name_stretches(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
-                        matched: dict[str, np.ndarray]) -> list[Segment]:
+                        matched: dict[str, np.ndarray], decided: int) -> list[Segment]:
         """Each top-level segment takes the class its stretch is nearest, judged whole
         (:class:`~mocapclass.stretches.StretchClassifier`); a take where no class reached its limit
         anywhere is judged whole over its moving part, and is one segment if that names a class
         (not when the user set ``min_score``). A segment moving in fewer than
         :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
-        named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`)."""
+        named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
+        Segments ending at source frame ``decided`` or before are left as the windows found them."""
         if not self._stretches.classes_:
             return segments
         top = [s for s in segments if "/" not in s.class_path]
@@ -327,6 +335,8 @@ class Recognizer:
             top = [self._segment(take, cls, first, last, matched)]
             return top + segments
         for segment in top:
+            if segment.end_frame <= decided:
+                continue
             values = take.values[segment.first_feature:segment.last_feature + 1]
             if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
                 continue  # standing: nothing to align; the windows' class stays
@@ -337,11 +347,11 @@ class Recognizer:
                 renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
                 segment.class_path, segment.score = renamed.class_path, renamed.score
         if self.min_score is None:  # not when the user's limit said no
-            segments = segments + self._name_gaps(take, timeline, top, matched)
+            segments = segments + self._name_gaps(take, timeline, top, matched, decided)
         return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
-                   matched: dict[str, np.ndarray]) -> list[Segment]:
+                   matched: dict[str, np.ndarray], decided: int) -> list[Segment]:
         """Segments for the moving stretches between and around the found ones (pauses under
         :data:`MIN_PAUSE_S` bridged) that last :data:`GAP_S` or more and, judged whole, are a
         learned motion (within the floor's limit, not nearer the background): where another
@@ -354,7 +364,7 @@ class Recognizer:
                                   int(round(MIN_PAUSE_S * take.rate_hz)), mode="nearest") > 0
         out = []
         for _, first, last in _runs(np.where(moving & ~covered, 1, -1)):
-            if (last - first + 1) / take.rate_hz < GAP_S:
+            if (last - first + 1) / take.rate_hz < GAP_S or _end_frame(take, last) <= decided:
                 continue
             cls, _, _ = self._stretches.decide(motion_track(take, first, last),
                                                self._stretch_posteriors(timeline, first, last))
@@ -366,9 +376,7 @@ class Recognizer:
     def _segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:
         """A segment of ``cls`` over feature frames ``first..last``, scored by its best windows there."""
         fps = 1.0 / take.source_frame_time_s
-        start_frame = int(take.source_frame(first))
-        end_frame = (take.first_source_frame + take.source_frame_count - 1 if last == take.frame_count - 1
-                     else int(take.source_frame(last + 1)) - 1)
+        start_frame, end_frame = int(take.source_frame(first)), _end_frame(take, last)
         score = float(matched[cls][first:last + 1].mean()) if cls in matched else 0.0
         return Segment(cls, start_frame, end_frame, start_frame / fps, (end_frame + 1) / fps, score, first, last)
 
@@ -455,11 +463,13 @@ class Recognizer:
             winner = np.where(known, 0, -1)
         return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
 
-    def recognize(self, take: TakeFeatures, *, track: bool = True) -> Recognition:
+    def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None) -> Recognition:
         """The classes found in a take, with frame ranges: the three questions, per level of
         nesting (a nested class only inside its parent's segments), then each segment named whole.
         ``track=False`` leaves out the motion track at the key poses (what a catalog stores for
-        search by example)."""
+        search by example). ``decided``: segments ending at this source frame or before are returned
+        as the windows found them, not named whole and without details (a stream has decided them
+        already)."""
         if not isinstance(take, TakeFeatures):
             raise TypeError(f"take: the features of a take (mocapclass.read_features), got {type(take).__name__}; "
                             "mocapclass.Classifier.recognize takes files")
@@ -481,9 +491,11 @@ class Recognizer:
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S and s.score > 0]
-        segments = self._name_stretches(take, matches.timeline, segments, matched_by_class)
+        decided = -1 if decided is None else decided
+        segments = self._name_stretches(take, matches.timeline, segments, matched_by_class, decided)
         for segment in segments:
-            segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
+            if segment.end_frame > decided:
+                segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
         return self._result(take, matches, segments, track)
 
     def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment], track: bool) -> Recognition:
@@ -520,10 +532,8 @@ class Recognizer:
         """Runs of feature frames with the same winning class, as segments in the take's frames."""
         out = []
         fps = 1.0 / take.source_frame_time_s
-        last_frame = take.first_source_frame + take.source_frame_count - 1
         for label, first, last in _runs(winner):
-            start_frame = int(take.source_frame(first))
-            end_frame = last_frame if last == len(winner) - 1 else int(take.source_frame(last + 1)) - 1
+            start_frame, end_frame = int(take.source_frame(first)), _end_frame(take, last)
             out.append(Segment(names[label], start_frame, end_frame, float(start_frame / fps),
                                float((end_frame + 1) / fps), float(matched[label, first:last + 1].mean()),
                                first, last))

@@ -152,8 +152,8 @@ class StreamRecognizer:
             features = extract_features(scene, self._mapping)
         except MocapFormatError:
             return None
-        result = self.recognizer.recognize(features, track=False)
         offset = self._first + start
+        result = self.recognizer.recognize(features, track=False, decided=self._last_end - offset)
         for s in result.segments:
             s.start_frame += offset
             s.end_frame += offset
