@@ -136,3 +136,63 @@ def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
     other = 3 * POSTURE_JOINTS.index("right_hand")
     np.testing.assert_array_equal(mirrored[:, hand:hand + 3], track[:, other:other + 3] * [1, -1, 1])
     np.testing.assert_array_equal(mirrored[:, -2:], track[:, -2:])  # gait has no side
+
+
+def _stream_features(scene, chunks, **options):
+    from mocapclass.features import FeatureStream
+
+    stream = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, **options)
+    values, frames = scene.motion.values, len(scene.motion.values)
+    for part in np.array_split(values, chunks):
+        stream.push(part)
+    return stream
+
+
+@pytest.mark.parametrize("name", ["xia_neutral_01_000.bvh", "snu_wd2_WalkForwardNormal00.bvh"])
+def test_stream_features_before_the_calibration_is_fixed_are_the_take_so_far(name):
+    """Pushed in pieces, until the calibration is fixed, the features are those of the frames so
+    far read as one take (120 and 30 fps: four source frames per feature frame, and one)."""
+    scene = read_bvh(sample(name))
+    stream = _stream_features(scene, 7, keep_s=60.0, calibrate_s=60.0)
+    whole = extract_features(scene, map_joints(scene))
+    got = stream.take(0)
+    assert not stream.fixed
+    np.testing.assert_allclose(got.values, whole.values, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.posture, whole.posture, rtol=0, atol=1e-9)
+    assert (got.first_source_frame, got.source_frame_count) == (0, whole.source_frame_count)
+    assert got.leg_length == pytest.approx(whole.leg_length, rel=1e-12)
+    assert got.bone_lengths == pytest.approx(whole.bone_lengths, rel=1e-12)
+
+
+def test_stream_features_after_the_calibration_is_fixed_do_not_depend_on_the_pieces():
+    """Once the calibration is fixed (after 1 s here), a feature frame is final when the smoothing
+    no longer reaches the newest frame: whatever the pieces the frames came in, final frames are the
+    same, and they stay as they were when they became final; the buffer keeps what was asked."""
+    scene = read_bvh(sample("xia_neutral_01_000.bvh"))  # 327 frames at 120 fps: 82 feature frames
+    values = scene.motion.values
+    a = _stream_features(scene, 1, keep_s=0.5, calibrate_s=1.0)
+    from mocapclass.features import FeatureStream
+
+    b = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, keep_s=0.5, calibrate_s=1.0)
+    seen = {}
+    for k in range(0, len(values), 13):  # 13 frames at a time, features asked for after each
+        b.push(values[k:k + 13])
+        take = b.take(max(b.kept, b.count - 16))
+        first = take.first_source_frame // 4
+        for f in range(max(first, b.final - 16), b.final):
+            seen.setdefault(f, take.values[f - first].copy())
+    assert b.fixed and b.count == a.count == 82 and b.kept > 0  # rows beyond keep_s dropped
+    whole = a.take(a.count - 16)
+    for f in range(a.count - 16, b.final):
+        np.testing.assert_array_equal(seen[f], whole.values[f - (a.count - 16)])
+    assert b.final == a.final == 82 - 7  # 4 x 1.5 frames of smoothing, and the derivative's neighbour
+
+
+def test_stream_features_refuse_a_frame_no_longer_kept():
+    from mocapclass.features import FeatureStream
+
+    scene = read_bvh(sample("xia_neutral_01_000.bvh"))
+    stream = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, keep_s=0.5, calibrate_s=0.5)
+    stream.push(scene.motion.values)
+    with pytest.raises(ValueError, match="not kept"):
+        stream.take(0)

@@ -23,7 +23,7 @@ import numpy as np
 
 from .canonical import map_joints
 from .errors import MocapFormatError
-from .features import FEATURE_RATE_HZ, activity, extract_features
+from .features import FEATURE_RATE_HZ, FeatureStream, activity, extract_features
 from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recognizer, Segment
 from .scene import Motion, Scene, Skeleton
 
@@ -80,7 +80,9 @@ class StreamRecognizer:
             raise ValueError(f"window_s ({window_s}) must be longer than settle_s + hop_s ({settle_s + hop_s})")
         self.recognizer, self.skeleton, self.frame_time_s, self.source = recognizer, skeleton, float(frame_time_s), source
         fps = 1.0 / self.frame_time_s
+        self.window_s = float(window_s)
         self._window = max(int(round(window_s * fps)), 2)
+        self._window_features = int(round(window_s * FEATURE_RATE_HZ))
         self._hop = max(int(round(hop_s * fps)), 1)
         self._settle = int(round(settle_s * fps))
         self._first_frames = max(int(round(FIRST_S * fps)), 2)
@@ -89,7 +91,7 @@ class StreamRecognizer:
         self._first = 0  # the stream's frame number of _values[0]
         self._count = 0  # frames received
         self._last_run = 0  # _count at the last recognition
-        self._mapping = None
+        self._features: FeatureStream | None = None  # from the first recognition on (its joints found then)
         self._pending: tuple[str, int] | None = None  # (class, start) of the segment under way at the settled line
         self._announced: str | None = None  # the class last announced as started
         self._done: list[Segment] = []
@@ -134,6 +136,8 @@ class StreamRecognizer:
         self._buffer[self._size:self._size + len(frames)] = frames
         self._size += len(frames)
         self._count += len(frames)
+        if self._features is not None:
+            self._features.push(frames)
 
     @property
     def _values(self) -> np.ndarray:
@@ -141,28 +145,30 @@ class StreamRecognizer:
         return self._buffer[:self._size]
 
     # --- one recognition of the window -----------------------------------------------------------
-    def _recognize(self) -> tuple[Recognition, np.ndarray] | None:
-        """The window recognized (its frames numbered as the stream's), and the stream frames where
+    def _recognize(self, whole: bool = False) -> tuple[Recognition, np.ndarray] | None:
+        """The last window recognized (its frames numbered as the stream's; ``whole``: all the
+        frames received, measured as one take, when they are all kept), and the stream frames where
         a feature frame is moving; None while the frames cannot be measured (no motion yet)."""
-        start = max(0, len(self._values) - self._window)
-        scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values[start:]), self.source)
-        if self._mapping is None:
-            self._mapping = map_joints(scene)
         try:
-            features = extract_features(scene, self._mapping)
+            if whole:
+                scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values), self.source)
+                features = extract_features(scene, map_joints(scene) if self._features is None else self._features.mapping)
+            else:
+                if self._features is None:
+                    scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values), self.source)
+                    features = FeatureStream(self.skeleton, map_joints(scene), self.frame_time_s, keep_s=self.window_s,
+                                             calibrate_s=self.window_s, source=self.source)
+                    features.push(self._values)  # all of them so far: the first recognition comes within a window
+                    self._features = features
+                stream = self._features
+                features = stream.take(max(stream.kept, stream.count - self._window_features))
         except MocapFormatError:
             return None
-        offset = self._first + start
-        result = self.recognizer.recognize(features, track=False, decided=self._last_end - offset)
-        for s in result.segments:
-            s.start_frame += offset
-            s.end_frame += offset
-            s.start_s, s.end_s = s.start_frame * self.frame_time_s, (s.end_frame + 1) * self.frame_time_s
-        result.first_frame = offset
+        result = self.recognizer.recognize(features, track=False, decided=self._last_end)
         moving = np.flatnonzero(activity(features.values) >= STANDING_SPEED)
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
-        return result, offset + np.asarray(features.source_frame(moving)) - features.first_source_frame
+        return result, np.asarray(features.source_frame(moving))
 
     def _step(self) -> list[StreamEvent]:
         self._last_run = self._count
@@ -251,10 +257,11 @@ class StreamRecognizer:
         self.closed = True
         if self._count < 2:
             return []
-        recognized = self._recognize()
+        whole = self._first == 0 and len(self._values) <= self._window  # it all fits: the offline answer
+        recognized = self._recognize(whole)
         if recognized is None:
             return []
-        if self._first == 0 and len(self._values) <= self._window:  # it all fits: the offline answer
+        if whole:
             self._whole = recognized[0]
         return self._follow(*recognized, final=True)
 
