@@ -136,3 +136,24 @@ def test_subsequence_alignment_is_the_best_path_found_by_brute_force():
                 if value > best + 1e-12:
                     best, best_start = value, first
             assert np.isclose(score[end], best) and start[end] == best_start
+
+
+def test_remembered_columns_give_the_same_similarities_over_overlapping_windows():
+    """A stream's windows share key poses: their columns come back from the ring, the others are
+    computed; a key pose without a key (-1) is neither taken nor kept; a key a ring's size later
+    takes the slot over."""
+    from mocapclass.compare import RememberedColumns
+
+    rng = np.random.default_rng(3)
+    reference, poses = rng.normal(size=(7, FEATURE_COUNT)), rng.normal(size=(40, FEATURE_COUNT))
+    importances = rng.uniform(0.5, 1.5, size=len(GROUPS))
+    ring = RememberedColumns(32)
+    for first, last in ((0, 12), (5, 20), (15, 30), (28, 40)):
+        keys = np.arange(first, last)
+        keys[-2:] = -1  # the newest are not final
+        got = ring.similarities(reference, poses[first:last], importances, keys)
+        np.testing.assert_array_equal(got, similarity_matrix(reference, poses[first:last], importances))
+    assert 38 not in ring._keys and 39 not in ring._keys and 36 in ring._keys and 4 not in ring._keys
+    moved = poses[20:30] + 1.0  # kept columns are taken as they were, not computed again
+    again = ring.similarities(reference, moved, importances, np.arange(20, 30))
+    np.testing.assert_array_equal(again, similarity_matrix(reference, poses[20:30], importances))

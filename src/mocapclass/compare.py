@@ -334,8 +334,39 @@ def _match(similarities, rows, bounds, spans, needed, take_times, take_energy, m
     return best, best_start
 
 
+class RememberedColumns:
+    """Similarity columns of take key poses kept for the next call (a stream's windows overlap):
+    the column of key ``k`` (>= 0; a feature frame, say) in slot ``k % size``, so that keys less than
+    ``size`` apart never share one."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self._keys = np.full(size, -1, dtype=np.int64)
+        self._columns: np.ndarray | None = None
+
+    def similarities(self, distinct: np.ndarray, take: np.ndarray, importances: np.ndarray,
+                     keys: np.ndarray) -> np.ndarray:
+        """:func:`similarity_matrix` of ``distinct`` with ``take``, the columns of keys seen before
+        taken from here and the others kept (keys < 0: neither)."""
+        if self._columns is None:
+            self._columns = np.empty((len(distinct), self.size))
+        keys = np.asarray(keys, dtype=np.int64)
+        slots = keys % self.size
+        known = (keys >= 0) & (self._keys[slots] == keys)
+        out = np.empty((len(distinct), len(take)))
+        out[:, known] = self._columns[:, slots[known]]
+        missing = ~known
+        if missing.any():
+            out[:, missing] = similarity_matrix(distinct, take[missing], importances)
+            kept = missing & (keys >= 0)
+            self._columns[:, slots[kept]] = out[:, kept]
+            self._keys[slots[kept]] = keys[kept]
+        return out
+
+
 def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarray]], take: np.ndarray,
-                     take_times: np.ndarray, importances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                     take_times: np.ndarray, importances: np.ndarray, *, remembered: RememberedColumns | None = None,
+                     keys: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Best score, over references (key poses, times; or a :class:`ReferenceSet` of them), of a
     whole reference ending at each take key pose.
 
@@ -346,13 +377,19 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
     Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15. A
     stretch slower than its reference is held to moving as far, not as fast: CMU 131_02 walks at
     a third of the samples' speed (0.4 leg lengths per second), and its walking failed the check.
-    On a tie the earlier reference (in the order given) wins.
+    On a tie the earlier reference (in the order given) wins. ``remembered`` and ``keys`` (one per
+    take key pose, -1 for none): the similarities of a take key pose with the references are kept
+    under its key, and taken from there when it comes again (a stream's key poses recur in the next
+    window, with the same values where the features are final).
     """
     if not isinstance(references, ReferenceSet):
         references = ReferenceSet(references)
     if not references.count or not len(take):
         return np.zeros(len(take)), np.arange(len(take))
     take_energy = np.concatenate([np.zeros((1, 3)), np.cumsum(part_activity(take), axis=0)])
-    similarities = similarity_matrix(references.distinct, take, importances)
+    if remembered is None:
+        similarities = similarity_matrix(references.distinct, take, importances)
+    else:
+        similarities = remembered.similarities(references.distinct, take, importances, keys)
     return _match(similarities, references.rows, references.bounds, references.spans, references.needed,
                   np.ascontiguousarray(take_times, dtype=float), take_energy, 2)

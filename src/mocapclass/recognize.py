@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from .compare import ReferenceSet, match_references
+from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices,
                        key_pose_track, motion_track, moving_span, part_activity)
@@ -243,6 +243,24 @@ def check_options(min_score: float | None = None, best_coverage: float = BEST_CO
         raise ValueError(f"best_coverage: a share in [0, 1], got {best_coverage!r}")
 
 
+class Reuse:
+    """What the recognitions of overlapping windows of one stream share: per class, the similarity
+    of the references with each key pose before feature frame ``final`` (where the stream's features
+    no longer change). ``first`` is the stream's feature frame of the window's first; windows are at
+    most ``window`` feature frames long."""
+
+    def __init__(self, window: int):
+        self.window, self.first, self.final = window, 0, 0
+        self.columns: dict[str, RememberedColumns] = {}
+
+    def keys(self, name: str, frames: np.ndarray) -> dict:
+        """The options of :func:`~mocapclass.compare.match_references` for class ``name``'s key
+        poses at the window's feature ``frames``."""
+        frames = frames + self.first
+        remembered = self.columns.setdefault(name, RememberedColumns(2 * self.window + 2))
+        return {"remembered": remembered, "keys": np.where(frames < self.final, frames, -1)}
+
+
 @dataclass
 class _Matches:
     """Question 1's answer for one take: per class (``names``), the best window ending at each key
@@ -411,19 +429,20 @@ class Recognizer:
                 out[key] = make_extractor(model.extractor, **model.extractor_params).extract(take)
         return out
 
-    def window_scores(self, take: TakeFeatures) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
+    def window_scores(self, take: TakeFeatures, reuse: "Reuse | None" = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
         """Per class, (score, start key pose) of the best window ending at each key pose of the take."""
         key_poses = self._key_poses(take)
         scores = {}
         for name, model in self.models.items():
             kp = key_poses[_extractor_key(model)]
-            scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances)
+            scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances,
+                                            **({} if reuse is None else reuse.keys(name, kp.frames)))
         return scores, key_poses
 
-    def how_well(self, take: TakeFeatures) -> "_Matches":
+    def how_well(self, take: TakeFeatures, reuse: "Reuse | None" = None) -> "_Matches":
         """Question 1: how well does each class match here? The best window of each class ending at
         each key pose of the take's timeline, and where it starts."""
-        scores, key_poses = self.window_scores(take)
+        scores, key_poses = self.window_scores(take, reuse)
         # one key-pose timeline for the take: the first extractor's (all models share one by default)
         timeline = next(iter(key_poses.values()))
         names = list(self.models)
@@ -463,17 +482,18 @@ class Recognizer:
             winner = np.where(known, 0, -1)
         return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
 
-    def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None) -> Recognition:
+    def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None,
+                  reuse: "Reuse | None" = None) -> Recognition:
         """The classes found in a take, with frame ranges: the three questions, per level of
         nesting (a nested class only inside its parent's segments), then each segment named whole.
         ``track=False`` leaves out the motion track at the key poses (what a catalog stores for
         search by example). ``decided``: segments ending at this source frame or before are returned
         as the windows found them, not named whole and without details (a stream has decided them
-        already)."""
+        already). ``reuse``: what recognitions of overlapping windows of one stream share."""
         if not isinstance(take, TakeFeatures):
             raise TypeError(f"take: the features of a take (mocapclass.read_features), got {type(take).__name__}; "
                             "mocapclass.Classifier.recognize takes files")
-        matches = self.how_well(take)
+        matches = self.how_well(take, reuse)
         names = matches.names
         segments, matched_by_class = [], {}
         for parent in sorted({_parent(n) for n in names}, key=lambda p: p.count("/") if p else -1):

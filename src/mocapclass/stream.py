@@ -24,7 +24,7 @@ import numpy as np
 from .canonical import map_joints
 from .errors import MocapFormatError
 from .features import FEATURE_RATE_HZ, FeatureStream, activity, extract_features
-from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recognizer, Segment
+from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recognizer, Reuse, Segment
 from .scene import Motion, Scene, Skeleton
 
 WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
@@ -92,6 +92,7 @@ class StreamRecognizer:
         self._count = 0  # frames received
         self._last_run = 0  # _count at the last recognition
         self._features: FeatureStream | None = None  # from the first recognition on (its joints found then)
+        self._reuse = Reuse(self._window_features)  # what the recognitions of the windows share
         self._pending: tuple[str, int] | None = None  # (class, start) of the segment under way at the settled line
         self._announced: str | None = None  # the class last announced as started
         self._done: list[Segment] = []
@@ -161,10 +162,15 @@ class StreamRecognizer:
                     features.push(self._values)  # all of them so far: the first recognition comes within a window
                     self._features = features
                 stream = self._features
-                features = stream.take(max(stream.kept, stream.count - self._window_features))
+                first = max(stream.kept, stream.count - self._window_features)
+                features = stream.take(first)
         except MocapFormatError:
             return None
-        result = self.recognizer.recognize(features, track=False, decided=self._last_end)
+        if whole:
+            result = self.recognizer.recognize(features, track=False, decided=self._last_end)
+        else:
+            self._reuse.first, self._reuse.final = first, stream.final
+            result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
         moving = np.flatnonzero(activity(features.values) >= STANDING_SPEED)
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
