@@ -149,14 +149,13 @@ def _stream_features(scene, chunks, **options):
 
 
 @pytest.mark.parametrize("name", ["xia_neutral_01_000.bvh", "snu_wd2_WalkForwardNormal00.bvh"])
-def test_stream_features_before_the_calibration_is_fixed_are_the_take_so_far(name):
-    """Pushed in pieces, until the calibration is fixed, the features are those of the frames so
-    far read as one take (120 and 30 fps: four source frames per feature frame, and one)."""
+def test_stream_features_before_the_first_calibration_are_the_take_so_far(name):
+    """Pushed in pieces, until calibrate_s have come, the features are those of the frames so far
+    read as one take (120 and 30 fps: four source frames per feature frame, and one)."""
     scene = read_bvh(sample(name))
     stream = _stream_features(scene, 7, keep_s=60.0, calibrate_s=60.0)
     whole = extract_features(scene, map_joints(scene))
     got = stream.take(0)
-    assert not stream.fixed
     np.testing.assert_allclose(got.values, whole.values, rtol=0, atol=1e-9)
     np.testing.assert_allclose(got.posture, whole.posture, rtol=0, atol=1e-9)
     assert (got.first_source_frame, got.source_frame_count) == (0, whole.source_frame_count)
@@ -164,28 +163,45 @@ def test_stream_features_before_the_calibration_is_fixed_are_the_take_so_far(nam
     assert got.bone_lengths == pytest.approx(whole.bone_lengths, rel=1e-12)
 
 
-def test_stream_features_after_the_calibration_is_fixed_do_not_depend_on_the_pieces():
-    """Once the calibration is fixed (after 1 s here), a feature frame is final when the smoothing
-    no longer reaches the newest frame: whatever the pieces the frames came in, final frames are the
-    same, and they stay as they were when they became final; the buffer keeps what was asked."""
-    scene = read_bvh(sample("xia_neutral_01_000.bvh"))  # 327 frames at 120 fps: 82 feature frames
-    values = scene.motion.values
-    a = _stream_features(scene, 1, keep_s=0.5, calibrate_s=1.0)
-    from mocapclass.features import FeatureStream
+def _whole_take_positions(scene):
+    from mocapclass import features
 
-    b = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, keep_s=0.5, calibrate_s=1.0)
-    seen = {}
-    for k in range(0, len(values), 13):  # 13 frames at a time, features asked for after each
-        b.push(values[k:k + 13])
-        take = b.take(max(b.kept, b.count - 16))
-        first = take.first_source_frame // 4
-        for f in range(max(first, b.final - 16), b.final):
-            seen.setdefault(f, take.values[f - first].copy())
-    assert b.fixed and b.count == a.count == 82 and b.kept > 0  # rows beyond keep_s dropped
-    whole = a.take(a.count - 16)
-    for f in range(a.count - 16, b.final):
-        np.testing.assert_array_equal(seen[f], whole.values[f - (a.count - 16)])
-    assert b.final == a.final == 82 - 7  # 4 x 1.5 frames of smoothing, and the derivative's neighbour
+    mapping = map_joints(scene)
+    names, indices = features._position_joints(mapping), mapping.indices(scene.skeleton)
+    source = features._source_positions(scene.motion.frame_time_s, FEATURE_RATE_HZ, 0, scene.motion.frame_count)
+    world = features._world_at(scene.skeleton, scene.motion.values, [indices[c] for c in names], source)
+    return features._joints(features._smoothed(world, FEATURE_RATE_HZ), names), mapping
+
+
+def test_stream_features_are_the_take_in_the_stream_calibration_and_it_converges_to_the_take():
+    """Pushed 13 frames at a time and asked for after each: the final frames of the window are the
+    whole take's features in the stream's calibration of the moment, whatever the pieces; the
+    calibration, measured again every 0.5 s over all final frames so far, ends within the bins of
+    the whole take's; the buffer keeps what was asked for and drops the rest."""
+    from mocapclass import features
+
+    scene = read_bvh(sample("xia_neutral_01_000.bvh"))  # 327 frames at 120 fps: 82 feature frames
+    at, mapping = _whole_take_positions(scene)
+    values = scene.motion.values
+    stream = features.FeatureStream(scene.skeleton, mapping, scene.motion.frame_time_s, keep_s=0.5, calibrate_s=0.5)
+    checked = 0
+    for k in range(0, len(values), 13):
+        stream.push(values[k:k + 13])
+        first = max(stream.kept, stream.count - 16)
+        take = stream.take(first)
+        expected, _ = features._columns(at, stream.calibration, FEATURE_RATE_HZ)
+        for f in range(max(first, stream.kept + 7), stream.final):
+            np.testing.assert_allclose(take.values[f - first], expected[f], rtol=0, atol=1e-12)
+            checked += 1
+    assert checked > 100 and stream.kept > 0 and stream.calibrations >= 4
+    whole = features.Calibration.measure(at, mapping.up_axis, "take")
+    bin_width = features.MEASURE_BIN * whole.leg_length
+    # all but the last frames (not final yet when last measured) are in the stream's calibration
+    partial = features.Calibration.measure({k: v[:stream.final] for k, v in at.items()}, mapping.up_axis, "take")
+    assert abs(stream.calibration.ground - partial.ground) <= bin_width
+    for unit in ("leg", "torso", "arm"):
+        assert abs(stream.calibration.units[unit] - partial.units[unit]) <= 2 * bin_width
+    assert abs(stream.calibration.ground - whole.ground) < 0.01 * whole.leg_length
 
 
 def test_stream_features_refuse_a_frame_no_longer_kept():

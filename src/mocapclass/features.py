@@ -203,6 +203,28 @@ def _joints(world: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
     return at
 
 
+def _up_vector(up_axis: str) -> np.ndarray:
+    up = np.zeros(3)
+    up["XYZ".index(up_axis[1])] = 1.0 if up_axis[0] == "+" else -1.0
+    return up
+
+
+def _calibration_measures(at: dict[str, np.ndarray], up: np.ndarray) -> dict[str, np.ndarray]:
+    """Per frame, what a calibration is made of: the length of each feature joint's incoming bone,
+    of pelvis-head, pelvis-chest and chest-head (their medians), and the lowest foot's height (its
+    2nd percentile)."""
+    length = lambda a, b: np.linalg.norm(at[a] - at[b], axis=1)  # noqa: E731
+    out = {c: length(c, BONE_PARENT[c]) for c in FEATURE_JOINTS}
+    out |= {"pelvis_head": length("head", "pelvis"), "pelvis_chest": length("chest", "pelvis"),
+            "chest_head": length("head", "chest")}
+    feet = [np.minimum(at[f"{side}_foot"] @ up, at[f"{side}_toe"] @ up) for side in ("left", "right")]
+    out["lowest_foot"] = np.minimum(*feet)
+    return out
+
+
+GROUND_PERCENTILE = 2.0  # of the lowest foot's height: the ground
+
+
 @dataclass(frozen=True)
 class Calibration:
     """What the features of a take are measured in: its up axis, ground height, body-part lengths
@@ -220,21 +242,56 @@ class Calibration:
 
     @classmethod
     def measure(cls, at: dict[str, np.ndarray], up_axis: str, source: str) -> "Calibration":
-        up = np.zeros(3)
-        up["XYZ".index(up_axis[1])] = 1.0 if up_axis[0] == "+" else -1.0
-        length = lambda a, b: float(np.median(np.linalg.norm(at[a] - at[b], axis=1)))  # noqa: E731
-        bone = {c: length(c, BONE_PARENT[c]) for c in FEATURE_JOINTS}
+        """The calibration of a take's smoothed joint positions."""
+        up = _up_vector(up_axis)
+        measures = _calibration_measures(at, up)
+        return cls.of(up, lambda name: float(np.median(measures[name])),
+                      float(np.percentile(measures["lowest_foot"], GROUND_PERCENTILE)), source)
+
+    @classmethod
+    def of(cls, up: np.ndarray, median, ground: float, source: str) -> "Calibration":
+        """A calibration from the medians of :func:`_calibration_measures` (``median(name)``) and the ground."""
+        bone = {c: median(c) for c in FEATURE_JOINTS}
         leg_length = (bone["left_shin"] + bone["left_foot"] + bone["right_shin"] + bone["right_foot"]) / 2
         if not leg_length > 0:
             raise MocapFormatError(source, None, "the legs have zero length")
-        units = {"leg": leg_length, "torso": length("head", "pelvis"),
+        units = {"leg": leg_length, "torso": median("pelvis_head"),
                  "arm": (bone["left_forearm"] + bone["left_hand"] + bone["right_forearm"] + bone["right_hand"]) / 2}
         if not min(units.values()) > 0:
             raise MocapFormatError(source, None, "the torso or the arms have zero length")
-        feet = [np.minimum(at[f"{side}_foot"] @ up, at[f"{side}_toe"] @ up) for side in ("left", "right")]
-        ground = float(np.percentile(np.minimum(*feet), 2))
-        height = leg_length + length("chest", "pelvis") + length("head", "chest")
-        return cls(up, ground, units, bone, height)
+        return cls(up, ground, units, bone, leg_length + median("pelvis_chest") + median("chest_head"))
+
+
+class _RunningMeasures:
+    """The calibration measures of every frame so far, in histograms of fixed bins (memory bounded
+    whatever the length): their medians and the ground within :data:`MEASURE_BIN` leg lengths."""
+
+    def __init__(self, first: Calibration):
+        self._bin = MEASURE_BIN * first.leg_length
+        span = int(MEASURE_RANGE / MEASURE_BIN)
+        self._low = {name: 0.0 for name in list(first.bones) + ["pelvis_head", "pelvis_chest", "chest_head"]}
+        self._low["lowest_foot"] = first.ground - MEASURE_RANGE / 2 * first.leg_length
+        self._counts = {name: np.zeros(span, dtype=np.int64) for name in self._low}
+        self.frames = 0
+
+    def add(self, measures: dict[str, np.ndarray]) -> None:
+        for name, values in measures.items():
+            bins = np.clip(((values - self._low[name]) / self._bin).astype(np.int64), 0, len(self._counts[name]) - 1)
+            self._counts[name] += np.bincount(bins, minlength=len(self._counts[name]))
+        self.frames += len(next(iter(measures.values())))
+
+    def quantile(self, name: str, q: float) -> float:
+        counts = np.cumsum(self._counts[name])
+        index = int(np.searchsorted(counts, q * (counts[-1] - 1), side="right"))
+        return self._low[name] + (index + 0.5) * self._bin
+
+    def calibration(self, up: np.ndarray, source: str) -> Calibration:
+        return Calibration.of(up, lambda name: self.quantile(name, 0.5),
+                              self.quantile("lowest_foot", GROUND_PERCENTILE / 100), source)
+
+
+MEASURE_BIN = 2e-4  # leg lengths: the resolution of a stream's calibration measures
+MEASURE_RANGE = 4.0  # leg lengths: the range of lengths measured (and of heights, around the first ground)
 
 
 def _columns(at: dict[str, np.ndarray], calibration: Calibration, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -326,11 +383,13 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
 class FeatureStream:
     """The features of frames that arrive a few at a time (a capture stream), on the grid the
     features of the whole stream as one take would have. While fewer than ``calibrate_s`` seconds
-    have arrived, all of them are measured as one take whenever features are asked for; then the
-    calibration (ground, body-part lengths) is that of the first ``calibrate_s`` and stays, and only
-    the newest feature frames are computed: a feature frame is final once the smoothing of the
-    positions no longer reaches past the newest one (:attr:`final`). ``keep_s`` of features are
-    kept, at least."""
+    have arrived, all of them are measured as one take whenever features are asked for. From then
+    on only the newest feature frames are computed, in a calibration (ground, body-part lengths)
+    measured again every ``calibrate_s`` over all the frames so far, as the take's would be (the
+    features kept are computed again then, and :attr:`calibrations` counts up). Between those, a
+    feature frame is final once the smoothing of the positions no longer reaches past the newest
+    one (:attr:`final`). ``keep_s`` of features are kept, at least; memory is bounded whatever the
+    length of the stream."""
 
     def __init__(self, skeleton: Skeleton, mapping: JointMapping, frame_time_s: float, *, keep_s: float,
                  calibrate_s: float, source: str = "stream", rate_hz: float = FEATURE_RATE_HZ):
@@ -353,7 +412,9 @@ class FeatureStream:
         self._pending: list[np.ndarray] = []  # source frames pushed, not yet turned into positions
         self._received = 0  # source frames
         self.calibration: Calibration | None = None
-        self.fixed = False  # the calibration stays from now on
+        self.calibrations = 0  # times the calibration was measured (the features computed again)
+        self._measures: _RunningMeasures | None = None  # of the final frames, once calibrate_s have come
+        self._calibrated_at = 0  # feature frames at the last calibration
         self.final = 0  # feature frames before this are final
         self._measured = 0  # feature frames measured
 
@@ -388,7 +449,7 @@ class FeatureStream:
 
     def _append(self, world: np.ndarray) -> None:
         if self._rows + len(world) > len(self._world):
-            self._measure()  # what is dropped is measured first (and the calibration fixed from it)
+            self._measure()  # what is dropped is measured first (and in the calibration)
             drop = self._rows - self._keep - 2 * self._radius - 2
             for buffer in (self._world, self._values, self._posture):
                 buffer[:self._rows - drop] = buffer[drop:self._rows]
@@ -398,24 +459,43 @@ class FeatureStream:
         self._rows += len(world)
 
     def _measure(self) -> None:
-        """Features of the frames that are not final yet (all of them until the calibration is fixed)."""
-        if self._measured == self._first + self._rows:
+        """Features of the frames that are not final yet (all of them when the calibration is measured)."""
+        count = self._first + self._rows
+        if self._measured == count:
             return
-        if not self.fixed:  # as one take; from calibrate_s on, in the measures of its first calibrate_s
+        if self._measures is None:  # as one take, until calibrate_s have come
             at = _joints(_smoothed(self._world[:self._rows], self.rate_hz), self._names)
-            self.fixed = self._first == 0 and self._rows >= self._calibrate
-            first = _joints(_smoothed(self._world[:self._calibrate], self.rate_hz), self._names) if self.fixed else at
-            self.calibration = Calibration.measure(first, self.mapping.up_axis, self.source)
+            self.calibration = Calibration.measure(at, self.mapping.up_axis, self.source)
+            self.calibrations += 1
             self._values[:self._rows], self._posture[:self._rows] = _columns(at, self.calibration, self.rate_hz)
+            if count >= self._calibrate:
+                self._measures = _RunningMeasures(self.calibration)
+                self._add_measures(at, 0)
+                self._calibrated_at = count
         else:
-            first = max(self.final - self._first, 0)  # rows from here on change
+            self.final = max(self.final, self._first)  # (frames dropped before they were measured are not measured)
+            first = self.final - self._first  # rows from here on change
             lo = max(first - self._radius - 1, 0)  # what their smoothing and derivative reach back to
             at = _joints(_smoothed(self._world[lo:self._rows], self.rate_hz), self._names)
+            self._add_measures(at, first - lo)
+            if count - self._calibrated_at >= self._calibrate:
+                self.calibration = self._measures.calibration(self.calibration.up, self.source)
+                self.calibrations += 1
+                self._calibrated_at, first, lo = count, 0, 0
+                at = _joints(_smoothed(self._world[:self._rows], self.rate_hz), self._names)
             values, posture = _columns(at, self.calibration, self.rate_hz)
             self._values[first:self._rows], self._posture[first:self._rows] = values[first - lo:], posture[first - lo:]
-        if self.fixed:  # a frame's derivative reaches the smoothed frame after it, whose smoothing reaches radius on
-            self.final = max(self.final, self._first + self._rows - self._radius - 1)
-        self._measured = self._first + self._rows
+        self._measured = count
+
+    def _add_measures(self, at: dict[str, np.ndarray], start: int) -> None:
+        """The calibration measures of the frames that become final (from row ``start`` of ``at``,
+        the kept frame :attr:`final` or the first kept), and :attr:`final` moved past them: a frame's
+        derivative reaches the smoothed frame after it, whose smoothing reaches the radius beyond."""
+        final = max(self.final, self._first + self._rows - self._radius - 1)
+        end = start + final - max(self.final, self._first)
+        if end > start:
+            self._measures.add(_calibration_measures({k: v[start:end] for k, v in at.items()}, self.calibration.up))
+        self.final = final
 
     @property
     def kept(self) -> int:

@@ -252,6 +252,14 @@ class Reuse:
     def __init__(self, window: int):
         self.window, self.first, self.final = window, 0, 0
         self.columns: dict[str, RememberedColumns] = {}
+        self._calibration = None
+
+    def next_window(self, first: int, final: int, calibration) -> None:
+        """The next window starts at the stream's feature frame ``first``, its frames before
+        ``final`` are final; what was kept is dropped when the ``calibration`` is not the last one."""
+        if calibration is not self._calibration:
+            self.columns, self._calibration = {}, calibration
+        self.first, self.final = first, final
 
     def keys(self, name: str, frames: np.ndarray) -> dict:
         """The options of :func:`~mocapclass.compare.match_references` for class ``name``'s key

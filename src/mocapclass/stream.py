@@ -169,7 +169,7 @@ class StreamRecognizer:
         if whole:
             result = self.recognizer.recognize(features, track=False, decided=self._last_end)
         else:
-            self._reuse.first, self._reuse.final = first, stream.final
+            self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
         moving = np.flatnonzero(activity(features.values) >= STANDING_SPEED)
         for name, score in result.class_scores.items():
