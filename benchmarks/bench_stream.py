@@ -7,10 +7,11 @@ Classes: the ten Bandai-Namco contents of bench_recognize.py (10 classes), or a 
 of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, pushed 12 frames
 (0.1 s) at a time, on one thread (one BLAS thread). Printed:
 - throughput: seconds of capture per second of computing (target >= 20x);
-- latency: per segment of the stream's final answer, from its first frame to the newest frame
-  received when its ``started`` event came, in seconds of capture (median and 90th percentile);
-  the time until the motion's first key pose can be known is not subtracted, so this bounds the
-  issue's measure from above (target <= 0.5 s);
+- latency: per segment of the stream's final answer, to the newest frame received when its
+  ``started`` event came (the first of its class from 1 s before the segment on), in seconds of
+  capture (median and 90th percentile): from the segment's first frame, and from its first key pose
+  (of the offline recognition's; the earliest frame the motion can be known from, target <= 0.5 s;
+  an event before it counts 0);
 - agreement with offline recognition of the same frames as one file: the share of offline
   segments the stream gives with the same class and both boundaries within 0.2 s;
 - with ``--memory-minutes M``: the process's resident memory every minute of an M-minute stream
@@ -84,14 +85,20 @@ def main() -> None:
           f"throughput {capture / seconds:.1f}x real time (target >= 20x)")
     final = stream.result().segments
     started = [e for e in events if e.kind == "started"]
-    latencies = []
+    key_frames = np.rint(offline.key_poses.frames / offline.key_poses.rate_hz * fps).astype(int)
+    latencies, from_key_pose = [], []
     for s in final:
         announced = [e.at_frame for e in started if e.cls == s.class_path and e.at_frame >= s.start_frame - fps]
         if announced:
             latencies.append((min(announced) - s.start_frame) / fps)
+            inside = key_frames[(key_frames >= s.start_frame) & (key_frames <= s.end_frame)]
+            if len(inside):
+                from_key_pose.append(max(min(announced) - inside[0], 0) / fps)
     if latencies:
         print(f"latency, first frame to started event: median {np.median(latencies):.2f} s, 90th percentile "
-              f"{np.percentile(latencies, 90):.2f} s over {len(latencies)} segments (target <= 0.5 s)")
+              f"{np.percentile(latencies, 90):.2f} s over {len(latencies)} segments")
+        print(f"latency, first key pose to started event: median {np.median(from_key_pose):.2f} s, 90th percentile "
+              f"{np.percentile(from_key_pose, 90):.2f} s over {len(from_key_pose)} segments (target <= 0.5 s)")
     kinds = {k: sum(e.kind == k for e in events) for k in ("started", "ended", "withdrawn", "unknown")}
     print("events: " + ", ".join(f"{k} {v}" for k, v in kinds.items()))
     top = [s for s in offline.segments if "/" not in s.class_path]
