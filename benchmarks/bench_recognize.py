@@ -83,6 +83,15 @@ def time_one(data: Path, path: Path) -> None:
     print(f"{time.perf_counter() - start:.4f} {len(result.segments)}")
 
 
+def older_source(revision: str, folder: Path) -> Path:
+    """The package's source at an older revision, extracted into ``folder``: its ``src``."""
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision, "src"], check=True,
+                             capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder / "old", filter="data")
+    return folder / "old" / "src"
+
+
 def measure(data: Path, path: Path, src: Path) -> tuple[float, int]:
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, __file__, "--data", str(data), "--time-one", str(path), str(src)],
@@ -103,12 +112,7 @@ def main() -> None:
         return
     times: dict[str, dict[float, float]] = {"this code": {}, args.against: {}}
     with tempfile.TemporaryDirectory() as folder:
-        old_src = Path(folder) / "old"
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.against, "src"], check=True,
-                                 capture_output=True).stdout
-        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-            tar.extractall(old_src, filter="data")
-        sources = {"this code": ROOT / "src", args.against: old_src / "src"}
+        sources = {"this code": ROOT / "src", args.against: older_source(args.against, Path(folder))}
         for minutes in args.minutes:
             path = long_take(args.data, minutes, Path(folder))
             runs: dict[str, list[float]] = {name: [] for name in sources}

@@ -1,6 +1,6 @@
 """Stream recognition: throughput, latency, memory over a long stream, and agreement with offline.
 
-Usage: python benchmarks/bench_stream.py [--data DIR] [--minutes 2] [--memory-minutes 0]
+Usage: python benchmarks/bench_stream.py [--data DIR] [--minutes 2] [--memory-minutes 0] [--against REV]
 
 Classes: the ten Bandai-Namco contents of bench_recognize.py (10 classes), or a store's
 (``--store learned``: the shipped walk/run/jump). Stream: the real frames
@@ -15,13 +15,18 @@ of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, p
 - agreement with offline recognition of the same frames as one file: the share of offline
   segments the stream gives with the same class and both boundaries within 0.2 s;
 - with ``--memory-minutes M``: the process's resident memory every minute of an M-minute stream
-  (target: flat).
+  (target: flat);
+- with ``--against REV``: the throughput of this code and of revision REV's, each in fresh
+  processes, interleaved, ``--repeats`` times (medians), and their ratio: the figure that holds
+  from one machine to another (the same code ran at 6.3x on one and 14.3x on another).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -31,10 +36,11 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_recognize import learn_ten, long_take  # noqa: E402
+from bench_recognize import learn_ten, long_take, older_source  # noqa: E402
 
 from mocapclass import Classifier, read_bvh  # noqa: E402
 from mocapclass.pipeline import read_features  # noqa: E402
+from mocapclass.scene import Motion, Scene  # noqa: E402
 from mocapclass.stream import StreamRecognizer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,6 +67,15 @@ def run(recognizer, scene, block: int = 12, memory_every: int | None = None, **o
     return stream, events, time.perf_counter() - start, memory
 
 
+def throughput_in_process(data: Path, path: Path, src: Path, store: Path | None) -> float:
+    """Seconds of capture per second of computing, of the package at ``src``, in a fresh process."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    command = [sys.executable, __file__, "--data", str(data), "--throughput-of", str(path)]
+    out = subprocess.run(command + (["--store", str(store)] if store else []), env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return float(out.split()[-1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
@@ -70,10 +85,32 @@ def main() -> None:
     parser.add_argument("--hop", type=float, help="StreamRecognizer hop_s")
     parser.add_argument("--settle", type=float, help="StreamRecognizer settle_s")
     parser.add_argument("--store", type=Path, help="recognize with this learned store instead of the 10 classes")
+    parser.add_argument("--against", help="also time the stream of this older revision (fresh processes, interleaved)")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each with --against (medians)")
+    parser.add_argument("--throughput-of", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
     threadpool_limits(1)
     recognizer = learn_ten(args.data) if args.store is None else Classifier.from_store(args.store).recognizer
+    if args.throughput_of:  # in a measuring process: warm up on 20 s, then time the whole stream
+        scene = read_bvh(args.throughput_of)
+        short = Scene(scene.skeleton, Motion(scene.motion.frame_time_s, scene.motion.values[:2400]), scene.source_path)
+        run(recognizer, short)
+        _, _, seconds, _ = run(recognizer, scene)
+        print(scene.motion.frame_count * scene.motion.frame_time_s / seconds)
+        return
+    if args.against:
+        with tempfile.TemporaryDirectory() as folder:
+            path = long_take(args.data, args.minutes, Path(folder))
+            sources = {"this code": ROOT / "src", args.against: older_source(args.against, Path(folder))}
+            runs: dict[str, list[float]] = {name: [] for name in sources}
+            for _ in range(args.repeats):
+                for name, src in sources.items():
+                    runs[name].append(throughput_in_process(args.data, path, src, args.store))
+                    print(f"  {name}: {runs[name][-1]:.1f}x real time", flush=True)
+        new, old = (float(np.median(runs[name])) for name in sources)
+        print(f"throughput, medians of {args.repeats}: this code {new:.1f}x, {args.against} {old:.1f}x real time: "
+              f"{new / old:.2f} times as fast")
     with tempfile.TemporaryDirectory() as folder:
         path = long_take(args.data, args.minutes, Path(folder))
         scene = read_bvh(path)

@@ -102,11 +102,24 @@ def _recorded(catalog) -> int:
         return 0
 
 
-def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
+@pytest.fixture
+def larger_library(tmp_path):
+    """The takes four times over (copies under other names): room for a kill to land mid-way on a
+    fast machine, where a sample take is described in a few milliseconds."""
+    folder = tmp_path / "captures"
+    (folder / "sub").mkdir(parents=True)
+    for copy in range(4):
+        for k, name in enumerate(TAKES):
+            shutil.copy(SAMPLES / name, folder / ("sub" if k % 2 else "") / f"c{copy}_{name}")
+    return folder
+
+
+def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(larger_library):
     """Killed (SIGKILL) after its first and after its fourth take (one take a transaction), and at
     a random moment (before it records anything, mid-way, or after it finished): the catalog is
     whole (SQLite's integrity check), search reads it, and a re-run describes exactly the takes the
     killed run did not record."""
+    library, count = larger_library, 4 * len(TAKES)
     command = [sys.executable, "-m", "mocapclass", "describe", "--batch", "1", "--store", str(ROOT / "learned"),
                str(library)]
     catalog = default_catalog([library])
@@ -117,7 +130,7 @@ def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
             if (isinstance(kill_at, int) and _recorded(catalog) >= kill_at) or \
                     (isinstance(kill_at, float) and time.monotonic() - started >= kill_at):
                 break
-            time.sleep(0.05)
+            time.sleep(0.01)
         process.send_signal(signal.SIGKILL)
         process.wait()
         recorded = 0
@@ -127,11 +140,11 @@ def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(library):
             recorded = _recorded(catalog)
             assert run_cli("search", "walk", library).returncode in (0, 1)
         if isinstance(kill_at, int):
-            assert 0 < recorded < len(TAKES), (kill_at, recorded)
+            assert 0 < recorded < count, (kill_at, recorded)
         rerun = run_cli("describe", "--store", ROOT / "learned", library)
         assert rerun.returncode == 0, rerun.stderr
-        assert f"described {len(TAKES) - recorded} takes" in rerun.stdout, (kill_at, recorded, rerun.stdout)
-        assert _recorded(catalog) == len(TAKES)
+        assert f"described {count - recorded} takes" in rerun.stdout, (kill_at, recorded, rerun.stdout)
+        assert _recorded(catalog) == count
         for path in list(library.rglob("*.mpeg7.xml")) + [catalog]:
             path.unlink()
 
