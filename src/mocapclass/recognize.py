@@ -339,7 +339,7 @@ class Recognizer:
         return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
 
     def _name_stretches(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
-                        matched: dict[str, np.ndarray], decided: int) -> list[Segment]:
+                        matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Each top-level segment takes the class its stretch is nearest, judged whole
         (:class:`~mocapclass.stretches.StretchClassifier`); a take where no class reached its limit
         anywhere is judged whole over its moving part, and is one segment if that names a class
@@ -377,7 +377,7 @@ class Recognizer:
         return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
-                   matched: dict[str, np.ndarray], decided: int) -> list[Segment]:
+                   matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Segments for the moving stretches between and around the found ones (pauses under
         :data:`MIN_PAUSE_S` bridged) that last :data:`GAP_S` or more and, judged whole, are a
         learned motion (within the floor's limit, not nearer the background): where another
