@@ -16,6 +16,8 @@ of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, p
   segments the stream gives with the same class and both boundaries within 0.2 s;
 - with ``--memory-minutes M``: the process's resident memory every minute of an M-minute stream
   (target: flat);
+- with ``--real-takes`` instead: every shared take over 12 s streamed whole, the agreement with
+  its own offline recognition (what a user streaming a take and recognizing its file compares);
 - with ``--against REV``: the throughput of this code and of revision REV's, each in fresh
   processes, interleaved, ``--repeats`` times (medians), and their ratio: the figure that holds
   from one machine to another (the same code ran at 6.3x on one and 14.3x on another).
@@ -67,6 +69,32 @@ def run(recognizer, scene, block: int = 12, memory_every: int | None = None, **o
     return stream, events, time.perf_counter() - start, memory
 
 
+def agreement(final, offline, fps: float) -> tuple[int, int]:
+    """Offline top-level segments the stream gives with the same class and both boundaries within
+    0.2 s, and all of them."""
+    top = [s for s in offline.segments if "/" not in s.class_path]
+    close = sum(1 for b in top if any(a.class_path == b.class_path and abs(a.start_frame - b.start_frame) <= 0.2 * fps
+                                      and abs(a.end_frame - b.end_frame) <= 0.2 * fps for a in final))
+    return close, len(top)
+
+
+def real_takes(recognizer, data: Path) -> None:
+    """Each shared BVH take longer than the window streamed whole, 0.1 s at a time, against its
+    offline recognition."""
+    matched = total = 0
+    for path in sorted(data.rglob("*.bvh")):
+        scene = read_bvh(path)
+        if scene.motion.frame_count * scene.motion.frame_time_s <= 12.0:
+            continue
+        fps = 1 / scene.motion.frame_time_s
+        stream, _, _, _ = run(recognizer, scene, block=max(1, int(round(fps / 10))))
+        close, count = agreement(stream.result().segments, recognizer.recognize(read_features(str(path))), fps)
+        matched, total = matched + close, total + count
+        print(f"  {path.relative_to(data)}: {close} of {count}")
+    print(f"real takes over 12 s: {matched} of {total} offline segments given by the stream, same class and both "
+          f"boundaries within 0.2 s ({matched / max(total, 1):.0%})")
+
+
 def throughput_in_process(data: Path, path: Path, src: Path, store: Path | None) -> float:
     """Seconds of capture per second of computing, of the package at ``src``, in a fresh process."""
     env = dict(os.environ, PYTHONPATH=str(src))
@@ -87,6 +115,8 @@ def main() -> None:
     parser.add_argument("--store", type=Path, help="recognize with this learned store instead of the 10 classes")
     parser.add_argument("--against", help="also time the stream of this older revision (fresh processes, interleaved)")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each with --against (medians)")
+    parser.add_argument("--real-takes", action="store_true",
+                        help="instead: stream every shared take longer than the window, against its offline segments")
     parser.add_argument("--throughput-of", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
@@ -98,6 +128,9 @@ def main() -> None:
         run(recognizer, short)
         _, _, seconds, _ = run(recognizer, scene)
         print(scene.motion.frame_count * scene.motion.frame_time_s / seconds)
+        return
+    if args.real_takes:
+        real_takes(recognizer, args.data)
         return
     if args.against:
         with tempfile.TemporaryDirectory() as folder:
@@ -138,11 +171,9 @@ def main() -> None:
               f"{np.percentile(from_key_pose, 90):.2f} s over {len(from_key_pose)} segments (target <= 0.5 s)")
     kinds = {k: sum(e.kind == k for e in events) for k in ("started", "ended", "withdrawn", "unknown")}
     print("events: " + ", ".join(f"{k} {v}" for k, v in kinds.items()))
-    top = [s for s in offline.segments if "/" not in s.class_path]
-    close = sum(1 for b in top if any(a.class_path == b.class_path and abs(a.start_frame - b.start_frame) <= 0.2 * fps
-                                      and abs(a.end_frame - b.end_frame) <= 0.2 * fps for a in final))
-    print(f"agreement with offline: {close} of {len(top)} offline segments given by the stream, same class and "
-          f"both boundaries within 0.2 s ({close / max(len(top), 1):.0%}); stream segments {len(final)}")
+    close, count = agreement(final, offline, fps)
+    print(f"agreement with offline: {close} of {count} offline segments given by the stream, same class and "
+          f"both boundaries within 0.2 s ({close / max(count, 1):.0%}); stream segments {len(final)}")
     if args.memory_minutes:
         with tempfile.TemporaryDirectory() as folder:
             scene = read_bvh(long_take(args.data, args.memory_minutes, Path(folder)))

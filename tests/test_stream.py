@@ -211,18 +211,30 @@ def test_memory_is_the_window_whatever_the_length_of_the_stream():
     assert max(frames, key=frames.get) == "walk"  # (the jumps back to the start take some frames for others)
 
 
-@pytest.mark.skipif(not (SHARED / "cmu").is_dir(), reason="needs ../shared/data (the CMU takes)")
-def test_a_take_longer_than_the_window_is_stitched_close_to_the_offline_segments():
-    path = str(SHARED / "cmu" / "cmu_01_01_forward_jumps_turn_around.bvh")  # 23 s: jumps, turns
-    scene = read_bvh(path)
-    stream = CLASSIFIER.stream(scene.skeleton, scene.motion.frame_time_s)
-    for k in range(0, scene.motion.frame_count, 40):
-        stream.push(scene.motion.values[k:k + 40])
-    stream.close()
-    streamed, offline = _segments(stream.result()), _segments(CLASSIFIER.recognize(path))
-    fps = 1 / scene.motion.frame_time_s
-    matched = sum(1 for a in streamed if any(_close_enough([a], [b], fps) for b in offline))
-    assert matched >= 0.75 * len(offline), (streamed, offline)
+LONG_TAKES = ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "cmu/m21_wipe.bvh",  # 23 s each
+              "extra/snu_wd2_Physics_Jump03.bvh", "bandai1/dataset-1_dance-short_normal_001.bvh")  # 33 s, 63 s
+
+
+@pytest.mark.skipif(not all((SHARED / t).is_file() for t in LONG_TAKES), reason="needs ../shared/data (long takes)")
+def test_takes_longer_than_the_window_stream_to_the_offline_segments():
+    """Real takes of 23 to 63 s (four sources, 30 and 120 fps), streamed whole 0.1 s at a time:
+    nine in ten of the offline segments come out with the same class and both boundaries within
+    0.2 s (measured: 39 of 40 with the shipped model; all 19 shared takes over 12 s with it, 149 of
+    154, `benchmarks/bench_stream.py --real-takes`)."""
+    matched = total = 0
+    for take in LONG_TAKES:
+        path = str(SHARED / take)
+        scene = read_bvh(path)
+        fps = 1 / scene.motion.frame_time_s
+        stream = CLASSIFIER.stream(scene.skeleton, scene.motion.frame_time_s)
+        step = int(round(fps / 10))
+        for k in range(0, scene.motion.frame_count, step):
+            stream.push(scene.motion.values[k:k + step])
+        stream.close()
+        streamed, offline = _segments(stream.result()), _segments(CLASSIFIER.recognize(path))
+        matched += sum(1 for b in offline if any(_close_enough([a], [b], fps) for a in streamed))
+        total += len(offline)
+    assert matched >= 0.9 * total, (matched, total)
 
 
 def test_ctrl_c_stops_listen_cleanly_with_the_segments_so_far():
