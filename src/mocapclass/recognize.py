@@ -571,9 +571,7 @@ class Recognizer:
     def _probabilities(scores, names) -> dict[str, float]:
         """The thesis's per-class probability: all equal at first, then each window multiplies it by
         the class's score there, so better-matching classes gain as the take goes on."""
-        probability = np.full(len(names), 1.0 / len(names))
         length = min(len(scores[n][0]) for n in names)
-        for j in range(length):
-            probability *= 0.05 + np.array([scores[n][0][j] for n in names])
-            probability /= probability.sum()
-        return {n: float(p) for n, p in zip(names, probability)}
+        logs = np.log(0.05 + np.stack([scores[n][0][:length] for n in names])).sum(axis=1)  # the product, as logs
+        probability = np.exp(logs - logs.max())
+        return {n: float(p) for n, p in zip(names, probability / probability.sum())}
