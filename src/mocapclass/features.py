@@ -277,7 +277,7 @@ class _RunningMeasures:
     def add(self, measures: dict[str, np.ndarray]) -> None:
         for name, values in measures.items():
             bins = np.clip(((values - self._low[name]) / self._bin).astype(np.int64), 0, len(self._counts[name]) - 1)
-            self._counts[name] += np.bincount(bins, minlength=len(self._counts[name]))
+            np.add.at(self._counts[name], bins, 1)
         self.frames += len(next(iter(measures.values())))
 
     def quantile(self, name: str, q: float) -> float:
