@@ -18,6 +18,7 @@ of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, p
   (target: flat);
 - with ``--real-takes`` instead: every shared take over 12 s streamed whole, the agreement with
   its own offline recognition (what a user streaming a take and recognizing its file compares);
+- with ``--profile N`` instead: the N functions of most cumulative time over a 1-minute stream;
 - with ``--against REV``: the throughput of this code and of revision REV's, each in fresh
   processes, interleaved, ``--repeats`` times (medians), and their ratio: the figure that holds
   from one machine to another (the same code ran at 6.3x on one and 14.3x on another).
@@ -117,6 +118,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="runs of each with --against (medians)")
     parser.add_argument("--real-takes", action="store_true",
                         help="instead: stream every shared take longer than the window, against its offline segments")
+    parser.add_argument("--profile", type=int, metavar="N",
+                        help="instead: profile a 1-minute stream, print the N functions of most cumulative time")
     parser.add_argument("--throughput-of", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
@@ -131,6 +134,19 @@ def main() -> None:
         return
     if args.real_takes:
         real_takes(recognizer, args.data)
+        return
+    if args.profile:
+        import cProfile
+        import pstats
+
+        with tempfile.TemporaryDirectory() as folder:
+            scene = read_bvh(long_take(args.data, 1.0, Path(folder)))
+        run(recognizer, scene, **options)  # warm: compiled kernels loaded
+        profile = cProfile.Profile()
+        profile.enable()
+        run(recognizer, scene, **options)
+        profile.disable()
+        pstats.Stats(profile).sort_stats("cumulative").print_stats(args.profile)
         return
     if args.against:
         with tempfile.TemporaryDirectory() as folder:
