@@ -255,3 +255,27 @@ def test_ctrl_c_stops_listen_cleanly_with_the_segments_so_far():
     final = next(line for line in out.splitlines() if line.startswith(f"tcp://127.0.0.1:{server.port}: "))
     frames = int(final.split(" frames,")[0].rsplit(" ", 1)[1])
     assert 0 < frames < scene.motion.frame_count
+
+
+def test_a_stream_within_one_window_ends_with_the_offline_answer_even_after_deciding_segments(tmp_path):
+    """Segments decided while the frames came (settle 1 s) are named and described again at the end
+    when the whole stream fits in the window: the result is the offline recognition, details too.
+    The stream: a Bandai-Namco walk, then a run of the same actor's skeleton (9 s at 30 fps)."""
+    from mocapclass.formats.bvh import write_bvh
+    from mocapclass.scene import Motion, Scene
+
+    walk, run = read_bvh(sample("dataset-1_walk_normal_001.bvh")), read_bvh(sample("dataset-1_run_active_001.bvh"))
+    values = np.concatenate([walk.motion.values, run.motion.values])
+    path = tmp_path / "walk_then_run.bvh"
+    write_bvh(Scene(walk.skeleton, Motion(walk.motion.frame_time_s, values), str(path)), path)
+    values = read_bvh(path).motion.values  # as the file holds them (six decimals)
+    stream = StreamRecognizer(CLASSIFIER.recognizer, walk.skeleton, walk.motion.frame_time_s, window_s=10.0,
+                              hop_s=0.5, settle_s=1.0)
+    events = []
+    for k in range(0, len(values), 3):
+        events += stream.push(values[k:k + 3])
+    assert any(e.kind == "ended" for e in events)  # decided before the end
+    stream.close()
+    offline = CLASSIFIER.recognize(str(path))
+    full = lambda r: [(s.class_path, s.start_frame, s.end_frame, s.score, s.details) for s in r.segments]  # noqa: E731
+    assert full(stream.result()) == full(offline)

@@ -9,7 +9,11 @@ looks about 2 s either way); segments are the runs of decided frames. What is ne
 provisional: a class seen there first is announced as ``started`` (withdrawn if the decided
 frames never take it), a segment is ``ended`` with its decided frames and score, and a moving
 stretch with no class is reported once as ``unknown``. Work per frame is one recognition of the
-window per hop, and memory the window, whatever the length of the stream.
+window per hop, and memory the window, whatever the length of the stream. What the windows share
+is not done again: each frame's features are computed once
+(:class:`~mocapclass.features.FeatureStream`, in units measured again every window over all the
+frames so far), the similarities of key poses already seen are kept
+(:class:`~mocapclass.recognize.Reuse`), and segments already decided are not named again.
 
 When the whole stream still fits in the window at its end (a take shorter than :data:`WINDOW_S`),
 the final segments are the offline recognition of it, exactly.
@@ -166,8 +170,8 @@ class StreamRecognizer:
                 features = stream.take(first)
         except MocapFormatError:
             return None
-        if whole:
-            result = self.recognizer.recognize(features, track=False, decided=self._last_end)
+        if whole:  # the offline answer: every segment named, decided already or not
+            result = self.recognizer.recognize(features, track=False)
         else:
             self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
