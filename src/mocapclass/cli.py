@@ -8,6 +8,7 @@ import os
 import sys
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 from lxml import etree
@@ -20,6 +21,7 @@ from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
 from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
+from .labels import check_labels_path, write_labels
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .pipeline import Scheduler, learn_class, recognize_takes
@@ -339,6 +341,13 @@ def cmd_recognize(args) -> int:
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
+    if args.labels:
+        try:
+            check_labels_path(args.labels)
+        except ValueError as exc:
+            _error(f"--labels {exc}")
+            return EXIT_BAD_INPUT
+    labelled = []
     recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
@@ -369,8 +378,17 @@ def cmd_recognize(args) -> int:
             write_timeline(result, plot)
         if args.learn_unknown:
             results.append(outcome)
+        if args.labels:
+            labelled.append(replace(result, key_poses=None, score_curves={}, key_pose_track=None))
     if show_progress:
         print(file=sys.stderr)
+    if args.labels and labelled:
+        try:
+            for path in write_labels(labelled, args.labels):
+                print(f"labels: {path}", file=sys.stderr)
+        except OSError as exc:
+            _error(f"--labels {args.labels}: {exc.strerror or exc}")
+            return EXIT_BAD_INPUT
     if args.learn_unknown:
         stretches = unknown_stretches(results)
         if not stretches:
@@ -551,6 +569,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
     p.add_argument("--learn-unknown", metavar="NAME", help="learn what nothing matched as the new class NAME")
     p.add_argument("--plot", metavar="OUT.svg|DIR", help="draw each take's timeline as SVG (a folder for several takes)")
+    p.add_argument("--labels", metavar="OUT.csv|OUT.eaf|OUT.edl",
+                   help="also write every take's segments for other tools: a CSV table, ELAN (one file a take), "
+                        "a CMX 3600 EDL")
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument("-v", "--verbose", action="store_true", help="also print each class's best score and limit")
     p.add_argument("--follow", action="store_true",
