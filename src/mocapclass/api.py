@@ -18,6 +18,7 @@ from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 
 from .features import TakeFeatures
+from .formats import WRITERS, frames_of, write_take
 from .learned_store import LearnedStore, default_store, shipped_background
 from .model import Background, ClassLearner, ClassModel
 from .outputs import text_lines
@@ -25,7 +26,7 @@ from .pipeline import TakeResult, learn_class, read_features, recognize_takes
 from .recognize import BEST_COVERAGE, Recognition, Recognizer, check_options
 from .scene import Skeleton
 from .stream import StreamRecognizer
-from .takes import Take, collect_takes, parse_take_spec
+from .takes import Take, collect_takes, load_take, parse_take_spec
 
 SHIPPED = "shipped"  # the background shipped with the package
 
@@ -120,6 +121,35 @@ class Classifier:
     def recognize(self, take: str | os.PathLike | Take | TakeFeatures) -> Recognition:
         """The learned classes found in one take, with frame ranges."""
         return self.recognizer.recognize(self.read(take))
+
+    def cut(self, take: str | os.PathLike, out: str | os.PathLike, *, cls: str | None = None, min_s: float = 0.0,
+            force: bool = False) -> tuple[list[Path], list[Path]]:
+        """Each segment recognized in ``take`` (of class ``cls`` or a class nested in it, at least
+        ``min_s`` seconds long) written as a take of its own into the folder ``out``:
+        ``TAKE_CLASS_START-END.EXT``, its first and last frame of the take, BVH or FBX as the take
+        is (BVH for ASF/AMC). A file already there is kept unless ``force``. Returns the files
+        written and those kept."""
+        if not (isinstance(min_s, (int, float)) and min_s >= 0):
+            raise ValueError(f"min_s: seconds >= 0, got {min_s!r}")
+        loaded = load_take(take, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
+        result = self.recognizer.recognize(read_features(loaded))
+        ext = Path(loaded.path).suffix.lower() if Path(loaded.path).suffix.lower() in WRITERS else ".bvh"
+        out = Path(out)
+        written, kept = [], []
+        for segment in result.segments:
+            if cls is not None and segment.class_path != cls and not segment.class_path.startswith(cls + "/"):
+                continue
+            if segment.end_s - segment.start_s < min_s:
+                continue
+            target = out / (f"{Path(loaded.path).stem}_{segment.class_path.replace('/', '-')}_"
+                            f"{segment.start_frame}-{segment.end_frame}{ext}")
+            if target.exists() and not force:
+                kept.append(target)
+                continue
+            out.mkdir(parents=True, exist_ok=True)
+            write_take(frames_of(loaded.scene, segment.start_frame, segment.end_frame), target)
+            written.append(target)
+        return written, kept
 
     def stream(self, skeleton: Skeleton, frame_time_s: float, **options) -> StreamRecognizer:
         """A :class:`~mocapclass.stream.StreamRecognizer` over the learned classes for frames of

@@ -434,6 +434,31 @@ def _run_stream(stream, frames, args, rows) -> int:
     return 0
 
 
+def cmd_cut(args) -> int:
+    models = _load_models(args)
+    if models is None:
+        return EXIT_BAD_INPUT
+    classifier = Classifier(min_score=args.min_score, **_reading(args)).add(models)
+    if args.cls is not None and args.cls not in models and not any(n.startswith(args.cls + "/") for n in models):
+        _error(f"--class {args.cls}: not a learned class (learned: {', '.join(sorted(models))})")
+        return EXIT_BAD_INPUT
+    clips = 0
+
+    def work(path):
+        nonlocal clips
+        written, kept = classifier.cut(path, args.out, cls=args.cls, min_s=args.min_s, force=args.force)
+        for target in kept:
+            print(f"{target}: exists, kept (use --force to overwrite)", file=sys.stderr)
+        for target in written:
+            print(target, flush=True)
+        clips += len(written) + len(kept)
+        if not written and not kept:
+            print(f"{path}: no segment{' of ' + args.cls if args.cls else ''} to cut", file=sys.stderr)
+
+    status = _each_file(args.files, work)
+    return status or (0 if clips else 1)
+
+
 def cmd_listen(args) -> int:
     try:
         host, port = sources.parse_address(args.address)
@@ -581,6 +606,18 @@ def build_parser() -> argparse.ArgumentParser:
                    "that end it (default 5)")
     p.set_defaults(run=cmd_recognize)
 
+    p = sub.add_parser("cut", help="write each recognized segment of takes as a take of its own")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes (or FILE:START-END, annotation files)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="where the clips go: TAKE_CLASS_START-END.bvh|.fbx, as the take (first and last frame)")
+    p.add_argument("--class", dest="cls", metavar="C", help="only segments of this class (and classes nested in it)")
+    p.add_argument("--min-s", type=float, default=0.0, metavar="S", help="only segments at least S seconds long")
+    p.add_argument("--store", metavar="DIR",
+                   help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
+    p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
+    p.add_argument("--force", action="store_true", help="overwrite clips already there")
+    p.set_defaults(run=cmd_cut)
+
     p = sub.add_parser("listen", help="recognize a live capture: BVH frame rows from a TCP server (Axis Neuron / "
                        "Axis Studio BVH broadcasting, or one frame a line), one JSON event a line")
     p.add_argument("address", nargs="?", default=f"tcp://localhost:{sources.AXIS_PORT}",
@@ -678,7 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
         group.add_argument("--tls-ca-file", metavar="PEM", help="the CA certificate of a TLS cluster")
         group.add_argument("--tls-cert", metavar="PEM", help="this client's certificate for a TLS cluster")
         group.add_argument("--tls-key", metavar="PEM", help="this client's private key for a TLS cluster")
-    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar"):
+    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar", "cut"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse motion files that bend their format instead of reading them with a warning")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 import warnings
+from contextlib import contextmanager
 from dataclasses import replace
 
 from ..errors import MocapFormatError
@@ -51,6 +52,33 @@ def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str |
 WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
 
 
+@contextmanager
+def _replacing(target: str):
+    """A temporary path beside ``target``, renamed over it when the block ends without an error
+    (and removed when it does not): the target appears complete or not at all."""
+    ext = os.path.splitext(target)[1].lower()
+    if ext not in WRITERS:
+        raise MocapFormatError(target, None, f"cannot write {ext or '(none)'!r} (writable: {', '.join(sorted(WRITERS))})")
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=".write-", suffix=ext, dir=os.path.dirname(os.path.abspath(target)))
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, target) from None
+    os.close(handle)
+    try:
+        yield temporary
+        os.replace(temporary, target)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+
+
+def write_take(scene: Scene, target: str | os.PathLike) -> None:
+    """Write a scene as ``target``, the format by extension (BVH, or FBX as ASCII), complete or not at all."""
+    target = os.fspath(target)
+    with _replacing(target) as temporary:
+        WRITERS[os.path.splitext(target)[1].lower()](scene, temporary)
+
+
 def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: bool = False,
             skeleton: str | os.PathLike | None = None, fps: float | None = None) -> None:
     """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
@@ -58,25 +86,20 @@ def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: boo
     (``source`` read as :func:`load_scene` would, with ``strict``, ``skeleton`` and ``fps``).
     The target appears complete or not at all (written beside it, then renamed)."""
     source, target = os.fspath(source), os.fspath(target)
-    ext = os.path.splitext(target)[1].lower()
-    if ext not in WRITERS:
-        raise MocapFormatError(target, None, f"cannot write {ext or '(none)'!r} (writable: {', '.join(sorted(WRITERS))})")
-    folder = os.path.dirname(os.path.abspath(target))
-    try:
-        handle, temporary = tempfile.mkstemp(prefix=".convert-", suffix=ext, dir=folder)
-    except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, target) from None
-    os.close(handle)
-    try:
-        if ext == ".fbx" and os.path.splitext(source)[1].lower() == ".fbx":
+    with _replacing(target) as temporary:
+        if target.lower().endswith(".fbx") and source.lower().endswith(".fbx"):
             tree, version = read_tree(source)
             write_text(tree, temporary, version)
         else:
-            WRITERS[ext](load_scene(source, strict=strict, skeleton=skeleton, fps=fps), temporary)
-        os.replace(temporary, target)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
+            WRITERS[os.path.splitext(target)[1].lower()](load_scene(source, strict=strict, skeleton=skeleton, fps=fps),
+                                                         temporary)
 
 
-__all__ = ["RepairWarning", "convert", "load_scene", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
+def frames_of(scene: Scene, first: int, last: int) -> Scene:
+    """The take's frames ``first..last`` (inclusive) as a take of their own."""
+    if not 0 <= first <= last < scene.motion.frame_count:
+        raise ValueError(f"frames {first}-{last} are not within the take's 0-{scene.motion.frame_count - 1}")
+    return replace(scene, motion=replace(scene.motion, values=scene.motion.values[first:last + 1]), warnings=[])
+
+
+__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
