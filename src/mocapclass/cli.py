@@ -26,11 +26,13 @@ from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_b
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .pipeline import Scheduler, learn_class, recognize_takes
 from .recognize import Recognizer
+from .report import index_page, take_page
 from .catalog import Catalog, find_catalog
 from .search import describe, find_descriptions, search_library, xpath
 from .similar import similar
 from .takes import collect_takes, parse_take_spec, read_take
 from .timeline import write_timeline
+from .files import write_atomic
 
 EXIT_BAD_INPUT = 2
 
@@ -434,6 +436,44 @@ def _run_stream(stream, frames, args, rows) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    models = _load_models(args)
+    if models is None:
+        return EXIT_BAD_INPUT
+    try:
+        specs = collect_takes(args.files, args.recursive)
+    except IsADirectoryError as exc:
+        _error(str(exc))
+        return EXIT_BAD_INPUT
+    several = len(specs) > 1
+    out = Path(args.out) if args.out else Path("report") if several else Path(Path(parse_take_spec(specs[0])[0]).stem
+                                                                                + ".html")
+    if several and out.suffix.lower() == ".html":
+        _error(f"--out {out}: one page for {len(specs)} takes; give a folder (it gets index.html and a page a take)")
+        return EXIT_BAD_INPUT
+    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
+    rows, names, failed = [], set(), 0
+    for outcome in recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page,
+                                   **_reading(args)):
+        if outcome.error is not None:
+            failed += 1
+            _error(outcome.error)
+            rows.append((outcome.spec, None, None, outcome.error))
+            continue
+        name = Path(parse_take_spec(outcome.spec)[0]).stem + ".html"
+        while name in names:  # takes of one name in several folders
+            name = f"{Path(name).stem}_{len(names)}.html"
+        names.add(name)
+        target = out / name if several else out
+        write_atomic(target, outcome.page.encode("utf-8"))
+        rows.append((outcome.spec, name, outcome.recognition, None))
+        print(target, flush=True)
+    if several:
+        write_atomic(out / "index.html", index_page(rows).encode("utf-8"))
+        print(out / "index.html", flush=True)
+    return 1 if failed else 0
+
+
 def cmd_cut(args) -> int:
     models = _load_models(args)
     if models is None:
@@ -606,6 +646,19 @@ def build_parser() -> argparse.ArgumentParser:
                    "that end it (default 5)")
     p.set_defaults(run=cmd_recognize)
 
+    p = sub.add_parser("report", help="a page per take that plays its skeleton beside its segments (HTML, "
+                       "self-contained), and an index of several")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, folders (-r)")
+    p.add_argument("--out", metavar="report.html|DIR",
+                   help="the page of one take (default TAKE.html), or the folder of several (default ./report: "
+                        "index.html and a page a take)")
+    p.add_argument("--store", metavar="DIR",
+                   help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
+    p.add_argument("-r", "--recursive", action="store_true", help="every take in the given folders")
+    p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    p.set_defaults(run=cmd_report)
+
     p = sub.add_parser("cut", help="write each recognized segment of takes as a take of its own")
     p.add_argument("files", nargs="+", metavar="FILE", help="takes (or FILE:START-END, annotation files)")
     p.add_argument("--out", required=True, metavar="DIR",
@@ -707,7 +760,7 @@ def build_parser() -> argparse.ArgumentParser:
     _store_option(p)
     p.set_defaults(run=cmd_forget)
 
-    for name in ("recognize", "describe", "evaluate"):
+    for name in ("recognize", "describe", "evaluate", "report"):
         group = sub.choices[name].add_argument_group("cluster (pip install 'mocapclass[cluster]')")
         group.add_argument("--scheduler", metavar="ADDRESS",
                            help="run on the workers of this dask.distributed scheduler (tcp://HOST:8786, tls://...) "
@@ -715,7 +768,8 @@ def build_parser() -> argparse.ArgumentParser:
         group.add_argument("--tls-ca-file", metavar="PEM", help="the CA certificate of a TLS cluster")
         group.add_argument("--tls-cert", metavar="PEM", help="this client's certificate for a TLS cluster")
         group.add_argument("--tls-key", metavar="PEM", help="this client's private key for a TLS cluster")
-    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar", "cut"):
+    for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar", "cut",
+                 "report"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse motion files that bend their format instead of reading them with a warning")

@@ -56,6 +56,7 @@ class TakeResult:
     spec: str
     recognition: Recognition | None
     error: str | None = None
+    page: str | None = None  # what ``recognize_takes(page=)`` made of the take and its recognition
 
     def __iter__(self):  # spec, recognition, error = result
         return iter((self.spec, self.recognition, self.error))
@@ -66,6 +67,7 @@ class _Worker:
 
     recognizer: Recognizer | None = None
     options: dict = {}
+    page = None  # called with the take and its recognition, for each take
     limited = False  # to one BLAS thread
 
 
@@ -80,25 +82,29 @@ def one_blas_thread() -> None:
         _Worker.limited = True
 
 
-def _init_worker(recognizer: Recognizer, options: dict, one_thread: bool = False) -> None:
-    _Worker.recognizer, _Worker.options = recognizer, options
+def _init_worker(recognizer: Recognizer, options: dict, one_thread: bool = False, page=None) -> None:
+    _Worker.recognizer, _Worker.options, _Worker.page = recognizer, options, page
     if one_thread:
         one_blas_thread()
 
 
 def _recognize_one(spec: str) -> TakeResult:
     try:
-        return TakeResult(spec, _Worker.recognizer.recognize(read_features(spec, **_Worker.options)))
+        if _Worker.page is None:
+            return TakeResult(spec, _Worker.recognizer.recognize(read_features(spec, **_Worker.options)))
+        take = load_take(spec, **_Worker.options)
+        result = _Worker.recognizer.recognize(read_features(take))
+        return TakeResult(spec, result, page=_Worker.page(take, result))
     except MocapFormatError as exc:
         return TakeResult(spec, None, str(exc))
     except Exception as exc:  # one bad take must not stop a batch; report it with the file
         return TakeResult(spec, None, f"{spec}: {type(exc).__name__}: {exc}")
 
 
-def _recognize_on_worker(spec: str, recognizer: Recognizer, options: dict) -> TakeResult:
+def _recognize_on_worker(spec: str, recognizer: Recognizer, options: dict, page=None) -> TakeResult:
     if not _Worker.limited:
         _reuse_freed_memory()
-    _init_worker(recognizer, options, one_thread=True)
+    _init_worker(recognizer, options, one_thread=True, page=page)
     return _recognize_one(spec)
 
 
@@ -173,11 +179,12 @@ def _largest_first(specs: list[str]) -> list[str]:
 
 def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, strict: bool = False,
                     skeleton: str | os.PathLike | None = None, fps: float | None = None, start_method: str | None = None,
-                    scheduler: Scheduler | None = None, ordered: bool = True) -> Iterator[TakeResult]:
+                    scheduler: Scheduler | None = None, ordered: bool = True, page=None) -> Iterator[TakeResult]:
     """A :class:`TakeResult` for every take, in input order (or, not ``ordered``, the largest
     takes started first and results as they finish); ``jobs`` worker processes (started by
     ``start_method``, default the platform's), or the workers of a Dask ``scheduler`` (which read
-    the takes by path: a file system they share)."""
+    the takes by path: a file system they share). ``page(take, recognition)``, a module-level
+    function, is called where each take is recognized (its result in :attr:`TakeResult.page`)."""
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: a whole number >= 1, got {jobs!r}")
     specs = [os.fspath(s) for s in specs]
@@ -185,15 +192,16 @@ def recognize_takes(recognizer: Recognizer, specs: list, jobs: int = 1, *, stric
     if not ordered:
         specs = _largest_first(specs)
     if scheduler is not None and specs:
-        yield from on_cluster(scheduler, _recognize_on_worker, specs, ordered, recognizer=recognizer, options=options)
+        yield from on_cluster(scheduler, _recognize_on_worker, specs, ordered, recognizer=recognizer, options=options,
+                              page=page)
         return
     if jobs <= 1 or len(specs) <= 1:
-        _init_worker(recognizer, options)
+        _init_worker(recognizer, options, page=page)
         for spec in specs:
             yield _recognize_one(spec)
         return
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(start_method),
-                             initializer=_init_worker, initargs=(recognizer, options, True)) as pool:
+                             initializer=_init_worker, initargs=(recognizer, options, True, page)) as pool:
         if ordered:
             yield from pool.map(_recognize_one, specs, chunksize=1)
         else:

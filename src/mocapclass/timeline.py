@@ -58,17 +58,19 @@ def timeline_svg(result: Recognition) -> etree._Element:
                          height=str(LANE - 4), fill="#f2f2f2")
         if name == "unknown":
             stretches = [(a, b) for a, b in result.unknown_stretches(min_s=0.0)]
-            spans = [(a / result.fps, (b + 1) / result.fps, f"unknown {a}-{b}") for a, b in stretches]
+            spans = [(a, a / result.fps, (b + 1) / result.fps, f"unknown {a}-{b}") for a, b in stretches]
             fill = "#999999"
         else:
-            spans = [(s.start_s, s.end_s, f"{name} {s.start_frame}-{s.end_frame} ({s.start_s:.2f}-{s.end_s:.2f} s) "
-                                          f"score {s.score:.2f}") for s in result.segments if s.class_path == name]
+            spans = [(s.start_frame, s.start_s, s.end_s, f"{name} {s.start_frame}-{s.end_frame} "
+                      f"({s.start_s:.2f}-{s.end_s:.2f} s) score {s.score:.2f}")
+                     for s in result.segments if s.class_path == name]
             fill = colour[name]
-        for a, b, text in spans:
+        for start_frame, a, b, text in spans:
             rect = etree.SubElement(lane, f"{{{SVG}}}rect", x=f"{x(a):.1f}", y=str(top + 4),
                                     width=f"{max(x(b) - x(a), 1.0):.1f}", height=str(LANE - 8), fill=fill,
                                     **{"class": "segment" if name != "unknown" else "unknown",
-                                       "data-start-s": f"{a:.3f}", "data-end-s": f"{b:.3f}"})
+                                       "data-start-s": f"{a:.3f}", "data-end-s": f"{b:.3f}",
+                                       "data-start-frame": str(start_frame)})
             etree.SubElement(rect, f"{{{SVG}}}title").text = text
 
     # score over time, with each class's limit
