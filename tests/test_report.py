@@ -1,0 +1,153 @@
+"""report: pages opened in a real browser (Debian's headless Chromium driven through its own
+chromedriver by selenium): no console errors, the skeleton drawn and moving, the cursor's frame and
+class those of recognize --json, segments and keys seek, the index links every take; and what is
+written when a take cannot be read."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from conftest import SAMPLES, run_cli, sample
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRIVER = shutil.which("chromedriver")
+WALK = sample("xia_neutral_01_000.bvh")  # a walk, 2.7 s at 120 fps
+JUMP = sample("cmu_01_01_forward_jumps_turn_around_frames720-879.bvh")  # a jump between standing
+FBX = SAMPLES / "fbx" / "cmu_09_11.fbx"  # a run
+
+
+@pytest.fixture(scope="module")
+def browser():
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is in the test extra")
+    if not (CHROMIUM and DRIVER):
+        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1100,1200"):
+        options.add_argument(argument)
+    options.binary_location = CHROMIUM
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(DRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    """Pages of three takes (BVH at 120 fps, FBX) and an index, with recognize --json beside them."""
+    folder = tmp_path_factory.mktemp("report")
+    takes = [WALK, JUMP, FBX]
+    made = run_cli("report", *takes, "--out", folder / "pages")
+    assert made.returncode == 0, made.stderr
+    recognized = run_cli("recognize", "--json", *takes)
+    records = {Path(r["file"]).stem: r for r in map(json.loads, recognized.stdout.splitlines())}
+    return folder / "pages", records
+
+
+def _open(browser, page: Path):
+    browser.get(page.as_uri())
+    errors = [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+    assert not errors, errors
+    return browser
+
+
+def _json_class(record: dict, frame: int) -> str:
+    inside = [s["class"] for s in record["segments"] if s["start_frame"] <= frame <= s["end_frame"]]
+    return max(inside, key=lambda c: c.count("/")) if inside else "unknown"
+
+
+def _canvas(browser) -> str:
+    return browser.execute_script("return document.getElementById('view').toDataURL()")
+
+
+def test_the_page_loads_and_draws_the_skeleton_moving(browser, reports):
+    pages, _ = reports
+    _open(browser, pages / "xia_neutral_01_000.html")
+    browser.execute_script("window.mocapclassReport.seek(10)")
+    a = _canvas(browser)
+    browser.execute_script("window.mocapclassReport.seek(70)")  # half a stride later
+    b = _canvas(browser)
+    blank = browser.execute_script(
+        "var c = document.createElement('canvas'); c.width = 960; c.height = 520;"
+        "var x = c.getContext('2d'); x.fillStyle = '#ffffff'; x.fillRect(0, 0, 960, 520); return c.toDataURL()")
+    assert a != b and a != blank and b != blank
+
+
+@pytest.mark.parametrize("stem", ["cmu_01_01_forward_jumps_turn_around_frames720-879", "cmu_09_11"])
+def test_the_cursor_s_frame_and_class_are_recognize_json_s(browser, reports, stem):
+    pages, records = reports
+    record = records[stem]
+    _open(browser, pages / f"{stem}.html")
+    frames = sorted({0, record["frames"] - 1} | {f for s in record["segments"]
+                                                 for f in (s["start_frame"], s["end_frame"], s["start_frame"] - 1)})
+    for frame in [f for f in frames if 0 <= f < record["frames"]]:
+        browser.execute_script(f"window.mocapclassReport.seek({frame})")
+        shown = browser.find_element("id", "status").text
+        assert shown.startswith(f"frame {frame} "), shown
+        assert shown.endswith(" " + _json_class(record, frame)), (frame, shown, record["segments"])
+        seconds = float(shown.split(" \u00b7 ")[1].removesuffix(" s"))
+        assert abs(seconds - frame / record["fps"]) <= 0.0051, shown  # shown to 0.01 s
+
+
+def test_clicking_a_segment_seeks_to_its_first_frame_and_keys_step(browser, reports):
+    pages, records = reports
+    stem = "cmu_01_01_forward_jumps_turn_around_frames720-879"
+    record = records[stem]
+    _open(browser, pages / f"{stem}.html")
+    segment = browser.find_element("css selector", "#timeline rect.segment")
+    segment.click()
+    first = record["segments"][0]["start_frame"]
+    assert browser.execute_script("return window.mocapclassReport.frame()") == first
+    assert browser.find_element("css selector", "body").get_attribute("data-cls") == record["segments"][0]["class"]
+    body = browser.find_element("css selector", "body")
+    from selenium.webdriver.common.keys import Keys
+
+    body.send_keys(Keys.ARROW_RIGHT)
+    assert browser.execute_script("return window.mocapclassReport.frame()") == first + 1
+    body.send_keys(Keys.SHIFT, Keys.ARROW_RIGHT)
+    assert browser.execute_script("return window.mocapclassReport.frame()") == first + 1 + round(record["fps"])
+    body.send_keys("[")
+    assert browser.execute_script("return window.mocapclassReport.frame()") == first
+    body.send_keys(" ")
+    assert browser.execute_script("return window.mocapclassReport.playing()")
+    body.send_keys(" ")
+    assert not browser.execute_script("return window.mocapclassReport.playing()")
+    lane = browser.find_element("css selector", "#timeline rect[fill='#f2f2f2']")  # a lane's empty background
+    lane.click()  # its middle: half way through the take
+    middle = browser.execute_script("return window.mocapclassReport.frame()")
+    assert abs(middle - record["frames"] / 2) <= 0.02 * record["frames"], middle
+
+
+def test_the_index_links_every_take(browser, reports):
+    pages, records = reports
+    _open(browser, pages / "index.html")
+    links = browser.find_elements("css selector", "#takes a")
+    assert sorted(link.text for link in links) == sorted(f"{stem}{suffix}" for stem, suffix in
+                                                         ((WALK.stem, ".bvh"), (JUMP.stem, ".bvh"), (FBX.stem, ".fbx")))
+    for link in links:
+        assert (pages / link.get_attribute("href").rsplit("/", 1)[-1]).is_file()
+
+
+def test_a_take_that_cannot_be_read_is_listed_with_its_error_and_nothing_leaves_out(tmp_path):
+    broken = tmp_path / "in" / "broken.bvh"
+    broken.parent.mkdir()
+    broken.write_text("HIERARCHY\nROOT x\n")
+    out = tmp_path / "out"
+    made = run_cli("report", broken, WALK, "--out", out)
+    assert made.returncode == 1 and "broken.bvh" in made.stderr and "Traceback" not in made.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["index.html", "xia_neutral_01_000.html"]
+    index = (out / "index.html").read_text()
+    assert "broken.bvh" in index and 'class="failed"' in index
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in", "out"] and [p.name for p in broken.parent.iterdir()] \
+        == ["broken.bvh"]
+    page = (out / "xia_neutral_01_000.html").read_text()
+    assert "http://" not in page.replace("http://www.w3.org/2000/svg", "") and "https://" not in page  # no network
+    one = run_cli("report", WALK, "--out", tmp_path / "walk.html")
+    assert one.returncode == 0 and (tmp_path / "walk.html").is_file()
+    refused = run_cli("report", WALK, JUMP, "--out", tmp_path / "two.html")
+    assert refused.returncode == 2 and "give a folder" in refused.stderr and not (tmp_path / "two.html").exists()
