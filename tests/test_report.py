@@ -42,7 +42,7 @@ def reports(tmp_path_factory):
     """Pages of three takes (BVH at 120 fps, FBX) and an index, with recognize --json beside them."""
     folder = tmp_path_factory.mktemp("report")
     takes = [WALK, JUMP, FBX]
-    made = run_cli("report", *takes, "--out", folder / "pages")
+    made = run_cli("report", *takes, "--out", folder / "pages", "-j", "2")  # pages made in worker processes
     assert made.returncode == 0, made.stderr
     recognized = run_cli("recognize", "--json", *takes)
     records = {Path(r["file"]).stem: r for r in map(json.loads, recognized.stdout.splitlines())}
@@ -151,3 +151,14 @@ def test_a_take_that_cannot_be_read_is_listed_with_its_error_and_nothing_leaves_
     assert one.returncode == 0 and (tmp_path / "walk.html").is_file()
     refused = run_cli("report", WALK, JUMP, "--out", tmp_path / "two.html")
     assert refused.returncode == 2 and "give a folder" in refused.stderr and not (tmp_path / "two.html").exists()
+
+
+def test_the_python_api_writes_the_same_report(tmp_path):
+    from mocapclass import Classifier
+
+    written = Classifier.from_store().report([WALK, JUMP], tmp_path / "pages")
+    assert [(take, page.name if page else None, error) for take, page, error in written] == [
+        (str(WALK), "xia_neutral_01_000.html", None), (str(JUMP), f"{JUMP.stem}.html", None), ("", "index.html", None)]
+    cli = tmp_path / "cli.html"
+    assert run_cli("report", JUMP, "--out", cli).returncode == 0
+    assert cli.read_text() == (tmp_path / "pages" / f"{JUMP.stem}.html").read_text()

@@ -24,6 +24,7 @@ from .model import Background, ClassLearner, ClassModel
 from .outputs import text_lines
 from .pipeline import TakeResult, learn_class, read_features, recognize_takes
 from .recognize import BEST_COVERAGE, Recognition, Recognizer, check_options
+from .report import report_path, take_page, write_reports
 from .scene import Skeleton
 from .stream import StreamRecognizer
 from .takes import Take, collect_takes, load_take, parse_take_spec
@@ -157,6 +158,16 @@ class Classifier:
         ends it, ``result()`` gives its segments (``options``: ``window_s``, ``hop_s``,
         ``settle_s``, ``source``)."""
         return StreamRecognizer(self.recognizer, skeleton, frame_time_s, **options)
+
+    def report(self, takes: Iterable, out: str | os.PathLike | None = None, *, jobs: int = 1,
+               recursive: bool = False) -> list[tuple[str, Path | None, str | None]]:
+        """Write the report of takes (``mocapclass report``): a page each, into the folder ``out``
+        with an index for several (default ``./report``), else as ``out`` (default ``TAKE.html``).
+        Returns (take, page or None, error or None) per take, the index last as ("", its path, None)."""
+        specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
+        results = recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton,
+                                  fps=self.fps, page=take_page)
+        return list(write_reports(results, report_path(specs, out), len(specs) > 1))
 
     def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
         """A :class:`~mocapclass.pipeline.TakeResult` per take (folders expanded with ``recursive``),

@@ -26,13 +26,12 @@ from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_b
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .pipeline import Scheduler, learn_class, recognize_takes
 from .recognize import Recognizer
-from .report import index_page, take_page
+from .report import report_path, take_page, write_reports
 from .catalog import Catalog, find_catalog
 from .search import describe, find_descriptions, search_library, xpath
 from .similar import similar
 from .takes import collect_takes, parse_take_spec, read_take
 from .timeline import write_timeline
-from .files import write_atomic
 
 EXIT_BAD_INPUT = 2
 
@@ -442,35 +441,19 @@ def cmd_report(args) -> int:
         return EXIT_BAD_INPUT
     try:
         specs = collect_takes(args.files, args.recursive)
-    except IsADirectoryError as exc:
-        _error(str(exc))
-        return EXIT_BAD_INPUT
-    several = len(specs) > 1
-    out = Path(args.out) if args.out else Path("report") if several else Path(Path(parse_take_spec(specs[0])[0]).stem
-                                                                                + ".html")
-    if several and out.suffix.lower() == ".html":
-        _error(f"--out {out}: one page for {len(specs)} takes; give a folder (it gets index.html and a page a take)")
+        out = report_path(specs, args.out)
+    except (IsADirectoryError, ValueError) as exc:
+        _error(f"--out {exc}" if isinstance(exc, ValueError) else str(exc))
         return EXIT_BAD_INPUT
     recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
-    rows, names, failed = [], set(), 0
-    for outcome in recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page,
-                                   **_reading(args)):
-        if outcome.error is not None:
+    results = recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page, **_reading(args))
+    failed = 0
+    for _, written, error in write_reports(results, out, len(specs) > 1):
+        if error is not None:
             failed += 1
-            _error(outcome.error)
-            rows.append((outcome.spec, None, None, outcome.error))
-            continue
-        name = Path(parse_take_spec(outcome.spec)[0]).stem + ".html"
-        while name in names:  # takes of one name in several folders
-            name = f"{Path(name).stem}_{len(names)}.html"
-        names.add(name)
-        target = out / name if several else out
-        write_atomic(target, outcome.page.encode("utf-8"))
-        rows.append((outcome.spec, name, outcome.recognition, None))
-        print(target, flush=True)
-    if several:
-        write_atomic(out / "index.html", index_page(rows).encode("utf-8"))
-        print(out / "index.html", flush=True)
+            _error(error)
+        else:
+            print(written, flush=True)
     return 1 if failed else 0
 
 

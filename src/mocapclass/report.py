@@ -18,16 +18,19 @@ import base64
 import html
 import json
 import os
+from collections.abc import Iterable, Iterator
+from pathlib import Path
 
 import numpy as np
 from lxml import etree
 
-from .files import packaged_text
+from .files import packaged_text, write_atomic
 from .kinematics import forward_kinematics
 from .outputs import json_record
 from .recognize import Recognition
 from .scene import Motion
-from .takes import Take
+from .pipeline import TakeResult
+from .takes import Take, parse_take_spec
 from .timeline import COLOURS, LEFT, RIGHT, WIDTH, timeline_svg
 
 DISPLAY_RATE_HZ = 30.0  # frames a second sent to the page (the take plays at its own rate)
@@ -113,3 +116,37 @@ def index_page(rows: list[tuple[str, str | None, Recognition | None, str | None]
                      f'<td>{segments or "none"}</td><td>{share:.0%}</td></tr>')
     return packaged_text("report_index.html").format(style=packaged_text("report.css"), rows="\n".join(lines),
                                                      count=len(rows))
+
+
+def report_path(specs: list[str], out: str | os.PathLike | None) -> Path:
+    """Where the report of ``specs`` goes: ``out`` (a page for one take, a folder for several), by
+    default ``TAKE.html`` or ``./report``. Refuses a page named for several takes (ValueError)."""
+    several = len(specs) > 1
+    if out is None:
+        return Path("report") if several else Path(Path(parse_take_spec(specs[0])[0]).stem + ".html")
+    if several and Path(out).suffix.lower() == ".html":
+        raise ValueError(f"{out}: one page for {len(specs)} takes; give a folder (it gets index.html and a page a take)")
+    return Path(out)
+
+
+def write_reports(results: Iterable[TakeResult], out: Path, several: bool) -> Iterator[tuple[str, Path | None, str | None]]:
+    """Write the page of each take recognized with ``page=take_page`` (into the folder ``out`` when
+    ``several``, else as ``out``), and, for several, the index last; yield (take, page written or
+    None, error or None) as they go, the index as ("", its path, None)."""
+    rows, names = [], set()
+    for outcome in results:
+        if outcome.error is not None:
+            rows.append((outcome.spec, None, None, outcome.error))
+            yield outcome.spec, None, outcome.error
+            continue
+        name = Path(parse_take_spec(outcome.spec)[0]).stem + ".html"
+        while name in names:  # takes of one name in several folders
+            name = f"{Path(name).stem}_{len(names)}.html"
+        names.add(name)
+        target = out / name if several else out
+        write_atomic(target, outcome.page.encode("utf-8"))
+        rows.append((outcome.spec, name, outcome.recognition, None))
+        yield outcome.spec, target, None
+    if several:
+        write_atomic(out / "index.html", index_page(rows).encode("utf-8"))
+        yield "", out / "index.html", None
