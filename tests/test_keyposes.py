@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import sample
+from conftest import SAMPLES, sample
 from mocapclass import read_bvh
 from mocapclass.canonical import map_joints
 from mocapclass.features import extract_features
@@ -73,3 +73,29 @@ def test_make_extractor():
         make_extractor("cluster", tau=0.2, delta=0.3)  # once silently dropped
     with pytest.raises(ValueError, match="unknown key-pose extractor"):
         make_extractor("kmeans")
+
+
+def test_prominent_peaks_are_scipy_s_find_peaks_with_a_prominence():
+    """Our peak finder (scipy.signal costs a second to import) gives scipy's peaks: on random
+    signals with plateaus (values rounded so that neighbours tie), a missing value, and on the
+    swing signals of every sample take."""
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal import find_peaks
+
+    from mocapclass.keyposes import ReversalKeyPoses, prominent_peaks
+    from mocapclass.pipeline import read_features
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        x = np.round(rng.normal(size=rng.integers(0, 60)) * rng.choice([1, 3, 100]), rng.integers(0, 3))
+        if rng.random() < 0.2 and len(x):
+            x[rng.integers(len(x))] = np.nan
+        for tau in (0.0, 0.06, 0.5, 2.0):
+            np.testing.assert_array_equal(prominent_peaks(x, tau), find_peaks(x, prominence=tau)[0])
+    extractor = ReversalKeyPoses()
+    for path in sorted(SAMPLES.glob("*.bvh")):
+        values = read_features(str(path)).values
+        for signal in gaussian_filter1d(extractor.swing_signals(values), 3.0, axis=0, mode="nearest").T:
+            for x in (signal, -signal):
+                x = np.ascontiguousarray(x)
+                np.testing.assert_array_equal(prominent_peaks(x, 0.06), find_peaks(x, prominence=0.06)[0])

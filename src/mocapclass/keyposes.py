@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
@@ -40,6 +41,39 @@ class KeyPoses:
 
     def __len__(self) -> int:
         return len(self.frames)
+
+
+@numba.njit(cache=True, nogil=True)
+def prominent_peaks(x, tau):
+    """The peaks of ``scipy.signal.find_peaks(x, prominence=tau)``, the same way (importing
+    scipy.signal costs every process a second): a sample higher than the one before and, after a
+    plateau of equal ones, the one after (a plateau's middle sample, rounded down), kept where its
+    prominence reaches ``tau``: its height over the higher of the lowest samples either side before
+    the signal rises above it again (or ends)."""
+    n = len(x)
+    out = np.empty(n, dtype=np.int64)
+    count, i = 0, 1
+    while i < n - 1:
+        if x[i - 1] < x[i]:
+            ahead = i + 1
+            while ahead < n - 1 and x[ahead] == x[i]:
+                ahead += 1
+            if x[ahead] < x[i]:
+                peak = (i + ahead - 1) // 2
+                left, j = x[peak], peak
+                while j >= 0 and x[j] <= x[peak]:
+                    left = min(left, x[j])
+                    j -= 1
+                right, j = x[peak], peak
+                while j <= n - 1 and x[j] <= x[peak]:
+                    right = min(right, x[j])
+                    j += 1
+                if x[peak] - max(left, right) >= tau:
+                    out[count] = peak
+                    count += 1
+                i = ahead
+        i += 1
+    return out[:count]
 
 
 def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:
@@ -86,16 +120,13 @@ class ReversalKeyPoses:
         return np.concatenate(signals, axis=1)
 
     def key_frames(self, features: TakeFeatures) -> np.ndarray:
-        from scipy.signal import find_peaks  # here: importing scipy.signal costs a second, every command would pay it
-
         signals = self.swing_signals(features.values)
         if self.smoothing_s > 0 and len(signals) > 1:
             signals = gaussian_filter1d(signals, self.smoothing_s * features.rate_hz, axis=0, mode="nearest")
         turns = []
         for signal in signals.T:
             for sign in (1.0, -1.0):
-                peaks, _ = find_peaks(sign * signal, prominence=self.tau)
-                turns.append(peaks)
+                turns.append(prominent_peaks(np.ascontiguousarray(sign * signal, dtype=float), self.tau))
         return _merge_close(np.concatenate(turns), features.frame_count - 1, features.rate_hz)
 
     def extract(self, features: TakeFeatures) -> KeyPoses:

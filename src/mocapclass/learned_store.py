@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import os
 import re
 import signal
@@ -148,7 +149,7 @@ class _Reader:
             value = kind(token)
         except ValueError:
             self.fail(f"not a number: {token!r}")
-        if kind is float and not np.isfinite(value):
+        if kind is float and not math.isfinite(value):
             self.fail(f"not a finite number: {token!r}")
         return value
 
@@ -166,7 +167,13 @@ class _Reader:
             self.fail(f"expected {expected!r}, found {' '.join(tokens[:1]) or 'the end'!r}")
         if len(tokens) != size + 2 or tokens[1] != ":":
             self.fail(f"'{tokens[0]}' needs ':' and {size} values")
-        return tokens[0], [self.number(t) for t in tokens[2:]]
+        try:
+            values = [float(t) for t in tokens[2:]]
+        except ValueError:
+            values = []
+        if len(values) != size or not all(map(math.isfinite, values)):
+            values = [self.number(t) for t in tokens[2:]]  # names the token that is not a finite number
+        return tokens[0], values
 
     def group_values(self, name: str, size: int) -> list[float]:
         return self.named_values(size, name)[1]
