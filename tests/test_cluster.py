@@ -106,3 +106,13 @@ def test_a_scheduler_that_is_not_there_is_a_one_line_error():
                           "--scheduler", "tcp://127.0.0.1:9", str(SAMPLES / "m21_walk.bvh")],
                          capture_output=True, text=True, env=env)
     assert out.returncode != 0 and out.stderr.startswith("mocapclass: error: ") and "Traceback" not in out.stderr
+
+
+def test_report_on_the_cluster_writes_the_same_pages(cluster, tmp_path):
+    """The pages are made where the takes are recognized: on the cluster's workers, the same."""
+    takes = [SAMPLES / "m21_walk.bvh", SAMPLES / "m21_jump-across.bvh"]
+    here = run_cli("report", *takes, "--out", tmp_path / "local")
+    there = run_cli("report", *takes, "--out", tmp_path / "remote", "--scheduler", cluster.scheduler_address)
+    assert here.returncode == 0 and there.returncode == 0, there.stderr
+    for name in ("m21_walk.html", "m21_jump-across.html", "index.html"):
+        assert (tmp_path / "local" / name).read_text() == (tmp_path / "remote" / name).read_text()
