@@ -380,7 +380,9 @@ def cmd_recognize(args) -> int:
         if args.learn_unknown:
             results.append(outcome)
         if args.labels:
-            labelled.append(replace(result, key_poses=None, score_curves={}, key_pose_track=None))
+            labelled.append(replace(result, key_poses=None, score_curves={}, key_pose_track=None, probabilities={},
+                                    class_scores={}, limits={}, coverage={},
+                                    segments=[replace(s, details={}) for s in result.segments]))  # what labels need
     if show_progress:
         print(file=sys.stderr)
     if args.labels and labelled:
