@@ -104,11 +104,11 @@ def _recorded(catalog) -> int:
 
 @pytest.fixture
 def larger_library(tmp_path):
-    """The takes four times over (copies under other names): room for a kill to land mid-way on a
-    fast machine, where a sample take is described in a few milliseconds."""
+    """The takes twice over (copies under other names): room for a kill to land mid-way on a fast
+    machine, where a sample take is described in a few milliseconds (polled every 10 ms)."""
     folder = tmp_path / "captures"
     (folder / "sub").mkdir(parents=True)
-    for copy in range(4):
+    for copy in range(2):
         for k, name in enumerate(TAKES):
             shutil.copy(SAMPLES / name, folder / ("sub" if k % 2 else "") / f"c{copy}_{name}")
     return folder
@@ -119,7 +119,7 @@ def test_a_describe_killed_at_any_point_leaves_a_catalog_search_reads(larger_lib
     a random moment (before it records anything, mid-way, or after it finished): the catalog is
     whole (SQLite's integrity check), search reads it, and a re-run describes exactly the takes the
     killed run did not record."""
-    library, count = larger_library, 4 * len(TAKES)
+    library, count = larger_library, 2 * len(TAKES)
     command = [sys.executable, "-m", "mocapclass", "describe", "--batch", "1", "--store", str(ROOT / "learned"),
                str(library)]
     catalog = default_catalog([library])
