@@ -81,11 +81,13 @@
     ctx.fillRect(0, 0, canvas.width, canvas.height);
     var spacing = size / 2, reach = 12;
     var cx = Math.round(target[0] / spacing) * spacing, cz = Math.round(target[2] / spacing) * spacing;
-    for (var n = -reach; n <= reach; n++) {  // the ground grid around the pelvis
-      line(project([cx + n * spacing, ground, cz - reach * spacing], target),
-           project([cx + n * spacing, ground, cz + reach * spacing], target), "#dddddd", 1);
-      line(project([cx - reach * spacing, ground, cz + n * spacing], target),
-           project([cx + reach * spacing, ground, cz + n * spacing], target), "#dddddd", 1);
+    for (var n = -reach; n <= reach; n++) {  // the ground grid around the pelvis, in pieces: those behind the camera left out
+      for (var m = -reach; m < reach; m++) {
+        line(project([cx + n * spacing, ground, cz + m * spacing], target),
+             project([cx + n * spacing, ground, cz + (m + 1) * spacing], target), "#dddddd", 1);
+        line(project([cx + m * spacing, ground, cz + n * spacing], target),
+             project([cx + (m + 1) * spacing, ground, cz + n * spacing], target), "#dddddd", 1);
+      }
     }
     var cls = classAt(frame);
     var colour = data.colours[cls.split("/")[0]] || "#555555";
