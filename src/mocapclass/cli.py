@@ -328,17 +328,26 @@ def _load_models(args) -> dict | None:
     return models
 
 
+def _models_and_takes(args) -> tuple[dict, list[str]] | None:
+    """The classes to recognize with and the takes named (folders expanded with -r); None with
+    the error printed."""
+    models = _load_models(args)
+    if models is None:
+        return None
+    try:
+        return models, collect_takes(args.files, args.recursive)
+    except IsADirectoryError as exc:
+        _error(str(exc))
+        return None
+
+
 def cmd_recognize(args) -> int:
     if args.follow:
         return _follow(args)
-    models = _load_models(args)
-    if models is None:
+    loaded = _models_and_takes(args)
+    if loaded is None:
         return EXIT_BAD_INPUT
-    try:
-        specs = collect_takes(args.files, args.recursive)
-    except IsADirectoryError as exc:
-        _error(str(exc))
-        return EXIT_BAD_INPUT
+    models, specs = loaded
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
@@ -438,14 +447,14 @@ def _run_stream(stream, frames, args, rows) -> int:
 
 
 def cmd_report(args) -> int:
-    models = _load_models(args)
-    if models is None:
+    loaded = _models_and_takes(args)
+    if loaded is None:
         return EXIT_BAD_INPUT
+    models, specs = loaded
     try:
-        specs = collect_takes(args.files, args.recursive)
         out = report_path(specs, args.out)
-    except (IsADirectoryError, ValueError) as exc:
-        _error(f"--out {exc}" if isinstance(exc, ValueError) else str(exc))
+    except ValueError as exc:
+        _error(f"--out {exc}")
         return EXIT_BAD_INPUT
     recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
     results = recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page, **_reading(args))

@@ -506,7 +506,7 @@ class FeatureStream:
         """The features from the stream's feature frame ``first`` (at most :attr:`count` - keep_s
         back) to the newest, as a take numbered in the stream's source frames. Raises
         MocapFormatError while the frames cannot be measured (legs of zero length, say)."""
-        if self._pending:
+        if self._pending:  # first, so that the kept frames below are those after the frames pushed
             self._catch_up()
         if not self._first <= first < self.count:
             raise ValueError(f"feature frame {first} is not kept (kept: {self._first}-{self.count - 1})")

@@ -437,7 +437,7 @@ class Recognizer:
                 out[key] = make_extractor(model.extractor, **model.extractor_params).extract(take)
         return out
 
-    def window_scores(self, take: TakeFeatures, reuse: "Reuse | None" = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
+    def window_scores(self, take: TakeFeatures, reuse: Reuse | None = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
         """Per class, (score, start key pose) of the best window ending at each key pose of the take."""
         key_poses = self._key_poses(take)
         scores = {}
@@ -447,7 +447,7 @@ class Recognizer:
                                             **({} if reuse is None else reuse.keys(name, kp.frames)))
         return scores, key_poses
 
-    def how_well(self, take: TakeFeatures, reuse: "Reuse | None" = None) -> "_Matches":
+    def how_well(self, take: TakeFeatures, reuse: Reuse | None = None) -> "_Matches":
         """Question 1: how well does each class match here? The best window of each class ending at
         each key pose of the take's timeline, and where it starts."""
         scores, key_poses = self.window_scores(take, reuse)
@@ -491,7 +491,7 @@ class Recognizer:
         return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
 
     def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None,
-                  reuse: "Reuse | None" = None) -> Recognition:
+                  reuse: Reuse | None = None) -> Recognition:
         """The classes found in a take, with frame ranges: the three questions, per level of
         nesting (a nested class only inside its parent's segments), then each segment named whole.
         ``track=False`` leaves out the motion track at the key poses (what a catalog stores for

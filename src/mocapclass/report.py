@@ -31,7 +31,7 @@ from .recognize import Recognition
 from .scene import Motion
 from .pipeline import TakeResult
 from .takes import Take, parse_take_spec
-from .timeline import COLOURS, LEFT, RIGHT, WIDTH, timeline_svg
+from .timeline import LEFT, RIGHT, WIDTH, class_colours, timeline_svg
 
 DISPLAY_RATE_HZ = 30.0  # frames a second sent to the page (the take plays at its own rate)
 BONES = [("hips", "chest"), ("chest", "head")] + [
@@ -67,7 +67,6 @@ def page_data(take: Take, result: Recognition) -> dict:
     positions = world @ _view_axes(mapping.up_axis).T
     scale = max(float(np.abs(positions).max()), 1e-9) / 32000.0
     quantized = np.rint(positions / scale).astype("<i2")
-    classes = list(result.limits) or sorted({s.class_path for s in result.segments})
     record = json_record(result)
     return {
         "take": os.path.basename(result.source), "source": result.source, "fps": fps, "first_frame": first,
@@ -75,7 +74,7 @@ def page_data(take: Take, result: Recognition) -> dict:
         "bones": [[names.index(a), names.index(b)] for a, b in BONES if a in names and b in names],
         "scale": scale, "positions": base64.b64encode(quantized.tobytes()).decode("ascii"),
         "segments": record["segments"], "best": record["best"], "unknown_frames": record["unknown_frames"],
-        "colours": {c: COLOURS[k % len(COLOURS)] for k, c in enumerate(classes)},
+        "colours": class_colours(result),
         "timeline": {"left": LEFT, "width": WIDTH - LEFT - RIGHT, "total": WIDTH,
                      "start_s": first / result.fps, "duration_s": max(result.duration_s, 1e-6)},
     }

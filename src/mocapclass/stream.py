@@ -154,20 +154,16 @@ class StreamRecognizer:
         """The last window recognized (its frames numbered as the stream's; ``whole``: all the
         frames received, measured as one take, when they are all kept), and the stream frames where
         a feature frame is moving; None while the frames cannot be measured (no motion yet)."""
+        scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values), self.source)
         try:
-            if whole:
-                scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values), self.source)
-                features = extract_features(scene, map_joints(scene) if self._features is None else self._features.mapping)
-            else:
-                if self._features is None:
-                    scene = Scene(self.skeleton, Motion(self.frame_time_s, self._values), self.source)
-                    features = FeatureStream(self.skeleton, map_joints(scene), self.frame_time_s, keep_s=self.window_s,
-                                             calibrate_s=self.window_s, source=self.source)
-                    features.push(self._values)  # all of them so far: the first recognition comes within a window
-                    self._features = features
-                stream = self._features
-                first = max(stream.kept, stream.count - self._window_features)
-                features = stream.take(first)
+            if self._features is None:  # the joints found from the first frames
+                stream = FeatureStream(self.skeleton, map_joints(scene), self.frame_time_s, keep_s=self.window_s,
+                                       calibrate_s=self.window_s, source=self.source)
+                stream.push(self._values)  # all of them so far: the first recognition comes within a window
+                self._features = stream
+            stream = self._features
+            first = max(stream.kept, stream.count - self._window_features)
+            features = extract_features(scene, stream.mapping) if whole else stream.take(first)
         except MocapFormatError:
             return None
         if whole:  # the offline answer: every segment named, decided already or not

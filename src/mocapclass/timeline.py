@@ -25,10 +25,16 @@ def _ticks(duration: float) -> np.ndarray:
     return np.arange(0, duration + 1e-9, step)
 
 
+def class_colours(result: Recognition) -> dict[str, str]:
+    """Each class's colour in a recognition's pictures, in the order of its classes."""
+    classes = list(result.limits) or sorted({s.class_path for s in result.segments})
+    return {c: COLOURS[k % len(COLOURS)] for k, c in enumerate(classes)}
+
+
 def timeline_svg(result: Recognition) -> etree._Element:
     """The SVG element of ``result``'s timeline."""
-    classes = list(result.limits) or sorted({s.class_path for s in result.segments})
-    colour = {c: COLOURS[k % len(COLOURS)] for k, c in enumerate(classes)}
+    colour = class_colours(result)
+    classes = list(colour)
     start_s = result.first_frame / result.fps
     duration = max(result.duration_s, 1e-6)
     plot_width = WIDTH - LEFT - RIGHT
