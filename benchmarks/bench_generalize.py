@@ -102,6 +102,8 @@ def main() -> None:
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--decider", choices=("fused", "track", "plain"),
+                        help="name stretches this way on every store (default: chosen per store by leave-one-out)")
     args = parser.parse_args()
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
         background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
@@ -110,7 +112,8 @@ def main() -> None:
     for name, subset, options in protocols(rows, args.half, background):
         if args.only and name not in args.only:
             continue
-        ours = None if args.no_recognizer else evaluate(subset, jobs=args.jobs, **options)
+        ours = None if args.no_recognizer else evaluate(subset, jobs=args.jobs, recognizer={"decider": args.decider},
+                                                         **options)
         base = "-" if args.no_baseline else figure(name, evaluate(subset, jobs=args.jobs, method=nearest_neighbour,
                                                                   **{k: v for k, v in options.items() if k != "cyclic"}))
         takes = len(ours.predictions) if ours else "-"

@@ -13,6 +13,7 @@ import os
 import sys
 from pathlib import Path
 
+from mocapclass.api import measure_store
 from mocapclass.learned_store import LearnedStore
 from mocapclass.pipeline import learn_class
 
@@ -33,6 +34,8 @@ def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "b
         model, _ = learn_class(label, files, cyclic=CLASSES[label])
         store.save(label, model)
         print(f"{label}: {len(files)} takes, {model.length} key poses")
+    recognizer = measure_store(store)
+    print(f"leave-one-out: {recognizer.leave_one_out()}, stretches named by {recognizer.decider_}")
     background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
     model, _ = learn_class("background", background)
     target = Path(background_dir)

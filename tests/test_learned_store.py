@@ -129,9 +129,9 @@ def test_damaged_class_is_named_and_the_others_still_load(tmp_path, models):
     with pytest.raises(MocapFormatError, match="does not match learned_data.dtd") as info:
         store.load()
     assert info.value.line is not None
-    data.write_text(text.replace("mocapclass-motion-object 3", "mocapclass-motion-object 9"))
+    data.write_text(text.replace("mocapclass-motion-object 4", "mocapclass-motion-object 9"))
     store.xml_path.write_text(xml)
-    with pytest.raises(MocapFormatError, match="format 9 is not 3"):
+    with pytest.raises(MocapFormatError, match="format 9 is not 4"):
         read_model(data)
 
 

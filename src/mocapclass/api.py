@@ -104,6 +104,7 @@ class Classifier:
         store = store if isinstance(store, LearnedStore) else LearnedStore(store)
         for name, model in self.models_.items():
             store.save(name, model)
+        measure_store(store)
         return store
 
     # --- recognizing ---------------------------------------------------------------------------
@@ -184,6 +185,18 @@ def learn(takes: Iterable, labels: str | Iterable[str], **options) -> Classifier
 # --- workflows -------------------------------------------------------------------------------------
 
 
+def measure_store(store: LearnedStore) -> Recognizer | None:
+    """Measure, by leaving each of the store's samples out in turn, how well each way of naming a
+    stretch names it; keep the decider chosen and each class's figures in the store (what
+    ``mocapclass classes`` shows). Returns the recognizer over the store's classes (None: no classes)."""
+    models = store.load()
+    if not models:
+        return None
+    recognizer = Recognizer(models, shipped_background())
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out())
+    return recognizer
+
+
 def unknown_stretches(results: Iterable[TakeResult], min_s: float = 1.0) -> list[str]:
     """``FILE:START-END`` of every stretch of at least ``min_s`` that no class claimed."""
     out = []
@@ -205,6 +218,7 @@ def learn_unknown(name: str, stretches: list[str], target: LearnedStore, models:
             target.save(existing, model)
     model, _ = learn_class(name, stretches, **options)
     target.save(name, model)
+    measure_store(target)
     return model
 
 
@@ -231,6 +245,7 @@ def demo(samples: Path, say=print) -> None:
             model, _ = learn_class(label, files, cyclic=label in ("walk", "run"))
             store.save(label, model)
             say(f"learned {label} from {len(files)} sample takes ({model.length} key poses)")
+        measure_store(store)
         classifier = Classifier.from_store(store)
         for name in held_out:
             label = next(r["class"] for r in rows if r["file"] == name)

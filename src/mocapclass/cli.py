@@ -16,7 +16,7 @@ from lxml import etree
 from . import __version__, formats
 from .annotation import annotation_path, export_annotation, take_info
 from . import sources
-from .api import Classifier, demo, find_samples, learn_unknown, unknown_stretches
+from .api import Classifier, demo, find_samples, learn_unknown, measure_store, unknown_stretches
 from .errors import MocapFormatError
 from .evaluation import UNKNOWN, evaluate, read_labels
 from .formats import convert, load_scene
@@ -166,7 +166,18 @@ def cmd_learn(args) -> int:
     else:
         store.save(args.class_path, model)
         print(f"  saved to {store.xml_path}")
+        recognizer = measure_store(store)
+        if recognizer is not None:
+            print(f"  store: {_measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
     return 0
+
+
+def _measured(figures: dict[str, tuple[int, int]]) -> str:
+    """'leave-one-out 15 of 17 samples named right (0.882)', or why nothing was measured."""
+    right, counted = sum(r for r, _ in figures.values()), sum(t for _, t in figures.values())
+    if not counted:
+        return "leave-one-out not measured (no class has two samples)"
+    return f"leave-one-out {right} of {counted} samples named right ({right / counted:.3f})"
 
 
 def cmd_classes(args) -> int:
@@ -179,13 +190,21 @@ def cmd_classes(args) -> int:
     tree = store.classes()
 
     def as_dict(node):
+        right, counted = node.leave_one_out or (None, None)
         return {"class": node.path, "cyclic": node.cyclic, "key_poses": node.length,
+                "leave_one_out": None if not counted else {"right": right, "samples": counted,
+                                                           "accuracy": right / counted},
                 "children": [as_dict(c) for c in node.children]}
 
     def show(node, depth):
         details = [f"{node.length} key poses" if node.length is not None else "no model of its own"]
         if node.cyclic:
             details.insert(0, "cyclic")
+        if node.leave_one_out and node.leave_one_out[1]:
+            right, counted = node.leave_one_out
+            details.append(f"leave-one-out {right}/{counted} samples named right ({right / counted:.2f})")
+        elif node.leave_one_out:
+            details.append("leave-one-out: fewer than two samples")
         print(f"{'  ' * depth}{node.name}  ({', '.join(details)})")
         for child in node.children:
             show(child, depth + 1)
@@ -195,6 +214,10 @@ def cmd_classes(args) -> int:
     else:
         for node in tree:
             show(node, 0)
+        decider = store.decider()
+        figures = {n.path: n.leave_one_out for n in store.flat() if n.leave_one_out}
+        print(f"{_measured(figures)}; stretches named by {decider}" if decider else
+              "leave-one-out not measured (a store written before it was; learn a class to measure it)")
     return 0
 
 
@@ -208,6 +231,7 @@ def cmd_forget(args) -> int:
         _error(f"no class {args.class_path!r} in {args.store}/")
         return 1
     print(f"forgot {', '.join(removed)}")
+    measure_store(LearnedStore(args.store))
     return 0
 
 

@@ -151,7 +151,37 @@ class Discriminant:
                 mine = posterior[:, c]
                 keep = ~((posterior.max(axis=1) > CONFIDENT) & (mine < 1 - CONFIDENT))
                 kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
+        self._kept = kept
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
+
+    def left_out(self, samples: dict[str, list[np.ndarray]]) -> dict[str, list[np.ndarray]]:
+        """Per class and sample of a :meth:`fit_samples` fit on ``samples``: the log of the mean
+        posterior (classes,) of the sample's windows under the discriminant fit without it (its
+        kept windows' moments taken from its class's, one small solve each). A class's only sample
+        leaves its class out of that fit (its log posterior -inf)."""
+        per_sample = {n: [_moments(self._standard(w)) for w in ws] for n, ws in self._kept.items()}
+        totals = [tuple(np.sum(part, axis=0) for part in zip(*per_sample[n])) for n in self.classes_]
+        out = {}
+        for c, name in enumerate(self.classes_):
+            out[name] = []
+            for k, windows in enumerate(samples[name]):
+                if len(samples[name]) < 2:
+                    others = [i for i in range(len(self.classes_)) if i != c]
+                    if not others:
+                        out[name].append(np.full(len(self.classes_), -np.inf))
+                        continue
+                    weights, offsets = self._solve(*(np.stack(m) for m in zip(*[totals[i] for i in others])))
+                    posterior = np.exp(_log_softmax(self._standard(windows) @ weights + offsets)).mean(axis=0)
+                    full = np.full(len(self.classes_), -np.inf)
+                    full[others] = np.log(posterior + 1e-12)
+                    out[name].append(full)
+                    continue
+                rest = [list(t) for t in totals]
+                rest[c] = [total - part for total, part in zip(totals[c], per_sample[name][k])]
+                weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
+                posterior = np.exp(_log_softmax(self._standard(windows) @ weights + offsets)).mean(axis=0)
+                out[name].append(np.log(posterior + 1e-12))
+        return out
 
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:
         """Log-probability of every class for descriptors (n, 2 D), equal priors: (n, classes)."""

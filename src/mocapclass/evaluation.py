@@ -123,7 +123,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
              cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
              delta: float | None = None, jobs: int = 1, progress=None, method=None, strict: bool = False,
              skeleton: str | os.PathLike | None = None, fps: float | None = None,
-             scheduler: Scheduler | None = None) -> Evaluation:
+             scheduler: Scheduler | None = None, recognizer: dict | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
     Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
@@ -172,7 +172,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
             result.skipped += [(r["file"], "no training takes in this fold") for r in test]
     work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
     if scheduler is not None and work:
-        state = (features, learner, classes, method)
+        state = (features, learner, classes, method, recognizer or {})
         for number, predictions in enumerate(on_cluster(scheduler, _run_fold, work, state=state), start=1):
             result.predictions += predictions
             result.folds += 1
@@ -181,7 +181,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         return result
     if jobs > 1 and len(work) > 1:
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
-                                 initargs=(features, learner, classes, method, True)) as pool:
+                                 initargs=(features, learner, classes, method, recognizer or {}, True)) as pool:
             outcomes = pool.map(_run_fold, work)
             for number, predictions in enumerate(outcomes, start=1):
                 result.predictions += predictions
@@ -189,7 +189,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
                 if progress:
                     progress(f"fold {number}/{len(work)}")
         return result
-    _init_fold_worker(features, learner, classes, method)
+    _init_fold_worker(features, learner, classes, method, recognizer or {})
     for number, fold in enumerate(work, start=1):
         result.predictions += _run_fold(fold)
         result.folds += 1
@@ -201,9 +201,9 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
 _fold_state: tuple | None = None
 
 
-def _init_fold_worker(features, learner, classes, method, one_thread: bool = False) -> None:
+def _init_fold_worker(features, learner, classes, method, options, one_thread: bool = False) -> None:
     global _fold_state
-    _fold_state = (features, learner, classes, method)
+    _fold_state = (features, learner, classes, method, options)
     if one_thread:
         one_blas_thread()
 
@@ -212,7 +212,7 @@ def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
     if state is not None:  # on a cluster's worker
         one_blas_thread()
-    features, learner, classes, method = state or _fold_state
+    features, learner, classes, method, options = state or _fold_state
     train, test = fold
     learned = [r for r in train if r["class"] in classes]
     if method is not None:
@@ -220,7 +220,7 @@ def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
                            [features[r["path"]] for r in test], classes)
         return list(zip(test, predicted))
     models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
-    recognizer = Recognizer(models, shipped_background())
+    recognizer = Recognizer(models, shipped_background(), **options)
     out = []
     for row in test:
         recognition = recognizer.recognize(features[row["path"]])

@@ -591,6 +591,23 @@ def _track_at(take: TakeFeatures, frames: np.ndarray, median_posture: np.ndarray
     return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait * np.array(TRACK_GAIT_WEIGHTS)])
 
 
+# The plain nearest neighbour's channels (benchmarks/bench_baseline.py's floor), kept as one of the
+# candidates that name a stretch (:mod:`~mocapclass.stretches`): the whole posture, its median not
+# removed, and the signed turning rate, so that which way the body turns is in them (a walk turning
+# left is not one turning right). PLAIN_YAW_WEIGHT: body heights one radian per second counts as.
+PLAIN_YAW_WEIGHT = 0.3
+PLAIN_COUNT = POSTURE_COUNT + 1
+
+
+def plain_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
+    """The posture (:data:`POSTURE_JOINTS`, pelvis height and horizontal speed) and the signed yaw
+    rate over feature frames ``first..last`` at :data:`TRACK_RATE_HZ`: (frames, PLAIN_COUNT)."""
+    last = take.frame_count - 1 if last is None else last
+    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / TRACK_RATE_HZ))))
+    yaw = take.values[frames, group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")]
+    return np.column_stack([take.posture[frames], PLAIN_YAW_WEIGHT * yaw])
+
+
 # Search by example also weighs the direction of travel relative to facing, whatever the speed (a
 # style walks fast or slow, but to the left is to the left): body heights the direction counts as
 # (chosen among 0.3, 0.6, 1.0 on half of the shared labelled takes), in full once moving faster
@@ -623,4 +640,14 @@ def mirrored_track(track: np.ndarray) -> np.ndarray:
     mirrored = track[:, :3 * joints].reshape(len(track), joints, 3)[:, MIRRORED_POSTURE] * np.array([1.0, -1.0, 1.0])
     out[:, :3 * joints] = mirrored.reshape(len(track), -1)
     out[:, 3 * joints + 2] *= -1.0  # leftward speed
+    return out
+
+
+def mirrored_plain(track: np.ndarray) -> np.ndarray:
+    """A :func:`plain_track` of the same motion done the other way round (left for right)."""
+    joints = len(POSTURE_JOINTS)
+    out = track.copy()
+    mirrored = track[:, :3 * joints].reshape(len(track), joints, 3)[:, MIRRORED_POSTURE] * np.array([1.0, -1.0, 1.0])
+    out[:, :3 * joints] = mirrored.reshape(len(track), -1)
+    out[:, -1] *= -1.0  # turning the other way
     return out

@@ -1,8 +1,8 @@
 """The learned store: ``learned_data.xml`` (the class tree, as in the thesis) and one data file per model.
 
-Data file format 3 (text, in the thesis's layout; one ``name : values`` line per feature group)::
+Data file format 4 (text, in the thesis's layout; one ``name : values`` line per feature group)::
 
-    mocapclass-motion-object 3
+    mocapclass-motion-object 4
     class walk
     extractor reversal tau=0.06 smoothing_s=0.1
     cyclic false
@@ -16,7 +16,9 @@ Data file format 3 (text, in the thesis's layout; one ``name : values`` line per
     keyposes 15                  # then per key pose "frame i time t" and one line per group
     exemplars 6                  # then per sample "exemplar i keyposes k rate_hz r duration_s d
                                  #   score s source PATH", and per key pose "frame i index f" + groups,
-                                 #   then "track n c" and n lines "t : c values" (its motion track)
+                                 #   then "track n c" and n lines "t : c values" (its motion track),
+                                 #   then "plain n c" and n lines "p : c values" (its plain track;
+                                 #   format 3, which ends at the track, is still read)
 
 Writes are atomic: a data file gets a new name each time (class + content hash), the XML is
 replaced by rename, and only then is the data file it replaced deleted; a failure (or a kill) at
@@ -43,14 +45,16 @@ import numpy as np
 from lxml import etree
 
 from .errors import MocapFormatError
-from .features import BONE_PARENT, GROUPS, TRACK_COUNT
+from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import MODEL_FORMAT, Background, ClassModel, Exemplar
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
-STORE_FORMAT = "1"
+STORE_FORMAT = "2"
+READABLE_STORES = (STORE_FORMAT, "1")  # format 1: before the leave-one-out figures
+READABLE_FORMATS = (str(MODEL_FORMAT), "3")  # data files of format 3 read, without their plain tracks
 DEFAULT_STORE = "learned"
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
@@ -117,6 +121,9 @@ def model_text(model: ClassModel) -> str:
         track = np.zeros((0, TRACK_COUNT)) if exemplar.track is None else exemplar.track
         lines.append(f"track {len(track)} {TRACK_COUNT}")
         lines += [_values_line("t", row) for row in track]
+        plain = np.zeros((0, PLAIN_COUNT)) if exemplar.plain is None else exemplar.plain
+        lines.append(f"plain {len(plain)} {PLAIN_COUNT}")
+        lines += [_values_line("p", row) for row in plain]
     return "\n".join(lines) + "\n"
 
 
@@ -191,7 +198,7 @@ def read_model(path: str | os.PathLike) -> ClassModel:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
     r = _Reader(path, text)
     version = r.next("mocapclass-motion-object", 1)[0]
-    if version != str(MODEL_FORMAT):
+    if version not in READABLE_FORMATS:
         r.fail(f"data file format {version} is not {MODEL_FORMAT}: relearn the class")
     name = " ".join(r.next("class"))
     extractor, *param_tokens = r.next("extractor")
@@ -243,9 +250,16 @@ def read_model(path: str | os.PathLike) -> ClassModel:
         if columns != TRACK_COUNT:
             r.fail(f"a track needs {TRACK_COUNT} values per frame, not {columns}: relearn the class")
         track = np.array([r.group_values("t", TRACK_COUNT) for _ in range(rows)]).reshape(rows, TRACK_COUNT)
+        plain = None
+        if version != "3":  # format 3 (before the plain track): the plain decider is not available
+            plain_rows, columns = (r.number(t, int) for t in r.next("plain", 2))
+            if columns != PLAIN_COUNT:
+                r.fail(f"a plain track needs {PLAIN_COUNT} values per frame, not {columns}: relearn the class")
+            plain = np.array([r.group_values("p", PLAIN_COUNT) for _ in range(plain_rows)]).reshape(plain_rows, PLAIN_COUNT)
+            plain = plain if plain_rows else None
         exemplars.append(Exemplar(source, KeyPoses(np.array(frames, dtype=int),
                                                    np.array(values).reshape(count, -1), rate, duration), score,
-                                  track if rows else None))
+                                  track if rows else None, plain))
     return ClassModel(name=name, key_poses=np.array(key_poses).reshape(length, -1), times_s=np.array(times),
                       importances=importances, bone_lengths=bone_lengths, duration_s=duration_s,
                       extractor=extractor, extractor_params=params, cyclic=cyclic, exemplars=exemplars,
@@ -264,6 +278,7 @@ class StoredClass:
     length: int | None  # key poses of its model, None for a class that only holds others
     data_file: str | None
     children: list["StoredClass"] = field(default_factory=list)
+    leave_one_out: tuple[int, int] | None = None  # (samples named right, counted) when each is left out
 
     @property
     def name(self) -> str:
@@ -288,7 +303,7 @@ class LearnedStore:
         if not self.exists():
             return etree.ElementTree(etree.Element("learned_data", format=STORE_FORMAT))
         tree = read_valid_xml(self.xml_path, STORE_DTD)
-        if tree.getroot().get("format") != STORE_FORMAT:
+        if tree.getroot().get("format") not in READABLE_STORES:
             raise MocapFormatError(self.xml_path, tree.getroot().sourceline,
                                    f"store format {tree.getroot().get('format')} is not {STORE_FORMAT}")
         return tree
@@ -307,11 +322,38 @@ class LearnedStore:
             if data_file is not None and not _DATA_FILE.match(data_file):
                 raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: data file {data_file!r} "
                                        "is not a plain .motion file name in the store folder; refused")
+            figures = [element.get(a) for a in ("loo_right", "loo_samples")]
+            measured = None
+            if all(f is not None and f.isascii() and f.isdigit() for f in figures):
+                measured = (int(figures[0]), int(figures[1]))
             return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
                                model.get("path") if model is not None else None,
-                               [walk(child, path + "/") for child in element.findall("motion_class")])
+                               [walk(child, path + "/") for child in element.findall("motion_class")], measured)
 
         return [walk(element, "") for element in self._tree().getroot().findall("motion_class")]
+
+    def decider(self) -> str | None:
+        """How the store's stretches are named, as leave-one-out chose it at the last learn (None:
+        not measured, a store of format 1)."""
+        return self._tree().getroot().get("decider") if self.exists() else None
+
+    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]]) -> None:
+        """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
+        class path, (samples named right, counted); other classes' figures are removed."""
+        with folder_lock(self.directory, exclusive=True):
+            tree = self._tree()
+            root = tree.getroot()
+            root.set("format", STORE_FORMAT)
+            root.set("decider", decider)
+            for element in root.iter("motion_class"):
+                for attribute in ("loo_right", "loo_samples"):
+                    element.attrib.pop(attribute, None)
+            for path, (right, counted) in figures.items():
+                element = self._element(tree, split_class_path(path), create=False)
+                if element is not None:
+                    element.set("loo_right", str(int(right)))
+                    element.set("loo_samples", str(int(counted)))
+            self._commit(tree)
 
     def flat(self) -> list[StoredClass]:
         out, todo = [], list(reversed(self.classes()))

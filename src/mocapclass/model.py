@@ -20,10 +20,10 @@ import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
 from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, keypose_motion,
-                       motion_track, moving_span)
+                       motion_track, moving_span, plain_track)
 from .keyposes import EXTRACTORS, KeyPoses, make_extractor
 
-MODEL_FORMAT = 3
+MODEL_FORMAT = 4
 AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
 BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get proportionally less weight
 STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed
@@ -39,6 +39,7 @@ class Exemplar:
     key_poses: KeyPoses
     score: float = float("nan")  # how well the other samples find it (leave-one-out median); NaN if alone
     track: np.ndarray | None = None  # its moving part's :func:`~mocapclass.features.motion_track`
+    plain: np.ndarray | None = None  # its moving part's :func:`~mocapclass.features.plain_track`
 
 
 @dataclass
@@ -145,11 +146,12 @@ def combine(samples: np.ndarray) -> np.ndarray:
     return mean
 
 
-def fit_class(name: str, samples: list[tuple[str, KeyPoses, dict[str, float], np.ndarray]], *, extractor: str,
+def fit_class(name: str, samples: list[tuple], *, extractor: str,
               extractor_params: dict[str, float], cyclic: bool = False) -> ClassModel:
-    """Combine a class's samples (source, key poses, bone lengths, motion track) into a :class:`ClassModel`."""
+    """Combine a class's samples (source, key poses, bone lengths, motion track[, plain track]) into a
+    :class:`ClassModel`."""
     started = time.perf_counter()
-    sequences = [kp.values for _, kp, _, _ in samples]
+    sequences = [kp.values for _, kp, *_ in samples]
     scales = _scales(sequences)
     count = len(samples)
     costs = np.zeros((count, count))
@@ -164,7 +166,7 @@ def fit_class(name: str, samples: list[tuple[str, KeyPoses, dict[str, float], np
 
     aligned = np.empty((count, length, FEATURE_COUNT))
     aligned_times = np.empty((count, length))
-    for s, (_, kp, _, _) in enumerate(samples):
+    for s, (_, kp, *_) in enumerate(samples):
         if s == reference:
             aligned[s], aligned_times[s] = kp.values, kp.times_s
             continue
@@ -180,15 +182,16 @@ def fit_class(name: str, samples: list[tuple[str, KeyPoses, dict[str, float], np
     disagreement = group_norms(aligned - model).mean(axis=(0, 1))
     movement = group_norms(model - model.mean(axis=0)).mean(axis=0)
     agreement = (movement + AGREEMENT_FLOOR) / (movement + AGREEMENT_FLOOR + disagreement)
-    bones = {joint: float(np.mean([b[joint] for _, _, b, _ in samples])) for joint in BONE_PARENT}
+    bones = {joint: float(np.mean([b[joint] for _, _, b, *_ in samples])) for joint in BONE_PARENT}
     bone_factor = np.array([min(1.0, bones[g] / BONE_REFERENCE) if g in bones else 1.0 for g, _ in GROUPS])
     importances = agreement * bone_factor
     importances /= importances.max()
 
     result = ClassModel(name=name, key_poses=model, times_s=aligned_times.mean(axis=0), importances=importances,
-                        bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, _, _ in samples])),
+                        bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, *_ in samples])),
                         extractor=extractor, extractor_params=dict(extractor_params), cyclic=cyclic,
-                        exemplars=[Exemplar(source, kp, track=track) for source, kp, _, track in samples])
+                        exemplars=[Exemplar(source, kp, track=track, plain=rest[0] if rest else None)
+                                   for source, kp, _, track, *rest in samples])
     for index, exemplar in enumerate(result.exemplars):
         exemplar.score = leave_one_out_score(index, result)
     result.learning_time_s = time.perf_counter() - started
@@ -259,8 +262,9 @@ class ClassLearner:
         extractor = self.extractor()
         by_label: dict[str, list] = {}
         for take, label in zip(takes, labels):
+            span = moving_span(take.values)
             by_label.setdefault(label, []).append((take.source, extractor.extract(take), take.bone_lengths,
-                                                   motion_track(take, *moving_span(take.values))))
+                                                   motion_track(take, *span), plain_track(take, *span)))
         def is_cyclic(label):  # cyclic: True/False for every label, or the set of labels that are cyclic
             return self.cyclic if isinstance(self.cyclic, bool) else label in self.cyclic
 

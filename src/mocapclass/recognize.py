@@ -43,7 +43,7 @@ from scipy.ndimage import uniform_filter1d
 from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices,
-                       key_pose_track, motion_track, moving_span, part_activity)
+                       key_pose_track, motion_track, moving_span, part_activity, plain_track)
 from .keyposes import KeyPoses, make_extractor
 from .model import Background, ClassModel, moving_key_poses, references, trim_still
 from .stretches import StretchClassifier
@@ -287,13 +287,15 @@ class Recognizer:
     """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
 
     def __init__(self, models: Mapping[str, ClassModel], background: Background | None = None, *,
-                 min_score: float | None = None, best_coverage: float = BEST_COVERAGE):
+                 min_score: float | None = None, best_coverage: float = BEST_COVERAGE, decider: str | None = None):
         """``models``: class name -> :class:`~mocapclass.model.ClassModel` (a store's
         :meth:`~mocapclass.learned_store.LearnedStore.load`, a learner's ``models_``);
         ``background``: motion that is none of them, which calibrates the limits and competes as
         one more class (the shipped one: :func:`~mocapclass.learned_store.shipped_background`);
         ``min_score``: one limit for every class instead of the learned ones; ``best_coverage``:
-        the share of the moving frames the best class must cover."""
+        the share of the moving frames the best class must cover; ``decider``: how found stretches
+        are named (one of :data:`~mocapclass.stretches.DECIDERS`; by default the one that names the
+        store's own samples best, left out one at a time)."""
         if not isinstance(models, Mapping) or not all(isinstance(m, ClassModel) for m in models.values()):
             raise TypeError(f"models: a dict of class name -> ClassModel (a learner's models_), got {type(models).__name__}")
         if not models:
@@ -315,15 +317,34 @@ class Recognizer:
                     level = background_level(self._references[name], model.importances, background.key_poses)
                     self.background_levels_[name] = level
                     self.limits_[name] = max(LOWEST_LIMIT, min(self.limits_[name], level))
-        self._discriminants = {}
+        self._discriminants, left_out = {}, None
         for parent in {_parent(n) for n in models}:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
-                self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(
-                    {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
-                         for e in models[n].exemplars] for n in members})
-        self._stretches = StretchClassifier().fit({n: m for n, m in models.items() if not _parent(n)},
-                                                  background.tracks)
+                windows = {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
+                               for e in models[n].exemplars] for n in members}
+                self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
+                if parent == "":
+                    classes = self._discriminants[parent].classes_
+                    left_out = {n: [dict(zip(classes, p.tolist())) for p in ps]
+                                for n, ps in self._discriminants[parent].left_out(windows).items()}
+        top = {n: m for n, m in models.items() if not _parent(n)}
+        self._stretches = StretchClassifier(decider=decider).fit(
+            top, background.tracks,
+            None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
+                                           for n, ps in left_out.items()})
+
+    @property
+    def decider_(self) -> str:
+        """How found stretches are named on this store (:data:`~mocapclass.stretches.DECIDERS`)."""
+        return self._stretches.decider_
+
+    def leave_one_out(self, decider: str | None = None) -> dict[str, tuple[int, int]]:
+        """Per top-level class: (samples named right, samples counted) when each of the store's
+        samples is left out and named by ``decider`` (the chosen one); a class's only sample is not
+        counted."""
+        counts = self._stretches.leave_one_out_.get(decider or self.decider_, {})
+        return {name: (int(r), int(t)) for name, (r, t) in counts.items()}
 
     def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
         """The top-level discriminant's mean posterior over the windows of the key poses of feature
@@ -355,7 +376,8 @@ class Recognizer:
                 return segments
             first, last = moving_span(take.values)
             cls, _, _ = self._stretches.decide(motion_track(take, first, last),
-                                               self._stretch_posteriors(timeline, first, last))
+                                               self._stretch_posteriors(timeline, first, last),
+                                               plain_track(take, first, last))
             if cls is None:
                 return segments
             top = [self._segment(take, cls, first, last, matched)]
@@ -368,7 +390,8 @@ class Recognizer:
                 continue  # standing: nothing to align; the windows' class stays
             cls, _ = self._stretches.likeliest(motion_track(take, segment.first_feature, segment.last_feature),
                                                self._stretch_posteriors(timeline, segment.first_feature,
-                                                                        segment.last_feature))
+                                                                        segment.last_feature),
+                                               plain_track(take, segment.first_feature, segment.last_feature))
             if cls != segment.class_path:
                 renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
                 segment.class_path, segment.score = renamed.class_path, renamed.score
@@ -393,7 +416,8 @@ class Recognizer:
             if (last - first + 1) / take.rate_hz < GAP_S or _end_frame(take, last) <= decided:
                 continue
             cls, _, _ = self._stretches.decide(motion_track(take, first, last),
-                                               self._stretch_posteriors(timeline, first, last))
+                                               self._stretch_posteriors(timeline, first, last),
+                                               plain_track(take, first, last))
             if cls is not None:
                 out.append(self._segment(take, cls, first, last, matched))
         return out

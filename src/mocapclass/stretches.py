@@ -87,59 +87,148 @@ def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]
     return out
 
 
+# The ways a stretch can be named (one is chosen per store, by how well each names the store's own
+# samples left out one at a time): ``fused``, the motion track's nearest samples (mirrored and
+# retimed copies among them) weighed with the discriminant; ``track``, the same nearest samples
+# alone; ``plain``, the plain nearest neighbour (the floor of benchmarks/bench_baseline.py): the
+# whole posture and the turning rate of the stretch against each sample's, nothing mirrored or
+# retimed. Ties go to the first.
+DECIDERS = ("fused", "track", "plain")
+# One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
+# samples right against fused's 15 on one fold, and recognized the take left out worse.
+MIN_LEAD = 2
+
+
 class StretchClassifier:
     """Names stretches by their nearest training samples and the discriminant, estimator-style."""
 
     def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
                  limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN,
-                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS):
+                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS, decider: str | None = None):
+        if decider is not None and decider not in DECIDERS:
+            raise ValueError(f"decider: one of {', '.join(DECIDERS)} or None (chosen by leave-one-out), got {decider!r}")
         self.fusion_weight = fusion_weight
         self.limit_factor = limit_factor
         self.limit_quantile = limit_quantile
         self.background_margin = background_margin
         self.mirror = mirror
         self.tempos = tempos
+        self.decider = decider
 
-    def fit(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> "StretchClassifier":
+    def fit(self, models: dict[str, ClassModel], background: list[np.ndarray],
+            left_out: dict[str, list[np.ndarray]] | None = None) -> "StretchClassifier":
+        """``left_out``: per class, per exemplar, the discriminant's log posteriors (classes,) of the
+        exemplar fit without it (:meth:`~mocapclass.discriminant.Discriminant.left_out`), for the
+        leave-one-out measure of ``fused``; without them ``fused`` is measured as ``track``."""
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
-        originals = [(n, e.track) for n in self.classes_ for e in models[n].exemplars
-                     if e.track is not None and len(e.track)]
-        one_sided = {n for n in self.classes_ if _one_sided(models[n])}
-        mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in one_sided]
+        kept = [(n, k, e) for n in self.classes_ for k, e in enumerate(models[n].exemplars)
+                if e.track is not None and len(e.track)]
+        originals = [(n, e.track) for n, _, e in kept]
+        self.one_sided_ = {n for n in self.classes_ if _one_sided(models[n])}
+        mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in self.one_sided_]
         self.samples_ = originals + [(originals[k][0], mirrored_track(originals[k][1])) for k in mirrored]
         origin = list(range(len(originals))) + mirrored  # the original each sample comes from
         base, base_origin = list(self.samples_), list(origin)
         for factor in self.tempos:
             self.samples_ += [(n, retimed_track(t, factor)) for n, t in base]
             origin += base_origin
+        self._origin = np.array(origin, dtype=int)
+        self._names = np.array([self.classes_.index(n) for n, _ in self.samples_], dtype=int)
+        self._bank = SampleBank([sample for _, sample in self.samples_])
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
+        self._left_out_distances = []
         for i, (name, track) in enumerate(originals):
-            same = sample_distances(track, [other for j, (n, other) in enumerate(self.samples_)
-                                            if origin[j] != i and n == name])
-            if len(same):
-                own.append(float(same.min()))
+            distances = self._masked(track_distances(track, self._bank), self._origin == i, self._names)
+            self._left_out_distances.append(distances)
+            if np.isfinite(distances[self.classes_.index(name)]):
+                own.append(float(distances[self.classes_.index(name)]))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
-        self._bank = SampleBank([sample for _, sample in self.samples_])
+        self._fit_plain(kept)
+        self.leave_one_out_ = self._leave_one_out(kept, left_out)
+        self.decider_ = self.decider or self._choose()
         return self
+
+    def _choose(self) -> str:
+        """The first decider unless another names at least :data:`MIN_LEAD` more of the store's
+        samples right, left out one at a time (then the one naming most)."""
+        right = {d: sum(r for r, _ in counts.values()) for d, counts in self.leave_one_out_.items()}
+        best = max(right, key=lambda d: (right[d], -DECIDERS.index(d)))
+        return best if right[best] >= right[DECIDERS[0]] + MIN_LEAD else DECIDERS[0]
+
+    def _masked(self, distance: np.ndarray, skip: np.ndarray, names: np.ndarray) -> np.ndarray:
+        """Per class, the nearest of its samples not in ``skip``: (classes,)."""
+        out = np.full(len(self.classes_), np.inf)
+        keep = ~skip
+        np.minimum.at(out, names[keep], distance[keep])
+        return out
+
+    def _fit_plain(self, kept) -> None:
+        """The plain nearest neighbour's samples (none when a class has no plain track: an older store)."""
+        self._plain = None
+        if not kept or any(e.plain is None or not len(e.plain) for _, _, e in kept):
+            return
+        names = np.array([self.classes_.index(n) for n, _, _ in kept], dtype=int)
+        bank = SampleBank([e.plain for _, _, e in kept])
+        own, distances = [], []
+        for i, (name, _, e) in enumerate(kept):
+            d = self._masked(track_distances(e.plain, bank), np.arange(len(kept)) == i, names)
+            distances.append(d)
+            if np.isfinite(d[names[i]]):
+                own.append(float(d[names[i]]))
+        self._plain = (bank, names, distances,
+                       self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf)
+
+    def _leave_one_out(self, kept, left_out) -> dict[str, dict[str, list[int]]]:
+        """Per decider, per class: [samples named right, samples] when each sample is left out
+        (samples of a class that has no other are not counted: nothing could name them)."""
+        out = {d: {n: [0, 0] for n in self.classes_} for d in DECIDERS if d != "plain" or self._plain is not None}
+        for i, (name, k, _) in enumerate(kept):
+            truth = self.classes_.index(name)
+            distances = self._left_out_distances[i]
+            if not np.isfinite(distances[truth]):
+                continue
+            posteriors = None
+            if left_out is not None and name in left_out and k < len(left_out[name]):
+                posteriors = np.asarray(left_out[name][k])
+            picks = {"track": int(np.argmin(distances)),
+                     "fused": int(np.argmax(self._fused(distances, posteriors)))}
+            if self._plain is not None:
+                picks["plain"] = int(np.argmin(self._plain[2][i]))
+            for decider, pick in picks.items():
+                out[decider][name][0] += int(pick == truth)
+                out[decider][name][1] += 1
+        return out
+
+    def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
+        score = -self.fusion_weight * (distances / self.scale_) ** 2
+        return score if posteriors is None else score + posteriors
+
+    def accuracy(self, decider: str | None = None) -> float:
+        """Leave-one-out share of the store's samples the decider (the chosen one) names right (NaN: none counted)."""
+        counts = self.leave_one_out_.get(decider or self.decider_, {})
+        total = sum(t for _, t in counts.values())
+        return sum(r for r, _ in counts.values()) / total if total else float("nan")
 
     def distances(self, track: np.ndarray) -> np.ndarray:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
-        distance = track_distances(track, self._bank)
-        nearest = {n: np.inf for n in self.classes_}
-        for (name, _), d in zip(self.samples_, distance):
-            nearest[name] = min(nearest[name], d)
-        return np.array([nearest[n] for n in self.classes_])
+        return self._masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names)
 
-    def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str, float]:
-        """The most likely class of a stretch and its distance to that class."""
+    def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
+                  plain: np.ndarray | None = None) -> tuple[str, float]:
+        """The most likely class of a stretch (by the chosen decider) and its track distance to that class."""
         distances = self.distances(track)
-        score = -self.fusion_weight * (distances / self.scale_) ** 2
-        if log_posteriors:
-            score = score + np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
-        best = int(np.argmax(score))
+        if self.decider_ == "plain" and plain is not None and self._plain is not None:
+            plain_distances = self._masked(track_distances(plain, self._plain[0]),
+                                           np.zeros(len(self._plain[1]), dtype=bool), self._plain[1])
+            best = int(np.argmin(plain_distances))
+            return self.classes_[best], float(distances[best])
+        posteriors = None
+        if log_posteriors and self.decider_ == "fused":
+            posteriors = np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
+        best = int(np.argmax(self._fused(distances, posteriors)))
         return self.classes_[best], float(distances[best])
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
@@ -147,7 +236,8 @@ class StretchClassifier:
         return distance <= self.limit_ and bool(np.all(self.background_margin * posture_distances(
             track, self.background_) >= distance))
 
-    def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None) -> tuple[str | None, str, float]:
+    def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
+               plain: np.ndarray | None = None) -> tuple[str | None, str, float]:
         """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
-        cls, distance = self.likeliest(track, log_posteriors)
+        cls, distance = self.likeliest(track, log_posteriors, plain)
         return (cls if self.is_known(track, distance) else None), cls, distance
