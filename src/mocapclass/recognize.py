@@ -61,6 +61,8 @@ MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two 
 # segments and the take's answer (recognize, _name_gaps, _result)
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
+WHOLE_RATIO = 1.35  # ... when the whole is about as near its class as the segments are to theirs (one motion)
+MERGE_RATIO = 1.2  # a segment keeps a class other than the whole take's only this much nearer it (_as_the_whole)
 BEST_COVERAGE = 0.4  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 
@@ -395,9 +397,48 @@ class Recognizer:
             if cls != segment.class_path:
                 renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
                 segment.class_path, segment.score = renamed.class_path, renamed.score
+        self._as_the_whole(take, timeline, top, matched, decided)
         if self.min_score is None:  # not when the user's limit said no
             segments = segments + self._name_gaps(take, timeline, top, matched, decided)
         return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
+
+    def _as_the_whole(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+                      matched: dict[str, np.ndarray], decided: int = -1) -> None:
+        """A segment named otherwise than the take's moving part judged whole takes the whole's class
+        unless it is clearly its own: its distance to the whole's class more than
+        :data:`MERGE_RATIO` times the one to its own. A short stretch of a gesture holds less of it
+        than the whole (a bow's straightening up is like a guide's lowering of the arm), while the
+        run between two walks is far from walk."""
+        if MERGE_RATIO <= 1.0 or not any(s.end_frame > decided for s in top):
+            return
+        first, last = moving_span(take.values)
+        whole, _ = self._stretches.likeliest(motion_track(take, first, last),
+                                             self._stretch_posteriors(timeline, first, last),
+                                             plain_track(take, first, last))
+        names = self._stretches.classes_
+        if whole not in names:
+            return
+        def inside(s: Segment) -> bool:  # moving, or standing within the take's moving part (a bow's pause)
+            moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= MOVING_SPEED)
+            overlap = min(s.last_feature, last) - max(s.first_feature, first) + 1
+            return moving >= MIN_MOVING_FRAMES or overlap > (s.last_feature - s.first_feature + 1) / 2
+
+        parts = [s for s in top if s.class_path in names and inside(s)]
+        if not parts:  # standing before or after the motion keeps its class, as in _name_stretches
+            return
+        distances = [self._stretches.measure(motion_track(take, s.first_feature, s.last_feature),
+                                             plain_track(take, s.first_feature, s.last_feature)) for s in parts]
+        own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, distances)],
+                         weights=[s.last_feature - s.first_feature + 1 for s in parts])
+        whole_distance = self._stretches.measure(motion_track(take, first, last), plain_track(take, first, last))
+        if whole_distance[names.index(whole)] > WHOLE_RATIO * own:
+            return  # the take holds several motions: the whole is nearer none of them than its parts are to theirs
+        for segment, d in zip(parts, distances):
+            if segment.end_frame <= decided or segment.class_path == whole:
+                continue
+            if d[names.index(whole)] <= MERGE_RATIO * d[names.index(segment.class_path)]:
+                renamed = self._segment(take, whole, segment.first_feature, segment.last_feature, matched)
+                segment.class_path, segment.score = renamed.class_path, renamed.score
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:

@@ -216,6 +216,14 @@ class StretchClassifier:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
         return self._masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names)
 
+    def measure(self, track: np.ndarray, plain: np.ndarray | None = None) -> np.ndarray:
+        """Per class, the distance of a stretch to its nearest sample as the chosen decider measures
+        it (the plain track's for ``plain``, else the motion track's): (classes,)."""
+        if self.decider_ == "plain" and plain is not None and self._plain is not None:
+            return self._masked(track_distances(plain, self._plain[0]), np.zeros(len(self._plain[1]), dtype=bool),
+                                self._plain[1])
+        return self.distances(track)
+
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
                   plain: np.ndarray | None = None) -> tuple[str, float]:
         """The most likely class of a stretch (by the chosen decider) and its track distance to that class."""
