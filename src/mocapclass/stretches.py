@@ -97,6 +97,7 @@ DECIDERS = ("fused", "track", "plain")
 # One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
 # samples right against fused's 15 on one fold, and recognized the take left out worse.
 MIN_LEAD = 2
+SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
 
 class StretchClassifier:
@@ -143,7 +144,7 @@ class StretchClassifier:
             if np.isfinite(distances[self.classes_.index(name)]):
                 own.append(float(distances[self.classes_.index(name)]))
         self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
-        self.scale_ = float(np.median(own)) if own else 1.0  # one body height when no class has two samples
+        self.scale_ = float(np.median(own)) if own else self._between_scale()
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
         self._fit_plain(kept)
@@ -157,6 +158,14 @@ class StretchClassifier:
         right = {d: sum(r for r, _ in counts.values()) for d, counts in self.leave_one_out_.items()}
         best = max(right, key=lambda d: (right[d], -DECIDERS.index(d)))
         return best if right[best] >= right[DECIDERS[0]] + MIN_LEAD else DECIDERS[0]
+
+    def _between_scale(self) -> float:
+        """The fusion's unit when no class has two samples: SINGLE_SCALE times the median distance
+        of a sample to its nearest sample of another class (one body height with a single class)."""
+        between = [float(np.min(np.delete(d, self.classes_.index(n)))) for (n, _), d in
+                   zip(self.samples_, self._left_out_distances) if len(self.classes_) > 1]
+        between = [b for b in between if np.isfinite(b)]
+        return SINGLE_SCALE * float(np.median(between)) if between else 1.0
 
     def _masked(self, distance: np.ndarray, skip: np.ndarray, names: np.ndarray) -> np.ndarray:
         """Per class, the nearest of its samples not in ``skip``: (classes,)."""
