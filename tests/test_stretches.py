@@ -167,3 +167,51 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     fitted = StretchClassifier(tempos=(0.7, 1.4)).fit({"still": model}, [])
     assert len(fitted.samples_) == 2 * 2 * 3
     assert fitted.scale_ == pytest.approx(posture_distance(*tracks)) and fitted.scale_ > 0
+
+
+def test_mirrored_features_give_the_mirrored_track():
+    """A take's features mirrored (left for right) have the mirror of its motion track, and
+    mirrored twice are the take again (a real sample take)."""
+    from mocapclass.features import mirrored_features
+    take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
+    mirrored = mirrored_features(take)
+    first, last = moving_span(take.values)
+    np.testing.assert_allclose(motion_track(mirrored, first, last), mirrored_track(motion_track(take, first, last)),
+                               atol=1e-12)
+    again = mirrored_features(mirrored)
+    np.testing.assert_array_equal(again.values, take.values)
+    np.testing.assert_array_equal(again.posture, take.posture)
+
+
+def test_one_handed_classes_are_not_mirrored(shared):
+    """Bandai-Namco's bye and guide are done with the right hand: their samples count only as they
+    are; walks and bows (both sides alike) also count mirrored."""
+    from mocapclass.stretches import _one_sided
+    styles = ("normal", "happy", "sad")
+    names = ("bye", "guide", "walk", "bow", "byebye")
+    takes = [read_features(str(shared / "bandai1" / f"dataset-1_{n}_{s}_001.bvh")) for n in names for s in styles]
+    models = ClassLearner(cyclic=("walk",)).fit(takes, [n for n in names for _ in styles]).models_
+    assert {n for n in names if _one_sided(models[n])} == {"bye", "guide"}
+
+
+@pytest.mark.parametrize("gesture, least", [("bye", 9), ("guide", 8)])
+def test_left_is_not_right(shared, gesture, least):
+    """A right-hand gesture class learned from real takes of three styles, its left-hand mirror
+    from three other styles' takes mirrored: five more styles' takes come out right-hand as they
+    are and left-hand mirrored (measured 10 of 10 for bye, 8 of 10 for guide; mirrored sample
+    copies of both classes: bye 8 of 10)."""
+    from mocapclass.features import mirrored_features
+    from mocapclass.recognize import Recognizer
+
+    def take(style):
+        return read_features(str(shared / "bandai1" / f"dataset-1_{gesture}_{style}_001.bvh"))
+
+    right = [take(s) for s in ("normal", "happy", "sad")]
+    left = [mirrored_features(take(s)) for s in ("angry", "old", "proud")]
+    models = ClassLearner().fit(right + left, [f"{gesture}-right"] * 3 + [f"{gesture}-left"] * 3).models_
+    recognizer = Recognizer(models, shipped_background())
+    named = 0
+    for style in ("tired", "childish", "feminine", "giant", "active"):
+        as_is, mirrored = recognizer.recognize(take(style)).best, recognizer.recognize(mirrored_features(take(style))).best
+        named += (as_is is not None and as_is.cls == f"{gesture}-right") + (mirrored is not None and mirrored.cls == f"{gesture}-left")
+    assert named >= least

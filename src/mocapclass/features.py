@@ -643,11 +643,33 @@ def mirrored_track(track: np.ndarray) -> np.ndarray:
     return out
 
 
-def mirrored_plain(track: np.ndarray) -> np.ndarray:
-    """A :func:`plain_track` of the same motion done the other way round (left for right)."""
-    joints = len(POSTURE_JOINTS)
-    out = track.copy()
-    mirrored = track[:, :3 * joints].reshape(len(track), joints, 3)[:, MIRRORED_POSTURE] * np.array([1.0, -1.0, 1.0])
-    out[:, :3 * joints] = mirrored.reshape(len(track), -1)
-    out[:, -1] *= -1.0  # turning the other way
-    return out
+def _other_side(name: str) -> str:
+    return name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")
+
+
+def mirrored_features(take: TakeFeatures) -> TakeFeatures:
+    """The features of the same take done the other way round (left for right, turning and
+    travelling to the other side): each side's joints and angles swapped, the body's leftward
+    axis reversed. A left-hand wave from a right-hand one, for tests of left and right."""
+    slices, values = group_slices(), take.values
+    out = values.copy()
+    root = slices["root"].start
+    for name in ("velocity_left", "yaw_rate"):
+        out[:, root + ROOT_FEATURES.index(name)] *= -1.0
+    for name in ("left_foot_height", "right_foot_height"):
+        out[:, root + ROOT_FEATURES.index(name)] = values[:, root + ROOT_FEATURES.index(_other_side(name))]
+    for name in FEATURE_JOINTS:
+        block = values[:, slices[_other_side(name)]].copy()
+        block[:, [1, 4]] *= -1.0  # leftward position and velocity
+        out[:, slices[name]] = block
+    angles = slices["angles"].start
+    for k, name in enumerate(ANGLE_FEATURES):
+        out[:, angles + k] = values[:, angles + ANGLE_FEATURES.index(_other_side(name))]
+    posture = None
+    if take.posture is not None:
+        joints = len(POSTURE_JOINTS)
+        posture = take.posture.copy()
+        mirrored = posture[:, :3 * joints].reshape(len(posture), joints, 3)[:, MIRRORED_POSTURE] * np.array([1.0, -1.0, 1.0])
+        posture[:, :3 * joints] = mirrored.reshape(len(posture), -1)
+    return replace(take, values=out, posture=posture, source=f"{take.source} (mirrored)")
+

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .compare import SampleBank, posture_distances, track_distances
-from .features import POSTURE_COUNT, ROOT_FEATURES, group_slices, mirrored_track
+from .features import POSTURE_COUNT, POSTURE_JOINTS, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
 
 FUSION_WEIGHT = 10.0
@@ -57,7 +57,29 @@ def _one_sided(model: ClassModel) -> bool:
     speed = float(np.linalg.norm(velocities, axis=1).mean())
     sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
     turning = float(np.concatenate([e.key_poses.values[:, _YAW_RATE] for e in model.exemplars]).mean())
-    return sideways or abs(turning) > TURNING_RATE
+    return sideways or abs(turning) > TURNING_RATE or _one_handed(tracks)
+
+
+# A class one side's hand or foot moves more in (a wave with the right hand, a kick with the left
+# foot) is not the same class mirrored: its samples' difference of the two sides' extents, over the
+# extent of the limb that moves most, summed over the samples. Measured per take (benchmarks'
+# shared takes): Bandai's bye 0.63-0.98, guide 0.12-0.94 (pooled 0.89 and 0.75), kicks' feet
+# 0.37-0.44; walks, runs, dashes, bows and two-hand waves pooled 0.10 or less (single takes up to 0.68).
+LATERAL_SHARE = 0.3
+_LIMBS = [slice(3 * POSTURE_JOINTS.index(j), 3 * POSTURE_JOINTS.index(j) + 3)
+          for j in ("left_hand", "right_hand", "left_foot", "right_foot")]
+
+
+def _one_handed(tracks: list[np.ndarray]) -> bool:
+    """Whether the samples' tracks move one side's hand or foot more (:data:`LATERAL_SHARE`)."""
+    if not tracks:
+        return False
+    extents = np.array([[np.linalg.norm(t[:, limb].std(axis=0)) for limb in _LIMBS] for t in tracks])
+    top = extents.max(axis=1).sum()
+    if top <= 0:
+        return False
+    hands, feet = extents[:, :2].sum(axis=0), extents[:, 2:].sum(axis=0)
+    return max(abs(hands[0] - hands[1]), abs(feet[0] - feet[1])) / top >= LATERAL_SHARE
 
 
 # Every sample also counts done this many times as fast (fewer frames, faster travel): a proud or sad
@@ -97,6 +119,8 @@ DECIDERS = ("fused", "track", "plain")
 # One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
 # samples right against fused's 15 on one fold, and recognized the take left out worse.
 MIN_LEAD = 2
+TEMPERATURES = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
+LOG_FLOOR = -30.0  # log posteriors below this count as this (the discriminant's own floor is log 1e-12)
 SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
 
@@ -194,6 +218,7 @@ class StretchClassifier:
         """Per decider, per class: [samples named right, samples] when each sample is left out
         (samples of a class that has no other are not counted: nothing could name them)."""
         out = {d: {n: [0, 0] for n in self.classes_} for d in DECIDERS if d != "plain" or self._plain is not None}
+        self.temperature_ = self._temperature(kept, left_out)
         for i, (name, k, _) in enumerate(kept):
             truth = self.classes_.index(name)
             distances = self._left_out_distances[i]
@@ -211,9 +236,36 @@ class StretchClassifier:
                 out[decider][name][1] += 1
         return out
 
+    def _temperature(self, kept, left_out) -> float:
+        """How much the discriminant's log posteriors are divided by in the fusion: of
+        :data:`TEMPERATURES`, the one that names most of the store's samples right when each is
+        left out (the lowest among equals; 1 when nothing is counted). A discriminant fit on a few
+        samples can be sure far beyond what it names right: a right-hand guide was taken for a
+        mirrored one at 1e-12 while its track was nearer the right-hand samples. (The
+        temperature of the best log-likelihood instead was measured too: on the tune half 1 style
+        0.742 -> 0.773 but loso 0.909 -> 0.857, open 0.905 -> 0.838, vocabulary several 0.812 ->
+        0.750; the accuracy's changed none of the tune half's figures.)"""
+        cases = []
+        for i, (name, k, _) in enumerate(kept):
+            truth = self.classes_.index(name)
+            distances = self._left_out_distances[i]
+            if not np.isfinite(distances[truth]) or left_out is None or name not in left_out or k >= len(left_out[name]):
+                continue
+            cases.append((truth, -self.fusion_weight * (distances / self.scale_) ** 2,
+                          np.maximum(np.asarray(left_out[name][k]), LOG_FLOOR)))
+        if not cases:
+            return 1.0
+
+        def right(temperature):
+            return sum(int(np.argmax(d + p / temperature) == truth) for truth, d, p in cases)
+
+        return max(TEMPERATURES, key=lambda t: (right(t), -t))
+
     def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
         score = -self.fusion_weight * (distances / self.scale_) ** 2
-        return score if posteriors is None else score + posteriors
+        if posteriors is None:
+            return score
+        return score + np.maximum(posteriors, LOG_FLOOR) / self.temperature_
 
     def accuracy(self, decider: str | None = None) -> float:
         """Leave-one-out share of the store's samples the decider (the chosen one) names right (NaN: none counted)."""
