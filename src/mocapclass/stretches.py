@@ -239,7 +239,7 @@ class StretchClassifier:
     def _temperature(self, kept, left_out) -> float:
         """How much the discriminant's log posteriors are divided by in the fusion: of
         :data:`TEMPERATURES`, the one that names most of the store's samples right when each is
-        left out (the lowest among equals; 1 when nothing is counted). A discriminant fit on a few
+        left out (the lowest among equals), if that is :data:`MIN_LEAD` more than 1 names, else 1. A discriminant fit on a few
         samples can be sure far beyond what it names right: a right-hand guide was taken for a
         mirrored one at 1e-12 while its track was nearer the right-hand samples. (The
         temperature of the best log-likelihood instead was measured too: on the tune half 1 style
@@ -259,7 +259,9 @@ class StretchClassifier:
         def right(temperature):
             return sum(int(np.argmax(d + p / temperature) == truth) for truth, d, p in cases)
 
-        return max(TEMPERATURES, key=lambda t: (right(t), -t))
+        counts = {t: right(t) for t in TEMPERATURES}
+        best = max(TEMPERATURES, key=lambda t: (counts[t], -t))
+        return best if counts[best] >= counts[1.0] + MIN_LEAD else 1.0
 
     def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
         score = -self.fusion_weight * (distances / self.scale_) ** 2
