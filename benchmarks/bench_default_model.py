@@ -4,9 +4,12 @@ Usage: python benchmarks/bench_default_model.py [--data DIR] [--list]
 
 Every walk, run or jump take of the shared set (BVH and FBX) whose origin is not one of the
 samples the default model was learned from is recognized with the model in ./learned, as
-``mocapclass recognize take`` does without ``--store``. Printed: the share whose best class is the
-labelled one, the confusion, and with ``--list`` one line per take. The plain baseline
-(benchmarks/bench_baseline.py) learned from the same 18 samples is printed beside it.
+``mocapclass recognize take`` does without ``--store``; and so is every take of other motions
+(gestures, kicks, punches, dances, ...; not the variants of locomotion, which are neither: dash,
+side and back steps, hops; not the shipped background's takes), which should come out unknown.
+Printed: the share whose best class is the labelled one, the share of the others unknown, the
+confusion, the lowest score of a reported segment, and with ``--list`` one line per take. The plain
+baseline (benchmarks/bench_baseline.py) learned from the same 18 samples is printed beside it.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from mocapclass.recognize import Recognizer
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "jump")
+VARIANTS = ("dash", "walk-back", "walk-left", "walk-right", "hop")
 
 
 def main() -> None:
@@ -35,22 +39,30 @@ def main() -> None:
     with open(ROOT / "data" / "samples" / "labels.csv", newline="", encoding="utf-8") as f:
         samples = list(csv.DictReader(f))
     learned_from = {r["origin"] for r in samples if r["frames"] == "all"}
-    rows = [r for r in read_labels(args.data / "labels.csv") if r["class"] in CLASSES and r["file"] not in learned_from]
+    with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
+        background = {r["origin"] for r in csv.DictReader(f)}
+    every = read_labels(args.data / "labels.csv")
+    rows = [r for r in every if r["class"] in CLASSES and r["file"] not in learned_from]
+    others = [r for r in every if r["class"] not in CLASSES + VARIANTS and r["file"] not in background]
     recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
-    takes = [read_features(r["path"]) for r in rows]
-    ours = []
-    for row, take in zip(rows, takes):
-        result = recognizer.recognize(take)
-        ours.append(result.best.cls if result.best else UNKNOWN)
     sample_takes = [read_features(str(ROOT / "data" / "samples" / r["file"])) for r in samples]
-    base = nearest_neighbour(sample_takes, [r["class"] for r in samples], takes, list(CLASSES))
-    if args.list:
-        for row, mine, theirs in zip(rows, ours, base):
-            print(f"{row['file']:60s} {row['class']:5s} -> {mine:8s} (baseline {theirs})")
-    for name, predicted in (("default model", ours), ("baseline 1-NN DTW", base)):
-        right = sum(r["class"] == p for r, p in zip(rows, predicted))
-        confusion = collections.Counter(f"{r['class']}->{p}" for r, p in zip(rows, predicted) if r["class"] != p)
-        print(f"{name}: {right}/{len(rows)} = {right / len(rows):.3f} right; wrong: {dict(confusion)}")
+    lowest = float("inf")
+    for title, subset, truth in (("walk/run/jump", rows, lambda r: r["class"]), ("other motions", others, lambda r: UNKNOWN)):
+        takes = [read_features(r["path"]) for r in subset]
+        ours = []
+        for row, take in zip(subset, takes):
+            result = recognizer.recognize(take)
+            ours.append(result.best.cls if result.best else UNKNOWN)
+            lowest = min([lowest] + [s.score for s in result.segments])
+        base = nearest_neighbour(sample_takes, [r["class"] for r in samples], takes, list(CLASSES))
+        if args.list:
+            for row, mine, theirs in zip(subset, ours, base):
+                print(f"{row['file']:60s} {row['class']:5s} -> {mine:8s} (baseline {theirs})")
+        for name, predicted in (("default model", ours), ("baseline 1-NN DTW", base)):
+            right = sum(truth(r) == p for r, p in zip(subset, predicted))
+            confusion = collections.Counter(f"{r['class']}->{p}" for r, p in zip(subset, predicted) if truth(r) != p)
+            print(f"{title}, {name}: {right}/{len(subset)} = {right / len(subset):.3f} right; wrong: {dict(confusion)}")
+    print(f"lowest score of a reported segment: {lowest:.3f}")
 
 
 if __name__ == "__main__":

@@ -29,3 +29,22 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
         assert np.allclose(old[name].importances, fresh[name].importances, rtol=1e-6, atol=1e-9)
         assert [e.source for e in old[name].exemplars] == [e.source for e in fresh[name].exemplars]
         assert np.allclose([e.score for e in old[name].exemplars], [e.score for e in fresh[name].exemplars])
+
+
+def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
+    """Every shared take recognized with the shipped model: each segment's score is the confidence
+    of the decision that named it, never 0 (a stretch named whole used to report 0.00 when no
+    window of its class matched there); the take's best score is its segments'."""
+    from conftest import shared_bvh_files
+    from mocapclass.learned_store import shipped_background
+    from mocapclass.pipeline import read_features
+    from mocapclass.recognize import Recognizer
+    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    scores = []
+    for path in shared_bvh_files() + sorted(shared.rglob("*.fbx")):
+        result = recognizer.recognize(read_features(str(path)))
+        scores += [s.score for s in result.segments]
+        assert all(0 < s.score <= 1 for s in result.segments), path
+        if result.best is not None:
+            assert 0 < result.best.score <= 1
+    assert len(scores) > 200

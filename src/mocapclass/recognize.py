@@ -377,26 +377,20 @@ class Recognizer:
             if self.min_score is not None:  # the user's limit said no
                 return segments
             first, last = moving_span(take.values)
-            cls, _, _ = self._stretches.decide(motion_track(take, first, last),
-                                               self._stretch_posteriors(timeline, first, last),
-                                               plain_track(take, first, last))
-            if cls is None:
-                return segments
-            top = [self._segment(take, cls, first, last, matched)]
-            return top + segments
+            whole = self._judged(take, timeline, first, last, matched)
+            return segments if whole is None else [whole] + segments
         for segment in top:
             if segment.end_frame <= decided:
                 continue
             values = take.values[segment.first_feature:segment.last_feature + 1]
             if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
                 continue  # standing: nothing to align; the windows' class stays
-            cls, _ = self._stretches.likeliest(motion_track(take, segment.first_feature, segment.last_feature),
-                                               self._stretch_posteriors(timeline, segment.first_feature,
-                                                                        segment.last_feature),
-                                               plain_track(take, segment.first_feature, segment.last_feature))
+            cls, distance = self._stretches.likeliest(motion_track(take, segment.first_feature, segment.last_feature),
+                                                      self._stretch_posteriors(timeline, segment.first_feature,
+                                                                               segment.last_feature),
+                                                      plain_track(take, segment.first_feature, segment.last_feature))
             if cls != segment.class_path:
-                renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
-                segment.class_path, segment.score = renamed.class_path, renamed.score
+                self._renamed(segment, take, cls, matched, distance)
         self._as_the_whole(take, timeline, top, matched, decided)
         if self.min_score is None:  # not when the user's limit said no
             segments = segments + self._name_gaps(take, timeline, top, matched, decided)
@@ -437,8 +431,8 @@ class Recognizer:
             if segment.end_frame <= decided or segment.class_path == whole:
                 continue
             if d[names.index(whole)] <= MERGE_RATIO * d[names.index(segment.class_path)]:
-                renamed = self._segment(take, whole, segment.first_feature, segment.last_feature, matched)
-                segment.class_path, segment.score = renamed.class_path, renamed.score
+                self._renamed(segment, take, whole, matched, float(self._stretches.distances(
+                    motion_track(take, segment.first_feature, segment.last_feature))[names.index(whole)]))
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
@@ -456,12 +450,31 @@ class Recognizer:
         for _, first, last in _runs(np.where(moving & ~covered, 1, -1)):
             if (last - first + 1) / take.rate_hz < GAP_S or _end_frame(take, last) <= decided:
                 continue
-            cls, _, _ = self._stretches.decide(motion_track(take, first, last),
-                                               self._stretch_posteriors(timeline, first, last),
-                                               plain_track(take, first, last))
-            if cls is not None:
-                out.append(self._segment(take, cls, first, last, matched))
+            gap = self._judged(take, timeline, first, last, matched)
+            if gap is not None:
+                out.append(gap)
         return out
+
+    def _judged(self, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
+                matched: dict[str, np.ndarray]) -> Segment | None:
+        """A segment over feature frames ``first..last`` judged whole (no window found it), or None
+        when it is no learned motion; scored by the confidence of that judgement."""
+        cls, _, distance = self._stretches.decide(motion_track(take, first, last),
+                                                  self._stretch_posteriors(timeline, first, last),
+                                                  plain_track(take, first, last))
+        if cls is None:
+            return None
+        segment = self._segment(take, cls, first, last, matched)
+        segment.score = self._stretches.confidence(distance)
+        return segment
+
+    def _renamed(self, segment: Segment, take: TakeFeatures, cls: str, matched: dict[str, np.ndarray],
+                 distance: float) -> None:
+        """``segment`` named ``cls`` by its stretch: scored by its windows of that class or the
+        stretch's confidence, whichever is higher."""
+        renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
+        segment.class_path = cls
+        segment.score = max(renamed.score, self._stretches.confidence(distance))
 
     @staticmethod
     def _segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:

@@ -121,6 +121,7 @@ DECIDERS = ("fused", "track", "plain")
 MIN_LEAD = 2
 TEMPERATURES = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 LOG_FLOOR = -30.0  # log posteriors below this count as this (the discriminant's own floor is log 1e-12)
+CONFIDENCE_FLOOR = 0.01  # a stretch named beyond the limit (its windows said it was known) is not sure at all
 SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
 
@@ -301,6 +302,14 @@ class StretchClassifier:
             posteriors = np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
         best = int(np.argmax(self._fused(distances, posteriors)))
         return self.classes_[best], float(distances[best])
+
+    def confidence(self, distance: float) -> float:
+        """How sure a naming at this track distance is, in (0, 1]: 1 less the distance over the
+        limit (:data:`CONFIDENCE_FLOOR` at least; the distance over the fusion's unit when no limit
+        was measured)."""
+        if not np.isfinite(self.limit_):
+            return float(max(1.0 / (1.0 + distance / self.scale_), CONFIDENCE_FLOOR))
+        return float(max(1.0 - distance / self.limit_, CONFIDENCE_FLOOR))
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
         """Whether a stretch this far from its likeliest class is a learned motion at all."""
