@@ -364,9 +364,10 @@ class Recognizer:
     def _name_stretches(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
                         matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Each top-level segment takes the class its stretch is nearest, judged whole
-        (:class:`~mocapclass.stretches.StretchClassifier`); a take where no class reached its limit
-        anywhere is judged whole over its moving part, and is one segment if that names a class
-        (not when the user set ``min_score``). A segment moving in fewer than
+        (:class:`~mocapclass.stretches.StretchClassifier`), then the take's moving part judged
+        whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
+        limit anywhere is judged whole over its moving part, and is one segment if that names a
+        class (not when the user set ``min_score``). A segment moving in fewer than
         :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
         named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
         Segments ending at source frame ``decided`` or before are left as the windows found them."""
@@ -379,60 +380,68 @@ class Recognizer:
             first, last = moving_span(take.values)
             whole = self._judged(take, timeline, first, last, matched)
             return segments if whole is None else [whole] + segments
+        assessed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         for segment in top:
             if segment.end_frame <= decided:
                 continue
             values = take.values[segment.first_feature:segment.last_feature + 1]
             if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
                 continue  # standing: nothing to align; the windows' class stays
-            cls, distance = self._stretches.likeliest(motion_track(take, segment.first_feature, segment.last_feature),
-                                                      self._stretch_posteriors(timeline, segment.first_feature,
-                                                                               segment.last_feature),
-                                                      plain_track(take, segment.first_feature, segment.last_feature))
+            a, b = segment.first_feature, segment.last_feature
+            assessed[a, b] = self._stretches.assess(motion_track(take, a, b), plain_track(take, a, b))
+            cls, distance = self._stretches.likeliest(None, self._stretch_posteriors(timeline, a, b),
+                                                      assessed=assessed[a, b])
             if cls != segment.class_path:
                 self._renamed(segment, take, cls, matched, distance)
-        self._as_the_whole(take, timeline, top, matched, decided)
+        self._as_the_whole(take, timeline, top, matched, decided, assessed)
         if self.min_score is None:  # not when the user's limit said no
             segments = segments + self._name_gaps(take, timeline, top, matched, decided)
         return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
 
     def _as_the_whole(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
-                      matched: dict[str, np.ndarray], decided: int = -1) -> None:
+                      matched: dict[str, np.ndarray], decided: int = -1,
+                      assessed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] | None = None) -> None:
         """A segment named otherwise than the take's moving part judged whole takes the whole's class
-        unless it is clearly its own: its distance to the whole's class more than
-        :data:`MERGE_RATIO` times the one to its own. A short stretch of a gesture holds less of it
-        than the whole (a bow's straightening up is like a guide's lowering of the arm), while the
-        run between two walks is far from walk."""
+        unless it is clearly its own (its distance to the whole's class more than
+        :data:`MERGE_RATIO` times the one to its own), when the take is one motion: the whole as
+        near its class as the segments are to theirs (within :data:`WHOLE_RATIO`). A short stretch
+        of a gesture holds less of it than the whole (a bow's straightening up is like a guide's
+        lowering of the arm); a walk, a run and a jump laid end to end are nearer none of the three
+        whole. Standing before or after the motion keeps its class, as in :meth:`_name_stretches`.
+        ``assessed``: the segments' :meth:`~mocapclass.stretches.StretchClassifier.assess` by
+        feature frames, where known."""
         if MERGE_RATIO <= 1.0 or not any(s.end_frame > decided for s in top):
             return
+        assessed = {} if assessed is None else assessed
         first, last = moving_span(take.values)
-        whole, _ = self._stretches.likeliest(motion_track(take, first, last),
-                                             self._stretch_posteriors(timeline, first, last),
-                                             plain_track(take, first, last))
         names = self._stretches.classes_
-        if whole not in names:
-            return
+
         def inside(s: Segment) -> bool:  # moving, or standing within the take's moving part (a bow's pause)
             moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= MOVING_SPEED)
             overlap = min(s.last_feature, last) - max(s.first_feature, first) + 1
             return moving >= MIN_MOVING_FRAMES or overlap > (s.last_feature - s.first_feature + 1) / 2
 
         parts = [s for s in top if s.class_path in names and inside(s)]
-        if not parts:  # standing before or after the motion keeps its class, as in _name_stretches
+        if not parts:
             return
-        distances = [self._stretches.measure(motion_track(take, s.first_feature, s.last_feature),
-                                             plain_track(take, s.first_feature, s.last_feature)) for s in parts]
-        own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, distances)],
+        for s in parts:
+            key = (s.first_feature, s.last_feature)
+            if key not in assessed:
+                assessed[key] = self._stretches.assess(motion_track(take, *key), plain_track(take, *key))
+        measured = [assessed[s.first_feature, s.last_feature][1] for s in parts]
+        own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, measured)],
                          weights=[s.last_feature - s.first_feature + 1 for s in parts])
-        whole_distance = self._stretches.measure(motion_track(take, first, last), plain_track(take, first, last))
-        if whole_distance[names.index(whole)] > WHOLE_RATIO * own:
-            return  # the take holds several motions: the whole is nearer none of them than its parts are to theirs
-        for segment, d in zip(parts, distances):
+        whole_assessed = self._stretches.assess(motion_track(take, first, last), plain_track(take, first, last))
+        whole, _ = self._stretches.likeliest(None, self._stretch_posteriors(timeline, first, last),
+                                             assessed=whole_assessed)
+        if whole_assessed[1][names.index(whole)] > WHOLE_RATIO * own:
+            return  # several motions: the whole is nearer none of them than its parts are to theirs
+        for segment, d in zip(parts, measured):
             if segment.end_frame <= decided or segment.class_path == whole:
                 continue
             if d[names.index(whole)] <= MERGE_RATIO * d[names.index(segment.class_path)]:
-                self._renamed(segment, take, whole, matched, float(self._stretches.distances(
-                    motion_track(take, segment.first_feature, segment.last_feature))[names.index(whole)]))
+                distances = assessed[segment.first_feature, segment.last_feature][0]
+                self._renamed(segment, take, whole, matched, float(distances[names.index(whole)]))
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:

@@ -280,22 +280,23 @@ class StretchClassifier:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
         return self._masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names)
 
-    def measure(self, track: np.ndarray, plain: np.ndarray | None = None) -> np.ndarray:
-        """Per class, the distance of a stretch to its nearest sample as the chosen decider measures
-        it (the plain track's for ``plain``, else the motion track's): (classes,)."""
-        if self.decider_ == "plain" and plain is not None and self._plain is not None:
-            return self._masked(track_distances(plain, self._plain[0]), np.zeros(len(self._plain[1]), dtype=bool),
-                                self._plain[1])
-        return self.distances(track)
-
-    def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
-                  plain: np.ndarray | None = None) -> tuple[str, float]:
-        """The most likely class of a stretch (by the chosen decider) and its track distance to that class."""
+    def assess(self, track: np.ndarray, plain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per class, a stretch's distance to its nearest sample by its motion track, and as the
+        chosen decider measures it (the plain track's for ``plain``, else the same): two (classes,)."""
         distances = self.distances(track)
         if self.decider_ == "plain" and plain is not None and self._plain is not None:
-            plain_distances = self._masked(track_distances(plain, self._plain[0]),
+            return distances, self._masked(track_distances(plain, self._plain[0]),
                                            np.zeros(len(self._plain[1]), dtype=bool), self._plain[1])
-            best = int(np.argmin(plain_distances))
+        return distances, distances
+
+    def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
+                  plain: np.ndarray | None = None, assessed: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[str, float]:
+        """The most likely class of a stretch (by the chosen decider) and its track distance to that
+        class; ``assessed``: the stretch's :meth:`assess`, when known."""
+        distances, measured = assessed or self.assess(track, plain)
+        if measured is not distances:  # plain
+            best = int(np.argmin(measured))
             return self.classes_[best], float(distances[best])
         posteriors = None
         if log_posteriors and self.decider_ == "fused":
@@ -317,7 +318,8 @@ class StretchClassifier:
             track, self.background_) >= distance))
 
     def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
-               plain: np.ndarray | None = None) -> tuple[str | None, str, float]:
+               plain: np.ndarray | None = None, assessed: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> tuple[str | None, str, float]:
         """(the class if the stretch is a learned motion else None, the most likely class, its distance)."""
-        cls, distance = self.likeliest(track, log_posteriors, plain)
+        cls, distance = self.likeliest(track, log_posteriors, plain, assessed)
         return (cls if self.is_known(track, distance) else None), cls, distance
