@@ -94,6 +94,23 @@ def figure(name: str, result) -> str:
     return f"{result.accuracy:.3f}"
 
 
+def stores_line(result) -> str:
+    """What leave-one-out measured on the folds' stores: the deciders chosen, each candidate's share
+    of samples named right (summed over folds), and in how many folds the chosen one named at least
+    as many as every candidate."""
+    if not result.stores:
+        return ""
+    chosen = sorted({s["decider"] for s in result.stores})
+    totals = {}
+    for store in result.stores:
+        for decider, (right, counted) in store["leave_one_out"].items():
+            totals[decider] = [a + b for a, b in zip(totals.get(decider, [0, 0]), (right, counted))]
+    best = sum(store["leave_one_out"][store["decider"]][0] >= max(r for r, _ in store["leave_one_out"].values())
+               for store in result.stores)
+    shares = ", ".join(f"{d} {r / c:.3f}" if c else f"{d} -" for d, (r, c) in totals.items())
+    return f"  stores: {'/'.join(chosen)} chosen; leave-one-out {shares}; chosen >= every candidate in {best}/{len(result.stores)}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
@@ -102,6 +119,7 @@ def main() -> None:
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
     parser.add_argument("--decider", choices=("fused", "track", "plain"),
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
     args = parser.parse_args()
@@ -118,6 +136,8 @@ def main() -> None:
                                                                   **{k: v for k, v in options.items() if k != "cyclic"}))
         takes = len(ours.predictions) if ours else "-"
         print(f"{name:10s} {takes:>5}  {figure(name, ours) if ours else '-':40s} {base}", flush=True)
+        if ours and args.verbose:
+            print(stores_line(ours), flush=True)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ so no style of one half is seen by the other. Protocols:
   runs, kicks, punches, ...) expected to come out unknown; the figure is min(known, unknown).
 
 Every figure is printed beside the plain 1-NN DTW floor (benchmarks/bench_baseline.py) on the same
-folds, and the decider each fold's store chose with its leave-one-out accuracy (``--verbose``).
+folds; ``--verbose`` adds the decider each fold's store chose and each candidate's leave-one-out accuracy.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import csv
 from pathlib import Path
 
 from bench_baseline import nearest_neighbour
-from bench_generalize import HALVES, ROOT, family, figure, style
+from bench_generalize import HALVES, ROOT, family, figure, stores_line, style
 from mocapclass.evaluation import evaluate, read_labels
 
 ACTIONS = ("bow", "bye", "byebye", "guide")
@@ -57,6 +57,7 @@ def main() -> None:
     parser.add_argument("--only", nargs="*")
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
+    parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
     parser.add_argument("--decider", choices=("fused", "track", "plain"),
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
     parser.add_argument("--jobs", type=int, default=2)
@@ -74,6 +75,8 @@ def main() -> None:
                                                                   **options))
         takes = len(ours.predictions) if ours else "-"
         print(f"{name:10s} {takes:>5}  {figure(name, ours) if ours else '-':40s} {base}", flush=True)
+        if ours and args.verbose:
+            print(stores_line(ours), flush=True)
 
 
 if __name__ == "__main__":

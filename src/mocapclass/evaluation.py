@@ -22,6 +22,7 @@ from .learned_store import shipped_background
 from .model import ClassLearner
 from .pipeline import Scheduler, on_cluster, one_blas_thread, read_features
 from .recognize import Recognizer
+from .stretches import DECIDERS
 
 UNKNOWN = "unknown"
 
@@ -68,6 +69,7 @@ class Evaluation:
     classes: list[str]  # the learned classes
     predictions: list[tuple[dict, str]] = field(default_factory=list)  # (labels row, predicted class)
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file, why)
+    stores: list[dict] = field(default_factory=list)  # per fold: what leave-one-out measured (store_measures)
     folds: int = 0
 
     def truth(self, row) -> str:
@@ -173,8 +175,9 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
     if scheduler is not None and work:
         state = (features, learner, classes, method, recognizer or {})
-        for number, predictions in enumerate(on_cluster(scheduler, _run_fold, work, state=state), start=1):
+        for number, (predictions, store) in enumerate(on_cluster(scheduler, _run_fold, work, state=state), start=1):
             result.predictions += predictions
+            result.stores += [store] if store else []
             result.folds += 1
             if progress:
                 progress(f"fold {number}/{len(work)}")
@@ -183,15 +186,18 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
                                  initargs=(features, learner, classes, method, recognizer or {}, True)) as pool:
             outcomes = pool.map(_run_fold, work)
-            for number, predictions in enumerate(outcomes, start=1):
+            for number, (predictions, store) in enumerate(outcomes, start=1):
                 result.predictions += predictions
+                result.stores += [store] if store else []
                 result.folds += 1
                 if progress:
                     progress(f"fold {number}/{len(work)}")
         return result
     _init_fold_worker(features, learner, classes, method, recognizer or {})
     for number, fold in enumerate(work, start=1):
-        result.predictions += _run_fold(fold)
+        predictions, store = _run_fold(fold)
+        result.predictions += predictions
+        result.stores += [store] if store else []
         result.folds += 1
         if progress:
             progress(f"fold {number}/{len(work)}")
@@ -208,8 +214,9 @@ def _init_fold_worker(features, learner, classes, method, options, one_thread: b
         one_blas_thread()
 
 
-def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
-    """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each."""
+def _run_fold(fold, state: tuple | None = None) -> tuple[list[tuple[dict, str]], dict | None]:
+    """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each, and
+    what leave-one-out measured on the fold's store (None with a ``method``)."""
     if state is not None:  # on a cluster's worker
         one_blas_thread()
     features, learner, classes, method, options = state or _fold_state
@@ -218,11 +225,18 @@ def _run_fold(fold, state: tuple | None = None) -> list[tuple[dict, str]]:
     if method is not None:
         predicted = method([features[r["path"]] for r in learned], [r["class"] for r in learned],
                            [features[r["path"]] for r in test], classes)
-        return list(zip(test, predicted))
+        return list(zip(test, predicted)), None
     models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
     recognizer = Recognizer(models, shipped_background(), **options)
     out = []
     for row in test:
         recognition = recognizer.recognize(features[row["path"]])
         out.append((row, recognition.best.cls if recognition.best else UNKNOWN))
-    return out
+    return out, store_measures(recognizer)
+
+
+def store_measures(recognizer: Recognizer) -> dict:
+    """The decider a store chose and each candidate's leave-one-out (right, counted) on its samples."""
+    return {"decider": recognizer.decider_,
+            "leave_one_out": {d: tuple(map(sum, zip(*recognizer.leave_one_out(d).values()))) or (0, 0)
+                              for d in DECIDERS if recognizer.leave_one_out(d)}}
