@@ -198,8 +198,8 @@ def test_one_handed_classes_are_not_mirrored(shared):
 def test_left_is_not_right(shared, gesture, least):
     """A right-hand gesture class learned from real takes of three styles, its left-hand mirror
     from three other styles' takes mirrored: five more styles' takes come out right-hand as they
-    are and left-hand mirrored (measured 10 of 10 for bye, 8 of 10 for guide; mirrored sample
-    copies of both classes: bye 8 of 10)."""
+    are and left-hand mirrored (measured 9 of 10 for bye, one unknown; 8 of 10 for guide; with
+    mirrored sample copies of both classes bye 8 of 10, two right-hand takes named left)."""
     from mocapclass.features import mirrored_features
     from mocapclass.recognize import Recognizer
 

@@ -119,8 +119,6 @@ DECIDERS = ("fused", "track", "plain")
 # One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
 # samples right against fused's 15 on one fold, and recognized the take left out worse.
 MIN_LEAD = 2
-TEMPERATURES = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
-LOG_FLOOR = -30.0  # log posteriors below this count as this (the discriminant's own floor is log 1e-12)
 CONFIDENCE_FLOOR = 0.01  # a stretch named beyond the limit (its windows said it was known) is not sure at all
 SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
@@ -219,7 +217,6 @@ class StretchClassifier:
         """Per decider, per class: [samples named right, samples] when each sample is left out
         (samples of a class that has no other are not counted: nothing could name them)."""
         out = {d: {n: [0, 0] for n in self.classes_} for d in DECIDERS if d != "plain" or self._plain is not None}
-        self.temperature_ = self._temperature(kept, left_out)
         for i, (name, k, _) in enumerate(kept):
             truth = self.classes_.index(name)
             distances = self._left_out_distances[i]
@@ -237,38 +234,11 @@ class StretchClassifier:
                 out[decider][name][1] += 1
         return out
 
-    def _temperature(self, kept, left_out) -> float:
-        """How much the discriminant's log posteriors are divided by in the fusion: of
-        :data:`TEMPERATURES`, the one that names most of the store's samples right when each is
-        left out (the lowest among equals), if that is :data:`MIN_LEAD` more than 1 names, else 1. A discriminant fit on a few
-        samples can be sure far beyond what it names right: a right-hand guide was taken for a
-        mirrored one at 1e-12 while its track was nearer the right-hand samples. (The
-        temperature of the best log-likelihood instead was measured too: on the tune half 1 style
-        0.742 -> 0.773 but loso 0.909 -> 0.857, open 0.905 -> 0.838, vocabulary several 0.812 ->
-        0.750; the accuracy's changed none of the tune half's figures.)"""
-        cases = []
-        for i, (name, k, _) in enumerate(kept):
-            truth = self.classes_.index(name)
-            distances = self._left_out_distances[i]
-            if not np.isfinite(distances[truth]) or left_out is None or name not in left_out or k >= len(left_out[name]):
-                continue
-            cases.append((truth, -self.fusion_weight * (distances / self.scale_) ** 2,
-                          np.maximum(np.asarray(left_out[name][k]), LOG_FLOOR)))
-        if not cases:
-            return 1.0
-
-        def right(temperature):
-            return sum(int(np.argmax(d + p / temperature) == truth) for truth, d, p in cases)
-
-        counts = {t: right(t) for t in TEMPERATURES}
-        best = max(TEMPERATURES, key=lambda t: (counts[t], -t))
-        return best if counts[best] >= counts[1.0] + MIN_LEAD else 1.0
-
     def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
         score = -self.fusion_weight * (distances / self.scale_) ** 2
         if posteriors is None:
             return score
-        return score + np.maximum(posteriors, LOG_FLOOR) / self.temperature_
+        return score + posteriors
 
     def accuracy(self, decider: str | None = None) -> float:
         """Leave-one-out share of the store's samples the decider (the chosen one) names right (NaN: none counted)."""
