@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from lxml import etree
@@ -239,3 +242,56 @@ def test_output_into_a_closed_pipe_ends_quietly():
     process.stdout.close()  # as head does after its line
     error = process.stderr.read().decode()
     assert process.wait() in (0, 141) and "error" not in error and "Traceback" not in error, error
+
+
+def _as_format_1(store: Path) -> None:
+    """Rewrite a store as one written before leave-one-out was kept: store format 1, no figures,
+    data files of format 3 (no plain tracks)."""
+    xml = store / "learned_data.xml"
+    text = re.sub(r' (decider|loo_right|loo_samples)="[^"]*"', "", xml.read_text()).replace('format="2"', 'format="1"')
+    xml.write_text(text)
+    for data in store.glob("*.motion"):
+        lines, out, skip = data.read_text().splitlines(), [], 0
+        for line in lines:
+            if skip:
+                skip -= 1
+                continue
+            if line.startswith("plain "):
+                skip = int(line.split()[1])
+                continue
+            out.append(line)
+        out[0] = "mocapclass-motion-object 3"
+        data.write_text("\n".join(out) + "\n")
+
+
+def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
+    """The shipped store's figures are what leave-one-out measures on its models; a store written
+    before (format 1, data files of format 3) recognizes as it did and gains them when a class is
+    learned into it."""
+    from mocapclass.learned_store import LearnedStore, shipped_background
+    from mocapclass.recognize import Recognizer
+    store = tmp_path / "store"
+    shutil.copytree(ROOT / "learned", store)
+    measured = Recognizer(LearnedStore(store).load(), shipped_background()).leave_one_out()
+    tree = json.loads(run_cli("classes", "--store", store, "--json").stdout)
+    for node in tree:
+        right, counted = measured[node["class"]]
+        assert node["leave_one_out"] == {"right": right, "samples": counted, "accuracy": right / counted}
+    listing = run_cli("classes", "--store", store).stdout.splitlines()
+    assert listing[0].startswith("walk  (cyclic, ") and f"leave-one-out {measured['walk'][0]}/6 samples" in listing[0]
+    assert listing[-1].startswith("leave-one-out ") and listing[-1].endswith("stretches named by fused")
+    take = SAMPLES / "xia_neutral_01_000.bvh"
+    answer = run_cli("recognize", take, "--store", store, "--json").stdout
+
+    _as_format_1(store)
+    assert 'format="1"' in (store / "learned_data.xml").read_text()
+    assert all(m.exemplars[0].plain is None for m in LearnedStore(store).load().values())
+    listing = run_cli("classes", "--store", store)
+    assert listing.returncode == 0 and "not measured" in listing.stdout.splitlines()[-1]
+    assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"] is None
+    assert run_cli("recognize", take, "--store", store, "--json").stdout == answer
+    learned = run_cli("learn", "hop", "--store", store, *_sample_files("jump")[:2])
+    assert learned.returncode == 0, learned.stderr
+    assert "store: leave-one-out " in learned.stdout
+    assert 'format="2"' in (store / "learned_data.xml").read_text()
+    assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"]["samples"] == 6
