@@ -58,14 +58,21 @@ def style(row) -> str:
     return row["detail"].replace("style ", "")
 
 
+def of_half(rows: list[dict], half: str) -> list[dict]:
+    """The rows a half uses: Bandai takes of its styles, the others (woody2 only outside the tune half)."""
+    in_half = [r for r in rows if family(r) != "bandai" or style(r) in HALVES[half]]
+    return [r for r in in_half if family(r) != "woody2"] if half == "tune" else in_half
+
+
+def styles_pattern(names) -> str:
+    """An evaluate filter pattern for these Bandai styles."""
+    return "|".join(f"style {s}" for s in names)
+
+
 def protocols(rows: list[dict], half: str, background: set[str]):
     """(name, rows, evaluate options) for every protocol of the half."""
-    styles = HALVES[half]
-    in_half = [r for r in rows if family(r) != "bandai" or style(r) in styles]
-    if half == "tune":
-        in_half = [r for r in in_half if family(r) != "woody2"]
+    styles, in_half, pattern = HALVES[half], of_half(rows, half), styles_pattern
     bandai = [r for r in in_half if family(r) == "bandai" and r["class"] in CONTENTS]
-    pattern = lambda names: "|".join(f"style {s}" for s in names)  # noqa: E731
     yield "1style", bandai, dict(classes=CONTENTS, train_filter=f"detail={pattern(styles[:1])}",
                                  test_filter=f"detail={pattern(styles[1:])}", cyclic=CYCLIC)
     yield "3style", bandai, dict(classes=CONTENTS, train_filter=f"detail={pattern(styles[:3])}",
@@ -111,8 +118,10 @@ def stores_line(result) -> str:
     return f"  stores: {'/'.join(chosen)} chosen; leave-one-out {shares}; chosen >= every candidate in {best}/{len(result.stores)}"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(make_protocols=None, description: str | None = None) -> None:
+    """Run the protocols of ``make_protocols(rows, half, background)`` (this file's by default)
+    with the recognizer and the floor, one line each."""
+    parser = argparse.ArgumentParser(description=description or __doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
     parser.add_argument("--half", choices=tuple(HALVES), default="tune")
     parser.add_argument("--only", nargs="*")
@@ -127,7 +136,7 @@ def main() -> None:
         background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
     rows = read_labels(args.data / "labels.csv")
     print(f"{'protocol':10s} {'takes':>5s}  {'mocapclass':40s} baseline")
-    for name, subset, options in protocols(rows, args.half, background):
+    for name, subset, options in (make_protocols or protocols)(rows, args.half, background):
         if args.only and name not in args.only:
             continue
         ours = None if args.no_recognizer else evaluate(subset, jobs=args.jobs, recognizer={"decider": args.decider},
