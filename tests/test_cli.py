@@ -246,7 +246,7 @@ def test_output_into_a_closed_pipe_ends_quietly():
 
 def _as_format_1(store: Path) -> None:
     """Rewrite a store as one written before leave-one-out was kept: store format 1, no figures,
-    data files of format 3 (no plain tracks)."""
+    data files of format 3 (no plain tracks, no rigs)."""
     xml = store / "learned_data.xml"
     text = re.sub(r' (decider|loo_right|loo_samples)="[^"]*"', "", xml.read_text()).replace('format="2"', 'format="1"')
     xml.write_text(text)
@@ -259,7 +259,7 @@ def _as_format_1(store: Path) -> None:
             if line.startswith("plain "):
                 skip = int(line.split()[1])
                 continue
-            out.append(line)
+            out.append(re.sub(r" rig \S+ source ", " source ", line) if line.startswith("exemplar ") else line)
         out[0] = "mocapclass-motion-object 3"
         data.write_text("\n".join(out) + "\n")
 
@@ -285,7 +285,7 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
 
     _as_format_1(store)
     assert 'format="1"' in (store / "learned_data.xml").read_text()
-    assert all(m.exemplars[0].plain is None for m in LearnedStore(store).load().values())
+    assert all(m.exemplars[0].plain is None and m.exemplars[0].rig == "" for m in LearnedStore(store).load().values())
     listing = run_cli("classes", "--store", store)
     assert listing.returncode == 0 and "not measured" in listing.stdout.splitlines()[-1]
     assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"] is None

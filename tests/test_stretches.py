@@ -99,7 +99,7 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
 
     def model(*tracks):
         still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses, plain=None) for t in tracks])
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses, plain=None, rig="") for t in tracks])
 
     side = np.zeros((8, TRACK_COUNT))
     side[:, TRACK_VELOCITY] = [0.1, 0.5]
@@ -130,7 +130,7 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
         tracks = [np.full((8, TRACK_COUNT), 0.05 * k) for k in (1, 2)]
         for track in tracks:
             track[:, TRACK_VELOCITY] = [0.3, 0.0]  # forward, not to one side
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None)
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None, rig="")
                                           for t in tracks])
 
     fitted = StretchClassifier(tempos=()).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
@@ -163,7 +163,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     for t in tracks:
         t[:, 1:36:3] = 0.0  # symmetric and not travelling: mirror and tempos are the track itself
         t[:, 36:39] = 0.0
-    model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses, plain=None) for t in tracks])
+    model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses, plain=None, rig="") for t in tracks])
     fitted = StretchClassifier(tempos=(0.7, 1.4)).fit({"still": model}, [])
     assert len(fitted.samples_) == 2 * 2 * 3
     assert fitted.scale_ == pytest.approx(posture_distance(*tracks)) and fitted.scale_ > 0
@@ -215,3 +215,27 @@ def test_left_is_not_right(shared, gesture, least):
         as_is, mirrored = recognizer.recognize(take(style)).best, recognizer.recognize(mirrored_features(take(style))).best
         named += (as_is is not None and as_is.cls == f"{gesture}-right") + (mirrored is not None and mirrored.cls == f"{gesture}-left")
     assert named >= least
+
+
+def test_a_store_of_several_rigs_leaves_each_rig_out_at_once():
+    """The shipped model's samples come from several skeletons: leave-one-out leaves out every
+    sample of the left-out one's rig (what carries across rigs), so no sample is named by one of its
+    own rig; samples of one rig are left out one at a time."""
+    from mocapclass.features import rig_of
+    from mocapclass.formats import load_scene
+    from mocapclass.learned_store import LearnedStore
+    from mocapclass.stretches import sample_groups
+    models = LearnedStore(SAMPLES.parent.parent / "learned").load()
+    groups = sample_groups(models)
+    for name, model in models.items():
+        for exemplar, group in zip(model.exemplars, groups[name]):
+            assert group == exemplar.rig == rig_of(load_scene(str(SAMPLES.parent.parent / exemplar.source)).skeleton)
+    assert len({g for gs in groups.values() for g in gs}) >= 4
+    fitted = StretchClassifier().fit(models, [])
+    per_take, per_rig = np.array(fitted._left_out_distances), np.array(fitted._group_out_distances)
+    assert np.all(per_rig >= per_take) and np.any(per_rig > per_take)
+    one_rig = {n: m for n, m in ClassLearner(cyclic=("walk",)).fit(
+        [read_features(str(SAMPLES / f)) for f in ("dataset-1_walk_normal_001.bvh", "dataset-1_run_active_001.bvh",
+                                                   "dataset-1_run_masculinity_001.bvh")],
+        ["walk", "run", "run"]).models_.items()}
+    assert sample_groups(one_rig) == {"walk": ["walk#0"], "run": ["run#0", "run#1"]}

@@ -154,33 +154,35 @@ class Discriminant:
         self._kept = kept
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
 
-    def left_out(self, samples: dict[str, list[np.ndarray]]) -> dict[str, list[np.ndarray]]:
+    def left_out(self, samples: dict[str, list[np.ndarray]],
+                 groups: dict[str, list] | None = None) -> dict[str, list[np.ndarray]]:
         """Per class and sample of a :meth:`fit_samples` fit on ``samples``: the log of the mean
-        posterior (classes,) of the sample's windows under the discriminant fit without it (its
-        kept windows' moments taken from its class's, one small solve each). A class's only sample
-        leaves its class out of that fit (its log posterior -inf)."""
+        posterior (classes,) of the sample's windows under the discriminant fit without it, or
+        without every sample of its group (``groups``: a label per sample, class by class; by
+        default each sample alone): their kept windows' moments taken from their classes', one
+        small solve per group. A class left with no sample is left out of that fit (its log
+        posterior -inf)."""
+        groups = groups or {n: [(n, k) for k in range(len(ws))] for n, ws in samples.items()}
         per_sample = {n: [_moments(self._standard(w)) for w in ws] for n, ws in self._kept.items()}
-        totals = [tuple(np.sum(part, axis=0) for part in zip(*per_sample[n])) for n in self.classes_]
-        out = {}
-        for c, name in enumerate(self.classes_):
-            out[name] = []
-            for k, windows in enumerate(samples[name]):
-                if len(samples[name]) < 2:
-                    others = [i for i in range(len(self.classes_)) if i != c]
-                    if not others:
-                        out[name].append(np.full(len(self.classes_), -np.inf))
-                        continue
-                    weights, offsets = self._solve(*(np.stack(m) for m in zip(*[totals[i] for i in others])))
-                    posterior = np.exp(_log_softmax(self._standard(windows) @ weights + offsets)).mean(axis=0)
-                    full = np.full(len(self.classes_), -np.inf)
-                    full[others] = np.log(posterior + 1e-12)
-                    out[name].append(full)
-                    continue
-                rest = [list(t) for t in totals]
-                rest[c] = [total - part for total, part in zip(totals[c], per_sample[name][k])]
-                weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
-                posterior = np.exp(_log_softmax(self._standard(windows) @ weights + offsets)).mean(axis=0)
-                out[name].append(np.log(posterior + 1e-12))
+        out = {n: [None] * len(samples[n]) for n in self.classes_}
+        for group in {g for n in self.classes_ for g in groups[n]}:
+            rest, alive = [], []
+            for c, name in enumerate(self.classes_):
+                parts = [m for m, g in zip(per_sample[name], groups[name]) if g != group]
+                if parts:
+                    rest.append(tuple(np.sum(part, axis=0) for part in zip(*parts)))
+                    alive.append(c)
+            members = [(c, k) for c, name in enumerate(self.classes_) for k, g in enumerate(groups[name]) if g == group]
+            if not alive:
+                for c, k in members:
+                    out[self.classes_[c]][k] = np.full(len(self.classes_), -np.inf)
+                continue
+            weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
+            for c, k in members:
+                posterior = np.exp(_log_softmax(self._standard(samples[self.classes_[c]][k]) @ weights + offsets))
+                full = np.full(len(self.classes_), -np.inf)
+                full[alive] = np.log(posterior.mean(axis=0) + 1e-12)
+                out[self.classes_[c]][k] = full
         return out
 
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ similarities work per group (the thesis's per-joint comparison):
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, replace
 
 
@@ -127,6 +128,7 @@ class TakeFeatures:
     source_frame_time_s: float
     source_frame_count: int = 0  # the take's frames these features cover
     posture: np.ndarray | None = None  # (frames, POSTURE_COUNT), see :data:`POSTURE_JOINTS`
+    rig: str = ""  # the skeleton's joint names, hashed: takes of one rig share it (:func:`rig_of`)
 
     @property
     def frame_count(self) -> int:
@@ -343,11 +345,17 @@ def _posture(at: dict[str, np.ndarray], calibration: Calibration, derivative) ->
     return np.column_stack(joints + [pelvis @ up - calibration.ground, horizontal]) / calibration.height
 
 
+def rig_of(skeleton: Skeleton) -> str:
+    """A short name for a skeleton's rig: its joint names in order, hashed (8 hex digits)."""
+    return hashlib.sha1("\n".join(skeleton.names).encode("utf-8")).hexdigest()[:8]
+
+
 def _take_features(source: str, values: np.ndarray, posture: np.ndarray, rate_hz: float, calibration: Calibration,
-                   first_source_frame: int, frame_time_s: float, source_frame_count: int) -> "TakeFeatures":
+                   first_source_frame: int, frame_time_s: float, source_frame_count: int,
+                   rig: str = "") -> "TakeFeatures":
     leg_length = calibration.leg_length
     return TakeFeatures(source, values, rate_hz, leg_length, {c: b / leg_length for c, b in calibration.bones.items()},
-                        first_source_frame, frame_time_s, source_frame_count, posture)
+                        first_source_frame, frame_time_s, source_frame_count, posture, rig)
 
 
 def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int, int] | None = None,
@@ -377,7 +385,7 @@ def extract_features(scene: Scene, mapping: JointMapping, frame_range: tuple[int
     calibration = Calibration.measure(at, mapping.up_axis, scene.source_path)
     values, posture = _columns(at, calibration, rate_hz)
     return _take_features(scene.source_path, values, posture, rate_hz, calibration, start, scene.motion.frame_time_s,
-                          stop - start - held)
+                          stop - start - held, rig_of(scene.skeleton))
 
 
 class FeatureStream:
@@ -514,7 +522,8 @@ class FeatureStream:
         rows = slice(first - self._first, self._rows)
         start = int(np.rint(first / self.rate_hz / self.frame_time_s))
         return _take_features(self.source, self._values[rows].copy(), self._posture[rows].copy(), self.rate_hz,
-                              self.calibration, start, self.frame_time_s, self._received - start)
+                              self.calibration, start, self.frame_time_s, self._received - start,
+                              rig_of(self.skeleton))
 
 
 TRACK_RATE_HZ = 10.0  # a stretch is aligned whole at this rate (30 Hz measured the same, 9x the cost)

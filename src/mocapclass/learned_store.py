@@ -15,7 +15,8 @@ Data file format 4 (text, in the thesis's layout; one ``name : values`` line per
     offsets 16                   # mean incoming bone length of each feature joint, in leg lengths
     keyposes 15                  # then per key pose "frame i time t" and one line per group
     exemplars 6                  # then per sample "exemplar i keyposes k rate_hz r duration_s d
-                                 #   score s source PATH", and per key pose "frame i index f" + groups,
+                                 #   score s rig G source PATH" (G: its skeleton's joint names hashed,
+                                 #   - if not known), and per key pose "frame i index f" + groups,
                                  #   then "track n c" and n lines "t : c values" (its motion track),
                                  #   then "plain n c" and n lines "p : c values" (its plain track;
                                  #   format 3, which ends at the track, is still read)
@@ -114,7 +115,8 @@ def model_text(model: ClassModel) -> str:
     for e, exemplar in enumerate(model.exemplars):
         kp = exemplar.key_poses
         lines.append(f"exemplar {e} keyposes {len(kp)} rate_hz {float(kp.rate_hz)!r} "
-                     f"duration_s {float(kp.duration_s)!r} score {float(exemplar.score)!r} source {exemplar.source}")
+                     f"duration_s {float(kp.duration_s)!r} score {float(exemplar.score)!r} "
+                     f"rig {exemplar.rig or '-'} source {exemplar.source}")
         for i, (values, f) in enumerate(zip(kp.values, kp.frames)):
             lines.append(f"frame {i} index {int(f)}")
             lines += _key_pose_lines(values)
@@ -233,6 +235,12 @@ def read_model(path: str | os.PathLike) -> ClassModel:
     exemplars = []
     for e in range(r.header("exemplars")):
         tokens = r.next("exemplar")
+        rig = ""
+        if version != "3":  # format 4 names the sample's rig before its source
+            if len(tokens) < 13 or tokens[9] != "rig":
+                r.fail(f"expected 'exemplar {e} keyposes K rate_hz R duration_s D score S rig G source PATH'")
+            rig = "" if tokens[10] == "-" else tokens[10]
+            tokens = tokens[:9] + tokens[11:]
         if len(tokens) < 11 or tokens[0] != str(e) or tokens[1:10:2] != ["keyposes", "rate_hz", "duration_s",
                                                                          "score", "source"]:
             r.fail(f"expected 'exemplar {e} keyposes K rate_hz R duration_s D score S source PATH'")
@@ -259,7 +267,7 @@ def read_model(path: str | os.PathLike) -> ClassModel:
             plain = plain if plain_rows else None
         exemplars.append(Exemplar(source, KeyPoses(np.array(frames, dtype=int),
                                                    np.array(values).reshape(count, -1), rate, duration), score,
-                                  track if rows else None, plain))
+                                  track if rows else None, plain, rig))
     return ClassModel(name=name, key_poses=np.array(key_poses).reshape(length, -1), times_s=np.array(times),
                       importances=importances, bone_lengths=bone_lengths, duration_s=duration_s,
                       extractor=extractor, extractor_params=params, cyclic=cyclic, exemplars=exemplars,

@@ -40,6 +40,7 @@ class Exemplar:
     score: float = float("nan")  # how well the other samples find it (leave-one-out median); NaN if alone
     track: np.ndarray | None = None  # its moving part's :func:`~mocapclass.features.motion_track`
     plain: np.ndarray | None = None  # its moving part's :func:`~mocapclass.features.plain_track`
+    rig: str = ""  # its skeleton's :func:`~mocapclass.features.rig_of` ("" when not known: an older store)
 
 
 @dataclass
@@ -148,8 +149,8 @@ def combine(samples: np.ndarray) -> np.ndarray:
 
 def fit_class(name: str, samples: list[tuple], *, extractor: str,
               extractor_params: dict[str, float], cyclic: bool = False) -> ClassModel:
-    """Combine a class's samples (source, key poses, bone lengths, motion track[, plain track]) into a
-    :class:`ClassModel`."""
+    """Combine a class's samples (source, key poses, bone lengths, motion track[, plain track, rig])
+    into a :class:`ClassModel`."""
     started = time.perf_counter()
     sequences = [kp.values for _, kp, *_ in samples]
     scales = _scales(sequences)
@@ -190,7 +191,8 @@ def fit_class(name: str, samples: list[tuple], *, extractor: str,
     result = ClassModel(name=name, key_poses=model, times_s=aligned_times.mean(axis=0), importances=importances,
                         bone_lengths=bones, duration_s=float(np.mean([kp.duration_s for _, kp, *_ in samples])),
                         extractor=extractor, extractor_params=dict(extractor_params), cyclic=cyclic,
-                        exemplars=[Exemplar(source, kp, track=track, plain=rest[0] if rest else None)
+                        exemplars=[Exemplar(source, kp, track=track, plain=rest[0] if rest else None,
+                                            rig=rest[1] if len(rest) > 1 else "")
                                    for source, kp, _, track, *rest in samples])
     for index, exemplar in enumerate(result.exemplars):
         exemplar.score = leave_one_out_score(index, result)
@@ -264,7 +266,7 @@ class ClassLearner:
         for take, label in zip(takes, labels):
             span = moving_span(take.values)
             by_label.setdefault(label, []).append((take.source, extractor.extract(take), take.bone_lengths,
-                                                   motion_track(take, *span), plain_track(take, *span)))
+                                                   motion_track(take, *span), plain_track(take, *span), take.rig))
         def is_cyclic(label):  # cyclic: True/False for every label, or the set of labels that are cyclic
             return self.cyclic if isinstance(self.cyclic, bool) else label in self.cyclic
 

@@ -46,7 +46,7 @@ from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures
                        key_pose_track, motion_track, moving_span, part_activity, plain_track)
 from .keyposes import KeyPoses, make_extractor
 from .model import Background, ClassModel, moving_key_poses, references, trim_still
-from .stretches import StretchClassifier
+from .stretches import StretchClassifier, sample_groups
 
 # 2. is it a learned motion? (class_limit, background_level)
 THESIS_LIMIT = 0.5  # the limit of a class of one take
@@ -328,8 +328,9 @@ class Recognizer:
                 self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
                 if parent == "":
                     classes = self._discriminants[parent].classes_
+                    groups = sample_groups({n: models[n] for n in members})
                     left_out = {n: [dict(zip(classes, p.tolist())) for p in ps]
-                                for n, ps in self._discriminants[parent].left_out(windows).items()}
+                                for n, ps in self._discriminants[parent].left_out(windows, groups).items()}
         top = {n: m for n, m in models.items() if not _parent(n)}
         self._stretches = StretchClassifier(decider=decider).fit(
             top, background.tracks,

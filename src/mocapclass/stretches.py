@@ -123,6 +123,17 @@ CONFIDENCE_FLOOR = 0.01  # a stretch named beyond the limit (its windows said it
 SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
 
+def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
+    """What leave-one-out leaves out at once, per class and exemplar: where the samples come from
+    several rigs (skeletons), every sample of the left-out one's rig, so that the choice measures
+    how each decider carries across rigs; else each sample alone."""
+    exemplars = [(n, k, e) for n, m in models.items() for k, e in enumerate(m.exemplars)]
+    rigs = {e.rig for _, _, e in exemplars}
+    if len(rigs) < 2 or "" in rigs:
+        return {n: [f"{n}#{k}" for k in range(len(m.exemplars))] for n, m in models.items()}
+    return {n: [e.rig for e in m.exemplars] for n, m in models.items()}
+
+
 class StretchClassifier:
     """Names stretches by their nearest training samples and the discriminant, estimator-style."""
 
@@ -142,8 +153,9 @@ class StretchClassifier:
     def fit(self, models: dict[str, ClassModel], background: list[np.ndarray],
             left_out: dict[str, list[np.ndarray]] | None = None) -> "StretchClassifier":
         """``left_out``: per class, per exemplar, the discriminant's log posteriors (classes,) of the
-        exemplar fit without it (:meth:`~mocapclass.discriminant.Discriminant.left_out`), for the
-        leave-one-out measure of ``fused``; without them ``fused`` is measured as ``track``."""
+        exemplar fit without its group (:func:`sample_groups`;
+        :meth:`~mocapclass.discriminant.Discriminant.left_out`), for the leave-one-out measure of
+        ``fused``; without them ``fused`` is measured as ``track``."""
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
         kept = [(n, k, e) for n in self.classes_ for k, e in enumerate(models[n].exemplars)
                 if e.track is not None and len(e.track)]
@@ -170,6 +182,14 @@ class StretchClassifier:
         self.scale_ = float(np.median(own)) if own else self._between_scale()
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
+        groups = sample_groups(models)
+        self.groups_ = [groups[n][k] for n, k, _ in kept]
+        self._group_out_distances = self._left_out_distances
+        if len(set(self.groups_)) < len(kept):  # samples of several rigs: each rig left out at once
+            of_original = np.array([self.groups_[o] for o in self._origin], dtype=object)
+            self._group_out_distances = [
+                self._masked(track_distances(track, self._bank), of_original == self.groups_[i], self._names)
+                for i, (_, track) in enumerate(originals)]
         self._fit_plain(kept)
         self.leave_one_out_ = self._leave_one_out(kept, left_out)
         self.decider_ = self.decider or self._choose()
@@ -205,9 +225,11 @@ class StretchClassifier:
         names = np.array([self.classes_.index(n) for n, _, _ in kept], dtype=int)
         bank = SampleBank([e.plain for _, _, e in kept])
         own, distances = [], []
+        groups = np.array(self.groups_, dtype=object)
         for i, (name, _, e) in enumerate(kept):
-            d = self._masked(track_distances(e.plain, bank), np.arange(len(kept)) == i, names)
-            distances.append(d)
+            every = track_distances(e.plain, bank)
+            d = self._masked(every, np.arange(len(kept)) == i, names)
+            distances.append(self._masked(every, groups == groups[i], names))
             if np.isfinite(d[names[i]]):
                 own.append(float(d[names[i]]))
         self._plain = (bank, names, distances,
@@ -219,7 +241,7 @@ class StretchClassifier:
         out = {d: {n: [0, 0] for n in self.classes_} for d in DECIDERS if d != "plain" or self._plain is not None}
         for i, (name, k, _) in enumerate(kept):
             truth = self.classes_.index(name)
-            distances = self._left_out_distances[i]
+            distances = self._group_out_distances[i]
             if not np.isfinite(distances[truth]):
                 continue
             posteriors = None
