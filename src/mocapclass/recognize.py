@@ -62,6 +62,7 @@ MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two 
 MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
 GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
 WHOLE_RATIO = 1.35  # ... when the whole is about as near its class as the segments are to theirs (one motion)
+NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (_is_none)
 MERGE_RATIO = 1.2  # a segment keeps a class other than the whole take's only this much nearer it (_as_the_whole)
 BEST_COVERAGE = 0.4  # the best class must cover this share of the take's moving frames, else unknown
 STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
@@ -332,6 +333,15 @@ class Recognizer:
                     left_out = {n: [dict(zip(classes, p.tolist())) for p in ps]
                                 for n, ps in self._discriminants[parent].left_out(windows, groups).items()}
         top = {n: m for n, m in models.items() if not _parent(n)}
+        # the top-level classes and the background's motion told apart, where every class has two
+        # samples or more (with one, what is unlike it cannot be measured, as for leave-one-out):
+        # a stretch judged whole that it finds likelier the background's is no learned motion
+        self._none = None
+        if background.key_poses and min_score is None and all(len(m.exemplars) >= 2 for m in top.values()):
+            windows = {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
+                           for e in m.exemplars] for n, m in top.items()}
+            windows[NONE] = [sample_windows(*trim_still(kp.values, kp.times_s), DESCRIBE_S) for kp in background.key_poses]
+            self._none = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
         self._stretches = StretchClassifier(decider=decider).fit(
             top, background.tracks,
             None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
@@ -348,6 +358,19 @@ class Recognizer:
         counted."""
         counts = self._stretches.leave_one_out_.get(decider or self.decider_, {})
         return {name: (int(r), int(t)) for name, (r, t) in counts.items()}
+
+    def _is_none(self, timeline: KeyPoses, first: int, last: int) -> bool:
+        """Whether the discriminant over the classes and the background finds the stretch's windows
+        likelier the background's motion than any class's."""
+        if self._none is None:
+            return False
+        lo = max(int(np.searchsorted(timeline.frames, first)) - 1, 0)
+        hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
+        if hi - lo < 2:
+            return False
+        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), DESCRIBE_S)
+        mean = np.exp(self._none.log_posteriors(windows)).mean(axis=0)
+        return self._none.classes_[int(np.argmax(mean))] == NONE
 
     def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
         """The top-level discriminant's mean posterior over the windows of the key poses of feature
@@ -472,7 +495,7 @@ class Recognizer:
         cls, _, distance = self._stretches.decide(motion_track(take, first, last),
                                                   self._stretch_posteriors(timeline, first, last),
                                                   plain_track(take, first, last))
-        if cls is None:
+        if cls is None or self._is_none(timeline, first, last):
             return None
         segment = self._segment(take, cls, first, last, matched)
         segment.score = self._stretches.confidence(distance)
