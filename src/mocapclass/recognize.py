@@ -498,7 +498,7 @@ class Recognizer:
         if cls is None or self._is_none(timeline, first, last):
             return None
         segment = self._segment(take, cls, first, last, matched)
-        segment.score = self._stretches.confidence(distance)
+        segment.score = self._stretches.confidence(distance, self.limits_[cls])
         return segment
 
     def _renamed(self, segment: Segment, take: TakeFeatures, cls: str, matched: dict[str, np.ndarray],
@@ -507,7 +507,7 @@ class Recognizer:
         stretch's confidence, whichever is higher."""
         renamed = self._segment(take, cls, segment.first_feature, segment.last_feature, matched)
         segment.class_path = cls
-        segment.score = max(renamed.score, self._stretches.confidence(distance))
+        segment.score = max(renamed.score, self._stretches.confidence(distance, self.limits_[cls]))
 
     @staticmethod
     def _segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:

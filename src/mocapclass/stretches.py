@@ -296,13 +296,14 @@ class StretchClassifier:
         best = int(np.argmax(self._fused(distances, posteriors)))
         return self.classes_[best], float(distances[best])
 
-    def confidence(self, distance: float) -> float:
-        """How sure a naming at this track distance is, in (0, 1]: 1 less the distance over the
-        limit (:data:`CONFIDENCE_FLOOR` at least; the distance over the fusion's unit when no limit
-        was measured)."""
+    def confidence(self, distance: float, at_limit: float = 0.0) -> float:
+        """How sure a naming at this track distance is, in (0, 1]: 1 at distance 0 falling in a line
+        to ``at_limit`` at the limit (the class's window limit: a stretch named within the limit
+        scores at least what a window must), :data:`CONFIDENCE_FLOOR` at least; where no limit was
+        measured, 1 over 1 + the distance over the fusion's unit."""
         if not np.isfinite(self.limit_):
             return float(max(1.0 / (1.0 + distance / self.scale_), CONFIDENCE_FLOOR))
-        return float(max(1.0 - distance / self.limit_, CONFIDENCE_FLOOR))
+        return float(max(1.0 - (1.0 - at_limit) * distance / self.limit_, CONFIDENCE_FLOOR))
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
         """Whether a stretch this far from its likeliest class is a learned motion at all."""
