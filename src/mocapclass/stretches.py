@@ -172,9 +172,9 @@ class StretchClassifier:
         self._names = np.array([self.classes_.index(n) for n, _ in self.samples_], dtype=int)
         self._bank = SampleBank([sample for _, sample in self.samples_])
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
-        self._left_out_distances = []
+        self._left_out_distances, every = [], [track_distances(track, self._bank) for _, track in originals]
         for i, (name, track) in enumerate(originals):
-            distances = self._masked(track_distances(track, self._bank), self._origin == i, self._names)
+            distances = self._masked(every[i], self._origin == i, self._names)
             self._left_out_distances.append(distances)
             if np.isfinite(distances[self.classes_.index(name)]):
                 own.append(float(distances[self.classes_.index(name)]))
@@ -187,9 +187,8 @@ class StretchClassifier:
         self._group_out_distances = self._left_out_distances
         if len(set(self.groups_)) < len(kept):  # samples of several rigs: each rig left out at once
             of_original = np.array([self.groups_[o] for o in self._origin], dtype=object)
-            self._group_out_distances = [
-                self._masked(track_distances(track, self._bank), of_original == self.groups_[i], self._names)
-                for i, (_, track) in enumerate(originals)]
+            self._group_out_distances = [self._masked(every[i], of_original == self.groups_[i], self._names)
+                                         for i in range(len(originals))]
         self._fit_plain(kept)
         self.leave_one_out_ = self._leave_one_out(kept, left_out)
         self.decider_ = self.decider or self._choose()
