@@ -298,7 +298,8 @@ class Recognizer:
         ``min_score``: one limit for every class instead of the learned ones; ``best_coverage``:
         the share of the moving frames the best class must cover; ``decider``: how found stretches
         are named (one of :data:`~mocapclass.stretches.DECIDERS`; by default the one that names the
-        store's own samples best, left out one at a time)."""
+        store's own samples best, left out one at a time, or a rig at a time where they come from
+        several: :func:`~mocapclass.stretches.sample_groups`)."""
         if not isinstance(models, Mapping) or not all(isinstance(m, ClassModel) for m in models.values()):
             raise TypeError(f"models: a dict of class name -> ClassModel (a learner's models_), got {type(models).__name__}")
         if not models:
@@ -354,8 +355,8 @@ class Recognizer:
 
     def leave_one_out(self, decider: str | None = None) -> dict[str, tuple[int, int]]:
         """Per top-level class: (samples named right, samples counted) when each of the store's
-        samples is left out and named by ``decider`` (the chosen one); a class's only sample is not
-        counted."""
+        samples is left out (with its rig's, where the store holds several) and named by
+        ``decider`` (the chosen one); a sample with no other of its class left is not counted."""
         counts = self._stretches.leave_one_out_.get(decider or self.decider_, {})
         return {name: (int(r), int(t)) for name, (r, t) in counts.items()}
 
