@@ -321,7 +321,7 @@ class Recognizer:
                     level = background_level(self._references[name], model.importances, background.key_poses)
                     self.background_levels_[name] = level
                     self.limits_[name] = max(LOWEST_LIMIT, min(self.limits_[name], level))
-        self._discriminants, left_out = {}, None
+        self._discriminants, left_out, top_windows = {}, None, {}
         for parent in {_parent(n) for n in models}:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
@@ -329,6 +329,7 @@ class Recognizer:
                                for e in models[n].exemplars] for n in members}
                 self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
                 if parent == "":
+                    top_windows = windows
                     classes = self._discriminants[parent].classes_
                     groups = sample_groups({n: models[n] for n in members})
                     left_out = {n: [dict(zip(classes, p.tolist())) for p in ps]
@@ -339,8 +340,9 @@ class Recognizer:
         # a stretch judged whole that it finds likelier the background's is no learned motion
         self._none = None
         if background.key_poses and min_score is None and all(len(m.exemplars) >= 2 for m in top.values()):
-            windows = {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
-                           for e in m.exemplars] for n, m in top.items()}
+            windows = {n: top_windows.get(n) or [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s),
+                                                                DESCRIBE_S) for e in m.exemplars]
+                       for n, m in top.items()}
             windows[NONE] = [sample_windows(*trim_still(kp.values, kp.times_s), DESCRIBE_S) for kp in background.key_poses]
             self._none = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
         self._stretches = StretchClassifier(decider=decider).fit(
@@ -413,7 +415,7 @@ class Recognizer:
             if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
                 continue  # standing: nothing to align; the windows' class stays
             a, b = segment.first_feature, segment.last_feature
-            assessed[a, b] = self._stretches.assess(motion_track(take, a, b), plain_track(take, a, b))
+            assessed[a, b] = self._assess(take, a, b)
             cls, distance = self._stretches.likeliest(None, self._stretch_posteriors(timeline, a, b),
                                                       assessed=assessed[a, b])
             if cls != segment.class_path:
@@ -452,11 +454,11 @@ class Recognizer:
         for s in parts:
             key = (s.first_feature, s.last_feature)
             if key not in assessed:
-                assessed[key] = self._stretches.assess(motion_track(take, *key), plain_track(take, *key))
+                assessed[key] = self._assess(take, *key)
         measured = [assessed[s.first_feature, s.last_feature][1] for s in parts]
         own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, measured)],
                          weights=[s.last_feature - s.first_feature + 1 for s in parts])
-        whole_assessed = self._stretches.assess(motion_track(take, first, last), plain_track(take, first, last))
+        whole_assessed = self._assess(take, first, last)
         whole, _ = self._stretches.likeliest(None, self._stretch_posteriors(timeline, first, last),
                                              assessed=whole_assessed)
         if whole_assessed[1][names.index(whole)] > WHOLE_RATIO * own:
@@ -489,13 +491,19 @@ class Recognizer:
                 out.append(gap)
         return out
 
+    def _assess(self, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None):
+        """:meth:`~mocapclass.stretches.StretchClassifier.assess` of feature frames ``first..last``
+        (``track``: their motion track, when made already; the plain track only where it is used)."""
+        track = motion_track(take, first, last) if track is None else track
+        return self._stretches.assess(track, plain_track(take, first, last) if self.decider_ == "plain" else None)
+
     def _judged(self, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
                 matched: dict[str, np.ndarray]) -> Segment | None:
         """A segment over feature frames ``first..last`` judged whole (no window found it), or None
         when it is no learned motion; scored by the confidence of that judgement."""
-        cls, _, distance = self._stretches.decide(motion_track(take, first, last),
-                                                  self._stretch_posteriors(timeline, first, last),
-                                                  plain_track(take, first, last))
+        track = motion_track(take, first, last)
+        cls, _, distance = self._stretches.decide(track, self._stretch_posteriors(timeline, first, last),
+                                                  assessed=self._assess(take, first, last, track))
         if cls is None or self._is_none(timeline, first, last):
             return None
         segment = self._segment(take, cls, first, last, matched)

@@ -42,11 +42,6 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     return float(track_distances(stretch, SampleBank([sample]))[0])
 
 
-def sample_distances(stretch: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
-    """:func:`track_distance` of a stretch to each sample, in one pass."""
-    return track_distances(stretch, SampleBank(samples))
-
-
 def _one_sided(model: ClassModel) -> bool:
     """Whether a class's samples travel to one side (mean leftward speed over
     :data:`SIDEWAYS_SHARE` of their speed) or turn one way (mean turning rate at their key poses
