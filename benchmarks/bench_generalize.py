@@ -32,6 +32,7 @@ from pathlib import Path
 
 from bench_baseline import nearest_neighbour
 from mocapclass.evaluation import evaluate, read_labels
+from mocapclass.stretches import DECIDERS
 
 ROOT = Path(__file__).resolve().parent.parent
 CYCLIC = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right")
@@ -129,7 +130,7 @@ def main(make_protocols=None, description: str | None = None) -> None:
     parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
-    parser.add_argument("--decider", choices=("fused", "track", "plain"),
+    parser.add_argument("--decider", choices=DECIDERS,
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
     args = parser.parse_args()
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:

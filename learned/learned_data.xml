@@ -1,6 +1,6 @@
 <?xml version='1.0' encoding='UTF-8'?>
 <!DOCTYPE learned_data SYSTEM "learned_data.dtd">
-<learned_data format="2" decider="fused">
+<learned_data format="3" decider="fused" rocket="rocket-337bd5b3cf.npz">
   <motion_class name="walk" cyclic="true" loo_right="6" loo_samples="6">
     <motion_object name="walk" length="17" path="walk-7abffc6b74.motion"/>
   </motion_class>

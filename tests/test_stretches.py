@@ -99,7 +99,7 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
 
     def model(*tracks):
         still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses, plain=None, rig="") for t in tracks])
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses, plain=None, rig="", source=f"take{id(t)}.bvh") for t in tracks])
 
     side = np.zeros((8, TRACK_COUNT))
     side[:, TRACK_VELOCITY] = [0.1, 0.5]
@@ -130,7 +130,7 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
         tracks = [np.full((8, TRACK_COUNT), 0.05 * k) for k in (1, 2)]
         for track in tracks:
             track[:, TRACK_VELOCITY] = [0.3, 0.0]  # forward, not to one side
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None, rig="")
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None, rig="", source=f"take{id(t)}.bvh")
                                           for t in tracks])
 
     fitted = StretchClassifier(tempos=()).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
@@ -163,7 +163,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     for t in tracks:
         t[:, 1:36:3] = 0.0  # symmetric and not travelling: mirror and tempos are the track itself
         t[:, 36:39] = 0.0
-    model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses, plain=None, rig="") for t in tracks])
+    model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses, plain=None, rig="", source=f"take{id(t)}.bvh") for t in tracks])
     fitted = StretchClassifier(tempos=(0.7, 1.4)).fit({"still": model}, [])
     assert len(fitted.samples_) == 2 * 2 * 3
     assert fitted.scale_ == pytest.approx(posture_distance(*tracks)) and fitted.scale_ > 0

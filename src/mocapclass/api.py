@@ -193,7 +193,7 @@ def measure_store(store: LearnedStore) -> Recognizer | None:
     if not models:
         return None
     recognizer = Recognizer(models, shipped_background())
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out())
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.rocket_)
     return recognizer
 
 

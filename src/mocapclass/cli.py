@@ -343,6 +343,8 @@ def _load_models(args) -> dict | None:
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
         return None
     models = store.load()
+    for problem in store.warnings:
+        _warning(problem)
     for path, problem in store.damaged.items():
         print(f"mocapclass: warning: {problem} (class {path} left out; relearn it, see 'mocapclass check')",
               file=sys.stderr)

@@ -27,12 +27,19 @@ any point leaves the store as it was or as it is after the write, never a mix. W
 the folder's ``.lock``; readers take it shared, so they never see a data file vanish mid-read. A
 data file damaged from outside makes its class unusable, not the store: :meth:`LearnedStore.load`
 skips it and names it in :attr:`LearnedStore.damaged`; :meth:`LearnedStore.check` reports all.
+
+The ``rocket`` decider's fitted classifier (:mod:`~mocapclass.rocket`: kernels, biases, ridge
+weights, its leave-one-out counts) is kept beside them in ``rocket-HASH.npz``, named by the XML's
+root (store format 3), written by :meth:`LearnedStore.save_measures` at every learn; it is derived
+from the data files (refitted when it is missing or was fitted on other samples), so a damaged one
+is ignored with a warning (:attr:`LearnedStore.warnings`).
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import io
 import math
 import os
 import re
@@ -50,15 +57,17 @@ from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import MODEL_FORMAT, Background, ClassModel, Exemplar
+from .rocket import Rocket, remember
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
-STORE_FORMAT = "2"
-READABLE_STORES = (STORE_FORMAT, "1")  # format 1: before the leave-one-out figures
+STORE_FORMAT = "3"
+READABLE_STORES = (STORE_FORMAT, "2", "1")  # 2: before the rocket classifier's file; 1: before the leave-one-out figures
 READABLE_FORMATS = (str(MODEL_FORMAT), "3")  # data files of format 3 read, without their plain tracks
 DEFAULT_STORE = "learned"
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
+_ROCKET_FILE = re.compile(r"^rocket-[0-9a-f]+\.npz$")
 FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the process kills itself
 
 
@@ -299,6 +308,7 @@ class LearnedStore:
     def __init__(self, directory: str | os.PathLike = DEFAULT_STORE):
         self.directory = Path(directory)
         self.damaged: dict[str, MocapFormatError] = {}  # by class path, from the last load()
+        self.warnings: list[str] = []  # from the last load(): what was ignored (a damaged rocket file)
 
     @property
     def xml_path(self) -> Path:
@@ -345,14 +355,23 @@ class LearnedStore:
         not measured, a store of format 1)."""
         return self._tree().getroot().get("decider") if self.exists() else None
 
-    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]]) -> None:
+    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]], rocket: Rocket | None = None) -> None:
         """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
-        class path, (samples named right, counted); other classes' figures are removed."""
+        class path, (samples named right, counted); other classes' figures are removed. And the
+        ``rocket`` decider's fitted classifier (None: the samples could not measure it)."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
             root = tree.getroot()
             root.set("format", STORE_FORMAT)
             root.set("decider", decider)
+            old = root.get("rocket")
+            root.attrib.pop("rocket", None)
+            if rocket is not None:
+                data = io.BytesIO()
+                np.savez(data, **rocket.arrays())
+                name = f"rocket-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
+                write_atomic(self.directory / name, data.getvalue())
+                root.set("rocket", name)
             for element in root.iter("motion_class"):
                 for attribute in ("loo_right", "loo_samples"):
                     element.attrib.pop(attribute, None)
@@ -362,6 +381,25 @@ class LearnedStore:
                     element.set("loo_right", str(int(right)))
                     element.set("loo_samples", str(int(counted)))
             self._commit(tree)
+            if old and old != root.get("rocket") and _ROCKET_FILE.match(old) and (self.directory / old).exists():
+                os.unlink(self.directory / old)
+                sync_folder(self.directory)
+
+    def _read_rocket(self) -> None:
+        """Hand the store's saved rocket classifier to :func:`~mocapclass.rocket.remember` (the
+        recognizer uses it where it was fitted on these samples); a damaged one is a warning."""
+        name = self._tree().getroot().get("rocket")
+        if name is None:
+            return
+        path = self.directory / name
+        try:
+            if not _ROCKET_FILE.match(name):
+                raise ValueError("not a rocket-HASH.npz file name in the store folder")
+            with np.load(path, allow_pickle=False) as arrays:
+                remember(Rocket.from_arrays(arrays))
+        except Exception as exc:  # a damaged zip raises its own errors: never trusted, refitted
+            self.warnings.append(f"{path}: the rocket classifier does not read ({exc}); ignored "
+                                 "(relearn a class or run 'mocapclass learn' again to refit it)")
 
     def flat(self) -> list[StoredClass]:
         out, todo = [], list(reversed(self.classes()))
@@ -374,8 +412,9 @@ class LearnedStore:
     def load(self) -> dict[str, ClassModel]:
         """Every class whose model reads, by path. An unusable ``learned_data.xml`` raises
         :class:`MocapFormatError`; a damaged data file leaves its class out, named in :attr:`damaged`."""
-        models, self.damaged = {}, {}
+        models, self.damaged, self.warnings = {}, {}, []
         with folder_lock(self.directory, exclusive=False):
+            self._read_rocket()
             for node in self.flat():
                 if node.data_file is None:
                     continue

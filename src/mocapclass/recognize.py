@@ -355,6 +355,12 @@ class Recognizer:
         """How found stretches are named on this store (:data:`~mocapclass.stretches.DECIDERS`)."""
         return self._stretches.decider_
 
+    @property
+    def rocket_(self):
+        """The ``rocket`` decider's fitted classifier (:class:`~mocapclass.rocket.Rocket`; None
+        where the store's samples cannot measure it), what a store saves of it."""
+        return self._stretches.rocket_
+
     def leave_one_out(self, decider: str | None = None) -> dict[str, tuple[int, int]]:
         """Per top-level class: (samples named right, samples counted) when each of the store's
         samples is left out (with its rig's, where the store holds several) and named by
@@ -407,7 +413,7 @@ class Recognizer:
             first, last = moving_span(take.values)
             whole = self._judged(take, timeline, first, last, matched)
             return segments if whole is None else [whole] + segments
-        assessed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        assessed: dict[tuple[int, int], tuple] = {}
         for segment in top:
             if segment.end_frame <= decided:
                 continue
@@ -427,7 +433,7 @@ class Recognizer:
 
     def _as_the_whole(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                       matched: dict[str, np.ndarray], decided: int = -1,
-                      assessed: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] | None = None) -> None:
+                      assessed: dict[tuple[int, int], tuple] | None = None) -> None:
         """A segment named otherwise than the take's moving part judged whole takes the whole's class
         unless it is clearly its own (its distance to the whole's class more than
         :data:`MERGE_RATIO` times the one to its own), when the take is one motion: the whole as
@@ -495,7 +501,8 @@ class Recognizer:
         """:meth:`~mocapclass.stretches.StretchClassifier.assess` of feature frames ``first..last``
         (``track``: their motion track, when made already; the plain track only where it is used)."""
         track = motion_track(take, first, last) if track is None else track
-        return self._stretches.assess(track, plain_track(take, first, last) if self.decider_ == "plain" else None)
+        plain = plain_track(take, first, last) if self.decider_ in ("plain", "rocket") else None
+        return self._stretches.assess(track, plain)
 
     def _judged(self, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
                 matched: dict[str, np.ndarray]) -> Segment | None:

@@ -18,11 +18,15 @@ And every sample counts done slower and faster (:data:`TEMPO_FACTORS`).
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 
 from .compare import SampleBank, posture_distances, track_distances
 from .features import POSTURE_COUNT, POSTURE_JOINTS, ROOT_FEATURES, group_slices, mirrored_track
 from .model import ClassModel
+from .rocket import Rocket, fitted
 
 FUSION_WEIGHT = 10.0
 LIMIT_FACTOR = 2.0
@@ -109,8 +113,10 @@ def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]
 # retimed copies among them) weighed with the discriminant; ``track``, the same nearest samples
 # alone; ``plain``, the plain nearest neighbour (the floor of benchmarks/bench_baseline.py): the
 # whole posture and the turning rate of the stretch against each sample's, nothing mirrored or
-# retimed. Ties go to the first.
-DECIDERS = ("fused", "track", "plain")
+# retimed; ``rocket``, MiniRocket's features of the same plain track and a ridge classifier over
+# them (:mod:`~mocapclass.rocket`). Ties go to the first. Whatever names the stretch, its distance
+# to the class named (by its motion track) says whether it is a learned motion and how sure.
+DECIDERS = ("fused", "track", "plain", "rocket")
 # One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
 # samples right against fused's 15 on one fold, and recognized the take left out worse.
 MIN_LEAD = 2
@@ -118,15 +124,59 @@ CONFIDENCE_FLOOR = 0.01  # a stretch named beyond the limit (its windows said it
 SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
 
 
+_TOKEN = re.compile(r"[A-Za-z]+|[0-9]+")
+_RANGE = re.compile(r":\d+-\d+$")  # FILE:START-END
+
+
+def file_groups(sources: list[str], labels: list[str]) -> list[str] | None:
+    """The performer or style of each sample where the file names say it, else None. Each source's
+    folder and the runs of letters or digits in its file name are its tokens; a token position
+    names groups where its values split the samples into two groups or more, each with samples of
+    two classes or more, and every class with two samples or more falls in two groups or more
+    (``dataset-1_bow_active_001`` and ``dataset-1_bye_active_001`` are style ``active``;
+    ``HDM_bd_...`` performer ``bd``; ``13/13_17`` subject 13), counted from the start of the
+    tokens or from their end (``walk-back_active_001``). The position with most groups wins."""
+    tokens = []
+    for source in sources:
+        path = Path(_RANGE.sub("", source))
+        tokens.append([path.parent.name] + _TOKEN.findall(path.stem))
+    classes = set(labels)
+    several = {c for c in classes if labels.count(c) >= 2}
+    best = None
+    shortest = min(len(t) for t in tokens)
+    for position in [*range(shortest), *range(-1, -shortest - 1, -1)]:  # from the start, then from the end
+        values = [t[position].lower() for t in tokens]
+        groups = set(values)
+        if not 2 <= len(groups) < len(values):
+            continue
+        in_group = {g: {c for v, c in zip(values, labels) if v == g} for g in groups}
+        if any(len(c) < 2 for c in in_group.values()):
+            continue
+        if any(sum(c in members for members in in_group.values()) < 2 for c in several):
+            continue
+        if best is None or len(groups) > len(set(best)):
+            best = values
+    return best
+
+
 def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
     """What leave-one-out leaves out at once, per class and exemplar: where the samples come from
     several rigs (skeletons), every sample of the left-out one's rig, so that the choice measures
-    how each decider carries across rigs; else each sample alone."""
+    how each decider carries across rigs; else where the file names tell performers or styles
+    apart (:func:`file_groups`), every sample of the left-out one's, so that it measures how each
+    carries to another performer (a sample left alone has the same performer's other classes
+    beside it, which draws a style-sensitive decider to them); else each sample alone."""
     exemplars = [(n, k, e) for n, m in models.items() for k, e in enumerate(m.exemplars)]
     rigs = {e.rig for _, _, e in exemplars}
-    if len(rigs) < 2 or "" in rigs:
-        return {n: [f"{n}#{k}" for k in range(len(m.exemplars))] for n, m in models.items()}
-    return {n: [e.rig for e in m.exemplars] for n, m in models.items()}
+    if len(rigs) >= 2 and "" not in rigs:
+        return {n: [e.rig for e in m.exemplars] for n, m in models.items()}
+    performers = file_groups([e.source for _, _, e in exemplars], [n for n, _, _ in exemplars])
+    if performers is not None:
+        out: dict[str, list] = {n: [] for n in models}
+        for (n, _, _), group in zip(exemplars, performers):
+            out[n].append(f"performer {group}")
+        return out
+    return {n: [f"{n}#{k}" for k in range(len(m.exemplars))] for n, m in models.items()}
 
 
 class StretchClassifier:
@@ -134,7 +184,8 @@ class StretchClassifier:
 
     def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
                  limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN,
-                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS, decider: str | None = None):
+                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS, decider: str | None = None,
+                 rocket: bool = True):
         if decider is not None and decider not in DECIDERS:
             raise ValueError(f"decider: one of {', '.join(DECIDERS)} or None (chosen by leave-one-out), got {decider!r}")
         self.fusion_weight = fusion_weight
@@ -144,6 +195,7 @@ class StretchClassifier:
         self.mirror = mirror
         self.tempos = tempos
         self.decider = decider
+        self.rocket = rocket
 
     def fit(self, models: dict[str, ClassModel], background: list[np.ndarray],
             left_out: dict[str, list[np.ndarray]] | None = None) -> "StretchClassifier":
@@ -185,6 +237,7 @@ class StretchClassifier:
             self._group_out_distances = [self._masked(every[i], of_original == self.groups_[i], self._names)
                                          for i in range(len(originals))]
         self._fit_plain(kept)
+        self.rocket_ = self._fit_rocket(kept)
         self.leave_one_out_ = self._leave_one_out(kept, left_out)
         self.decider_ = self.decider or self._choose()
         return self
@@ -229,6 +282,17 @@ class StretchClassifier:
         self._plain = (bank, names, distances,
                        self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf)
 
+    def _fit_rocket(self, kept) -> Rocket | None:
+        """The ``rocket`` decider's classifier over the samples' plain tracks (the one a store
+        saved where it is of these samples), where leave-one-out can measure it: two classes or
+        more, one of them with two samples or more; else None."""
+        if not self.rocket or self._plain is None or len(self.classes_) < 2:
+            return None
+        labels = [n for n, _, _ in kept]
+        if all(labels.count(n) < 2 for n in self.classes_):
+            return None
+        return fitted([e.plain for _, _, e in kept], labels, self.groups_)
+
     def _leave_one_out(self, kept, left_out) -> dict[str, dict[str, list[int]]]:
         """Per decider, per class: [samples named right, samples] when each sample is left out
         (samples of a class that has no other are not counted: nothing could name them)."""
@@ -248,6 +312,8 @@ class StretchClassifier:
             for decider, pick in picks.items():
                 out[decider][name][0] += int(pick == truth)
                 out[decider][name][1] += 1
+        if self.rocket_ is not None:
+            out["rocket"] = {n: list(self.rocket_.leave_one_out_.get(n, [0, 0])) for n in self.classes_}
         return out
 
     def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
@@ -266,21 +332,29 @@ class StretchClassifier:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
         return self._masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names)
 
-    def assess(self, track: np.ndarray, plain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Per class, a stretch's distance to its nearest sample by its motion track, and as the
-        chosen decider measures it (the plain track's for ``plain``, else the same): two (classes,)."""
+    def assess(self, track: np.ndarray, plain: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Per class, a stretch's distance to its nearest sample by its motion track, as the chosen
+        decider measures it (the plain track's for ``plain``, else the same), and the ``rocket``
+        classifier's scores (None for the others): three (classes,)."""
         distances = self.distances(track)
         if self.decider_ == "plain" and plain is not None and self._plain is not None:
             return distances, self._masked(track_distances(plain, self._plain[0]),
-                                           np.zeros(len(self._plain[1]), dtype=bool), self._plain[1])
-        return distances, distances
+                                           np.zeros(len(self._plain[1]), dtype=bool), self._plain[1]), None
+        if self.decider_ == "rocket" and plain is not None and self.rocket_ is not None:
+            scores = dict(zip(self.rocket_.classes_, self.rocket_.decision(plain)))
+            return distances, distances, np.array([scores.get(n, -np.inf) for n in self.classes_])
+        return distances, distances, None
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
                   plain: np.ndarray | None = None, assessed: tuple[np.ndarray, np.ndarray] | None = None
                   ) -> tuple[str, float]:
         """The most likely class of a stretch (by the chosen decider) and its track distance to that
         class; ``assessed``: the stretch's :meth:`assess`, when known."""
-        distances, measured = assessed or self.assess(track, plain)
+        distances, measured, scores = assessed or self.assess(track, plain)
+        if scores is not None:  # rocket
+            best = int(np.argmax(scores))
+            return self.classes_[best], float(distances[best])
         if measured is not distances:  # plain
             best = int(np.argmin(measured))
             return self.classes_[best], float(distances[best])

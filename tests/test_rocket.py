@@ -1,0 +1,134 @@
+"""The rocket decider: MiniRocket's transform checked against aeon's, the ridge classifier against
+scikit-learn's, a store's fitted classifier saved, read back and never trusted when damaged."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import SAMPLES, sample_labels
+from mocapclass.features import moving_span, plain_track
+from mocapclass.learned_store import LearnedStore, shipped_background
+from mocapclass.model import ClassLearner
+from mocapclass.pipeline import read_features
+from mocapclass.recognize import Recognizer
+from mocapclass.rocket import ALPHAS, Kernels, Rocket, balanced, dilations, resampled
+
+REFERENCE = Path(__file__).resolve().parent / "reference" / "aeon_minirocket.npz"
+
+
+def best(recognition) -> str:
+    return recognition.best.cls if recognition.best else "unknown"
+
+
+def plain_tracks(names):
+    out = []
+    for name in names:
+        take = read_features(str(SAMPLES / str(name)))
+        out.append(plain_track(take, *moving_span(take.values)))
+    return out
+
+
+def test_transform_gives_aeons_features_with_aeons_kernels():
+    """tests/reference/make_rocket_reference.py wrote aeon 1.6's MiniRocket fitted on four sample
+    takes' plain tracks and its features; ours, given the same kernels, computes the same (a few
+    shares differ by one point where a sum equals its bias to the last bit: aeon sums in another order)."""
+    reference = np.load(REFERENCE)
+    series = np.stack([resampled(t) for t in plain_tracks(reference["takes"])])
+    assert np.allclose(series, reference["series"], atol=1e-5)  # the takes read as they did
+    kernels = Kernels(*(reference[k] for k in ("channel_counts", "channels", "dilations", "bias_counts", "biases")))
+    ours = kernels.transform(reference["series"])
+    assert ours.shape == reference["features"].shape == (4, 9996)
+    assert np.mean(ours == reference["features"]) > 0.999
+    assert np.abs(ours - reference["features"]).mean() < 1e-4
+
+
+def test_fitted_kernels_have_aeons_layout():
+    series = np.stack([resampled(t) for t in plain_tracks(["xia_neutral_01_000.bvh", "m21_walk.bvh"])])
+    kernels = Kernels.fit(series)
+    reference = np.load(REFERENCE)
+    assert np.array_equal(kernels.dilations, reference["dilations"])
+    assert np.array_equal(kernels.bias_counts, reference["bias_counts"])
+    assert len(kernels.channel_counts) == len(reference["channel_counts"])
+    assert kernels.channel_counts.min() >= 1 and kernels.channel_counts.max() <= 9
+    features = kernels.transform(series)
+    assert features.shape == (2, 9996) and 0.0 <= features.min() and features.max() <= 1.0
+    assert 0.3 < features.mean() < 0.7  # biases at quantiles of the sums: features spread around a half
+    values, counts = dilations(64)
+    assert np.array_equal(values, reference["dilations"]) and np.array_equal(counts, reference["bias_counts"])
+
+
+def test_ridge_is_scikit_learns_balanced_ridge_classifier():
+    sklearn = pytest.importorskip("sklearn.linear_model")
+    rows = [r for r in sample_labels() if r["class"] in ("walk", "run", "jump")]
+    tracks, labels = plain_tracks([r["file"] for r in rows]), [r["class"] for r in rows]
+    rocket = Rocket().fit(tracks, labels)
+    series = np.stack([resampled(t) for t in tracks])
+    scaled = rocket.kernels_.transform(series).astype(np.float64) / rocket.scale_
+    theirs = sklearn.RidgeClassifierCV(alphas=ALPHAS, class_weight="balanced").fit(scaled, labels)
+    assert rocket.alpha_ == theirs.alpha_ and list(theirs.classes_) == rocket.classes_
+    ours = np.array([rocket.decision(t) for t in tracks])
+    assert np.allclose(ours, theirs.decision_function(scaled), atol=1e-4)
+    # leave-one-out: the ridge refitted on the rest names each left-out sample as scikit-learn's does
+    right = {c: [0, 0] for c in rocket.classes_}
+    for i in range(len(labels)):
+        rest = [j for j in range(len(labels)) if j != i]
+        if labels.count(labels[i]) < 2:
+            continue
+        named = sklearn.RidgeClassifierCV(alphas=ALPHAS, class_weight="balanced").fit(
+            scaled[rest], np.array(labels)[rest]).predict(scaled[i:i + 1])[0]
+        right[labels[i]][0] += int(named == labels[i])
+        right[labels[i]][1] += 1
+    assert rocket.leave_one_out_ == right
+
+
+def test_balanced_weights_give_each_class_the_same_total():
+    weights = balanced(["a", "a", "a", "b"])
+    assert np.allclose(weights, [2 / 3, 2 / 3, 2 / 3, 2.0]) and weights[:3].sum() == pytest.approx(weights[3])
+
+
+def test_a_store_keeps_its_rocket_and_ignores_a_damaged_one(tmp_path):
+    """learn saves the fitted classifier beside the XML; a recognizer over the store uses it (no
+    refit: the same object); a damaged file is a warning and recognition goes on."""
+    rows = [r for r in sample_labels() if r["class"] in ("walk", "run")]
+    store = tmp_path / "store"
+    for cls in ("walk", "run"):
+        files = [str(SAMPLES / r["file"]) for r in rows if r["class"] == cls]
+        done = subprocess.run([sys.executable, "-m", "mocapclass", "learn", cls, *files, "--store", str(store)],
+                              capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+    saved = list(store.glob("rocket-*.npz"))
+    assert len(saved) == 1 and LearnedStore(store).xml_path.read_text().count(saved[0].name) == 1
+    loaded = LearnedStore(store)
+    models = loaded.load()
+    assert loaded.warnings == []
+    arrays = np.load(saved[0])
+    recognizer = Recognizer(models, shipped_background())
+    assert recognizer.rocket_ is not None and recognizer.rocket_.fingerprint_ == str(arrays["fingerprint"])
+    assert np.array_equal(recognizer.rocket_.weights_, arrays["weights"])
+    saved[0].write_bytes(b"not a zip")
+    damaged = LearnedStore(store)
+    assert damaged.load() and any("rocket classifier does not read" in w for w in damaged.warnings)
+    done = subprocess.run([sys.executable, "-m", "mocapclass", "recognize", str(SAMPLES / "m21_walk.bvh"),
+                           "--store", str(store)], capture_output=True, text=True)
+    assert done.returncode == 0 and "rocket classifier does not read" in done.stderr and "walk" in done.stdout
+    assert "Traceback" not in done.stderr
+
+
+def test_rocket_names_sample_takes_when_chosen():
+    """Forced on a store of the samples (two takes a class or more), the rocket decider names
+    whole sample takes of other rigs; the distance to the class named still scores the segment."""
+    rows = [r for r in sample_labels() if r["class"] in ("walk", "run", "jump")]
+    learn = [r for r in rows if not r["file"].startswith("xia_")]
+    takes = [read_features(str(SAMPLES / r["file"])) for r in learn]
+    models = ClassLearner(cyclic={"walk", "run"}).fit(takes, [r["class"] for r in learn]).models_
+    recognizer = Recognizer(models, shipped_background(), decider="rocket")
+    assert recognizer.decider_ == "rocket" and recognizer.rocket_ is not None
+    named = {r["file"]: best(recognizer.recognize(read_features(str(SAMPLES / r["file"]))))
+             for r in rows if r["file"].startswith("xia_")}
+    truth = {r["file"]: r["class"] for r in rows if r["file"].startswith("xia_")}
+    assert sum(named[f] == truth[f] for f in named) >= len(named) - 1, named
