@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import ANGLE_FEATURES, ROOT_FEATURES, group_slices
+from .features import column, columns
 
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
 CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class
@@ -23,9 +23,9 @@ CONFIDENT = 0.9  # a training window this surely another class's is not taken as
 
 TRAVEL_SPEED = 0.5  # leg lengths per second: slower, the direction of travel counts for less
 
-_FOOT = [group_slices()["root"].start + ROOT_FEATURES.index(f"{s}_foot_height") for s in ("left", "right")]
-_TRAVEL = [group_slices()["root"].start + ROOT_FEATURES.index(f"velocity_{s}") for s in ("forward", "left")]
-_KNEE = [group_slices()["angles"].start + ANGLE_FEATURES.index(f"{s}_knee") for s in ("left", "right")]
+_FOOT = columns("root", "left_foot_height", "right_foot_height")
+_TRAVEL = columns("root", "velocity_forward", "velocity_left")
+_KNEE = columns("angles", "left_knee", "right_knee")
 
 
 def with_coordination(values: np.ndarray) -> np.ndarray:
@@ -45,7 +45,7 @@ def with_coordination(values: np.ndarray) -> np.ndarray:
                             np.abs(knees[:, 0] - knees[:, 1]), direction])
 
 
-_STEP = [group_slices()[f"{s}_foot"].start for s in ("left", "right")]  # feet's forward offsets
+_STEP = [column(f"{s}_foot", "forward") for s in ("left", "right")]  # feet's forward offsets
 
 
 def _step_changes(values: np.ndarray) -> np.ndarray:
@@ -90,8 +90,7 @@ def sample_windows(values: np.ndarray, times: np.ndarray, span_s: float) -> np.n
 # shoulders relative to the chest (where the rig's shoulder joints sit). It told CMU rigs from
 # Bandai-Namco ones so well that a CMU walk was taken for a jump (all of whose other-rig samples
 # were CMU rigs). Recognition leaves them out; the shoulders' movement (spread, velocities) stays.
-ANATOMY_COLUMNS = tuple(int(c) for side in ("left", "right")
-                        for c in range(group_slices()[f"{side}_upper_arm"].start, group_slices()[f"{side}_upper_arm"].start + 3))
+ANATOMY_COLUMNS = tuple(c for side in ("left", "right") for c in columns(f"{side}_upper_arm", "forward", "left", "up"))
 
 
 class Discriminant:

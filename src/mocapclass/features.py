@@ -37,6 +37,7 @@ FEATURE_JOINTS = ("chest", "head") + tuple(
 ROOT_FEATURES = ("velocity_forward", "velocity_left", "velocity_up", "height", "yaw_rate",
                  "left_foot_height", "right_foot_height")
 ANGLE_FEATURES = ("left_knee", "right_knee", "left_elbow", "right_elbow")
+JOINT_COLUMNS = ("forward", "left", "up", "velocity_forward", "velocity_left", "velocity_up")  # each feature joint's
 GROUPS: tuple[tuple[str, int], ...] = (("root", len(ROOT_FEATURES)),) + tuple(
     (joint, 6) for joint in FEATURE_JOINTS) + (("angles", len(ANGLE_FEATURES)),)
 FEATURE_COUNT = sum(size for _, size in GROUPS)
@@ -76,8 +77,23 @@ def group_slices() -> dict[str, slice]:
     return out
 
 
-_VELOCITY_COLUMNS = np.concatenate([np.arange(group_slices()[g].start + 3, group_slices()[g].start + 6)
-                                    for g in FEATURE_JOINTS])
+def column(group: str, name: str) -> int:
+    """The feature column of ``group``'s ``name``: ``root`` and one of :data:`ROOT_FEATURES`,
+    ``angles`` and one of :data:`ANGLE_FEATURES`, a feature joint and one of :data:`JOINT_COLUMNS`."""
+    names = ROOT_FEATURES if group == "root" else ANGLE_FEATURES if group == "angles" else JOINT_COLUMNS
+    if group not in _SLICES or name not in names:
+        raise KeyError(f"no feature column {group}.{name}")
+    return _SLICES[group].start + names.index(name)
+
+
+def columns(group: str, *names: str) -> list[int]:
+    """:func:`column` of each name."""
+    return [column(group, name) for name in names]
+
+
+_SLICES = group_slices()
+_POSITION = ("forward", "left", "up")
+_VELOCITY_COLUMNS = np.array([c for g in FEATURE_JOINTS for c in columns(g, *(f"velocity_{a}" for a in _POSITION))])
 
 
 def _joint_speeds(values: np.ndarray) -> np.ndarray:
@@ -565,15 +581,15 @@ def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     span = max(3, int(round(GAIT_WINDOW_S * take.rate_hz)) | 1)
     lo, hi = max(0, first - span), min(take.frame_count, last + 1 + span)
     values = take.values[lo:hi]
-    root, left, right = (group_slices()[g] for g in ("root", "left_foot", "right_foot"))
-    column = {name: root.start + k for k, name in enumerate(ROOT_FEATURES)}
+    root = {name: column("root", name) for name in ROOT_FEATURES}
     smooth = lambda x: uniform_filter1d(x, span, axis=0, mode="nearest")  # noqa: E731
-    rise = values[:, column["height"]] - smooth(values[:, column["height"]])
-    apart = np.linalg.norm(values[:, left.start:left.start + 2] - values[:, right.start:right.start + 2], axis=1)
+    rise = values[:, root["height"]] - smooth(values[:, root["height"]])
+    apart = np.linalg.norm(values[:, columns("left_foot", "forward", "left")]
+                           - values[:, columns("right_foot", "forward", "left")], axis=1)
     spread = apart - smooth(apart)
     correlation = smooth(rise * spread) / np.sqrt(smooth(rise * rise) * smooth(spread * spread) + 1e-12)
-    speed = np.hypot(values[:, column["velocity_forward"]], values[:, column["velocity_left"]])
-    lowest = np.minimum(values[:, column["left_foot_height"]], values[:, column["right_foot_height"]])
+    speed = np.hypot(values[:, root["velocity_forward"]], values[:, root["velocity_left"]])
+    lowest = np.minimum(values[:, root["left_foot_height"]], values[:, root["right_foot_height"]])
     flight = smooth((lowest - minimum_filter1d(lowest, span, mode="nearest") > FLIGHT_HEIGHT).astype(float))
     out = np.column_stack([correlation * np.clip(smooth(speed), 0.0, 1.0), flight])
     return out[first - lo:last + 1 - lo]
@@ -594,9 +610,8 @@ def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) ->
 def _track_at(take: TakeFeatures, frames: np.ndarray, median_posture: np.ndarray, gait: np.ndarray) -> np.ndarray:
     """The track's columns at feature frames ``frames``: posture less its share of
     ``median_posture``, velocity, and the frames' ``gait`` columns, weighted."""
-    root = group_slices()["root"]
     posture = take.posture[frames, :-1] - (1.0 - TRACK_POSTURE_SHARE) * median_posture
-    velocity = take.values[frames, root.start:root.start + 2]
+    velocity = take.values[np.ix_(frames, columns("root", "velocity_forward", "velocity_left"))]
     return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait * np.array(TRACK_GAIT_WEIGHTS)])
 
 
@@ -613,7 +628,7 @@ def plain_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> 
     rate over feature frames ``first..last`` at :data:`TRACK_RATE_HZ`: (frames, PLAIN_COUNT)."""
     last = take.frame_count - 1 if last is None else last
     frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / TRACK_RATE_HZ))))
-    yaw = take.values[frames, group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")]
+    yaw = take.values[frames, column("root", "yaw_rate")]
     return np.column_stack([take.posture[frames], PLAIN_YAW_WEIGHT * yaw])
 
 
@@ -634,7 +649,7 @@ def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     frames = np.asarray(frames, dtype=int)
     first, last = moving_span(take.values)
     track = _track_at(take, frames, np.median(take.posture[first:last + 1, :-1], axis=0), gait_columns(take)[frames])
-    velocity = take.values[frames, group_slices()["root"].start:group_slices()["root"].start + 2]
+    velocity = take.values[np.ix_(frames, columns("root", "velocity_forward", "velocity_left"))]
     speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), DIRECTION_FULL_SPEED)
     return np.column_stack([track, DIRECTION_WEIGHT * velocity / speed])
 

@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from .features import FEATURE_JOINTS, TakeFeatures, group_slices
+from .features import FEATURE_JOINTS, TakeFeatures, column, columns
 
 DEFAULT_TAU = 0.06
 DEFAULT_DELTA = 0.10
@@ -91,8 +91,7 @@ def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:
 
 def _pose_columns() -> np.ndarray:
     """Columns of the joint positions (not velocities) within a feature vector."""
-    slices = group_slices()
-    return np.concatenate([np.arange(slices[j].start, slices[j].start + 3) for j in FEATURE_JOINTS])
+    return np.array([c for j in FEATURE_JOINTS for c in columns(j, "forward", "left", "up")])
 
 
 class ReversalKeyPoses:
@@ -112,12 +111,10 @@ class ReversalKeyPoses:
     def swing_signals(values: np.ndarray) -> np.ndarray:
         """(frames, 13): feet forward/up from the hips (leg lengths), hands forward/left/up from the
         shoulders (arm lengths), pelvis height (leg lengths), head forward/up (torso lengths)."""
-        s = group_slices()
-        signals = [values[:, s["root"].start + 3:s["root"].start + 4],  # pelvis height
-                   values[:, s["head"]][:, [0, 2]]]  # head forward/up from the pelvis: bows, crouches
+        picked = [column("root", "height")] + columns("head", "forward", "up")  # head from the pelvis: bows, crouches
         for side in ("left", "right"):  # feet are measured from the hip, hands from the shoulder
-            signals += [values[:, s[f"{side}_foot"]][:, [0, 2]], values[:, s[f"{side}_hand"]][:, :3]]
-        return np.concatenate(signals, axis=1)
+            picked += columns(f"{side}_foot", "forward", "up") + columns(f"{side}_hand", "forward", "left", "up")
+        return values[:, picked]
 
     def key_frames(self, features: TakeFeatures) -> np.ndarray:
         signals = self.swing_signals(features.values)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
-from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, group_slices, keypose_motion,
+from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, columns, keypose_motion,
                        motion_track, moving_span, plain_track)
 from .keyposes import EXTRACTORS, KeyPoses, make_extractor
 
@@ -124,13 +124,11 @@ def _alignment_cost(a: np.ndarray, b: np.ndarray, scales: np.ndarray) -> np.ndar
 
 def _vector_groups() -> list[slice]:
     """Feature slices averaged as vectors: every joint's position and velocity, the root velocity."""
-    slices = group_slices()
-    out = [slice(slices["root"].start, slices["root"].start + 3)]
+    out = [columns("root", "velocity_forward", "velocity_left", "velocity_up")]
     for name, _ in GROUPS:
         if name not in ("root", "angles"):
-            out += [slice(slices[name].start, slices[name].start + 3),
-                    slice(slices[name].start + 3, slices[name].start + 6)]
-    return out
+            out += [columns(name, "forward", "left", "up"), columns(name, "velocity_forward", "velocity_left", "velocity_up")]
+    return [slice(c[0], c[-1] + 1) for c in out]  # each three columns side by side
 
 
 _VECTORS = _vector_groups()

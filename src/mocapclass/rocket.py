@@ -131,12 +131,17 @@ class Kernels:
 
     def _masks(self, j: int, channels: int) -> np.ndarray:
         """Which channels each kernel at dilation index ``j`` sums: (kernels, channels) float32."""
-        ends = np.cumsum(self.channel_counts)
-        masks = np.zeros((len(TAPS), channels), dtype=np.float32)
-        for k in range(len(TAPS)):
-            combo = j * len(TAPS) + k
-            masks[k, self.channels[ends[combo] - self.channel_counts[combo]:ends[combo]]] = 1.0
-        return masks
+        key = (j, channels)
+        cached = getattr(self, "_cached_masks", {})
+        if key not in cached:
+            ends = np.cumsum(self.channel_counts)
+            masks = np.zeros((len(TAPS), channels), dtype=np.float32)
+            for k in range(len(TAPS)):
+                combo = j * len(TAPS) + k
+                masks[k, self.channels[ends[combo] - self.channel_counts[combo]:ends[combo]]] = 1.0
+            cached[key] = masks
+            self._cached_masks = cached
+        return cached[key]
 
     def transform(self, series: np.ndarray) -> np.ndarray:
         """Features of (cases, channels, length) series: (cases, features) float32, each the share
@@ -146,14 +151,17 @@ class Kernels:
         cases, channels, length = series.shape
         out, start = [], 0
         for j, (dilation, many) in enumerate(zip(self.dilations, self.bias_counts)):
-            sums = _sums(series, int(dilation), self._masks(j, channels))
+            sums = _sums(series, int(dilation), self._masks(j, channels))  # (kernels, cases, length)
             padding = 4 * int(dilation)
             biases = self.biases[start:start + len(TAPS) * many].reshape(len(TAPS), many)
-            block = np.empty((cases, len(TAPS), many), dtype=np.float32)
-            for k in range(len(TAPS)):
-                values = sums[k] if (j + k) % 2 == 0 else sums[k][:, padding:length - padding]
-                block[:, k] = (values[:, :, None] > biases[k][None, None, :]).mean(axis=1)
-            out.append(block.reshape(cases, -1))
+            block = np.empty((len(TAPS), cases, many), dtype=np.float32)
+            for parity, span in ((0, slice(None)), (1, slice(padding, length - padding))):
+                kernels = np.arange(len(TAPS))[(j + np.arange(len(TAPS))) % 2 == parity]
+                values = sums[kernels][:, :, span]  # (kernels, cases, points)
+                for first in range(0, cases, 32):  # a few cases at a time: the comparisons stay small
+                    chunk = values[:, first:first + 32, :, None] > biases[kernels][:, None, None, :]
+                    block[kernels, first:first + 32] = chunk.mean(axis=2)
+            out.append(block.transpose(1, 0, 2).reshape(cases, -1))
             start += len(TAPS) * many
         return np.concatenate(out, axis=1)
 

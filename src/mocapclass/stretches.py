@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .compare import SampleBank, posture_distances, track_distances
-from .features import POSTURE_COUNT, POSTURE_JOINTS, ROOT_FEATURES, group_slices, mirrored_track
+from .features import POSTURE_COUNT, POSTURE_JOINTS, column, mirrored_track
 from .model import ClassModel
 from .rocket import Rocket, fitted
 
@@ -35,7 +35,7 @@ BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest bac
 SIDEWAYS_SHARE = 0.25
 TURNING_RATE = 0.3  # radians per second: a class whose samples turn one way this fast on average
 TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
-_YAW_RATE = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
+_YAW_RATE = column("root", "yaw_rate")
 
 
 def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
