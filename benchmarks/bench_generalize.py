@@ -32,6 +32,7 @@ from pathlib import Path
 
 from bench_baseline import nearest_neighbour
 from mocapclass.evaluation import evaluate, read_labels
+from mocapclass.parameters import Parameters
 from mocapclass.stretches import DECIDERS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,7 +133,12 @@ def main(make_protocols=None, description: str | None = None) -> None:
     parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
     parser.add_argument("--decider", choices=DECIDERS,
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a recognition parameter other than its default (mocapclass.parameters), repeatable")
     args = parser.parse_args()
+    parameters, ignored = Parameters.from_strings(dict(item.partition("=")[::2] for item in args.set))
+    if ignored:
+        parser.error("; ".join(ignored))
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
         background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
     rows = read_labels(args.data / "labels.csv")
@@ -140,8 +146,8 @@ def main(make_protocols=None, description: str | None = None) -> None:
     for name, subset, options in (make_protocols or protocols)(rows, args.half, background):
         if args.only and name not in args.only:
             continue
-        ours = None if args.no_recognizer else evaluate(subset, jobs=args.jobs, recognizer={"decider": args.decider},
-                                                         **options)
+        ours = None if args.no_recognizer else evaluate(
+            subset, jobs=args.jobs, recognizer={"decider": args.decider, "parameters": parameters}, **options)
         base = "-" if args.no_baseline else figure(name, evaluate(subset, jobs=args.jobs, method=nearest_neighbour,
                                                                   **{k: v for k, v in options.items() if k != "cyclic"}))
         takes = len(ours.predictions) if ours else "-"

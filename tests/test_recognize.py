@@ -12,7 +12,8 @@ from mocapclass.learned_store import shipped_background
 from mocapclass.features import group_slices
 from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
-from mocapclass.recognize import THESIS_LIMIT, Recognizer, class_limit
+from mocapclass.parameters import DEFAULT
+from mocapclass.recognize import Recognizer, class_limit
 
 CYCLIC = ("walk", "run")
 
@@ -72,7 +73,7 @@ def test_limits_come_from_the_training_takes_and_the_background(sample_takes):
         assert recognizer.limits_[name] == pytest.approx(max(0.3, min(alone.limits_[name], level)))
     assert any(recognizer.limits_[n] < alone.limits_[n] for n in recognizer.models)  # the background counts
     single = ClassLearner().fit([sample_takes[0][2]], ["walk"]).models_["walk"]
-    assert class_limit(single) == THESIS_LIMIT
+    assert class_limit(single) == DEFAULT.thesis_limit
     assert sample_takes[0][0] == "dataset-1_walk_normal_001.bvh"
     strict = _recognizer(sample_takes[1:], min_score=0.999)  # the take itself is not learned
     result = strict.recognize(read_features(str(SAMPLES / "dataset-1_walk_normal_001.bvh") + ":0-120"))

@@ -8,6 +8,7 @@ from mocapclass.compare import posture_distance
 from mocapclass.features import mirrored_track, motion_track, moving_span
 from mocapclass.pipeline import read_features
 from mocapclass.model import ClassLearner
+from mocapclass.parameters import DEFAULT
 from mocapclass.learned_store import shipped_background
 from mocapclass.stretches import StretchClassifier, track_distance
 
@@ -57,7 +58,7 @@ def test_the_background_competes(classifier, models):
 def test_moving_stretches_no_window_found_are_judged_whole(models):
     """The half of a held-out walk that no segment covers becomes a walk segment; a background take
     of other motion gives none."""
-    from mocapclass.recognize import GAP_S, Recognizer
+    from mocapclass.recognize import Recognizer
     recognizer = Recognizer(models, shipped_background())
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
     timeline = next(iter(recognizer._key_poses(take).values()))
@@ -69,7 +70,7 @@ def test_moving_stretches_no_window_found_are_judged_whole(models):
     assert gaps[0].first_feature == middle + 1 and gaps[0].last_feature >= last - 3
     assert recognizer._name_gaps(take, timeline, [recognizer._segment(take, "walk", first, last, {})], {}) == []
     wipe = read_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
-    assert wipe.duration_s > GAP_S
+    assert wipe.duration_s > DEFAULT.gap_s
     assert recognizer._name_gaps(wipe, next(iter(recognizer._key_poses(wipe).values())), [], {}) == []
 
 
@@ -83,11 +84,11 @@ def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
         takes += [read_features(str(shared / "bandai1" / f)) for f in files]
         labels += [label] * len(files)
     models = ClassLearner(cyclic=("walk", "walk-left")).fit(takes, labels).models_
-    fitted = StretchClassifier(tempos=()).fit(models, [])
+    fitted = StretchClassifier(DEFAULT.with_(tempo_factors=())).fit(models, [])
     counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in names}
     assert counts == {"walk-left": 2, "walk": 4}
-    assert sum(1 for m, _ in StretchClassifier(mirror=False, tempos=()).fit(models, []).samples_ if m == "walk") == 2
-    assert sum(1 for m, _ in StretchClassifier(tempos=(0.7, 1.4)).fit(models, []).samples_ if m == "walk") == 12
+    assert sum(1 for m, _ in StretchClassifier(DEFAULT.with_(tempo_factors=()), mirror=False).fit(models, []).samples_ if m == "walk") == 2
+    assert sum(1 for m, _ in StretchClassifier(DEFAULT.with_(tempo_factors=(0.7, 1.4))).fit(models, []).samples_ if m == "walk") == 12
 
 
 def test_leave_one_out_never_counts_a_samples_own_mirror():
@@ -109,7 +110,7 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     lifted[:, 1:36:3] = 0.0  # no leftward coordinate, no leftward speed: its mirror is itself
     lifted[:, TRACK_VELOCITY.start + 1] = 0.0
     np.testing.assert_array_equal(mirrored_track(lifted), lifted)
-    fitted = StretchClassifier(tempos=()).fit({"side": model(*sides), "sym": model(still, lifted)}, [])
+    fitted = StretchClassifier(DEFAULT.with_(tempo_factors=())).fit({"side": model(*sides), "sym": model(still, lifted)}, [])
     assert sum(1 for n, _ in fitted.samples_ if n == "side") == 2
     apart, across = posture_distance(*sides), posture_distance(still, lifted)
     assert fitted.scale_ == pytest.approx(float(np.median([apart, apart, across, across])))
@@ -133,7 +134,7 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
         return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None, rig="", source=f"take{id(t)}.bvh")
                                           for t in tracks])
 
-    fitted = StretchClassifier(tempos=()).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
+    fitted = StretchClassifier(DEFAULT.with_(tempo_factors=())).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
     counts = {n: sum(1 for m, _ in fitted.samples_ if m == n) for n in ("turn-left", "sway")}
     assert counts == {"turn-left": 2, "sway": 4}
 
@@ -164,7 +165,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
         t[:, 1:36:3] = 0.0  # symmetric and not travelling: mirror and tempos are the track itself
         t[:, 36:39] = 0.0
     model = SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=poses, plain=None, rig="", source=f"take{id(t)}.bvh") for t in tracks])
-    fitted = StretchClassifier(tempos=(0.7, 1.4)).fit({"still": model}, [])
+    fitted = StretchClassifier(DEFAULT.with_(tempo_factors=(0.7, 1.4))).fit({"still": model}, [])
     assert len(fitted.samples_) == 2 * 2 * 3
     assert fitted.scale_ == pytest.approx(posture_distance(*tracks)) and fitted.scale_ > 0
 

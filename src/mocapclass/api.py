@@ -23,7 +23,8 @@ from .learned_store import LearnedStore, default_store, shipped_background
 from .model import Background, ClassLearner, ClassModel
 from .outputs import text_lines
 from .pipeline import TakeResult, learn_class, read_features, recognize_takes
-from .recognize import BEST_COVERAGE, Recognition, Recognizer, check_options
+from .parameters import DEFAULT, Parameters
+from .recognize import Recognition, Recognizer, check_options
 from .report import report_path, take_page, write_reports
 from .scene import Skeleton
 from .stream import StreamRecognizer
@@ -41,8 +42,9 @@ class Classifier:
 
     def __init__(self, *, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
                  cyclic: bool | Collection[str] = False, min_score: float | None = None,
-                 best_coverage: float = BEST_COVERAGE, background: Background | str | None = SHIPPED,
-                 strict: bool = False, skeleton: str | os.PathLike | None = None, fps: float | None = None):
+                 best_coverage: float | None = None, background: Background | str | None = SHIPPED,
+                 strict: bool = False, skeleton: str | os.PathLike | None = None, fps: float | None = None,
+                 parameters: Parameters = DEFAULT):
         self._learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)
         check_options(min_score, best_coverage)
         if not (background is None or background == SHIPPED or isinstance(background, Background)):
@@ -51,8 +53,10 @@ class Classifier:
             raise TypeError(f"strict: True or False, got {strict!r}")
         if skeleton is not None and not isinstance(skeleton, (str, os.PathLike)):
             raise TypeError(f"skeleton: the path of an .asf file, got {type(skeleton).__name__}")
+        if not isinstance(parameters, Parameters):
+            raise TypeError(f"parameters: a Parameters, got {type(parameters).__name__}")
         self.min_score = min_score
-        self.best_coverage = best_coverage
+        self.parameters = parameters if best_coverage is None else parameters.with_(best_coverage=float(best_coverage))
         self.background = background
         if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
             raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
@@ -89,7 +93,7 @@ class Classifier:
     @classmethod
     def from_store(cls, store: str | os.PathLike | LearnedStore | None = None, **options) -> "Classifier":
         """The classes of a learned store (default: ``./learned``, else the shipped walk/run/jump
-        model); ``options`` as for the constructor."""
+        model), recognized at the store's operating point; ``options`` as for the constructor."""
         if store is None:
             store = default_store()
             if store is None:
@@ -97,14 +101,15 @@ class Classifier:
         store = store if isinstance(store, LearnedStore) else LearnedStore(store)
         if not store.exists():
             raise FileNotFoundError(f"{store.xml_path}: no learned store there")
-        return cls(**options).add(store.load())
+        models = store.load()
+        return cls(**{"parameters": store.parameters(), **options}).add(models)
 
     def save(self, store: str | os.PathLike | LearnedStore) -> LearnedStore:
         """Save every learned class into a store (created if missing); returns the store."""
         store = store if isinstance(store, LearnedStore) else LearnedStore(store)
         for name, model in self.models_.items():
             store.save(name, model)
-        measure_store(store)
+        measure_store(store, self.parameters)
         return store
 
     # --- recognizing ---------------------------------------------------------------------------
@@ -117,7 +122,7 @@ class Classifier:
         if self._recognizer is None:
             background = shipped_background() if self.background == SHIPPED else self.background
             self._recognizer = Recognizer(self.models_, background, min_score=self.min_score,
-                                          best_coverage=self.best_coverage)
+                                          parameters=self.parameters)
         return self._recognizer
 
     def recognize(self, take: str | os.PathLike | Take | TakeFeatures) -> Recognition:
@@ -185,15 +190,17 @@ def learn(takes: Iterable, labels: str | Iterable[str], **options) -> Classifier
 # --- workflows -------------------------------------------------------------------------------------
 
 
-def measure_store(store: LearnedStore) -> Recognizer | None:
+def measure_store(store: LearnedStore, parameters: Parameters | None = None) -> Recognizer | None:
     """Measure, by leaving each of the store's samples out in turn, how well each way of naming a
     stretch names it; keep the decider chosen and each class's figures in the store (what
-    ``mocapclass classes`` shows). Returns the recognizer over the store's classes (None: no classes)."""
+    ``mocapclass classes`` shows), with the operating point they were measured at (``parameters``,
+    by default the store's own). Returns the recognizer over the store's classes (None: no classes)."""
     models = store.load()
     if not models:
         return None
-    recognizer = Recognizer(models, shipped_background())
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.rocket_)
+    parameters = store.parameters() if parameters is None else parameters
+    recognizer = Recognizer(models, shipped_background(), parameters=parameters)
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.rocket_, parameters)
     return recognizer
 
 

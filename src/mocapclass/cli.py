@@ -25,6 +25,7 @@ from .labels import check_labels_path, write_labels
 from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
 from .outputs import error_line, json_line, text_lines, write_mpeg7
 from .pipeline import Scheduler, learn_class, recognize_takes
+from .parameters import Parameters
 from .recognize import Recognizer
 from .report import report_path, take_page, write_reports
 from .catalog import Catalog, find_catalog
@@ -335,14 +336,16 @@ def _open_store(directory) -> LearnedStore | None:
     return LearnedStore(found) if found else None
 
 
-def _load_models(args) -> dict | None:
-    """The classes to recognize with (--store, else ./learned, else the shipped model); None with
-    the error printed when there are none. Damaged classes are left out with a warning."""
+def _load_models(args) -> tuple[dict, Parameters] | None:
+    """The classes to recognize with (--store, else ./learned, else the shipped model) and the
+    store's operating point; None with the error printed when there are none. Damaged classes are
+    left out with a warning."""
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
         return None
     models = store.load()
+    parameters = store.parameters()
     for problem in store.warnings:
         _warning(problem)
     for path, problem in store.damaged.items():
@@ -351,17 +354,17 @@ def _load_models(args) -> dict | None:
     if not models:
         _error(f"{store.xml_path}: holds no usable class with a model")
         return None
-    return models
+    return models, parameters
 
 
-def _models_and_takes(args) -> tuple[dict, list[str]] | None:
-    """The classes to recognize with and the takes named (folders expanded with -r); None with
-    the error printed."""
-    models = _load_models(args)
-    if models is None:
+def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
+    """The classes to recognize with, the store's operating point and the takes named (folders
+    expanded with -r); None with the error printed."""
+    loaded = _load_models(args)
+    if loaded is None:
         return None
     try:
-        return models, collect_takes(args.files, args.recursive)
+        return *loaded, collect_takes(args.files, args.recursive)
     except IsADirectoryError as exc:
         _error(str(exc))
         return None
@@ -373,7 +376,7 @@ def cmd_recognize(args) -> int:
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, specs = loaded
+    models, parameters, specs = loaded
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
@@ -384,7 +387,7 @@ def cmd_recognize(args) -> int:
             _error(f"--labels {exc}")
             return EXIT_BAD_INPUT
     labelled = []
-    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
+    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score, parameters=parameters)
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
     for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args),
@@ -441,8 +444,11 @@ def cmd_recognize(args) -> int:
 
 def _stream_store(args) -> Classifier | None:
     """The classifier for listen / recognize --follow, or None (the error printed)."""
-    models = _load_models(args)
-    return None if models is None else Classifier(min_score=args.min_score).add(models)
+    loaded = _load_models(args)
+    if loaded is None:
+        return None
+    models, parameters = loaded
+    return Classifier(min_score=args.min_score, parameters=parameters).add(models)
 
 
 def _run_stream(stream, frames, args, rows) -> int:
@@ -476,13 +482,13 @@ def cmd_report(args) -> int:
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, specs = loaded
+    models, parameters, specs = loaded
     try:
         out = report_path(specs, args.out)
     except ValueError as exc:
         _error(f"--out {exc}")
         return EXIT_BAD_INPUT
-    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score)
+    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score, parameters=parameters)
     results = recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page, **_reading(args))
     failed = 0
     for _, written, error in write_reports(results, out, len(specs) > 1):
@@ -495,10 +501,11 @@ def cmd_report(args) -> int:
 
 
 def cmd_cut(args) -> int:
-    models = _load_models(args)
-    if models is None:
+    loaded = _load_models(args)
+    if loaded is None:
         return EXIT_BAD_INPUT
-    classifier = Classifier(min_score=args.min_score, **_reading(args)).add(models)
+    models, parameters = loaded
+    classifier = Classifier(min_score=args.min_score, parameters=parameters, **_reading(args)).add(models)
     if args.cls is not None and args.cls not in models and not any(n.startswith(args.cls + "/") for n in models):
         _error(f"--class {args.cls}: not a learned class (learned: {', '.join(sorted(models))})")
         return EXIT_BAD_INPUT

@@ -57,6 +57,7 @@ from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import MODEL_FORMAT, Background, ClassModel, Exemplar
+from .parameters import Parameters
 from .rocket import Rocket, remember
 
 STORE_FILE = "learned_data.xml"
@@ -355,15 +356,24 @@ class LearnedStore:
         not measured, a store of format 1)."""
         return self._tree().getroot().get("decider") if self.exists() else None
 
-    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]], rocket: Rocket | None = None) -> None:
+    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]], rocket: Rocket | None = None,
+                      parameters: Parameters | None = None) -> None:
         """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
         class path, (samples named right, counted); other classes' figures are removed. And the
-        ``rocket`` decider's fitted classifier (None: the samples could not measure it)."""
+        ``rocket`` decider's fitted classifier (None: the samples could not measure it), and the
+        operating point it was all measured with (``parameters``; None keeps the store's)."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
             root = tree.getroot()
             root.set("format", STORE_FORMAT)
             root.set("decider", decider)
+            if parameters is not None:
+                for old_point in root.findall("parameters"):
+                    root.remove(old_point)
+                point = etree.Element("parameters")
+                for name, value, unit, _ in parameters.items():
+                    etree.SubElement(point, "parameter", name=name, value=parameters.as_strings()[name], unit=unit)
+                root.insert(0, point)
             old = root.get("rocket")
             root.attrib.pop("rocket", None)
             if rocket is not None:
@@ -384,6 +394,18 @@ class LearnedStore:
             if old and old != root.get("rocket") and _ROCKET_FILE.match(old) and (self.directory / old).exists():
                 os.unlink(self.directory / old)
                 sync_folder(self.directory)
+
+    def parameters(self) -> Parameters:
+        """The operating point the store was measured with (the defaults where it names none: a
+        store written before format 3); a parameter this version does not know, or one that does
+        not read, is left to its default with a warning in :attr:`warnings`."""
+        if not self.exists():
+            return Parameters()
+        point = self._tree().getroot().find("parameters")
+        values = {} if point is None else {p.get("name"): p.get("value") for p in point.findall("parameter")}
+        parameters, ignored = Parameters.from_strings(values)
+        self.warnings += [f"{self.xml_path}: {problem}" for problem in ignored]
+        return parameters
 
     def _read_rocket(self) -> None:
         """Hand the store's saved rocket classifier to :func:`~mocapclass.rocket.remember` (the

@@ -10,26 +10,26 @@ Three steps, each a question and a method of :class:`Recognizer`:
 2. **Is it a learned motion at all?** (``is_learned``) A frame is where a window of some class reaching that
    class's limit covers it; other frames are unknown.
    A limit is the lower of two scores: how low the class's own samples score when left out (the
-   lowest, less :data:`LIMIT_MARGIN`; the thesis's 0.5 for a class of one take), and how high
-   motion that is none of the learned classes scores against it (the :data:`BACKGROUND_QUANTILE`
+   lowest, less the parameters' ``limit_margin``; the thesis's 0.5 for a class of one take), and how high
+   motion that is none of the learned classes scores against it (the ``background_quantile``
    of the window scores of the background takes shipped with the package), never below
-   :data:`LOWEST_LIMIT`. Samples of one performer are alike, so their own scores alone make a limit
+   ``lowest_limit``. Samples of one performer are alike, so their own scores alone make a limit
    that only that performer passes; the background says how low the limit can go before unrelated
    motion passes too. ``min_score`` overrides all limits.
 3. **Which one?** (``which_one``) The class the :class:`~mocapclass.discriminant.Discriminant` over all learned
    classes finds most probable (not only those reaching their limits there, measured: 1 style
    learned 0.606 against 0.576 on the tuning half of benchmarks/bench_generalize.py), its
-   posteriors taken at each key pose over the :data:`DESCRIBE_S` window before or after it,
-   whichever is surer, and averaged over :data:`DESCRIBE_S` of frames. The discriminant is fit on
+   posteriors taken at each key pose over the ``describe_s`` window before or after it,
+   whichever is surer, and averaged over ``describe_s`` of frames. The discriminant is fit on
    every such window of the training samples, so even one take per class gives it the spread
    within the class (a class nested in another is looked for inside its parent's segments).
 
 Runs of frames given to one class become segments, without the still frames at their ends. Each
 is then named whole (:class:`~mocapclass.stretches.StretchClassifier`: its motion track aligned
 with the training samples', fused with the discriminant), and moving stretches no window found,
-:data:`GAP_S` or longer, become segments where, judged whole, they are a learned motion. The
-take's best class is the one covering most frames, if it covers :data:`BEST_COVERAGE` of the moving
-ones."""
+``gap_s`` or longer, become segments where, judged whole, they are a learned motion. The
+take's best class is the one covering most frames, if it covers ``best_coverage`` of the moving
+ones. The numbers are the operating point's (:class:`~mocapclass.parameters.Parameters`)."""
 
 from __future__ import annotations
 
@@ -42,48 +42,34 @@ from scipy.ndimage import uniform_filter1d
 
 from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
-from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, group_slices,
+from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
                        key_pose_track, motion_track, moving_span, part_activity, plain_track)
 from .keyposes import KeyPoses, make_extractor
 from .model import Background, ClassModel, moving_key_poses, references, trim_still
+from .parameters import DEFAULT, Parameters
 from .stretches import StretchClassifier, sample_groups
 
-# 2. is it a learned motion? (class_limit, background_level)
-THESIS_LIMIT = 0.5  # the limit of a class of one take
-LIMIT_MARGIN = 0.05  # below the lowest leave-one-out score of the class's own samples
-LOWEST_LIMIT = 0.3
-BACKGROUND_QUANTILE = 0.9  # of the background's window scores against a class: its negative evidence
-# 3. which one? (Recognizer.which_one, _posteriors, _trim_still)
-DESCRIBE_S = 2.0  # a window is described to the discriminant over at least this long
-MOVING_LEAD = 0.5  # a window this much more often moving than the other one describes the key pose
-STILL_SHARE = 0.4  # a run's end frames moving less than this share of its brisk (90th percentile) frames
-MIN_PAUSE_S = 0.5  # standing this long inside a run of one class separates two motions
-# segments and the take's answer (recognize, _name_gaps, _result)
-MIN_SEGMENT_S = 0.3  # shorter segments are a window's edge, not a motion: left unknown
-GAP_S = 1.0  # a moving stretch no window found, at least this long, is judged whole
-WHOLE_RATIO = 1.35  # ... when the whole is about as near its class as the segments are to theirs (one motion)
+# The operating point (limits, windows, segments, the take's answer) is one Parameters object
+# (mocapclass.parameters), passed to the Recognizer and kept in the store.
 NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (_is_none)
-MERGE_RATIO = 1.2  # a segment keeps a class other than the whole take's only this much nearer it (_as_the_whole)
-BEST_COVERAGE = 0.4  # the best class must cover this share of the take's moving frames, else unknown
-STANDING_SPEED = 0.1  # joint speed below which a frame counts as standing still, not moving
 
 
-def class_limit(model: ClassModel) -> float:
+def class_limit(model: ClassModel, parameters: Parameters = DEFAULT) -> float:
     # a sample no other sample matches at all (score 0) is an outlier, not a measure of the class
     scores = [e.score for e in model.exemplars if np.isfinite(e.score) and e.score > 0]
     if not scores:
-        return THESIS_LIMIT
-    return float(np.clip(min(scores) - LIMIT_MARGIN, LOWEST_LIMIT, 0.95))
+        return parameters.thesis_limit
+    return float(np.clip(min(scores) - parameters.limit_margin, parameters.lowest_limit, 0.95))
 
 
-def background_level(references: list, importances: np.ndarray, background: list[KeyPoses]) -> float:
-    """How well motion that is none of the learned classes matches a class: the
-    :data:`BACKGROUND_QUANTILE` of the class's window scores over the background takes (0 when no
-    window there matches at all)."""
+def background_level(references: list, importances: np.ndarray, background: list[KeyPoses],
+                     quantile: float = DEFAULT.background_quantile) -> float:
+    """How well motion that is none of the learned classes matches a class: the ``quantile`` of
+    the class's window scores over the background takes (0 when no window there matches at all)."""
     scores = np.concatenate([match_references(references, kp.values, kp.times_s, importances)[0]
                              for kp in background])
     scores = scores[scores > 0]
-    return float(np.quantile(scores, BACKGROUND_QUANTILE)) if len(scores) else 0.0
+    return float(np.quantile(scores, quantile)) if len(scores) else 0.0
 
 
 @dataclass(frozen=True)
@@ -153,20 +139,20 @@ class Recognition:
 def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
     """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
     values = take.values[segment.first_feature:segment.last_feature + 1]
-    slices = group_slices()
-    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(values[:, slices["root"]][:, :2], axis=1).mean())}
+    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(
+        values[:, columns("root", "velocity_forward", "velocity_left")], axis=1).mean())}
     for part, speed in zip(BODY_PARTS, part_activity(values).mean(axis=0)):
         details[f"{part}_speed_leg_lengths_per_s"] = float(speed)
     if cyclic:
-        swing = values[:, slices["left_foot"].start] - values[:, slices["right_foot"].start]
+        swing = values[:, column("left_foot", "forward")] - values[:, column("right_foot", "forward")]
         signs = np.sign(swing[np.abs(swing) > 0.05])  # feet passing each other, ignoring near-ties
         details["steps"] = int(np.count_nonzero(np.diff(signs)))
     return details
 
 
-def _moving_frames(take: TakeFeatures) -> float:
+def _moving_frames(take: TakeFeatures, standing_speed: float) -> float:
     """How many of the take's frames are not standing still (at least one), in source frames."""
-    moving = float(np.mean(activity(take.values) >= STANDING_SPEED)) if take.frame_count else 0.0
+    moving = float(np.mean(activity(take.values) >= standing_speed)) if take.frame_count else 0.0
     return max(moving * take.source_frame_count, 1.0)
 
 
@@ -185,17 +171,17 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
 
 
-def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int) -> np.ndarray:
+def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int, still_share: float) -> np.ndarray:
     """Unclaim still frames at the ends of every run of one class, and still stretches of at least
     ``pause`` frames inside it: standing before, after or between motions is not part of them (the
     training samples' still ends were trimmed too, see :func:`~mocapclass.model.trim_still`). Still is
     relative to the run itself: below
-    :data:`STILL_SHARE` of its brisk frames' joint speed (a wave moves less than a run, and standing
+    ``still_share`` of its brisk frames' joint speed (a wave moves less than a run, and standing
     fidgets)."""
     winner = winner.copy()
     for label, first, last in _runs(winner):
         run = motion[first:last + 1]
-        still = np.concatenate([[True], run < STILL_SHARE * np.percentile(run, 90), [True]])
+        still = np.concatenate([[True], run < still_share * np.percentile(run, 90), [True]])
         edges = np.flatnonzero(np.diff(still.astype(int)))  # alternating: a move starts, a move ends
         starts, ends = edges[0::2], edges[1::2]
         keep = np.zeros(len(run), dtype=bool)
@@ -238,11 +224,11 @@ def _parent(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
 
-def check_options(min_score: float | None = None, best_coverage: float = BEST_COVERAGE) -> None:
+def check_options(min_score: float | None = None, best_coverage: float | None = None) -> None:
     """Refuse a recognizer option out of its range, with a ValueError naming it."""
     if min_score is not None and not (isinstance(min_score, (int, float)) and 0 < min_score <= 1):
         raise ValueError(f"min_score: a score in (0, 1], got {min_score!r}")
-    if not (isinstance(best_coverage, (int, float)) and 0 <= best_coverage <= 1):
+    if best_coverage is not None and not (isinstance(best_coverage, (int, float)) and 0 <= best_coverage <= 1):
         raise ValueError(f"best_coverage: a share in [0, 1], got {best_coverage!r}")
 
 
@@ -290,13 +276,16 @@ class Recognizer:
     """Finds learned classes in takes, estimator-style: parameters in ``__init__``, then ``recognize``."""
 
     def __init__(self, models: Mapping[str, ClassModel], background: Background | None = None, *,
-                 min_score: float | None = None, best_coverage: float = BEST_COVERAGE, decider: str | None = None):
+                 min_score: float | None = None, best_coverage: float | None = None, decider: str | None = None,
+                 parameters: Parameters = DEFAULT):
         """``models``: class name -> :class:`~mocapclass.model.ClassModel` (a store's
         :meth:`~mocapclass.learned_store.LearnedStore.load`, a learner's ``models_``);
         ``background``: motion that is none of them, which calibrates the limits and competes as
         one more class (the shipped one: :func:`~mocapclass.learned_store.shipped_background`);
         ``min_score``: one limit for every class instead of the learned ones; ``best_coverage``:
-        the share of the moving frames the best class must cover; ``decider``: how found stretches
+        the share of the moving frames the best class must cover (the parameters' by default);
+        ``parameters``: the operating point (:class:`~mocapclass.parameters.Parameters`, a store's
+        :meth:`~mocapclass.learned_store.LearnedStore.parameters`); ``decider``: how found stretches
         are named (one of :data:`~mocapclass.stretches.DECIDERS`; by default the one that names the
         store's own samples best, left out one at a time, or a rig at a time where they come from
         several: :func:`~mocapclass.stretches.sample_groups`)."""
@@ -307,25 +296,31 @@ class Recognizer:
         if background is not None and not isinstance(background, Background):
             raise TypeError(f"background: a Background or None, got {type(background).__name__}")
         check_options(min_score, best_coverage)
+        if not isinstance(parameters, Parameters):
+            raise TypeError(f"parameters: a Parameters, got {type(parameters).__name__}")
+        if best_coverage is not None:
+            parameters = parameters.with_(best_coverage=float(best_coverage))
+        self.parameters = parameters
         background = background or Background()
         self.models = dict(models)
         self.min_score = min_score
-        self.best_coverage = best_coverage
-        self.limits_ = {name: (min_score if min_score is not None else class_limit(m)) for name, m in models.items()}
+        p = parameters
+        self.limits_ = {name: (min_score if min_score is not None else class_limit(m, p)) for name, m in models.items()}
         self._references = {name: ReferenceSet(references(m) or [(m.key_poses, m.times_s)])
                             for name, m in models.items()}
         self.background_levels_ = {}
         if background.key_poses and min_score is None:
             for name, model in models.items():
                 if _extractor_key(model) == _DEFAULT_EXTRACTOR:  # the background's key poses are of this kind
-                    level = background_level(self._references[name], model.importances, background.key_poses)
+                    level = background_level(self._references[name], model.importances, background.key_poses,
+                                             p.background_quantile)
                     self.background_levels_[name] = level
-                    self.limits_[name] = max(LOWEST_LIMIT, min(self.limits_[name], level))
+                    self.limits_[name] = max(p.lowest_limit, min(self.limits_[name], level))
         self._discriminants, left_out, top_windows = {}, None, {}
         for parent in {_parent(n) for n in models}:
             members = [n for n in models if _parent(n) == parent]
             if len(members) > 1:
-                windows = {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), DESCRIBE_S)
+                windows = {n: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), p.describe_s)
                                for e in models[n].exemplars] for n in members}
                 self._discriminants[parent] = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
                 if parent == "":
@@ -341,11 +336,11 @@ class Recognizer:
         self._none = None
         if background.key_poses and min_score is None and all(len(m.exemplars) >= 2 for m in top.values()):
             windows = {n: top_windows.get(n) or [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s),
-                                                                DESCRIBE_S) for e in m.exemplars]
+                                                                p.describe_s) for e in m.exemplars]
                        for n, m in top.items()}
-            windows[NONE] = [sample_windows(*trim_still(kp.values, kp.times_s), DESCRIBE_S) for kp in background.key_poses]
+            windows[NONE] = [sample_windows(*trim_still(kp.values, kp.times_s), p.describe_s) for kp in background.key_poses]
             self._none = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
-        self._stretches = StretchClassifier(decider=decider).fit(
+        self._stretches = StretchClassifier(decider=decider, parameters=p).fit(
             top, background.tracks,
             None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
                                            for n, ps in left_out.items()})
@@ -377,7 +372,7 @@ class Recognizer:
         hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
         if hi - lo < 2:
             return False
-        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), DESCRIBE_S)
+        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), self.parameters.describe_s)
         mean = np.exp(self._none.log_posteriors(windows)).mean(axis=0)
         return self._none.classes_[int(np.argmax(mean))] == NONE
 
@@ -390,7 +385,7 @@ class Recognizer:
         hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
         if discriminant is None or hi - lo < 2:
             return {}
-        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), DESCRIBE_S)
+        windows = sample_windows(*trim_still(timeline.values[lo:hi], timeline.times_s[lo:hi]), self.parameters.describe_s)
         mean = np.exp(discriminant.log_posteriors(windows)).mean(axis=0)
         return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
 
@@ -436,14 +431,14 @@ class Recognizer:
                       assessed: dict[tuple[int, int], tuple] | None = None) -> None:
         """A segment named otherwise than the take's moving part judged whole takes the whole's class
         unless it is clearly its own (its distance to the whole's class more than
-        :data:`MERGE_RATIO` times the one to its own), when the take is one motion: the whole as
-        near its class as the segments are to theirs (within :data:`WHOLE_RATIO`). A short stretch
+        the parameters' ``merge_ratio`` times the one to its own), when the take is one motion: the
+        whole as near its class as the segments are to theirs (within ``whole_ratio``). A short stretch
         of a gesture holds less of it than the whole (a bow's straightening up is like a guide's
         lowering of the arm); a walk, a run and a jump laid end to end are nearer none of the three
         whole. Standing before or after the motion keeps its class, as in :meth:`_name_stretches`.
         ``assessed``: the segments' :meth:`~mocapclass.stretches.StretchClassifier.assess` by
         feature frames, where known."""
-        if MERGE_RATIO <= 1.0 or not any(s.end_frame > decided for s in top):
+        if self.parameters.merge_ratio <= 1.0 or not any(s.end_frame > decided for s in top):
             return
         assessed = {} if assessed is None else assessed
         first, last = moving_span(take.values)
@@ -467,19 +462,19 @@ class Recognizer:
         whole_assessed = self._assess(take, first, last)
         whole, _ = self._stretches.likeliest(None, self._stretch_posteriors(timeline, first, last),
                                              assessed=whole_assessed)
-        if whole_assessed[1][names.index(whole)] > WHOLE_RATIO * own:
+        if whole_assessed[1][names.index(whole)] > self.parameters.whole_ratio * own:
             return  # several motions: the whole is nearer none of them than its parts are to theirs
         for segment, d in zip(parts, measured):
             if segment.end_frame <= decided or segment.class_path == whole:
                 continue
-            if d[names.index(whole)] <= MERGE_RATIO * d[names.index(segment.class_path)]:
+            if d[names.index(whole)] <= self.parameters.merge_ratio * d[names.index(segment.class_path)]:
                 distances = assessed[segment.first_feature, segment.last_feature][0]
                 self._renamed(segment, take, whole, matched, float(distances[names.index(whole)]))
 
     def _name_gaps(self, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Segments for the moving stretches between and around the found ones (pauses under
-        :data:`MIN_PAUSE_S` bridged) that last :data:`GAP_S` or more and, judged whole, are a
+        ``min_pause_s`` bridged) that last ``gap_s`` or more and, judged whole, are a
         learned motion (within the floor's limit, not nearer the background): where another
         performer's motion is too unlike the samples' key poses for a window to reach its limit,
         but aligned whole it is theirs."""
@@ -487,10 +482,10 @@ class Recognizer:
         for s in top:
             covered[s.first_feature:s.last_feature + 1] = True
         moving = uniform_filter1d((activity(take.values) >= MOVING_SPEED).astype(float),
-                                  int(round(MIN_PAUSE_S * take.rate_hz)), mode="nearest") > 0
+                                  int(round(self.parameters.min_pause_s * take.rate_hz)), mode="nearest") > 0
         out = []
         for _, first, last in _runs(np.where(moving & ~covered, 1, -1)):
-            if (last - first + 1) / take.rate_hz < GAP_S or _end_frame(take, last) <= decided:
+            if (last - first + 1) / take.rate_hz < self.parameters.gap_s or _end_frame(take, last) <= decided:
                 continue
             gap = self._judged(take, timeline, first, last, matched)
             if gap is not None:
@@ -533,27 +528,26 @@ class Recognizer:
         score = float(matched[cls][first:last + 1].mean()) if cls in matched else 0.0
         return Segment(cls, start_frame, end_frame, start_frame / fps, (end_frame + 1) / fps, score, first, last)
 
-    @staticmethod
-    def _posteriors(discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
-        """Log posteriors at each key pose (key poses, classes): of the :data:`DESCRIBE_S` window
+    def _posteriors(self, discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
+        """Log posteriors at each key pose (key poses, classes): of the ``describe_s`` window
         ending there or the one starting there, whichever is surer. Near a change of motion one of
         the two holds a single motion; a window across the change mixes two and looks like neither
         (a walk-to-run change was taken for a jump; median boundary error 0.53 s against 0.14 s).
         But where one window is mostly standing and the other mostly moving (their shares of moving
         key poses, :func:`~mocapclass.model.moving_key_poses`, differ by more than
-        :data:`MOVING_LEAD`), the moving one: only jump's samples hold standing, so a window over
+        ``moving_lead``), the moving one: only jump's samples hold standing, so a window over
         a walk's stop and the standing after it was surely jump, and the last half second of CMU
         131_01's walk came out as jump."""
         times, here = timeline.times_s, np.arange(len(timeline))
-        back = np.searchsorted(times, times - DESCRIBE_S)
-        ahead = np.searchsorted(times, times + DESCRIBE_S, side="right") - 1
+        back = np.searchsorted(times, times - self.parameters.describe_s)
+        ahead = np.searchsorted(times, times + self.parameters.describe_s, side="right") - 1
         options = np.stack([discriminant.log_posteriors(describe_windows(timeline.values, times, back, here)),
                             discriminant.log_posteriors(describe_windows(timeline.values, times, here, ahead))])
         moving = np.concatenate([[0], np.cumsum(moving_key_poses(timeline.values, times))])
         share = np.stack([(moving[here + 1] - moving[back]) / (here + 1 - back),
                           (moving[ahead + 1] - moving[here]) / (ahead + 1 - here)])
         surer = np.argmax(options.max(axis=2), axis=0)
-        pick = np.where(np.abs(share[0] - share[1]) > MOVING_LEAD, np.argmax(share, axis=0), surer)
+        pick = np.where(np.abs(share[0] - share[1]) > self.parameters.moving_lead, np.argmax(share, axis=0), surer)
         return options[pick, here]
 
     def _key_poses(self, take: TakeFeatures) -> dict[tuple, KeyPoses]:
@@ -605,17 +599,18 @@ class Recognizer:
 
     def which_one(self, take: TakeFeatures, matches: "_Matches", parent: str, known: np.ndarray) -> np.ndarray:
         """Question 3: which one? Per frame, the index among ``parent``'s members of the class the
-        discriminant finds most probable there, averaged over :data:`DESCRIBE_S` of frames (-1 for
+        discriminant finds most probable there, averaged over ``describe_s`` of frames (-1 for
         frames not known); still frames at the ends of each run are left out."""
         if parent in self._discriminants:
             posterior = self._posteriors(self._discriminants[parent], matches.timeline)
             around = np.repeat(np.arange(len(matches.timeline)), np.diff(matches.halfway))  # nearest key pose
-            span = max(1, int(round(DESCRIBE_S * take.rate_hz)))
+            span = max(1, int(round(self.parameters.describe_s * take.rate_hz)))
             framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")
             winner = np.where(known, np.argmax(framewise, axis=1), -1)
         else:
             winner = np.where(known, 0, -1)
-        return _trim_still(winner, activity(take.values), int(round(MIN_PAUSE_S * take.rate_hz)))
+        p = self.parameters
+        return _trim_still(winner, activity(take.values), int(round(p.min_pause_s * take.rate_hz)), p.still_share)
 
     def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None,
                   reuse: Reuse | None = None) -> Recognition:
@@ -645,7 +640,7 @@ class Recognizer:
             segments += self._segments(take, winner, [names[c] for c in members], matched)
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
-        segments = [s for s in segments if s.end_s - s.start_s >= MIN_SEGMENT_S and s.score > 0]
+        segments = [s for s in segments if s.end_s - s.start_s >= self.parameters.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
         segments = self._name_stretches(take, matches.timeline, segments, matched_by_class, decided)
         for segment in segments:
@@ -655,7 +650,7 @@ class Recognizer:
 
     def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment], track: bool) -> Recognition:
         """The take's recognition: its segments, the frames none covers, and its best class, the one
-        covering most frames if it covers :attr:`best_coverage` of the moving ones."""
+        covering most frames if it covers the parameters' ``best_coverage`` of the moving ones."""
         fps = 1.0 / take.source_frame_time_s
         total_frames = take.source_frame_count
         top_level = [s for s in segments if "/" not in s.class_path]
@@ -664,12 +659,12 @@ class Recognizer:
         for s in top_level:
             covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
             frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
-        moving = _moving_frames(take)
+        moving = _moving_frames(take, self.parameters.standing_speed)
         coverage = {name: min(count / moving, 1.0) for name, count in frames_by_class.items()}
         best = None
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
-            if frames_by_class[top] >= self.best_coverage * moving:
+            if frames_by_class[top] >= self.parameters.best_coverage * moving:
                 weights = [(s.score, s.frames) for s in segments if s.class_path == top]
                 best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
         scores, names, count = matches.scores, matches.names, len(matches.timeline)

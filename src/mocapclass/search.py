@@ -86,7 +86,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         gone = [p for p in recorded if p not in seen and any(p == u or p.startswith(u.rstrip(os.sep) + os.sep)
                                                               for u in under)]
         removed = book.forget(gone) if gone else 0
-        recognizer = Recognizer(store.load(), shipped_background()) if todo else None
+        recognizer = Recognizer(store.load(), shipped_background(), parameters=store.parameters()) if todo else None
         described, failed, pending = 0, [], []
         results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton, fps=fps,
                                   scheduler=scheduler, ordered=False) if todo else []

@@ -28,7 +28,7 @@ import numpy as np
 from .canonical import map_joints
 from .errors import MocapFormatError
 from .features import FEATURE_RATE_HZ, FeatureStream, activity, extract_features
-from .recognize import MIN_SEGMENT_S, STANDING_SPEED, Best, Recognition, Recognizer, Reuse, Segment
+from .recognize import Best, Recognition, Recognizer, Reuse, Segment
 from .scene import Motion, Scene, Skeleton
 
 WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
@@ -171,7 +171,7 @@ class StreamRecognizer:
         else:
             self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
-        moving = np.flatnonzero(activity(features.values) >= STANDING_SPEED)
+        moving = np.flatnonzero(activity(features.values) >= self.recognizer.parameters.standing_speed)
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
         return result, np.asarray(features.source_frame(moving))
@@ -189,7 +189,7 @@ class StreamRecognizer:
         now = self._count - 1
         settled = now + 1 if final else max(self._settled, now - self._settle + 1)
         window_start = result.first_frame
-        truncated = window_start + int(round(MIN_SEGMENT_S / self.frame_time_s))
+        truncated = window_start + int(round(self.recognizer.parameters.min_segment_s / self.frame_time_s))
         top = sorted((s for s in result.segments if "/" not in s.class_path), key=lambda s: s.start_frame)
         events, pending = [], None
         for s in top:
@@ -250,7 +250,7 @@ class StreamRecognizer:
         self._last_end = end
         self._unknown_reported = False
         self._announced = None
-        if (end - start + 1) / fps < MIN_SEGMENT_S:  # a sliver left where windows disagreed
+        if (end - start + 1) / fps < self.recognizer.parameters.min_segment_s:  # a sliver left where windows disagreed
             return []
         self._done.append(Segment(cls, start, end, start / fps, (end + 1) / fps, score, -1, -1))
         return [StreamEvent("ended", end, (end + 1) / fps, now, cls=cls, score=score, start_frame=start)]
@@ -285,7 +285,7 @@ class StreamRecognizer:
         best = None
         if by_class:
             top = max(by_class, key=by_class.get)
-            if by_class[top] >= self.recognizer.best_coverage * max(self._moving, 1.0):
+            if by_class[top] >= self.recognizer.parameters.best_coverage * max(self._moving, 1.0):
                 weights = [(s.score, s.frames) for s in segments if s.class_path == top]
                 best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
         return Recognition(source=self.source, frames=self._count, fps=fps, duration_s=self._count / fps,

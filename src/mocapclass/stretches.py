@@ -5,15 +5,17 @@ together with the discriminant's view of the stretch.
 The recognizer finds where motions start and end from key poses and windows; this module names
 each stretch it found. Per class, the distance of the stretch is that of its nearest training
 sample (:func:`track_distance`); the class chosen maximises the discriminant's mean log-posterior
-over the stretch's windows less :data:`FUSION_WEIGHT` times the squared distance in units of the
+over the stretch's windows less ``fusion_weight`` times the squared distance in units of the
 training samples' own typical nearest distance. A stretch is a learned motion only if its distance
-is within :data:`LIMIT_FACTOR` times the :data:`LIMIT_QUANTILE` of the training samples'
-leave-one-out nearest same-class distances, and not beyond :data:`BACKGROUND_MARGIN` times its
+is within ``limit_factor`` times the ``limit_quantile`` of the training samples'
+leave-one-out nearest same-class distances, and not beyond ``background_margin`` times its
 distance to the nearest piece of the shipped background of other motion (the background competes
 as one more class). Every training sample also counts mirrored (left for right,
 :func:`~mocapclass.features.mirrored_track`): a wave learned with one hand is the same class with the
 other; not those of a class that travels to one side (a walk to the left mirrored is a walk to the right).
-And every sample counts done slower and faster (:data:`TEMPO_FACTORS`).
+And every sample counts done slower and faster (``tempo_factors``). The numbers are the operating
+point's (:class:`~mocapclass.parameters.Parameters`), measured as the comments beside their
+defaults there and in docs/experiments.md say.
 """
 
 from __future__ import annotations
@@ -26,14 +28,9 @@ import numpy as np
 from .compare import SampleBank, posture_distances, track_distances
 from .features import POSTURE_COUNT, POSTURE_JOINTS, column, mirrored_track
 from .model import ClassModel
+from .parameters import DEFAULT, Parameters
 from .rocket import Rocket, fitted
 
-FUSION_WEIGHT = 10.0
-LIMIT_FACTOR = 2.0
-LIMIT_QUANTILE = 0.95
-BACKGROUND_MARGIN = 1.15  # a class's distance may be this times the nearest background piece's
-SIDEWAYS_SHARE = 0.25
-TURNING_RATE = 0.3  # radians per second: a class whose samples turn one way this fast on average
 TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
 _YAW_RATE = column("root", "yaw_rate")
 
@@ -46,31 +43,30 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     return float(track_distances(stretch, SampleBank([sample]))[0])
 
 
-def _one_sided(model: ClassModel) -> bool:
-    """Whether a class's samples travel to one side (mean leftward speed over
-    :data:`SIDEWAYS_SHARE` of their speed) or turn one way (mean turning rate at their key poses
-    over :data:`TURNING_RATE`): a walk to the left, or one turning left, is not the same class
-    mirrored."""
+def _one_sided(model: ClassModel, p: Parameters = DEFAULT) -> bool:
+    """Whether a class's samples travel to one side (mean leftward speed over ``sideways_share``
+    of their speed) or turn one way (mean turning rate at their key poses over ``turning_rate``):
+    a walk to the left, or one turning left, is not the same class mirrored."""
     tracks = [e.track for e in model.exemplars if e.track is not None and len(e.track)]
     velocities = np.concatenate(tracks)[:, TRACK_VELOCITY]
     speed = float(np.linalg.norm(velocities, axis=1).mean())
-    sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > SIDEWAYS_SHARE * speed
+    sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > p.sideways_share * speed
     turning = float(np.concatenate([e.key_poses.values[:, _YAW_RATE] for e in model.exemplars]).mean())
-    return sideways or abs(turning) > TURNING_RATE or _one_handed(tracks)
+    return sideways or abs(turning) > p.turning_rate or _one_handed(tracks, p.lateral_share)
 
 
 # A class one side's hand or foot moves more in (a wave with the right hand, a kick with the left
 # foot) is not the same class mirrored: its samples' difference of the two sides' extents, over the
 # extent of the limb that moves most, summed over the samples. Measured per take (benchmarks'
 # shared takes): Bandai's bye 0.63-0.98, guide 0.12-0.94 (pooled 0.89 and 0.75), kicks' feet
-# 0.37-0.44; walks, runs, dashes, bows and two-hand waves pooled 0.10 or less (single takes up to 0.68).
-LATERAL_SHARE = 0.3
+# 0.37-0.44; walks, runs, dashes, bows and two-hand waves pooled 0.10 or less (single takes up to
+# 0.68): the parameters' lateral_share 0.3.
 _LIMBS = [slice(3 * POSTURE_JOINTS.index(j), 3 * POSTURE_JOINTS.index(j) + 3)
           for j in ("left_hand", "right_hand", "left_foot", "right_foot")]
 
 
-def _one_handed(tracks: list[np.ndarray]) -> bool:
-    """Whether the samples' tracks move one side's hand or foot more (:data:`LATERAL_SHARE`)."""
+def _one_handed(tracks: list[np.ndarray], share: float = DEFAULT.lateral_share) -> bool:
+    """Whether the samples' tracks move one side's hand or foot more (by ``share`` of the most moving limb's extent)."""
     if not tracks:
         return False
     extents = np.array([[np.linalg.norm(t[:, limb].std(axis=0)) for limb in _LIMBS] for t in tracks])
@@ -78,14 +74,13 @@ def _one_handed(tracks: list[np.ndarray]) -> bool:
     if top <= 0:
         return False
     hands, feet = extents[:, :2].sum(axis=0), extents[:, 2:].sum(axis=0)
-    return max(abs(hands[0] - hands[1]), abs(feet[0] - feet[1])) / top >= LATERAL_SHARE
+    return max(abs(hands[0] - hands[1]), abs(feet[0] - feet[1])) / top >= share
 
 
 # Every sample also counts done this many times as fast (fewer frames, faster travel): a proud or sad
 # walk is slower than the normal one it was learned from, a happy walk faster. Chosen on the tuning
 # half of benchmarks/bench_generalize.py from (0.9, 1.1), (0.8, 1.25), (0.7, 1.4), (0.6, 1.6),
-# (0.5, 2.0) and (0.7, 0.85, 1.2, 1.4).
-TEMPO_FACTORS = (0.7, 1.4)
+# (0.5, 2.0) and (0.7, 0.85, 1.2, 1.4): the parameters' tempo_factors (0.7, 1.4).
 
 
 def retimed_track(track: np.ndarray, factor: float) -> np.ndarray:
@@ -119,9 +114,10 @@ def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]
 DECIDERS = ("fused", "track", "plain", "rocket")
 # One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
 # samples right against fused's 15 on one fold, and recognized the take left out worse.
-MIN_LEAD = 2
-CONFIDENCE_FLOOR = 0.01  # a stretch named beyond the limit (its windows said it was known) is not sure at all
-SINGLE_SCALE = 0.35  # chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout
+# (the parameters' min_lead). The least score of a stretch named beyond the limit (its windows said
+# it was known): confidence_floor 0.01. The fusion's unit where no class has two samples,
+# single_scale 0.35, chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body
+# height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout.
 
 
 _TOKEN = re.compile(r"[A-Za-z]+|[0-9]+")
@@ -182,18 +178,16 @@ def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
 class StretchClassifier:
     """Names stretches by their nearest training samples and the discriminant, estimator-style."""
 
-    def __init__(self, fusion_weight: float = FUSION_WEIGHT, limit_factor: float = LIMIT_FACTOR,
-                 limit_quantile: float = LIMIT_QUANTILE, background_margin: float = BACKGROUND_MARGIN,
-                 mirror: bool = True, tempos: tuple[float, ...] = TEMPO_FACTORS, decider: str | None = None,
+    def __init__(self, parameters: Parameters = DEFAULT, *, mirror: bool = True, decider: str | None = None,
                  rocket: bool = True):
+        """``parameters``: the operating point (its fusion weight, limit, background margin,
+        laterality, tempos, lead and floors); ``mirror``: count mirrored copies of the samples;
+        ``decider``: one of :data:`DECIDERS`, or None to choose by leave-one-out; ``rocket``: fit
+        (or take the store's) MiniRocket classifier as a candidate."""
         if decider is not None and decider not in DECIDERS:
             raise ValueError(f"decider: one of {', '.join(DECIDERS)} or None (chosen by leave-one-out), got {decider!r}")
-        self.fusion_weight = fusion_weight
-        self.limit_factor = limit_factor
-        self.limit_quantile = limit_quantile
-        self.background_margin = background_margin
+        self.parameters = parameters
         self.mirror = mirror
-        self.tempos = tempos
         self.decider = decider
         self.rocket = rocket
 
@@ -207,12 +201,13 @@ class StretchClassifier:
         kept = [(n, k, e) for n in self.classes_ for k, e in enumerate(models[n].exemplars)
                 if e.track is not None and len(e.track)]
         originals = [(n, e.track) for n, _, e in kept]
-        self.one_sided_ = {n for n in self.classes_ if _one_sided(models[n])}
+        p = self.parameters
+        self.one_sided_ = {n for n in self.classes_ if _one_sided(models[n], p)}
         mirrored = [k for k, (n, _) in enumerate(originals) if self.mirror and n not in self.one_sided_]
         self.samples_ = originals + [(originals[k][0], mirrored_track(originals[k][1])) for k in mirrored]
         origin = list(range(len(originals))) + mirrored  # the original each sample comes from
         base, base_origin = list(self.samples_), list(origin)
-        for factor in self.tempos:
+        for factor in p.tempo_factors:
             self.samples_ += [(n, retimed_track(t, factor)) for n, t in base]
             origin += base_origin
         self._origin = np.array(origin, dtype=int)
@@ -225,7 +220,7 @@ class StretchClassifier:
             self._left_out_distances.append(distances)
             if np.isfinite(distances[self.classes_.index(name)]):
                 own.append(float(distances[self.classes_.index(name)]))
-        self.limit_ = self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf
+        self.limit_ = p.limit_factor * float(np.quantile(own, p.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else self._between_scale()
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
@@ -243,19 +238,19 @@ class StretchClassifier:
         return self
 
     def _choose(self) -> str:
-        """The first decider unless another names at least :data:`MIN_LEAD` more of the store's
+        """The first decider unless another names at least the parameters' ``min_lead`` more of the store's
         samples right, left out one at a time (then the one naming most)."""
         right = {d: sum(r for r, _ in counts.values()) for d, counts in self.leave_one_out_.items()}
         best = max(right, key=lambda d: (right[d], -DECIDERS.index(d)))
-        return best if right[best] >= right[DECIDERS[0]] + MIN_LEAD else DECIDERS[0]
+        return best if right[best] >= right[DECIDERS[0]] + self.parameters.min_lead else DECIDERS[0]
 
     def _between_scale(self) -> float:
-        """The fusion's unit when no class has two samples: SINGLE_SCALE times the median distance
+        """The fusion's unit when no class has two samples: ``single_scale`` times the median distance
         of a sample to its nearest sample of another class (one body height with a single class)."""
         between = [float(np.min(np.delete(d, self.classes_.index(n)))) for (n, _), d in
                    zip(self.samples_, self._left_out_distances) if len(self.classes_) > 1]
         between = [b for b in between if np.isfinite(b)]
-        return SINGLE_SCALE * float(np.median(between)) if between else 1.0
+        return self.parameters.single_scale * float(np.median(between)) if between else 1.0
 
     def _masked(self, distance: np.ndarray, skip: np.ndarray, names: np.ndarray) -> np.ndarray:
         """Per class, the nearest of its samples not in ``skip``: (classes,)."""
@@ -280,7 +275,8 @@ class StretchClassifier:
             if np.isfinite(d[names[i]]):
                 own.append(float(d[names[i]]))
         self._plain = (bank, names, distances,
-                       self.limit_factor * float(np.quantile(own, self.limit_quantile)) if own else np.inf)
+                       self.parameters.limit_factor * float(np.quantile(own, self.parameters.limit_quantile))
+                       if own else np.inf)
 
     def _fit_rocket(self, kept) -> Rocket | None:
         """The ``rocket`` decider's classifier over the samples' plain tracks (the one a store
@@ -317,7 +313,7 @@ class StretchClassifier:
         return out
 
     def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
-        score = -self.fusion_weight * (distances / self.scale_) ** 2
+        score = -self.parameters.fusion_weight * (distances / self.scale_) ** 2
         if posteriors is None:
             return score
         return score + posteriors
@@ -367,15 +363,15 @@ class StretchClassifier:
     def confidence(self, distance: float, at_limit: float = 0.0) -> float:
         """How sure a naming at this track distance is, in (0, 1]: 1 at distance 0 falling in a line
         to ``at_limit`` at the limit (the class's window limit: a stretch named within the limit
-        scores at least what a window must), :data:`CONFIDENCE_FLOOR` at least; where no limit was
+        scores at least what a window must), ``confidence_floor`` at least; where no limit was
         measured, 1 over 1 + the distance over the fusion's unit."""
         if not np.isfinite(self.limit_):
-            return float(max(1.0 / (1.0 + distance / self.scale_), CONFIDENCE_FLOOR))
-        return float(max(1.0 - (1.0 - at_limit) * distance / self.limit_, CONFIDENCE_FLOOR))
+            return float(max(1.0 / (1.0 + distance / self.scale_), self.parameters.confidence_floor))
+        return float(max(1.0 - (1.0 - at_limit) * distance / self.limit_, self.parameters.confidence_floor))
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
         """Whether a stretch this far from its likeliest class is a learned motion at all."""
-        return distance <= self.limit_ and bool(np.all(self.background_margin * posture_distances(
+        return distance <= self.limit_ and bool(np.all(self.parameters.background_margin * posture_distances(
             track, self.background_) >= distance))
 
     def decide(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
