@@ -99,7 +99,7 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     from mocapclass.stretches import TRACK_VELOCITY
 
     def model(*tracks):
-        still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
+        still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)), times_s=np.arange(3.0))
         return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=still_poses, plain=None, rig="", source=f"take{id(t)}.bvh") for t in tracks])
 
     side = np.zeros((8, TRACK_COUNT))
@@ -131,7 +131,7 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
         tracks = [np.full((8, TRACK_COUNT), 0.05 * k) for k in (1, 2)]
         for track in tracks:
             track[:, TRACK_VELOCITY] = [0.3, 0.0]  # forward, not to one side
-        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses), plain=None, rig="", source=f"take{id(t)}.bvh")
+        return SimpleNamespace(exemplars=[SimpleNamespace(track=t, key_poses=SimpleNamespace(values=poses, times_s=np.arange(float(len(poses)))), plain=None, rig="", source=f"take{id(t)}.bvh")
                                           for t in tracks])
 
     fitted = StretchClassifier(DEFAULT.with_(tempo_factors=())).fit({"turn-left": model([0.6, 0.5, 0.7]), "sway": model([0.6, -0.6, 0.1])}, [])
@@ -159,7 +159,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     from types import SimpleNamespace
     from mocapclass.features import FEATURE_COUNT, TRACK_COUNT
 
-    poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)))
+    poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)), times_s=np.arange(3.0))
     tracks = [np.zeros((8, TRACK_COUNT)), np.full((8, TRACK_COUNT), 0.05)]
     for t in tracks:
         t[:, 1:36:3] = 0.0  # symmetric and not travelling: mirror and tempos are the track itself
@@ -240,3 +240,46 @@ def test_a_store_of_several_rigs_leaves_each_rig_out_at_once():
                                                    "dataset-1_run_masculinity_001.bvh")],
         ["walk", "run", "run"]).models_.items()}
     assert sample_groups(one_rig) == {"walk": ["walk#0"], "run": ["run#0", "run#1"]}
+
+
+def _turning(shared, style: str, rate: float):
+    """A real Bandai-Namco walk of ``style`` made to turn ``rate`` rad/s more (the same steps, the
+    heading turning: a walk in a wide circle)."""
+    from dataclasses import replace
+
+    from mocapclass.features import column
+    take = read_features(str(shared / "bandai1" / f"dataset-1_walk_{style}_001.bvh"))
+    values = take.values.copy()
+    values[:, column("root", "yaw_rate")] += rate
+    return replace(take, values=values, source=f"{take.source} (turning {rate:+})")
+
+
+def test_a_walk_turning_left_is_not_one_turning_right(shared):
+    """Walks turning 0.2 rad/s left and right learned from three styles come out turning the way
+    they do in five more styles, each way (measured 10 of 10)."""
+    from mocapclass.recognize import Recognizer
+
+    styles = ("normal", "happy", "sad")
+    takes = [_turning(shared, s, 0.2) for s in styles] + [_turning(shared, s, -0.2) for s in styles]
+    models = ClassLearner(cyclic=True).fit(takes, ["turn-left"] * 3 + ["turn-right"] * 3).models_
+    recognizer = Recognizer(models, shipped_background())
+    named = 0
+    for style in ("tired", "childish", "feminine", "giant", "active"):
+        for rate, cls in ((0.2, "turn-left"), (-0.2, "turn-right")):
+            best = recognizer.recognize(_turning(shared, style, rate)).best
+            named += best is not None and best.cls == cls
+    assert named >= 9
+
+
+def test_a_class_turning_slowly_but_far_is_not_mirrored(shared):
+    """A walk in a wide circle turns 0.2 rad/s, under the turning-rate rule, but its heading turns
+    more than a radian over the take: its class is one-sided (mirrored copies of it would be the
+    circle the other way round); the same walks straight are mirrored."""
+    from mocapclass.parameters import DEFAULT
+    from mocapclass.stretches import _one_sided
+
+    styles = ("normal", "happy", "sad")
+    circle = ClassLearner(cyclic=True).fit([_turning(shared, s, 0.2) for s in styles], ["circle"] * 3).models_["circle"]
+    straight = ClassLearner(cyclic=True).fit([_turning(shared, s, 0.0) for s in styles], ["walk"] * 3).models_["walk"]
+    assert 0.2 < DEFAULT.turning_rate and _one_sided(circle) and not _one_sided(straight)
+    assert not _one_sided(circle, DEFAULT.with_(turning_angle=100.0))  # the rule that tells it

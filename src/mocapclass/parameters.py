@@ -46,6 +46,7 @@ class Parameters:
     background_margin: float = _p(1.15, "ratio", "a class's distance may be this times the nearest background piece's")
     sideways_share: float = _p(0.25, "share", "a class whose mean leftward speed is this share of its speed travels to one side")
     turning_rate: float = _p(0.3, "rad/s", "a class whose samples turn one way this fast on average turns one way")
+    turning_angle: float = _p(0.5, "rad", "... or whose samples' heading turns this far one way on average (a walk in a wide circle)")
     lateral_share: float = _p(0.3, "share", "a class moving one side's hand or foot this much more is one-sided")
     tempo_factors: tuple[float, ...] = _p((0.7, 1.4), "times", "every sample also counts done this many times as fast")
     min_lead: int = _p(2, "samples", "another decider than the first only where it names this many more left-out samples right")

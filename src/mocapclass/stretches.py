@@ -43,16 +43,25 @@ def track_distance(stretch: np.ndarray, sample: np.ndarray) -> float:
     return float(track_distances(stretch, SampleBank([sample]))[0])
 
 
+def _turned(rate: np.ndarray, times: np.ndarray) -> float:
+    """How far the heading turns (radians, signed) at this turning rate over these times."""
+    return float(np.sum(np.diff(times) * (rate[1:] + rate[:-1]) / 2.0))
+
+
 def _one_sided(model: ClassModel, p: Parameters = DEFAULT) -> bool:
     """Whether a class's samples travel to one side (mean leftward speed over ``sideways_share``
-    of their speed) or turn one way (mean turning rate at their key poses over ``turning_rate``):
-    a walk to the left, or one turning left, is not the same class mirrored."""
+    of their speed) or turn one way (mean turning rate at their key poses over ``turning_rate``,
+    or the mean change of their heading over ``turning_angle``: a walk in a wide circle turns
+    slowly but far): a walk to the left, or one turning left, is not the same class mirrored."""
     tracks = [e.track for e in model.exemplars if e.track is not None and len(e.track)]
     velocities = np.concatenate(tracks)[:, TRACK_VELOCITY]
     speed = float(np.linalg.norm(velocities, axis=1).mean())
     sideways = speed > 0 and abs(float(velocities[:, 1].mean())) > p.sideways_share * speed
     turning = float(np.concatenate([e.key_poses.values[:, _YAW_RATE] for e in model.exemplars]).mean())
-    return sideways or abs(turning) > p.turning_rate or _one_handed(tracks, p.lateral_share)
+    heading = float(np.mean([_turned(e.key_poses.values[:, _YAW_RATE], e.key_poses.times_s)
+                             for e in model.exemplars] or [0.0]))
+    return (sideways or abs(turning) > p.turning_rate or abs(heading) > p.turning_angle
+            or _one_handed(tracks, p.lateral_share))
 
 
 # A class one side's hand or foot moves more in (a wave with the right hand, a kick with the left
