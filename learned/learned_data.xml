@@ -22,6 +22,7 @@
     <parameter name="background_margin" value="1.15" unit="ratio"/>
     <parameter name="sideways_share" value="0.25" unit="share"/>
     <parameter name="turning_rate" value="0.3" unit="rad/s"/>
+    <parameter name="turning_angle" value="0.5" unit="rad"/>
     <parameter name="lateral_share" value="0.3" unit="share"/>
     <parameter name="tempo_factors" value="0.7 1.4" unit="times"/>
     <parameter name="min_lead" value="2" unit="samples"/>

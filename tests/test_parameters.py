@@ -58,3 +58,10 @@ def test_a_store_keeps_the_operating_point_it_was_measured_at(tmp_path):
                            "--store", str(store.directory)], capture_output=True, text=True)
     assert done.returncode == 0 and "unknown recognition parameter 'later_gap_s' ignored" in done.stderr
     assert "walk" in done.stdout
+
+
+def test_the_shipped_model_was_measured_at_the_default_operating_point():
+    """scripts/build_default_model.py measured the shipped store at the defaults: a default
+    changed without rebuilding it would show its figures for another operating point."""
+    shipped = LearnedStore(SAMPLES.parent.parent / "learned")
+    assert shipped.parameters() == DEFAULT and shipped.warnings == []
