@@ -42,9 +42,11 @@ FBX_SAMPLES = ["fbx/cmu_09_11.fbx"]
 # The background shipped with the package (src/mocapclass/background, built by
 # scripts/build_default_model.py): ordinary motion that is none of walk, run or jump, CMU-licensed
 # (free for commercial use), so that a store of few or alike classes still has negative evidence.
-# Kick is left out because it is an unknown class of the open-set benchmarks.
-BACKGROUND = ["cmu/cmu_131_03_start_hop_stop.bvh", "cmu/m21_box-1.bvh", "cmu/m21_box-2.bvh", "cmu/m21_box-3.bvh",
-              "cmu/m21_dance.bvh", "cmu/m21_jumping-jack.bvh", "cmu/m21_swim.bvh", "cmu/m21_wipe.bvh",
+# Kick is left out because it is an unknown class of the open-set benchmarks; hops and jumping jacks
+# because they are classes a store of everyday actions learns (a learned hop lost to the background's:
+# the benchmarks' performer row 0.689 -> 0.733 on the report half without them, docs/experiments.md).
+BACKGROUND = ["cmu/m21_box-1.bvh", "cmu/m21_box-2.bvh", "cmu/m21_box-3.bvh",
+              "cmu/m21_dance.bvh", "cmu/m21_swim.bvh", "cmu/m21_wipe.bvh",
               "fbx/cmu_49_08.fbx", "fbx/cmu_55_01.fbx"]
 BACKGROUND_S = 15.0  # each is cut to its first 15 s and thinned to 30 fps or less (features are
 BACKGROUND_HZ = 30.0  # computed at 30 Hz anyway), written as BVH, to keep the samples small
