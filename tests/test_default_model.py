@@ -33,18 +33,23 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
 
 def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     """Every shared take recognized with the shipped model: each segment's score is the confidence
-    of the decision that named it, never 0 (a stretch named whole used to report 0.00 when no
-    window of its class matched there); the take's best score is its segments'."""
+    of the decision that named it (its windows', or the stretch judged whole's, the surer), never 0
+    (a stretch named whole used to report 0.00 when no window of its class matched there), and at
+    or above its class's limit; the take's best score is its segments'."""
     from conftest import shared_bvh_files
     from mocapclass.learned_store import shipped_background
     from mocapclass.pipeline import read_features
     from mocapclass.recognize import Recognizer
     recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
-    scores = []
+    scores, under = [], 0
     for path in shared_bvh_files() + sorted(shared.rglob("*.fbx")):
         result = recognizer.recognize(read_features(str(path)))
         scores += [s.score for s in result.segments]
+        under += sum(s.score < recognizer.limits_[s.class_path] for s in result.segments)
         assert all(0 < s.score <= 1 for s in result.segments), path
         if result.best is not None:
             assert 0 < result.best.score <= 1
     assert len(scores) > 200
+    # at or above its class's limit, but where the windows chose a class on a standing stretch
+    # (nothing to align): measured 1 of 358 (a 0.6 s run on a punch take, 0.27 against 0.30)
+    assert under <= len(scores) // 100

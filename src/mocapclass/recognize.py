@@ -421,6 +421,8 @@ class Recognizer:
                                                       assessed=assessed[a, b])
             if cls != segment.class_path:
                 self._renamed(segment, take, cls, matched, distance)
+            else:  # the stretch judged whole names it too: as sure as the surer of the two
+                segment.score = max(segment.score, self._stretches.confidence(distance, self.limits_[cls]))
         self._as_the_whole(take, timeline, top, matched, decided, assessed)
         if self.min_score is None:  # not when the user's limit said no
             segments = segments + self._name_gaps(take, timeline, top, matched, decided)
