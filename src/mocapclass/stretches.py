@@ -373,10 +373,14 @@ class StretchClassifier:
         """How sure a naming at this track distance is, in (0, 1]: 1 at distance 0 falling in a line
         to ``at_limit`` at the limit (the class's window limit: a stretch named within the limit
         scores at least what a window must), ``confidence_floor`` at least; where no limit was
-        measured, 1 over 1 + the distance over the fusion's unit."""
+        measured, 1 over 1 + the distance over the fusion's unit. Rounded to nine places: the
+        distance's last bits depend on how many threads the matrix products ran on (a Dask worker
+        runs one), and a score must not."""
         if not np.isfinite(self.limit_):
-            return float(max(1.0 / (1.0 + distance / self.scale_), self.parameters.confidence_floor))
-        return float(max(1.0 - (1.0 - at_limit) * distance / self.limit_, self.parameters.confidence_floor))
+            sure = 1.0 / (1.0 + distance / self.scale_)
+        else:
+            sure = 1.0 - (1.0 - at_limit) * distance / self.limit_
+        return round(float(max(sure, self.parameters.confidence_floor)), 9)
 
     def is_known(self, track: np.ndarray, distance: float) -> bool:
         """Whether a stretch this far from its likeliest class is a learned motion at all."""
