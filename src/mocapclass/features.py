@@ -37,7 +37,7 @@ FEATURE_JOINTS = ("chest", "head") + tuple(
 ROOT_FEATURES = ("velocity_forward", "velocity_left", "velocity_up", "height", "yaw_rate",
                  "left_foot_height", "right_foot_height")
 ANGLE_FEATURES = ("left_knee", "right_knee", "left_elbow", "right_elbow")
-JOINT_COLUMNS = ("forward", "left", "up", "velocity_forward", "velocity_left", "velocity_up")  # each feature joint's
+JOINT_COLUMNS = ("forward", "left", "up", "velocity_forward", "velocity_left", "velocity_up")  # a feature joint's six
 GROUPS: tuple[tuple[str, int], ...] = (("root", len(ROOT_FEATURES)),) + tuple(
     (joint, 6) for joint in FEATURE_JOINTS) + (("angles", len(ANGLE_FEATURES)),)
 FEATURE_COUNT = sum(size for _, size in GROUPS)

@@ -370,9 +370,9 @@ class LearnedStore:
             if parameters is not None:
                 for old_point in root.findall("parameters"):
                     root.remove(old_point)
-                point = etree.Element("parameters")
-                for name, value, unit, _ in parameters.items():
-                    etree.SubElement(point, "parameter", name=name, value=parameters.as_strings()[name], unit=unit)
+                point, values = etree.Element("parameters"), parameters.as_strings()
+                for name, _, unit, _ in parameters.items():
+                    etree.SubElement(point, "parameter", name=name, value=values[name], unit=unit)
                 root.insert(0, point)
             old = root.get("rocket")
             root.attrib.pop("rocket", None)

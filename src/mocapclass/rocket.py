@@ -106,6 +106,7 @@ class Kernels:
         self.dilations = np.asarray(dilation_values, dtype=np.int64)
         self.bias_counts = np.asarray(bias_counts, dtype=np.int64)
         self.biases = np.asarray(biases, dtype=np.float32)
+        self._masks_at: dict[tuple[int, int], np.ndarray] = {}  # by (dilation index, channels)
 
     @classmethod
     def fit(cls, series: np.ndarray, seed: int = SEED) -> "Kernels":
@@ -131,17 +132,14 @@ class Kernels:
 
     def _masks(self, j: int, channels: int) -> np.ndarray:
         """Which channels each kernel at dilation index ``j`` sums: (kernels, channels) float32."""
-        key = (j, channels)
-        cached = getattr(self, "_cached_masks", {})
-        if key not in cached:
+        if (j, channels) not in self._masks_at:
             ends = np.cumsum(self.channel_counts)
             masks = np.zeros((len(TAPS), channels), dtype=np.float32)
             for k in range(len(TAPS)):
                 combo = j * len(TAPS) + k
                 masks[k, self.channels[ends[combo] - self.channel_counts[combo]:ends[combo]]] = 1.0
-            cached[key] = masks
-            self._cached_masks = cached
-        return cached[key]
+            self._masks_at[j, channels] = masks
+        return self._masks_at[j, channels]
 
     def transform(self, series: np.ndarray) -> np.ndarray:
         """Features of (cases, channels, length) series: (cases, features) float32, each the share

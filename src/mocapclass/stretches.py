@@ -121,12 +121,11 @@ def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]
 # them (:mod:`~mocapclass.rocket`). Ties go to the first. Whatever names the stretch, its distance
 # to the class named (by its motion track) says whether it is a learned motion and how sure.
 DECIDERS = ("fused", "track", "plain", "rocket")
-# One sample more is no evidence: on the samples' own store (17 takes) "track" named 16 left-out
-# samples right against fused's 15 on one fold, and recognized the take left out worse.
-# (the parameters' min_lead). The least score of a stretch named beyond the limit (its windows said
-# it was known): confidence_floor 0.01. The fusion's unit where no class has two samples,
-# single_scale 0.35, chosen on the tune half: 0.1 0.375, 0.25-0.5 0.500, 1.0 (the old one body
-# height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout.
+# Another decider than the first needs a lead of the parameters' min_lead (2) samples: one sample
+# more is no evidence (on the samples' own store, 17 takes, "track" named 16 left-out samples right
+# against fused's 15 on one fold, and recognized the take left out worse). single_scale 0.35, the
+# fusion's unit where no class has two samples, was chosen on the tune half: 0.1 0.375, 0.25-0.5
+# 0.500, 1.0 (the old one body height) 0.417, 2.0 0.333 (vocabulary few); 1 style 0.742 throughout.
 
 
 _TOKEN = re.compile(r"[A-Za-z]+|[0-9]+")
