@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from mocapclass.api import measure_store
-from mocapclass.learned_store import LearnedStore
+from mocapclass.learned_store import LearnedStore, shipped_background
 from mocapclass.pipeline import learn_class
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,6 +29,14 @@ def sample_files() -> dict[str, list[str]]:
 
 def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "background") -> None:
     os.chdir(ROOT)  # exemplar sources are recorded relative to the repository
+    background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
+    model, _ = learn_class("background", background)
+    target = Path(background_dir)
+    for old in target.glob("*.motion"):
+        old.unlink()
+    LearnedStore(target).save("background", model)
+    shipped_background.cache_clear()  # the store is measured against this background
+    print(f"background: {len(background)} takes, {sum(len(e.key_poses) for e in model.exemplars)} key poses")
     store = LearnedStore(store_dir)
     for label, files in sample_files().items():
         model, _ = learn_class(label, files, cyclic=CLASSES[label])
@@ -36,13 +44,6 @@ def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "b
         print(f"{label}: {len(files)} takes, {model.length} key poses")
     recognizer = measure_store(store)
     print(f"leave-one-out: {recognizer.leave_one_out()}, stretches named by {recognizer.decider_}")
-    background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
-    model, _ = learn_class("background", background)
-    target = Path(background_dir)
-    for old in target.glob("*.motion"):
-        old.unlink()
-    LearnedStore(target).save("background", model)
-    print(f"background: {len(background)} takes, {sum(len(e.key_poses) for e in model.exemplars)} key poses")
 
 
 if __name__ == "__main__":

@@ -248,9 +248,9 @@ def _as_format_1(store: Path) -> None:
     """Rewrite a store as one written before leave-one-out was kept: store format 1, no figures,
     data files of format 3 (no plain tracks, no rigs)."""
     xml = store / "learned_data.xml"
-    text = re.sub(r' (decider|loo_right|loo_samples|rocket)="[^"]*"', "", xml.read_text()).replace('format="3"', 'format="1"')
+    text = re.sub(r' (decider|loo_right|loo_samples|fitted)="[^"]*"', "", xml.read_text()).replace('format="4"', 'format="1"')
     xml.write_text(text)
-    for fitted in store.glob("rocket-*.npz"):
+    for fitted in store.glob("fitted-*.npz"):
         fitted.unlink()
     for data in store.glob("*.motion"):
         lines, out, skip = data.read_text().splitlines(), [], 0
@@ -295,5 +295,5 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     learned = run_cli("learn", "hop", "--store", store, *_sample_files("jump")[:2])
     assert learned.returncode == 0, learned.stderr
     assert "store: leave-one-out " in learned.stdout
-    assert 'format="3"' in (store / "learned_data.xml").read_text()
+    assert 'format="4"' in (store / "learned_data.xml").read_text()
     assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"]["samples"] == 6

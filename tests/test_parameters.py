@@ -61,7 +61,12 @@ def test_a_store_keeps_the_operating_point_it_was_measured_at(tmp_path):
 
 
 def test_the_shipped_model_was_measured_at_the_default_operating_point():
-    """scripts/build_default_model.py measured the shipped store at the defaults: a default
-    changed without rebuilding it would show its figures for another operating point."""
+    """scripts/build_default_model.py measured the shipped store at the defaults, with the shipped
+    background: a default or the background changed without rebuilding it would show its figures
+    for another operating point, and every recognizer over it would measure again."""
+    from mocapclass.model import FITTED
+    FITTED.clear()
     shipped = LearnedStore(SAMPLES.parent.parent / "learned")
+    models = shipped.load()
     assert shipped.parameters() == DEFAULT and shipped.warnings == []
+    assert Recognizer(models, shipped_background()).fingerprint_ in FITTED

@@ -1,5 +1,5 @@
 """The rocket decider: MiniRocket's transform checked against aeon's, the ridge classifier against
-scikit-learn's, a store's fitted classifier saved, read back and never trusted when damaged."""
+scikit-learn's, what a store saves of the recognizer's fit read back and never trusted when damaged."""
 
 from __future__ import annotations
 
@@ -91,9 +91,16 @@ def test_balanced_weights_give_each_class_the_same_total():
     assert np.allclose(weights, [2 / 3, 2 / 3, 2 / 3, 2.0]) and weights[:3].sum() == pytest.approx(weights[3])
 
 
-def test_a_store_keeps_its_rocket_and_ignores_a_damaged_one(tmp_path):
-    """learn saves the fitted classifier beside the XML; a recognizer over the store uses it (no
-    refit: the same object); a damaged file is a warning and recognition goes on."""
+def _segments(recognition):
+    return [(s.cls, s.start_s, s.end_s, s.score) for s in recognition.segments]
+
+
+def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(tmp_path, monkeypatch):
+    """learn saves what the recognizer measured on the models (the rocket classifier in it) beside
+    the XML; a recognizer over the store only loads it and answers as one that measured; a damaged
+    file is a warning and recognition goes on (measured again); one measured on other models is
+    not used."""
+    from mocapclass.model import FITTED
     rows = [r for r in sample_labels() if r["class"] in ("walk", "run")]
     store = tmp_path / "store"
     for cls in ("walk", "run"):
@@ -101,22 +108,69 @@ def test_a_store_keeps_its_rocket_and_ignores_a_damaged_one(tmp_path):
         done = subprocess.run([sys.executable, "-m", "mocapclass", "learn", cls, *files, "--store", str(store)],
                               capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
-    saved = list(store.glob("rocket-*.npz"))
+    saved = list(store.glob("fitted-*.npz"))
     assert len(saved) == 1 and LearnedStore(store).xml_path.read_text().count(saved[0].name) == 1
+    assert not list(store.glob("rocket-*.npz"))
+    FITTED.clear()
     loaded = LearnedStore(store)
     models = loaded.load()
-    assert loaded.warnings == []
+    assert loaded.warnings == [] and len(FITTED) == 1
     arrays = np.load(saved[0])
-    recognizer = Recognizer(models, shipped_background())
-    assert recognizer.rocket_ is not None and recognizer.rocket_.fingerprint_ == str(arrays["fingerprint"])
-    assert np.array_equal(recognizer.rocket_.weights_, arrays["weights"])
+    measured = Recognizer(models, shipped_background(), parameters=loaded.parameters())
+    assert measured.fingerprint_ == str(arrays["fingerprint"])
+    assert np.array_equal(measured.rocket_.weights_, arrays["stretches.rocket.weights"])
+    take = read_features(str(SAMPLES / "m21_walk.bvh"))
+    with monkeypatch.context() as patch:
+        patch.setattr(Recognizer, "_fit", lambda *a: pytest.fail("a store's recognizer measured again"))
+        recognizer = Recognizer(models, shipped_background(), parameters=loaded.parameters())
+    assert recognizer.rocket_ is not None and recognizer.leave_one_out() == measured.leave_one_out()
+    assert recognizer.limits_ == measured.limits_ and recognizer.decider_ == measured.decider_
+    FITTED.clear()
+    fitted_now = Recognizer(models, shipped_background(), parameters=loaded.parameters())
+    assert _segments(recognizer.recognize(take)) == _segments(fitted_now.recognize(take))
+    again = fitted_now.fitted_()
+    assert set(again) == set(arrays.files)
+    for key, value in again.items():  # the same up to the matrix products' last bits (thread counts)
+        if value.dtype.kind in "fc":
+            assert np.allclose(value, arrays[key], rtol=1e-6, atol=1e-9), key
+        else:
+            assert np.array_equal(value, arrays[key]), key
+    others = dict(models)
+    others.pop("run")
+    assert Recognizer(others, shipped_background()).fingerprint_ != measured.fingerprint_
     saved[0].write_bytes(b"not a zip")
     damaged = LearnedStore(store)
-    assert damaged.load() and any("rocket classifier does not read" in w for w in damaged.warnings)
+    assert damaged.load() and any("does not read" in w for w in damaged.warnings)
     done = subprocess.run([sys.executable, "-m", "mocapclass", "recognize", str(SAMPLES / "m21_walk.bvh"),
                            "--store", str(store)], capture_output=True, text=True)
-    assert done.returncode == 0 and "rocket classifier does not read" in done.stderr and "walk" in done.stdout
+    assert done.returncode == 0 and "does not read" in done.stderr and "walk" in done.stdout
     assert "Traceback" not in done.stderr
+
+
+def test_a_store_of_format_3_keeps_its_rocket_classifier(tmp_path):
+    """A store written before format 4 kept the rocket classifier alone in rocket-HASH.npz: it is
+    read, and the recognizer uses it rather than fitting its own."""
+    import shutil
+    from mocapclass import rocket as rocket_module
+    from mocapclass.model import FITTED
+    store = tmp_path / "store"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "learned", store)
+    (saved,) = store.glob("fitted-*.npz")
+    with np.load(saved) as arrays:
+        kept = {k[len("stretches.rocket."):]: arrays[k] for k in arrays.files if k.startswith("stretches.rocket.")}
+    kept["weights"] = kept["weights"] + np.float32(0.5)  # told apart from a classifier fitted now
+    np.savez(store / "rocket-0123456789.npz", **kept)
+    saved.unlink()
+    xml = store / "learned_data.xml"
+    xml.write_text(xml.read_text().replace('format="4"', 'format="3"').replace(f'fitted="{saved.name}"',
+                                                                              'rocket="rocket-0123456789.npz"'))
+    FITTED.clear()
+    rocket_module._FITTED.clear()
+    old = LearnedStore(store)
+    models = old.load()
+    assert old.warnings == [] and not FITTED
+    recognizer = Recognizer(models, shipped_background(), parameters=old.parameters())
+    assert np.array_equal(recognizer.rocket_.weights_, kept["weights"])
 
 
 def test_rocket_names_sample_takes_when_chosen():

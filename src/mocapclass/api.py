@@ -200,7 +200,7 @@ def measure_store(store: LearnedStore, parameters: Parameters | None = None) -> 
         return None
     parameters = store.parameters() if parameters is None else parameters
     recognizer = Recognizer(models, shipped_background(), parameters=parameters)
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.rocket_, parameters)
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_(), parameters)
     return recognizer
 
 

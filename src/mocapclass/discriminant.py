@@ -184,6 +184,21 @@ class Discriminant:
                 out[self.classes_[c]][k] = full
         return out
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What a store keeps of a fitted discriminant (:meth:`from_arrays` reads it back)."""
+        return {"classes": np.array(self.classes_), "columns": self.columns_, "mean": self.mean_,
+                "scale": self.scale_, "weights": self.weights_, "offsets": self.offsets_}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> "Discriminant":
+        out = cls()
+        out.classes_ = [str(c) for c in arrays["classes"]]
+        out.columns_, out.mean_, out.scale_ = arrays["columns"], arrays["mean"], arrays["scale"]
+        out.weights_, out.offsets_ = arrays["weights"], arrays["offsets"]
+        if out.weights_.shape != (len(out.columns_), len(out.classes_)) or out.offsets_.shape != (len(out.classes_),):
+            raise ValueError("the discriminant's weights do not fit its classes")
+        return out
+
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:
         """Log-probability of every class for descriptors (n, 2 D), equal priors: (n, classes)."""
         return _log_softmax(self._standard(descriptors) @ self.weights_ + self.offsets_)

@@ -28,11 +28,14 @@ the folder's ``.lock``; readers take it shared, so they never see a data file va
 data file damaged from outside makes its class unusable, not the store: :meth:`LearnedStore.load`
 skips it and names it in :attr:`LearnedStore.damaged`; :meth:`LearnedStore.check` reports all.
 
-The ``rocket`` decider's fitted classifier (:mod:`~mocapclass.rocket`: kernels, biases, ridge
-weights, its leave-one-out counts) is kept beside them in ``rocket-HASH.npz``, named by the XML's
-root (store format 3), written by :meth:`LearnedStore.save_measures` at every learn; it is derived
-from the data files (refitted when it is missing or was fitted on other samples), so a damaged one
-is ignored with a warning (:attr:`LearnedStore.warnings`).
+What the recognizer measured on the models at the last learn (limits, discriminants, the stretch
+classifier's leave-one-out counts, the ``rocket`` decider's kernels and ridge weights:
+:meth:`~mocapclass.recognize.Recognizer.fitted_`) is kept beside them in ``fitted-HASH.npz``,
+named by the XML's root (store format 4; format 3 kept the rocket classifier alone in
+``rocket-HASH.npz``), written by :meth:`LearnedStore.save_measures`; a recognizer only loads it.
+It is derived from the data files and the operating point, and carries their fingerprint: one
+that was measured on other models is not used, and a damaged one is ignored with a warning
+(:attr:`LearnedStore.warnings`); either way the recognizer measures again.
 """
 
 from __future__ import annotations
@@ -56,19 +59,20 @@ from .errors import MocapFormatError
 from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
-from .model import MODEL_FORMAT, Background, ClassModel, Exemplar
+from .model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar
 from .parameters import Parameters
 from .rocket import Rocket, remember
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
-STORE_FORMAT = "3"
-READABLE_STORES = (STORE_FORMAT, "2", "1")  # 2: before the rocket classifier's file; 1: before the leave-one-out figures
+STORE_FORMAT = "4"
+# 3: the rocket classifier alone in its file; 2: before it; 1: before the leave-one-out figures
+READABLE_STORES = (STORE_FORMAT, "3", "2", "1")
 READABLE_FORMATS = (str(MODEL_FORMAT), "3")  # data files of format 3 read, without their plain tracks
 DEFAULT_STORE = "learned"
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
-_ROCKET_FILE = re.compile(r"^rocket-[0-9a-f]+\.npz$")
+_FITTED_FILE = re.compile(r"^(fitted|rocket)-[0-9a-f]+\.npz$")
 FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the process kills itself
 
 
@@ -309,7 +313,7 @@ class LearnedStore:
     def __init__(self, directory: str | os.PathLike = DEFAULT_STORE):
         self.directory = Path(directory)
         self.damaged: dict[str, MocapFormatError] = {}  # by class path, from the last load()
-        self.warnings: list[str] = []  # from the last load(): what was ignored (a damaged rocket file)
+        self.warnings: list[str] = []  # from the last load(): what was ignored (a damaged fitted file)
 
     @property
     def xml_path(self) -> Path:
@@ -356,12 +360,13 @@ class LearnedStore:
         not measured, a store of format 1)."""
         return self._tree().getroot().get("decider") if self.exists() else None
 
-    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]], rocket: Rocket | None = None,
-                      parameters: Parameters | None = None) -> None:
+    def save_measures(self, decider: str, figures: dict[str, tuple[int, int]],
+                      fitted: dict[str, np.ndarray] | None = None, parameters: Parameters | None = None) -> None:
         """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
-        class path, (samples named right, counted); other classes' figures are removed. And the
-        ``rocket`` decider's fitted classifier (None: the samples could not measure it), and the
-        operating point it was all measured with (``parameters``; None keeps the store's)."""
+        class path, (samples named right, counted); other classes' figures are removed. And what
+        the recognizer measured on the models (``fitted``: its
+        :meth:`~mocapclass.recognize.Recognizer.fitted_`; None removes the old), and the operating
+        point it was all measured with (``parameters``; None keeps the store's)."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
             root = tree.getroot()
@@ -374,14 +379,13 @@ class LearnedStore:
                 for name, _, unit, _ in parameters.items():
                     etree.SubElement(point, "parameter", name=name, value=values[name], unit=unit)
                 root.insert(0, point)
-            old = root.get("rocket")
-            root.attrib.pop("rocket", None)
-            if rocket is not None:
+            old = [root.attrib.pop(a) for a in ("fitted", "rocket") if a in root.attrib]
+            if fitted is not None:
                 data = io.BytesIO()
-                np.savez(data, **rocket.arrays())
-                name = f"rocket-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
+                np.savez(data, **fitted)
+                name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
                 write_atomic(self.directory / name, data.getvalue())
-                root.set("rocket", name)
+                root.set("fitted", name)
             for element in root.iter("motion_class"):
                 for attribute in ("loo_right", "loo_samples"):
                     element.attrib.pop(attribute, None)
@@ -391,8 +395,10 @@ class LearnedStore:
                     element.set("loo_right", str(int(right)))
                     element.set("loo_samples", str(int(counted)))
             self._commit(tree)
-            if old and old != root.get("rocket") and _ROCKET_FILE.match(old) and (self.directory / old).exists():
-                os.unlink(self.directory / old)
+            stale = [n for n in old if n != root.get("fitted") and _FITTED_FILE.match(n) and (self.directory / n).exists()]
+            for name in stale:
+                os.unlink(self.directory / name)
+            if stale:
                 sync_folder(self.directory)
 
     def parameters(self) -> Parameters:
@@ -407,21 +413,28 @@ class LearnedStore:
         self.warnings += [f"{self.xml_path}: {problem}" for problem in ignored]
         return parameters
 
-    def _read_rocket(self) -> None:
-        """Hand the store's saved rocket classifier to :func:`~mocapclass.rocket.remember` (the
-        recognizer uses it where it was fitted on these samples); a damaged one is a warning."""
-        name = self._tree().getroot().get("rocket")
+    def _read_fitted(self) -> None:
+        """Hand what the recognizer measured at the last learn to :data:`~mocapclass.model.FITTED`
+        (a store of format 3: its rocket classifier to :func:`~mocapclass.rocket.remember`); a
+        file that does not read is a warning, and the recognizer measures again."""
+        root = self._tree().getroot()
+        attribute = "fitted" if root.get("fitted") is not None else "rocket"
+        name = root.get(attribute)
         if name is None:
             return
         path = self.directory / name
         try:
-            if not _ROCKET_FILE.match(name):
-                raise ValueError("not a rocket-HASH.npz file name in the store folder")
+            if not _FITTED_FILE.match(name) or not name.startswith(attribute):
+                raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
             with np.load(path, allow_pickle=False) as arrays:
-                remember(Rocket.from_arrays(arrays))
-        except Exception as exc:  # a damaged zip raises its own errors: never trusted, refitted
-            self.warnings.append(f"{path}: the rocket classifier does not read ({exc}); ignored "
-                                 "(relearn a class or run 'mocapclass learn' again to refit it)")
+                if attribute == "rocket":
+                    remember(Rocket.from_arrays(arrays))
+                else:
+                    saved = {key: arrays[key] for key in arrays.files}
+                    FITTED[str(saved["fingerprint"])] = saved
+        except Exception as exc:  # a damaged zip raises its own errors: never trusted, measured again
+            self.warnings.append(f"{path}: what the last learn measured does not read ({exc}); ignored "
+                                 "(relearn a class or run 'mocapclass learn' again to measure it)")
 
     def flat(self) -> list[StoredClass]:
         out, todo = [], list(reversed(self.classes()))
@@ -436,7 +449,7 @@ class LearnedStore:
         :class:`MocapFormatError`; a damaged data file leaves its class out, named in :attr:`damaged`."""
         models, self.damaged, self.warnings = {}, {}, []
         with folder_lock(self.directory, exclusive=False):
-            self._read_rocket()
+            self._read_fitted()
             for node in self.flat():
                 if node.data_file is None:
                     continue

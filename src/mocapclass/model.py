@@ -12,6 +12,8 @@ each exemplar's leave-one-out score (how well the other samples find it) sets th
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import time
 from collections.abc import Collection
 from dataclasses import dataclass, field
@@ -209,6 +211,46 @@ def leave_one_out_score(index: int, model: "ClassModel") -> float:
     score, _ = match_references(others, values, times, model.importances)
     valid = score[score > 0]
     return float(np.median(valid)) if len(valid) else 0.0
+
+
+# What recognizers measured on their models, by fingerprint (:func:`fingerprint`): the arrays a
+# store saved beside its models (LearnedStore.load hands them here); a recognizer built on the same
+# models, background and parameters loads them instead of measuring again.
+FITTED: dict[str, dict[str, np.ndarray]] = {}
+
+
+def fingerprint(*parts) -> str:
+    """A hash of everything in ``parts`` (models, backgrounds, key poses, parameters, arrays,
+    numbers, strings, and lists and dicts of them; a model's learning time left out)."""
+    digest = hashlib.sha256()
+
+    def add(value):
+        if isinstance(value, np.ndarray):
+            digest.update(f"a{value.dtype.str}{value.shape}".encode())
+            digest.update(np.ascontiguousarray(value).tobytes())
+        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+            digest.update(type(value).__name__.encode())
+            for f in dataclasses.fields(value):
+                if f.name != "learning_time_s":
+                    digest.update(f.name.encode())
+                    add(getattr(value, f.name))
+        elif isinstance(value, dict):
+            digest.update(b"{")
+            for key, item in value.items():
+                add(key)
+                add(item)
+            digest.update(b"}")
+        elif isinstance(value, (list, tuple)):
+            digest.update(b"[")
+            for item in value:
+                add(item)
+            digest.update(b"]")
+        else:
+            digest.update(f"{type(value).__name__}:{value!r};".encode())
+
+    for part in parts:
+        add(part)
+    return digest.hexdigest()[:20]
 
 
 @dataclass

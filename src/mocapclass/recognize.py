@@ -45,7 +45,7 @@ from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sampl
 from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
                        key_pose_track, motion_track, moving_span, part_activity, plain_track)
 from .keyposes import KeyPoses, make_extractor
-from .model import Background, ClassModel, moving_key_poses, references, trim_still
+from .model import FITTED, Background, ClassModel, fingerprint, moving_key_poses, references, trim_still
 from .parameters import DEFAULT, Parameters
 from .stretches import StretchClassifier, sample_groups
 
@@ -305,9 +305,24 @@ class Recognizer:
         self.models = dict(models)
         self.min_score = min_score
         p = parameters
-        self.limits_ = {name: (min_score if min_score is not None else class_limit(m, p)) for name, m in models.items()}
         self._references = {name: ReferenceSet(references(m) or [(m.key_poses, m.times_s)])
                             for name, m in models.items()}
+        self.fingerprint_ = fingerprint(self.models, background, min_score, p)
+        self._stretches = StretchClassifier(decider=decider, parameters=p)
+        saved = FITTED.get(self.fingerprint_)
+        if saved is not None:
+            try:
+                self._restore(background, saved)
+                return
+            except (KeyError, ValueError, IndexError):  # not what fitted_() writes: fitted again
+                FITTED.pop(self.fingerprint_, None)
+        self._fit(background)
+
+    def _fit(self, background: Background) -> None:
+        """Everything a recognition needs that is measured on the models: the limits, the
+        discriminants, the stretch classifier and the decider it chooses (:meth:`fitted_`)."""
+        models, p, min_score = self.models, self.parameters, self.min_score
+        self.limits_ = {name: (min_score if min_score is not None else class_limit(m, p)) for name, m in models.items()}
         self.background_levels_ = {}
         if background.key_poses and min_score is None:
             for name, model in models.items():
@@ -340,10 +355,40 @@ class Recognizer:
                        for n, m in top.items()}
             windows[NONE] = [sample_windows(*trim_still(kp.values, kp.times_s), p.describe_s) for kp in background.key_poses]
             self._none = Discriminant(ignore=ANATOMY_COLUMNS).fit_samples(windows)
-        self._stretches = StretchClassifier(decider=decider, parameters=p).fit(
+        self._stretches.fit(
             top, background.tracks,
             None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
                                            for n, ps in left_out.items()})
+
+    def fitted_(self) -> dict[str, np.ndarray]:
+        """What :meth:`_fit` measured, as arrays a store saves beside its models (with
+        :attr:`fingerprint_`, what they were measured on); a recognizer built on the same models,
+        background and parameters while :data:`~mocapclass.model.FITTED` holds them only loads them."""
+        out = {"fingerprint": np.array(self.fingerprint_),
+               "limits.names": np.array(list(self.limits_)), "limits.values": np.array(list(self.limits_.values())),
+               "levels.names": np.array(list(self.background_levels_), dtype=str),
+               "levels.values": np.array(list(self.background_levels_.values()), dtype=float),
+               "discriminants": np.array(list(self._discriminants), dtype=str)}
+        for k, discriminant in enumerate(self._discriminants.values()):
+            out.update({f"discriminant{k}.{key}": v for key, v in discriminant.arrays().items()})
+        if self._none is not None:
+            out.update({f"none.{key}": v for key, v in self._none.arrays().items()})
+        out.update({f"stretches.{key}": v for key, v in self._stretches.arrays().items()})
+        return out
+
+    def _restore(self, background: Background, saved: Mapping[str, np.ndarray]) -> None:
+        def part(prefix):
+            return {k[len(prefix):]: v for k, v in saved.items() if k.startswith(prefix)}
+
+        self.limits_ = {str(n): float(v) for n, v in zip(saved["limits.names"], saved["limits.values"])}
+        self.background_levels_ = {str(n): float(v) for n, v in zip(saved["levels.names"], saved["levels.values"])}
+        if set(self.limits_) != set(self.models):
+            raise ValueError("the saved limits are not of these classes")
+        self._discriminants = {str(parent): Discriminant.from_arrays(part(f"discriminant{k}."))
+                               for k, parent in enumerate(saved["discriminants"])}
+        self._none = Discriminant.from_arrays(part("none.")) if "none.classes" in saved else None
+        top = {n: m for n, m in self.models.items() if not _parent(n)}
+        self._stretches.restore(top, background.tracks, part("stretches."))
 
     @property
     def decider_(self) -> str:

@@ -205,6 +205,33 @@ class StretchClassifier:
         exemplar fit without its group (:func:`sample_groups`;
         :meth:`~mocapclass.discriminant.Discriminant.left_out`), for the leave-one-out measure of
         ``fused``; without them ``fused`` is measured as ``track``."""
+        kept = self._samples(models, background)
+        originals = [e.track for _, _, e in kept]
+        p = self.parameters
+        own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
+        self._left_out_distances, every = [], [track_distances(track, self._bank) for track in originals]
+        for i, (name, _, _) in enumerate(kept):
+            distances = self._masked(every[i], self._origin == i, self._names)
+            self._left_out_distances.append(distances)
+            if np.isfinite(distances[self.classes_.index(name)]):
+                own.append(float(distances[self.classes_.index(name)]))
+        self.limit_ = p.limit_factor * float(np.quantile(own, p.limit_quantile)) if own else np.inf
+        self.scale_ = float(np.median(own)) if own else self._between_scale()
+        self._group_out_distances = self._left_out_distances
+        if len(set(self.groups_)) < len(kept):  # samples of several rigs: each rig left out at once
+            of_original = np.array([self.groups_[o] for o in self._origin], dtype=object)
+            self._group_out_distances = [self._masked(every[i], of_original == self.groups_[i], self._names)
+                                         for i in range(len(originals))]
+        self._measure_plain(kept)
+        self.rocket_ = self._fit_rocket(kept)
+        self.leave_one_out_ = self._leave_one_out(kept, left_out)
+        self.decider_ = self.decider or self._choose()
+        return self
+
+    def _samples(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> list:
+        """What a fit starts from, all from the models: the samples with tracks (returned), their
+        mirrored copies where the class has no side, every one retimed, the background's pieces,
+        the leave-one-out groups, the plain nearest neighbour's samples."""
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
         kept = [(n, k, e) for n in self.classes_ for k, e in enumerate(models[n].exemplars)
                 if e.track is not None and len(e.track)]
@@ -221,27 +248,40 @@ class StretchClassifier:
         self._origin = np.array(origin, dtype=int)
         self._names = np.array([self.classes_.index(n) for n, _ in self.samples_], dtype=int)
         self._bank = SampleBank([sample for _, sample in self.samples_])
-        own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
-        self._left_out_distances, every = [], [track_distances(track, self._bank) for _, track in originals]
-        for i, (name, track) in enumerate(originals):
-            distances = self._masked(every[i], self._origin == i, self._names)
-            self._left_out_distances.append(distances)
-            if np.isfinite(distances[self.classes_.index(name)]):
-                own.append(float(distances[self.classes_.index(name)]))
-        self.limit_ = p.limit_factor * float(np.quantile(own, p.limit_quantile)) if own else np.inf
-        self.scale_ = float(np.median(own)) if own else self._between_scale()
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
         groups = sample_groups(models)
         self.groups_ = [groups[n][k] for n, k, _ in kept]
-        self._group_out_distances = self._left_out_distances
-        if len(set(self.groups_)) < len(kept):  # samples of several rigs: each rig left out at once
-            of_original = np.array([self.groups_[o] for o in self._origin], dtype=object)
-            self._group_out_distances = [self._masked(every[i], of_original == self.groups_[i], self._names)
-                                         for i in range(len(originals))]
-        self._fit_plain(kept)
-        self.rocket_ = self._fit_rocket(kept)
-        self.leave_one_out_ = self._leave_one_out(kept, left_out)
+        self._plain = None  # (bank, class per sample, leave-one-out distances)
+        if kept and all(e.plain is not None and len(e.plain) for _, _, e in kept):
+            self._plain = (SampleBank([e.plain for _, _, e in kept]),
+                           np.array([self.classes_.index(n) for n, _, _ in kept], dtype=int), None)
+        return kept
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What a store keeps of the fit, beyond what the models hold (:meth:`restore` reads it back):
+        the limits and the fusion's unit, the leave-one-out counts, the rocket classifier."""
+        deciders = list(self.leave_one_out_)
+        counts = np.array([[self.leave_one_out_[d].get(n, [0, 0]) for n in self.classes_] for d in deciders],
+                          dtype=np.int64).reshape(len(deciders), len(self.classes_), 2)
+        out = {"classes": np.array(self.classes_), "limit": np.array(self.limit_), "scale": np.array(self.scale_),
+               "deciders": np.array(deciders), "leave_one_out": counts}
+        if self.rocket_ is not None:
+            out.update({f"rocket.{k}": v for k, v in self.rocket_.arrays().items()})
+        return out
+
+    def restore(self, models: dict[str, ClassModel], background: list[np.ndarray], arrays) -> "StretchClassifier":
+        """The classifier :meth:`fit` made of these models and background, from its :meth:`arrays`."""
+        self._samples(models, background)
+        if [str(c) for c in arrays["classes"]] != self.classes_:
+            raise ValueError("the stretch classifier's classes are not the models'")
+        self.limit_, self.scale_ = float(arrays["limit"]), float(arrays["scale"])
+        rocket = {k[len("rocket."):]: v for k, v in arrays.items() if k.startswith("rocket.")}
+        self.rocket_ = Rocket.from_arrays(rocket) if rocket and self.rocket else None
+        self.leave_one_out_ = {str(d): {n: [int(r), int(t)] for n, (r, t) in zip(self.classes_, counts)}
+                               for d, counts in zip(arrays["deciders"], arrays["leave_one_out"])}
+        if not self.rocket_:
+            self.leave_one_out_.pop("rocket", None)
         self.decider_ = self.decider or self._choose()
         return self
 
@@ -267,24 +307,15 @@ class StretchClassifier:
         np.minimum.at(out, names[keep], distance[keep])
         return out
 
-    def _fit_plain(self, kept) -> None:
-        """The plain nearest neighbour's samples (none when a class has no plain track: an older store)."""
-        self._plain = None
-        if not kept or any(e.plain is None or not len(e.plain) for _, _, e in kept):
+    def _measure_plain(self, kept) -> None:
+        """The plain nearest neighbour's leave-one-out distances (none when a class has no plain
+        track: an older store)."""
+        if self._plain is None:
             return
-        names = np.array([self.classes_.index(n) for n, _, _ in kept], dtype=int)
-        bank = SampleBank([e.plain for _, _, e in kept])
-        own, distances = [], []
+        bank, names = self._plain[:2]
         groups = np.array(self.groups_, dtype=object)
-        for i, (name, _, e) in enumerate(kept):
-            every = track_distances(e.plain, bank)
-            d = self._masked(every, np.arange(len(kept)) == i, names)
-            distances.append(self._masked(every, groups == groups[i], names))
-            if np.isfinite(d[names[i]]):
-                own.append(float(d[names[i]]))
-        self._plain = (bank, names, distances,
-                       self.parameters.limit_factor * float(np.quantile(own, self.parameters.limit_quantile))
-                       if own else np.inf)
+        self._plain = (bank, names, [self._masked(track_distances(e.plain, bank), groups == groups[i], names)
+                                     for i, (_, _, e) in enumerate(kept)])
 
     def _fit_rocket(self, kept) -> Rocket | None:
         """The ``rocket`` decider's classifier over the samples' plain tracks (the one a store
