@@ -20,26 +20,32 @@ The modules follow the data flow; each imports only the ones before it:
   (search by example) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
 """
 
-from .api import Classifier, learn
-from .errors import MocapFormatError
-from .features import TakeFeatures
-from .formats import RepairWarning, load_scene, read_bvh, write_bvh
-from .learned_store import LearnedStore, shipped_background
-from .model import Background, ClassModel
-from .parameters import Parameters
-from .pipeline import Scheduler, TakeResult, read_features
-from .recognize import Best, Recognition, Recognizer, Segment
-from .scene import Motion, Scene, Skeleton
-from .search import Hit, describe, search_library
-from .similar import Match
-from .similar import similar as find_similar  # the module keeps its name: mocapclass.similar
-from .stream import StreamEvent, StreamRecognizer
-from .takes import Take, collect_takes, load_take
+import importlib
 
 __version__ = "0.1.0"
-__all__ = ["Background", "Best", "ClassModel", "Classifier", "Hit", "LearnedStore", "Match", "MocapFormatError", "Motion",
-           "Parameters",
-           "Recognition", "Recognizer", "RepairWarning", "Scene", "Scheduler", "Segment", "Skeleton", "StreamEvent",
-           "StreamRecognizer", "Take", "TakeFeatures",
-           "TakeResult", "collect_takes", "describe", "find_similar", "learn", "load_scene", "load_take", "read_bvh", "read_features",
-           "search_library", "shipped_background", "write_bvh"]
+# Each name is imported where it is first used (PEP 562), so that ``import mocapclass`` and a
+# command that needs little (``mocapclass --help``) do not pay for the recognizer's modules.
+_WHERE = {
+    "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
+    "TakeFeatures": "features", "load_scene": "formats", "read_bvh": "formats", "write_bvh": "formats",
+    "LearnedStore": "learned_store", "shipped_background": "learned_store", "Background": "model",
+    "ClassModel": "model", "Parameters": "parameters", "Scheduler": "pipeline", "TakeResult": "pipeline",
+    "read_features": "pipeline", "Best": "recognize", "Recognition": "recognize", "Recognizer": "recognize",
+    "Segment": "recognize", "Motion": "scene", "Scene": "scene", "Skeleton": "scene", "Hit": "search",
+    "describe": "search", "search_library": "search", "Match": "similar", "StreamEvent": "stream",
+    "StreamRecognizer": "stream", "Take": "takes", "collect_takes": "takes", "load_take": "takes",
+}
+_RENAMED = {"find_similar": ("similar", "similar")}  # the module keeps its name: mocapclass.similar
+__all__ = sorted([*_WHERE, *_RENAMED])
+
+
+def __getattr__(name: str):
+    module, attribute = _RENAMED.get(name) or (_WHERE.get(name), name)
+    if module is None:
+        raise AttributeError(f"module 'mocapclass' has no attribute {name!r}")
+    value = globals()[name] = getattr(importlib.import_module(f".{module}", __name__), attribute)
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *__all__])

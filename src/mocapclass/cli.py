@@ -10,35 +10,23 @@ import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from lxml import etree
+from . import __version__
+from .errors import MocapFormatError, RepairWarning
+from .parameters import AXIS_PORT, DEFAULT_DELTA, DEFAULT_STORE, DEFAULT_TAU, EXTRACTOR_NAMES, Parameters
 
-from . import __version__, formats
-from .annotation import annotation_path, export_annotation, take_info
-from . import sources
-from .api import Classifier, demo, find_samples, learn_unknown, measure_store, unknown_stretches
-from .errors import MocapFormatError
-from .evaluation import UNKNOWN, evaluate, read_labels
-from .formats import convert, load_scene
-from .keyposes import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTORS
-from .labels import check_labels_path, write_labels
-from .learned_store import DEFAULT_STORE, LearnedStore, default_store, shipped_background, split_class_path
-from .outputs import error_line, json_line, text_lines, write_mpeg7
-from .pipeline import Scheduler, learn_class, recognize_takes
-from .parameters import Parameters
-from .recognize import Recognizer
-from .report import report_path, take_page, write_reports
-from .catalog import Catalog, find_catalog
-from .search import describe, find_descriptions, search_library, xpath
-from .similar import similar
-from .takes import collect_takes, parse_take_spec, read_take
-from .timeline import write_timeline
+if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
+    from .api import Classifier
+    from .learned_store import LearnedStore
+    from .pipeline import Scheduler
 
 EXIT_BAD_INPUT = 2
 
 
 def _scheduler(args) -> Scheduler | None:
     """The Dask scheduler of --scheduler (with its --tls-* files), or None: local processes."""
+    from .pipeline import Scheduler
     if not getattr(args, "scheduler", None):
         return None
     return Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
@@ -83,6 +71,8 @@ def _each_file(files, work) -> int:
 
 
 def cmd_export(args) -> int:
+    from .annotation import annotation_path, export_annotation
+    from .formats import load_scene
     def work(path):
         target = annotation_path(path, args.out)
         if target.exists() and not args.force:
@@ -95,6 +85,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_convert(args) -> int:
+    from .formats import convert
     if os.path.exists(args.target) and not args.force:
         _error(f"{args.target}: exists, kept (use --force to overwrite)")
         return 1
@@ -105,6 +96,8 @@ def cmd_convert(args) -> int:
 
 
 def cmd_info(args) -> int:
+    from .annotation import take_info
+    from .takes import read_take
     rows = []
 
     def work(path):
@@ -130,6 +123,9 @@ def cmd_info(args) -> int:
 
 
 def cmd_learn(args) -> int:
+    from .api import measure_store
+    from .learned_store import LearnedStore, split_class_path
+    from .pipeline import learn_class
     try:
         split_class_path(args.class_path)
     except ValueError as exc:
@@ -182,6 +178,7 @@ def _measured(figures: dict[str, tuple[int, int]]) -> str:
 
 
 def cmd_classes(args) -> int:
+    from .learned_store import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
         print(f"no classes learned in {store.directory}/", file=sys.stderr)
@@ -223,6 +220,8 @@ def cmd_classes(args) -> int:
 
 
 def cmd_forget(args) -> int:
+    from .api import measure_store
+    from .learned_store import LearnedStore
     try:
         removed = LearnedStore(args.store).forget(args.class_path)
     except ValueError as exc:
@@ -237,6 +236,7 @@ def cmd_forget(args) -> int:
 
 
 def cmd_check(args) -> int:
+    from .learned_store import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
         _error(f"no store at {store.xml_path}")
@@ -252,6 +252,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_describe(args) -> int:
+    from .search import describe
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE}")
@@ -276,6 +277,8 @@ def cmd_describe(args) -> int:
 
 
 def cmd_search(args) -> int:
+    from .search import find_descriptions, search_library, xpath
+    from lxml import etree
     if args.xpath:
         try:
             found = xpath(args.xpath, find_descriptions(args.paths))
@@ -307,6 +310,9 @@ def _shown(take: str) -> str:
 
 
 def cmd_similar(args) -> int:
+    from .catalog import Catalog, find_catalog
+    from .similar import similar
+    from .takes import parse_take_spec
     clip_path = parse_take_spec(args.clip)[0]
     catalog = args.catalog or find_catalog(clip_path, ".")
     if catalog is None or not os.path.exists(catalog):
@@ -330,6 +336,7 @@ def cmd_similar(args) -> int:
 
 def _open_store(directory) -> LearnedStore | None:
     """The store to recognize with: --store, else ./learned, else the shipped default model."""
+    from .learned_store import LearnedStore, default_store
     if directory is not None:
         return LearnedStore(directory)
     found = default_store()
@@ -360,6 +367,7 @@ def _load_models(args) -> tuple[dict, Parameters] | None:
 def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
     """The classes to recognize with, the store's operating point and the takes named (folders
     expanded with -r); None with the error printed."""
+    from .takes import collect_takes
     loaded = _load_models(args)
     if loaded is None:
         return None
@@ -371,6 +379,13 @@ def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
 
 
 def cmd_recognize(args) -> int:
+    from .api import learn_unknown, unknown_stretches
+    from .labels import check_labels_path, write_labels
+    from .learned_store import LearnedStore, shipped_background
+    from .outputs import error_line, json_line, text_lines, write_mpeg7
+    from .pipeline import recognize_takes
+    from .recognize import Recognizer
+    from .timeline import write_timeline
     if args.follow:
         return _follow(args)
     loaded = _models_and_takes(args)
@@ -444,6 +459,7 @@ def cmd_recognize(args) -> int:
 
 def _stream_store(args) -> Classifier | None:
     """The classifier for listen / recognize --follow, or None (the error printed)."""
+    from .api import Classifier
     loaded = _load_models(args)
     if loaded is None:
         return None
@@ -454,6 +470,7 @@ def _stream_store(args) -> Classifier | None:
 def _run_stream(stream, frames, args, rows) -> int:
     """Push the frames into the stream, one JSON event a line; at the end (of the frames, or on
     Ctrl-C) the final segments as ``recognize`` prints them."""
+    from .outputs import json_line, text_lines
     def emit(events):
         for event in events:
             print(json.dumps(event.record()), flush=True)
@@ -479,6 +496,10 @@ def _run_stream(stream, frames, args, rows) -> int:
 
 
 def cmd_report(args) -> int:
+    from .learned_store import shipped_background
+    from .pipeline import recognize_takes
+    from .recognize import Recognizer
+    from .report import report_path, take_page, write_reports
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
@@ -501,6 +522,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_cut(args) -> int:
+    from .api import Classifier
     loaded = _load_models(args)
     if loaded is None:
         return EXIT_BAD_INPUT
@@ -527,6 +549,7 @@ def cmd_cut(args) -> int:
 
 
 def cmd_listen(args) -> int:
+    from . import sources
     try:
         host, port = sources.parse_address(args.address)
     except ValueError as exc:
@@ -542,6 +565,7 @@ def cmd_listen(args) -> int:
 
 
 def _follow(args) -> int:
+    from . import sources
     if len(args.files) != 1:
         _error("--follow: one file at a time")
         return EXIT_BAD_INPUT
@@ -554,6 +578,7 @@ def _follow(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    from .api import demo, find_samples
     samples = find_samples(args.samples)
     if samples is None:
         _error("sample takes not found: run from the project folder or give --samples DIR")
@@ -567,6 +592,7 @@ def _names(text: str | None) -> list[str]:
 
 
 def cmd_evaluate(args) -> int:
+    from .evaluation import UNKNOWN, evaluate, read_labels
     rows = read_labels(args.labels)
 
     def progress(what):
@@ -643,7 +669,7 @@ def build_parser() -> argparse.ArgumentParser:
     _store_option(p)
     p.add_argument("--cyclic", action="store_true", help="mark the class cyclic (walk, run)")
     p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
-    p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal",
+    p.add_argument("--keyposes", choices=EXTRACTOR_NAMES, default="reversal",
                    help="key-pose extractor (default: reversal)")
     p.add_argument("--tau", type=_positive, help=f"reversal: smallest swing in leg lengths (default {DEFAULT_TAU})")
     p.add_argument("--delta", type=_positive,
@@ -700,8 +726,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("listen", help="recognize a live capture: BVH frame rows from a TCP server (Axis Neuron / "
                        "Axis Studio BVH broadcasting, or one frame a line), one JSON event a line")
-    p.add_argument("address", nargs="?", default=f"tcp://localhost:{sources.AXIS_PORT}",
-                   help=f"tcp://HOST:PORT of the capture program's server (default tcp://localhost:{sources.AXIS_PORT})")
+    p.add_argument("address", nargs="?", default=f"tcp://localhost:{AXIS_PORT}",
+                   help=f"tcp://HOST:PORT of the capture program's server (default tcp://localhost:{AXIS_PORT})")
     p.add_argument("--skeleton", required=True, metavar="HEADER.bvh",
                    help="a BVH file whose HIERARCHY is the streamed skeleton (a take, or the header alone)")
     p.add_argument("--fps", type=_positive, metavar="F", help="the frame rate, when the header has no Frame Time")
@@ -766,7 +792,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--train-filter", metavar="COLUMN=VALUE", help="train on these takes (shell patterns, | for or)")
     p.add_argument("--test-filter", metavar="COLUMN=VALUE", help="test on these takes")
     p.add_argument("--cyclic", metavar="A,B,...", help="classes to learn as cyclic (walk, run, ...)")
-    p.add_argument("--keyposes", choices=sorted(EXTRACTORS), default="reversal")
+    p.add_argument("--keyposes", choices=EXTRACTOR_NAMES, default="reversal")
     p.add_argument("--tau", type=_positive)
     p.add_argument("--delta", type=_positive)
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes for the folds")
@@ -811,7 +837,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _show_repair(message, category, filename, lineno, file=None, line=None):
-    if issubclass(category, formats.RepairWarning):
+    if issubclass(category, RepairWarning):
         print(f"mocapclass: warning: {message}", file=sys.stderr, flush=True)
     else:
         _python_showwarning(message, category, filename, lineno, file, line)
@@ -823,7 +849,7 @@ _python_showwarning = warnings.showwarning
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     warnings.showwarning = _show_repair
-    warnings.simplefilter("default", formats.RepairWarning)  # each repair of each file once
+    warnings.simplefilter("default", RepairWarning)  # each repair of each file once
     try:
         return args.run(args)
     except MocapFormatError as exc:  # e.g. an unusable learned store

@@ -1,14 +1,15 @@
 """Comparing key-pose sequences: dynamic time warping and the thesis's importance-weighted similarity.
 
 The recurrences (DTW, the subsequence alignment) and the similarity of every reference key pose with
-every take key pose are compiled loops (numba): one pass over the numbers, where numpy needed a
-temporary array per operation and a Python step per row."""
+every take key pose are compiled loops (numba) for large inputs: one pass over the numbers, where
+numpy needs a temporary array per operation and a Python step per row; small ones (a short take's)
+go to numpy twins that do the same arithmetic in the same order (:mod:`~mocapclass.compiled`)."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from . import compiled
 from .features import GROUPS, part_activity
 
 _GROUP_MATRIX = np.repeat(np.eye(len(GROUPS)), [size for _, size in GROUPS], axis=0)  # (D, groups) 0/1
@@ -64,7 +65,7 @@ def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@compiled.njit(error_model="numpy", inline="always")
 def _dtw_step(cost, total, first_row):
     """One row of accumulated DTW cost, in place: ``total`` holds the row before (unless
     ``first_row``) and becomes this one, for this row's ``cost``."""
@@ -80,7 +81,7 @@ def _dtw_step(cost, total, first_row):
         total[j] = cost[j] + best
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _block_dtw(cost, starts, stops, rows):
     """DTW cost of blocks of one cost matrix: block k is columns starts[k]..stops[k] of its first
     rows[k] rows; one row of accumulated cost kept."""
@@ -92,6 +93,42 @@ def _block_dtw(cost, starts, stops, rows):
             _dtw_step(cost[i, first:first + width], total[:width], i == 0)
         out[k] = total[width - 1]
     return out
+
+
+# From these sizes on, the compiled loops run (docs/speed.md): cost-matrix cells of the DTWs,
+# reference x take key poses of the similarities, and reference key poses x take key poses of the
+# alignments.
+DTW_COMPILED_CELLS = 1_000_000
+SIMILARITY_COMPILED_PAIRS = 200_000
+ALIGNMENT_COMPILED_CELLS = 2_000_000
+
+
+def _dtw_numpy(cost: np.ndarray) -> np.ndarray:
+    """The accumulated DTW cost of a stack of cost matrices (B, R, C), as :func:`_dtw_step` makes
+    it row by row: the first row and column summed along, every other cell its cost plus the least
+    of the three before it, here an anti-diagonal at a time (each cell the same two operations)."""
+    count, rows, columns = cost.shape
+    total = np.empty_like(cost)
+    total[:, 0, :] = np.cumsum(cost[:, 0, :], axis=1)
+    total[:, :, 0] = np.cumsum(cost[:, :, 0], axis=1)
+    for d in range(2, rows + columns - 1):
+        i = np.arange(max(1, d - columns + 1), min(rows - 1, d - 1) + 1)
+        j = d - i
+        best = np.minimum(np.minimum(total[:, i - 1, j], total[:, i - 1, j - 1]), total[:, i, j - 1])
+        total[:, i, j] = cost[:, i, j] + best
+    return total
+
+
+def _block_dtw_numpy(cost, row_starts, rows, column_starts, columns) -> np.ndarray:
+    """The DTW cost of blocks of one cost matrix, block k its ``rows[k]`` rows from ``row_starts[k]``
+    and ``columns[k]`` columns from ``column_starts[k]`` (what :func:`_block_dtw` and
+    :func:`_track_rows` align), all blocks at once."""
+    if not len(rows):
+        return np.zeros(0)
+    at_row = np.minimum(row_starts[:, None] + np.arange(rows.max()), cost.shape[0] - 1)
+    at_column = np.minimum(column_starts[:, None] + np.arange(columns.max()), cost.shape[1] - 1)
+    total = _dtw_numpy(cost[at_row[:, :, None], at_column[:, None, :]])
+    return total[np.arange(len(rows)), rows - 1, columns - 1]
 
 
 def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -108,14 +145,19 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     lengths = np.array([len(x) for x in samples])
     stops = np.cumsum(lengths)
     cost = squared_distances(a, np.concatenate(samples))
-    return np.sqrt(_block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))) / (len(a) + lengths))
+    if compiled.large(cost.size, DTW_COMPILED_CELLS):
+        totals = _block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a)))
+    else:
+        totals = _block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64), np.full(len(samples), len(a)),
+                                  stops - lengths, lengths)
+    return np.sqrt(totals / (len(a) + lengths))
 
 
 TRACK_BLOCK = 1 << 20  # dot products computed at once (8 MB)
 SLOTS = 4  # pieces of one sample that overlap a stretch frame: at most 3 (hop half the length, rounded down)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _track_rows(dots, first, n, stretch_norms, norms, bounds, whole, pieces, sums):
     """:func:`track_distances` over stretch frames first.. (``dots`` their dot products with every
     sample frame): each frame's squared distances, then one DTW row of each alignment it is in;
@@ -167,6 +209,8 @@ def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
     whole, pieces, sums = np.empty(total), np.empty((SLOTS, total)), np.zeros(len(bank))
     norms = (stretch * stretch).sum(axis=1)
     block = max(1, TRACK_BLOCK // max(total, 1))  # stretch frames per matrix product
+    if not compiled.large(n * total, DTW_COMPILED_CELLS):
+        return _track_distances_numpy(stretch, norms, bank, block)
     for first in range(0, n, block):
         _track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms, bank.bounds,
                     whole, pieces, sums)
@@ -175,10 +219,41 @@ def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
     return sums
 
 
+def _track_distances_numpy(stretch: np.ndarray, norms: np.ndarray, bank: SampleBank, block: int) -> np.ndarray:
+    """:func:`track_distances` as :func:`_track_rows` computes it: each row's squared distances, the
+    alignments whole or of each piece, a sample's pieces summed in order."""
+    n = len(stretch)
+    cost = np.concatenate([np.maximum(norms[first:first + block, None] + bank.norms[None, :]
+                                      - 2.0 * (stretch[first:first + block] @ bank.columns), 0.0)
+                           for first in range(0, n, block)])
+    row_starts, rows, column_starts, columns, owner = [], [], [], [], []
+    for s, (lo, m) in enumerate(zip(bank.bounds[:-1], bank.lengths)):
+        if n <= 2 * m:
+            starts = [0]
+        else:
+            hop = max(m // 2, 1)
+            starts = [p * hop for p in range((n - m) // hop + 1)]
+        for start in starts:
+            row_starts.append(start)
+            rows.append(min(n, m) if n > 2 * m else n)
+            column_starts.append(lo)
+            columns.append(m)
+            owner.append(s)
+    totals = _block_dtw_numpy(cost, *(np.array(x, dtype=np.int64) for x in (row_starts, rows, column_starts, columns)))
+    sums = np.zeros(len(bank))
+    for s, total, r, m in zip(owner, totals, rows, columns):
+        whole = n <= 2 * m
+        part = np.sqrt(total / (n + m)) if whole else np.sqrt(total / (2 * m))
+        sums[s] = part if whole else sums[s] + part
+    cut = n > 2 * bank.lengths
+    sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1
+    return sums
+
+
 SIMILARITY_CHUNK = 512
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _similarities(reference, take_columns, starts, weights, scales):
     """The loops of :func:`similarity_matrix`: ``take_columns`` is the take transposed (D, N) so that
     each reference key pose meets all take key poses along contiguous rows."""
@@ -213,6 +288,21 @@ def _similarities(reference, take_columns, starts, weights, scales):
     return out
 
 
+def _similarities_numpy(reference, take_columns, starts, weights, scales):
+    """:func:`_similarities` over all pairs at once, its sums in its order."""
+    out = np.zeros((len(reference), take_columns.shape[1]))
+    for g in range(len(weights)):
+        norm, take_norm, products = 0.0, 0.0, 0.0
+        for k in range(starts[g], starts[g + 1]):
+            value, column = reference[:, k], take_columns[k]
+            take_norm = take_norm + column * column
+            norm = norm + value * value
+            products = products + value[:, None] * column[None, :]
+        distance = np.sqrt(np.maximum(norm[:, None] + take_norm[None, :] - 2.0 * products, 0.0))
+        out += weights[g] * (1.0 - np.minimum(distance / scales[:, g, None], 1.0))
+    return out
+
+
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
     """The thesis's similarity ``1 - min(|w - v| / |w|, 1)`` per feature group, importance-weighted,
     of every reference key pose w (L, D) with every take key pose v (N, D): (L, N) in [0, 1].
@@ -223,7 +313,8 @@ def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.n
     weights = importances / importances.sum()
     starts = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
     scales = np.maximum(group_norms(reference), SIMILARITY_FLOOR)
-    out = _similarities(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
+    kernel = _similarities if compiled.large(len(reference) * len(take), SIMILARITY_COMPILED_PAIRS) else _similarities_numpy
+    out = kernel(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
                         starts, np.asarray(weights, dtype=float), scales)
     return np.minimum(out, 1.0, out=out)  # the weights' sum may round above 1
 
@@ -239,12 +330,34 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
     stack (R, rows, columns) of references of one length, aligned all at once.
     """
     stacked = similarities.ndim == 3
-    sims = similarities if stacked else similarities[None]
-    score, start = _alignment(np.ascontiguousarray(sims, dtype=float), max_advance)
+    sims = np.ascontiguousarray(similarities if stacked else similarities[None], dtype=float)
+    if compiled.large(sims.size, ALIGNMENT_COMPILED_CELLS):
+        score, start = _alignment(sims, max_advance)
+    else:
+        score, start = _aligned_numpy(sims, max_advance)
+        score = score / sims.shape[1]
     return (score, start) if stacked else (score[0], start[0])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _aligned_numpy(sims: np.ndarray, max_advance: int) -> tuple[np.ndarray, np.ndarray]:
+    """The recurrence of :func:`_alignment` over a stack (R, rows, columns), a row at a time:
+    the summed scores (not yet over the rows) and the start columns, (R, columns) each."""
+    count, rows, columns = sims.shape
+    score = sims[:, 0, :].copy()
+    start = np.broadcast_to(np.arange(columns), (count, columns)).copy()
+    at = np.arange(columns)
+    for i in range(1, rows):
+        best, source = score.copy(), np.broadcast_to(at, (count, columns)).copy()
+        for advance in range(1, min(max_advance, columns - 1) + 1):
+            later = score[:, :-advance] > best[:, advance:]  # a strictly better score further back
+            best[:, advance:] = np.where(later, score[:, :-advance], best[:, advance:])
+            source[:, advance:] = np.where(later, at[:-advance], source[:, advance:])
+        score = best + sims[:, i, :]
+        start = np.take_along_axis(start, source, axis=1)
+    return score, start
+
+
+@compiled.njit(error_model="numpy")
 def _alignment(sims, max_advance):
     """The recurrence of :func:`subsequence_alignment` over a stack (R, rows, columns): per column,
     from the row before, the best of staying or advancing up to ``max_advance`` (the least advance
@@ -293,7 +406,7 @@ class ReferenceSet:
         self.needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _match(similarities, rows, bounds, spans, needed, take_times, take_energy, max_advance):
     """The loops of :func:`match_references`: per reference in turn, its alignment ending at each
     take key pose (:func:`_alignment`), the tempo and motion checks, and the best so far."""
@@ -391,5 +504,36 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
         similarities = similarity_matrix(references.distinct, take, importances)
     else:
         similarities = remembered.similarities(references.distinct, take, importances, keys)
-    return _match(similarities, references.rows, references.bounds, references.spans, references.needed,
-                  np.ascontiguousarray(take_times, dtype=float), take_energy, 2)
+    arguments = (similarities, references.rows, references.bounds, references.spans, references.needed,
+                 np.ascontiguousarray(take_times, dtype=float), take_energy, 2)
+    if compiled.large(len(references.rows) * similarities.shape[1], ALIGNMENT_COMPILED_CELLS):
+        return _match(*arguments)
+    return _match_numpy(*arguments)
+
+
+def _match_numpy(similarities, rows, bounds, spans, needed, take_times, take_energy, max_advance):
+    """:func:`_match` with numpy: the references of each length aligned together
+    (:func:`_aligned_numpy`), then the checks, and per take key pose the first best reference."""
+    columns = similarities.shape[1]
+    lengths = np.diff(bounds)
+    values, starts = np.zeros((len(lengths), columns)), np.zeros((len(lengths), columns), dtype=np.int64)
+    at = np.arange(columns)
+    for length in np.unique(lengths):
+        group = np.flatnonzero(lengths == length)
+        sims = similarities[rows[bounds[group][:, None] + np.arange(length)]]  # (G, length, columns)
+        score, start = _aligned_numpy(sims, max_advance)
+        value = score / length
+        span = take_times[at] - take_times[start]
+        reference_span = spans[group][:, None]
+        tempo = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
+        stretch = np.maximum(span / reference_span, 1.0)
+        moving = np.ones_like(tempo)
+        for p in range(take_energy.shape[1]):
+            energy = (take_energy[at + 1, p] - take_energy[start, p]) / (at + 1 - start)
+            moving &= energy * stretch >= needed[group, p][:, None]
+        values[group] = np.where(tempo & moving, value, 0.0)
+        starts[group] = start
+    first = np.argmax(values, axis=0)  # the first reference of the highest score
+    best = values[first, at] if len(lengths) else np.zeros(columns)
+    found = best > 0
+    return np.where(found, best, 0.0), np.where(found, starts[first, at] if len(lengths) else at, at)

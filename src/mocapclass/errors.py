@@ -1,4 +1,4 @@
-"""The one exception type every reader raises for bad input."""
+"""The one exception type every reader raises for bad input, and the warning of a repaired one."""
 
 from __future__ import annotations
 
@@ -18,3 +18,7 @@ class MocapFormatError(ValueError):
         self.what = what
         where = self.path if line is None else f"{self.path}:{line}"
         super().__init__(f"{where}: {what}")
+
+
+class RepairWarning(UserWarning):
+    """A motion file bent its format and was read anyway; the message says where and how."""

@@ -21,10 +21,9 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, replace
 
-
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
+from . import filters
 from .canonical import JointMapping
 from .errors import MocapFormatError
 from .kinematics import forward_kinematics
@@ -210,7 +209,7 @@ def _check_mapping(mapping: JointMapping, source: str) -> None:
 
 
 def _smoothed(world: np.ndarray, rate_hz: float) -> np.ndarray:
-    return gaussian_filter1d(world, SMOOTHING_S * rate_hz, axis=0, mode="nearest")
+    return filters.gaussian(world, SMOOTHING_S * rate_hz)
 
 
 def _joints(world: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
@@ -582,7 +581,7 @@ def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     lo, hi = max(0, first - span), min(take.frame_count, last + 1 + span)
     values = take.values[lo:hi]
     root = {name: column("root", name) for name in ROOT_FEATURES}
-    smooth = lambda x: uniform_filter1d(x, span, axis=0, mode="nearest")  # noqa: E731
+    smooth = lambda x: filters.uniform(x, span)  # noqa: E731
     rise = values[:, root["height"]] - smooth(values[:, root["height"]])
     apart = np.linalg.norm(values[:, columns("left_foot", "forward", "left")]
                            - values[:, columns("right_foot", "forward", "left")], axis=1)
@@ -590,7 +589,7 @@ def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     correlation = smooth(rise * spread) / np.sqrt(smooth(rise * rise) * smooth(spread * spread) + 1e-12)
     speed = np.hypot(values[:, root["velocity_forward"]], values[:, root["velocity_left"]])
     lowest = np.minimum(values[:, root["left_foot_height"]], values[:, root["right_foot_height"]])
-    flight = smooth((lowest - minimum_filter1d(lowest, span, mode="nearest") > FLIGHT_HEIGHT).astype(float))
+    flight = smooth((lowest - filters.minimum(lowest, span) > FLIGHT_HEIGHT).astype(float))
     out = np.column_stack([correlation * np.clip(smooth(speed), 0.0, 1.0), flight])
     return out[first - lo:last + 1 - lo]
 

@@ -15,14 +15,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
+from . import compiled, filters
 from .features import FEATURE_JOINTS, TakeFeatures, column, columns
+from .parameters import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTOR_NAMES
 
-DEFAULT_TAU = 0.06
-DEFAULT_DELTA = 0.10
 MIN_GAP_S = 0.067  # key poses closer than this (two frames at 30 Hz) are one
 
 
@@ -43,13 +41,9 @@ class KeyPoses:
         return len(self.frames)
 
 
-@numba.njit(cache=True, nogil=True)
-def prominent_peaks(x, tau):
-    """The peaks of ``scipy.signal.find_peaks(x, prominence=tau)``, the same way (importing
-    scipy.signal costs every process a second): a sample higher than the one before and, after a
-    plateau of equal ones, the one after (a plateau's middle sample, rounded down), kept where its
-    prominence reaches ``tau``: its height over the higher of the lowest samples either side before
-    the signal rises above it again (or ends)."""
+@compiled.njit()
+def _prominent_peaks(x, tau):
+    """:func:`prominent_peaks` in one compiled pass."""
     n = len(x)
     out = np.empty(n, dtype=np.int64)
     count, i = 0, 1
@@ -74,6 +68,44 @@ def prominent_peaks(x, tau):
                 i = ahead
         i += 1
     return out[:count]
+
+
+PEAK_COMPILED_SAMPLES = 20_000  # signal samples from which the compiled loop finds the peaks (docs/speed.md)
+
+
+def _prominent_peaks_numpy(x: np.ndarray, tau: float) -> np.ndarray:
+    """:func:`_prominent_peaks` with numpy: the runs of equal samples that rise from the one before
+    and fall to the one after (not touching the ends), their middles, and each one's prominence."""
+    n = len(x)
+    if n < 3:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.flatnonzero(np.concatenate([[True], x[1:] != x[:-1]]))  # runs of equal samples
+    ends = np.concatenate([starts[1:], [n]]) - 1
+    inner = (starts >= 1) & (ends <= n - 2)
+    starts, ends = starts[inner], ends[inner]
+    rising = x[starts - 1] < x[starts]
+    falling = x[np.minimum(ends + 1, n - 1)] < x[starts]
+    peaks = ((starts + ends) // 2)[rising & falling]
+    out = []
+    for peak in peaks:
+        height = x[peak]
+        higher = np.flatnonzero(x[:peak] > height)
+        left = x[(higher[-1] + 1 if len(higher) else 0):peak + 1].min()
+        higher = np.flatnonzero(x[peak:] > height)
+        right = x[peak:(peak + higher[0] if len(higher) else n)].min()
+        if height - max(left, right) >= tau:
+            out.append(peak)
+    return np.array(out, dtype=np.int64)
+
+
+def prominent_peaks(x: np.ndarray, tau: float) -> np.ndarray:
+    """The peaks of ``scipy.signal.find_peaks(x, prominence=tau)``, the same way (importing
+    scipy.signal costs every process a second): a sample higher than the one before and, after a
+    plateau of equal ones, the one after (a plateau's middle sample, rounded down), kept where its
+    prominence reaches ``tau``: its height over the higher of the lowest samples either side before
+    the signal rises above it again (or ends)."""
+    x = np.ascontiguousarray(x, dtype=float)
+    return (_prominent_peaks if compiled.large(len(x), PEAK_COMPILED_SAMPLES) else _prominent_peaks_numpy)(x, tau)
 
 
 def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:
@@ -119,11 +151,11 @@ class ReversalKeyPoses:
     def key_frames(self, features: TakeFeatures) -> np.ndarray:
         signals = self.swing_signals(features.values)
         if self.smoothing_s > 0 and len(signals) > 1:
-            signals = gaussian_filter1d(signals, self.smoothing_s * features.rate_hz, axis=0, mode="nearest")
+            signals = filters.gaussian(signals, self.smoothing_s * features.rate_hz)
         turns = []
         for signal in signals.T:
             for sign in (1.0, -1.0):
-                turns.append(prominent_peaks(np.ascontiguousarray(sign * signal, dtype=float), self.tau))
+                turns.append(prominent_peaks(sign * signal, self.tau))
         return _merge_close(np.concatenate(turns), features.frame_count - 1, features.rate_hz)
 
     def extract(self, features: TakeFeatures) -> KeyPoses:
@@ -163,6 +195,7 @@ class ClusterKeyPoses:
 
 
 EXTRACTORS = {"reversal": ReversalKeyPoses, "cluster": ClusterKeyPoses}
+assert tuple(sorted(EXTRACTORS)) == EXTRACTOR_NAMES
 
 
 def make_extractor(name: str = "reversal", **params) -> ReversalKeyPoses | ClusterKeyPoses:

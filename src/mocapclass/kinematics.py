@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from . import compiled
 from .scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Skeleton
 
 AXIS_NAMES = ("X", "Y", "Z")
+FRAMES_JOINTS_COMPILED = 200_000  # frames x joints from which the compiled loop runs (docs/speed.md)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _positions(values, parents, offsets, position_columns, rotation_columns, rotation_axes, needed,
                point_joints, point_offsets):
     """World positions (F, P, 3) of points hung at ``point_offsets`` from ``point_joints``: per
@@ -66,6 +67,46 @@ def _positions(values, parents, offsets, position_columns, rotation_columns, rot
     return out
 
 
+def _positions_numpy(values, parents, offsets, position_columns, rotation_columns, rotation_axes, needed,
+                     point_joints, point_offsets):
+    """:func:`_positions` over all frames at once, the same sums in the same order."""
+    frames = values.shape[0]
+    rotation, position = {}, {}
+    for j in range(len(parents)):
+        if not needed[j]:
+            continue
+        local = np.zeros((3, 3, frames))
+        local[0, 0] = local[1, 1] = local[2, 2] = 1.0
+        for r in range(rotation_columns.shape[1]):
+            column = rotation_columns[j, r]
+            if column < 0:
+                break
+            i = rotation_axes[j, r]
+            a, b = (i + 1) % 3, (i + 2) % 3
+            angle = values[:, column] * (np.pi / 180.0)
+            c, s = np.cos(angle), np.sin(angle)
+            column_a, column_b = local[:, a].copy(), local[:, b].copy()
+            local[:, a] = column_a * c + column_b * s
+            local[:, b] = column_b * c - column_a * s
+        t = [values[:, position_columns[j, a]] if position_columns[j, a] >= 0 else np.full(frames, offsets[j, a])
+             for a in range(3)]
+        p = parents[j]
+        if p < 0:
+            rotation[j], position[j] = local, np.stack(t)
+            continue
+        up, at = rotation[p], position[p]
+        position[j] = np.stack([at[a] + up[a, 0] * t[0] + up[a, 1] * t[1] + up[a, 2] * t[2] for a in range(3)])
+        rotation[j] = np.stack([np.stack([up[a, 0] * local[0, b] + up[a, 1] * local[1, b] + up[a, 2] * local[2, b]
+                                          for b in range(3)]) for a in range(3)])
+    out = np.empty((frames, len(point_joints), 3))
+    for k, j in enumerate(point_joints):
+        o = point_offsets[k]
+        for a in range(3):
+            out[:, k, a] = position[j][a] + (rotation[j][a, 0] * o[0] + rotation[j][a, 1] * o[1]
+                                             + rotation[j][a, 2] * o[2])
+    return out
+
+
 def forward_kinematics(skeleton: Skeleton, motion: Motion, points: np.ndarray | None = None) -> np.ndarray:
     """World positions (F, J + E, 3): the J joints in hierarchy order, then the E end sites; or
     only those of ``points`` (indices into that order), computing just the joints they hang from.
@@ -94,9 +135,10 @@ def forward_kinematics(skeleton: Skeleton, motion: Motion, points: np.ndarray | 
                 position_columns[j, axis] = start + layout.index(name)
     if np.any(skeleton.parents >= np.arange(joints)):
         raise ValueError("joints must come after their parents")
-    return _positions(np.ascontiguousarray(motion.values, dtype=float), np.asarray(skeleton.parents, dtype=np.int64),
-                      np.ascontiguousarray(skeleton.offsets, dtype=float), position_columns, rotation_columns,
-                      rotation_axes, needed, point_joints.astype(np.int64), np.ascontiguousarray(point_offsets, dtype=float))
+    kernel = _positions if compiled.large(len(motion.values) * int(needed.sum()), FRAMES_JOINTS_COMPILED) else _positions_numpy
+    return kernel(np.ascontiguousarray(motion.values, dtype=float), np.asarray(skeleton.parents, dtype=np.int64),
+                  np.ascontiguousarray(skeleton.offsets, dtype=float), position_columns, rotation_columns,
+                  rotation_axes, needed, point_joints.astype(np.int64), np.ascontiguousarray(point_offsets, dtype=float))
 
 
 def rest_positions(skeleton: Skeleton) -> np.ndarray:

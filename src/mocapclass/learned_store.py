@@ -60,7 +60,7 @@ from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar
-from .parameters import Parameters
+from .parameters import DEFAULT_STORE, Parameters
 from .rocket import Rocket, remember
 
 STORE_FILE = "learned_data.xml"
@@ -69,7 +69,6 @@ STORE_FORMAT = "4"
 # 3: the rocket classifier alone in its file; 2: before it; 1: before the leave-one-out figures
 READABLE_STORES = (STORE_FORMAT, "3", "2", "1")
 READABLE_FORMATS = (str(MODEL_FORMAT), "3")  # data files of format 3 read, without their plain tracks
-DEFAULT_STORE = "learned"
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
 _FITTED_FILE = re.compile(r"^(fitted|rocket)-[0-9a-f]+\.npz$")

@@ -13,6 +13,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 
+# Defaults a command line shows (here, where reading them costs a process nothing): the store folder,
+# the key-pose extractors and their thresholds, a live capture's port.
+DEFAULT_STORE = "learned"
+EXTRACTOR_NAMES = ("cluster", "reversal")
+DEFAULT_TAU = 0.06  # reversal: the smallest swing that makes a key pose, leg lengths
+DEFAULT_DELTA = 0.10  # cluster: the pose distance that opens a new key pose, leg lengths
+AXIS_PORT = 7001  # Axis Neuron / Axis Studio's BVH broadcasting server, by default
+
 
 def _p(default, unit: str, doc: str):
     return field(default=default, metadata={"unit": unit, "doc": doc})

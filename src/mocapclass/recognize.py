@@ -36,10 +36,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
+from . import compiled, filters
 from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
 from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
@@ -194,8 +193,28 @@ def _trim_still(winner: np.ndarray, motion: np.ndarray, pause: int, still_share:
     return winner
 
 
-@numba.njit(cache=True, nogil=True)
+COVER_COMPILED_WINDOWS = 2_000  # windows (classes x key poses) from which the compiled loop covers frames
+
+
+def _cover_numpy(value, start, halfway, limits, frames):
+    """:func:`_cover_loops`, a window at a time."""
+    known = np.zeros(frames, dtype=bool)
+    matched = np.zeros((value.shape[0], frames))
+    for m, k in zip(*np.nonzero(value > 0)):
+        first, stop = halfway[start[m, k]], halfway[k + 1]
+        np.maximum(matched[m, first:stop], value[m, k], out=matched[m, first:stop])
+        if value[m, k] >= limits[m]:
+            known[first:stop] = True
+    return known, matched
+
+
 def _cover(value, start, halfway, limits, frames):
+    return (_cover_loops if compiled.large(value.size, COVER_COMPILED_WINDOWS) else _cover_numpy)(
+        value, start, halfway, limits, frames)
+
+
+@compiled.njit()
+def _cover_loops(value, start, halfway, limits, frames):
     """The loops of :meth:`Recognizer.is_learned`: window k of class m claims frames
     halfway[start[m, k]]..halfway[k + 1] - 1 with its score ``value[m, k]``; a frame is known where
     such a window reaches its class's limit."""
@@ -528,8 +547,8 @@ class Recognizer:
         covered = np.zeros(take.frame_count, dtype=bool)
         for s in top:
             covered[s.first_feature:s.last_feature + 1] = True
-        moving = uniform_filter1d((activity(take.values) >= MOVING_SPEED).astype(float),
-                                  int(round(self.parameters.min_pause_s * take.rate_hz)), mode="nearest") > 0
+        moving = filters.uniform((activity(take.values) >= MOVING_SPEED).astype(float),
+                                 int(round(self.parameters.min_pause_s * take.rate_hz))) > 0
         out = []
         for _, first, last in _runs(np.where(moving & ~covered, 1, -1)):
             if (last - first + 1) / take.rate_hz < self.parameters.gap_s or _end_frame(take, last) <= decided:
@@ -652,7 +671,7 @@ class Recognizer:
             posterior = self._posteriors(self._discriminants[parent], matches.timeline)
             around = np.repeat(np.arange(len(matches.timeline)), np.diff(matches.halfway))  # nearest key pose
             span = max(1, int(round(self.parameters.describe_s * take.rate_hz)))
-            framewise = uniform_filter1d(np.exp(posterior)[around], span, axis=0, mode="nearest")
+            framewise = filters.uniform(np.exp(posterior)[around], span)
             winner = np.where(known, np.argmax(framewise, axis=1), -1)
         else:
             winner = np.where(known, 0, -1)

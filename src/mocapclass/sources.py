@@ -20,10 +20,10 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from .errors import MocapFormatError
+from .parameters import AXIS_PORT
 from .formats import read_bvh
 from .scene import Scene
 
-AXIS_PORT = 7001  # Axis Neuron / Axis Studio's BVH broadcasting server, by default
 MAX_ROW_BYTES = 1 << 16  # a frame of 1,000 channels written with 12 characters each is 12 kB
 READ_BYTES = 1 << 16
 _ROW_END = re.compile(rb"\|\||\n")

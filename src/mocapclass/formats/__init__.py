@@ -8,7 +8,7 @@ import warnings
 from contextlib import contextmanager
 from dataclasses import replace
 
-from ..errors import MocapFormatError
+from ..errors import MocapFormatError, RepairWarning
 from ..scene import Scene
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
@@ -17,10 +17,6 @@ from .fbx_tree import read_tree, write_text
 
 READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take}
 TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc")  # what a folder scan picks up (an .asf is a skeleton, not a take)
-
-
-class RepairWarning(UserWarning):
-    """A motion file bent its format and was read anyway; the message says where and how."""
 
 
 def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,

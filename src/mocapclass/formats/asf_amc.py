@@ -19,8 +19,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import MocapFormatError
 from ..scene import Motion, Scene, Skeleton
@@ -32,13 +33,23 @@ _ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation
 _BONE_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
 
 
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
+
+def _rotation():
+    """scipy's Rotation, imported where an ASF or AMC file is read (0.05 s a process)."""
+    from scipy.spatial.transform import Rotation
+    return Rotation
+
+
 @dataclass
 class _Bone:
     name: str
     line: int
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))
     length: float = 0.0
-    axis: Rotation = field(default_factory=Rotation.identity)
+    axis: Rotation = field(default_factory=lambda: _rotation().identity())
     dofs: tuple[str, ...] = ()
 
 
@@ -85,7 +96,7 @@ def _axis(path, line: int, tokens: list[str], degrees: bool, what: str) -> Rotat
     order = tokens[3].lower() if len(tokens) > 3 else "xyz"
     if sorted(order) != ["x", "y", "z"]:
         raise MocapFormatError(path, line, f"{what} order {tokens[3]!r} is not a permutation of XYZ")
-    return Rotation.from_euler(order, angles, degrees=degrees)  # lower case: about the world axes
+    return _rotation().from_euler(order, angles, degrees=degrees)  # lower case: about the world axes
 
 
 def read_asf(path: str | os.PathLike) -> AsfSkeleton:
@@ -96,7 +107,7 @@ def read_asf(path: str | os.PathLike) -> AsfSkeleton:
         raise MocapFormatError(path, None, "empty file, expected an Acclaim skeleton (:version, :root, :bonedata)")
     section = None
     degrees = True
-    root_order, root_position, root_axis = ("TX", "TY", "TZ", "RX", "RY", "RZ"), np.zeros(3), Rotation.identity()
+    root_order, root_position, root_axis = ("TX", "TY", "TZ", "RX", "RY", "RZ"), np.zeros(3), _rotation().identity()
     bones: dict[str, _Bone] = {}
     children: dict[str, list[str]] = {}
     bone: _Bone | None = None
@@ -211,7 +222,7 @@ def skeleton_scene(asf: AsfSkeleton, amc_path: str, frames: dict[str, np.ndarray
             values = frames.get("root", np.zeros((frame_count, 6)))
             at = {dof: values[:, k] for k, dof in enumerate(asf.root_order)}
             position = np.stack([at["TX"], at["TY"], at["TZ"]], axis=1) + asf.root_position
-            motion = Rotation.from_euler("".join(d[1].lower() for d in asf.root_order if d[0] == "R"),
+            motion = _rotation().from_euler("".join(d[1].lower() for d in asf.root_order if d[0] == "R"),
                                          np.stack([at[d] for d in asf.root_order if d[0] == "R"], axis=1),
                                          degrees=degrees)
             local = asf.root_axis * motion * asf.root_axis.inv()
@@ -225,7 +236,7 @@ def skeleton_scene(asf: AsfSkeleton, amc_path: str, frames: dict[str, np.ndarray
         else:
             channels.append(_BONE_CHANNELS)
             values = frames.get(name, np.zeros((frame_count, len(bone.dofs))))
-            motion = Rotation.from_euler("".join(d[1] for d in bone.dofs), values, degrees=degrees)
+            motion = _rotation().from_euler("".join(d[1] for d in bone.dofs), values, degrees=degrees)
             local = bone.axis * motion * bone.axis.inv()
             columns.append(local.as_euler("ZYX", degrees=True).reshape(frame_count, 3))
         if not asf.children.get(name):

@@ -21,9 +21,9 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numba
 import numpy as np
 
+from .. import compiled
 from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
 
@@ -401,7 +401,7 @@ def _fill_nan(path, values: np.ndarray, row_line, repairs: Repairs) -> None:
 _POWERS_OF_TEN = np.array([10.0 ** k for k in range(23)])  # each exact in a double
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@compiled.njit(error_model="numpy")
 def _scan(data, start, lines, powers):
     """Rows of whitespace-separated plain decimals (``-12.345``, ``1e-05``) from byte ``start``, in
     one pass (``lines`` bounds the rows): (values, True), or (empty, False) at anything else (rows
@@ -487,9 +487,29 @@ def _scan(data, start, lines, powers):
     return out[:rows * width].reshape(rows, width), True
 
 
+SCAN_COMPILED_BYTES = 4 << 20  # from this many bytes of numbers on, the compiled scanner reads them (docs/speed.md)
+_NOT_PLAIN = re.compile(rb"[^0-9eE.+\- \t\r\n]")
+
+
+def _scan_numpy(raw: bytes, start: int) -> np.ndarray | None:
+    """:func:`_scan`'s rows by splitting the text (each number as ``float()`` reads it, as there)."""
+    if _NOT_PLAIN.search(raw, start):
+        return None
+    rows = [line.split() for line in raw[start:].split(b"\n")]
+    rows = [row for row in rows if row]
+    if not rows or any(len(row) != len(rows[0]) for row in rows):
+        return None
+    try:
+        return np.array([float(token) for row in rows for token in row]).reshape(len(rows), len(rows[0]))
+    except ValueError:  # "1.2.3", "--1", "1e": not plain decimals
+        return None
+
+
 def _scan_numbers(raw: bytes, start: int) -> np.ndarray | None:
     """The rows of numbers from byte ``start`` of ``raw`` (:func:`_scan`), or None when they are
     not all plain decimals in rows of one length (``numpy.loadtxt`` then reads them)."""
+    if not compiled.large(len(raw) - start, SCAN_COMPILED_BYTES):
+        return _scan_numpy(raw, start)
     values, ok = _scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1, _POWERS_OF_TEN)
     return values if ok else None
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import MocapFormatError
 from ..scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
@@ -111,6 +110,7 @@ class _Curve:
 
 def _euler_matrices(angles_deg: np.ndarray, order: str) -> np.ndarray:
     """(F, 3) angles about X, Y, Z in degrees, applied in ``order`` (first letter first): (F, 3, 3)."""
+    from scipy.spatial.transform import Rotation  # where an FBX file is read or written (0.05 s a process)
     columns = ["XYZ".index(a) for a in order]
     return Rotation.from_euler(order.lower(), angles_deg[:, columns], degrees=True).as_matrix()
 
