@@ -138,6 +138,7 @@ def test_damaged_class_is_named_and_the_others_still_load(tmp_path, models):
 def test_a_failed_save_leaves_the_store_as_it_was(tmp_path, models, monkeypatch):
     store = LearnedStore(tmp_path)
     store.save("walk", models["walk"])
+    store.load()  # with the data file's binary copy
     files_before = sorted(p.name for p in tmp_path.iterdir())
     xml_before = store.xml_path.read_bytes()
 
@@ -162,3 +163,30 @@ def test_a_class_of_one_take_saves_and_loads(tmp_path):
     store.save("walk", model)
     loaded = store.load()
     assert not store.damaged and np.isnan(loaded["walk"].exemplars[0].score)
+
+
+def test_a_data_file_reads_back_from_its_binary_copy_only_while_its_text_is_unchanged(tmp_path, models):
+    """The binary copy beside a data file gives the model its text gives (every field, the same
+    types); a damaged copy is a warning and the text is parsed; a copy of other text is not used."""
+    import shutil
+    from mocapclass.model import fingerprint
+    store = LearnedStore(tmp_path / "store")
+    data = store.save("walk", models["walk"])
+    copy = data.with_name(data.name + ".npz")
+    assert not copy.exists()
+    parsed = LearnedStore(store.directory).load()["walk"]  # parsing makes the copy
+    assert copy.exists()
+    cached = store_module.load_model(data)
+    _assert_equal(cached, parsed)
+    for a, b in zip(cached.exemplars, parsed.exemplars):
+        assert np.array_equal(a.track, b.track) and np.array_equal(a.plain, b.plain) and a.rig == b.rig
+    assert fingerprint(cached) == fingerprint(parsed)  # what the saved fit is found by
+    copy.write_bytes(b"not a zip")
+    warnings = []
+    _assert_equal(store_module.load_model(data, warnings), parsed)
+    assert len(warnings) == 1 and "does not read" in warnings[0]
+    other = store.save("run", models["run"])
+    store_module.load_model(other)
+    shutil.copy(other.with_name(other.name + ".npz"), copy)  # run's copy beside walk's text
+    _assert_equal(store_module.load_model(data), parsed)
+    assert store.forget("run") == ["run"] and not other.with_name(other.name + ".npz").exists()

@@ -2,7 +2,7 @@
 ``scipy.ndimage`` the features use (``gaussian_filter1d``, ``uniform_filter1d``,
 ``minimum_filter1d`` with ``mode="nearest"``), in numpy, so that a command need not import
 scipy.ndimage (0.13 s a process). Each adds in the order scipy's C loops do, so the numbers are
-the same to the last bit (tests/test_features.py compares them with scipy's)."""
+the same to the last bit (tests/test_compiled.py compares them with scipy's)."""
 
 from __future__ import annotations
 

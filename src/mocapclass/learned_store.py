@@ -287,6 +287,84 @@ def read_model(path: str | os.PathLike) -> ClassModel:
                       learning_time_s=learning_time_s)
 
 
+# --- the binary cache of a data file ----------------------------------------------------------------
+# Parsing a data file's text costs a command more than recognizing a short take (0.13 s for the
+# shipped model and background), so each is read back from a binary copy beside it, DATAFILE.npz,
+# holding the SHA-256 of the text it was made from: it is used only while the text is that text
+# (a data file changed or damaged from outside is parsed again), and made or remade whenever the
+# text is parsed (where the folder can be written). The text stays the source of truth.
+CACHE_FORMAT = "1"
+
+
+def _cache_path(path: Path) -> Path:
+    return path.with_name(path.name + ".npz")
+
+
+def _cache_arrays(model: ClassModel, digest: str) -> dict[str, np.ndarray]:
+    out = {"format": np.array(CACHE_FORMAT), "digest": np.array(digest), "name": np.array(model.name),
+           "key_poses": model.key_poses, "times_s": model.times_s, "importances": model.importances,
+           "bone_names": np.array(list(model.bone_lengths), dtype=str),
+           "bone_lengths": np.array(list(model.bone_lengths.values()), dtype=float),
+           "numbers": np.array([model.duration_s, model.learning_time_s]), "extractor": np.array(model.extractor),
+           "param_names": np.array(list(model.extractor_params), dtype=str),
+           "param_values": np.array(list(model.extractor_params.values()), dtype=float),
+           "cyclic": np.array(model.cyclic), "exemplars": np.array(len(model.exemplars))}
+    for k, e in enumerate(model.exemplars):
+        out[f"e{k}.frames"], out[f"e{k}.values"] = e.key_poses.frames, e.key_poses.values
+        out[f"e{k}.numbers"] = np.array([e.key_poses.rate_hz, e.key_poses.duration_s, e.score])
+        out[f"e{k}.text"] = np.array([e.source, e.rig])
+        for kind, track in (("track", e.track), ("plain", e.plain)):
+            if track is not None:
+                out[f"e{k}.{kind}"] = track
+    return out
+
+
+def _cached_model(arrays) -> ClassModel:
+    numbers = arrays["numbers"]
+    exemplars = []
+    for k in range(int(arrays["exemplars"])):
+        rate, duration, score = (float(x) for x in arrays[f"e{k}.numbers"])
+        source, rig = (str(x) for x in arrays[f"e{k}.text"])
+        exemplars.append(Exemplar(source, KeyPoses(arrays[f"e{k}.frames"].astype(int), arrays[f"e{k}.values"],
+                                                   rate, duration), score,
+                                  arrays[f"e{k}.track"] if f"e{k}.track" in arrays.files else None,
+                                  arrays[f"e{k}.plain"] if f"e{k}.plain" in arrays.files else None, rig))
+    return ClassModel(name=str(arrays["name"]), key_poses=arrays["key_poses"], times_s=arrays["times_s"],
+                      importances=arrays["importances"],
+                      bone_lengths={str(n): float(v) for n, v in zip(arrays["bone_names"], arrays["bone_lengths"])},
+                      duration_s=float(numbers[0]), extractor=str(arrays["extractor"]),
+                      extractor_params={str(n): float(v) for n, v in zip(arrays["param_names"], arrays["param_values"])},
+                      cyclic=bool(arrays["cyclic"]), exemplars=exemplars, learning_time_s=float(numbers[1]))
+
+
+def load_model(path: str | os.PathLike, warnings: list[str] | None = None) -> ClassModel:
+    """:func:`read_model`, from the data file's binary cache where it was made from this text; a
+    cache that does not read is a warning (appended to ``warnings``) and the text is parsed."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise MocapFormatError(path, None, f"cannot read: {exc}") from None
+    digest = hashlib.sha256(data).hexdigest()
+    cache = _cache_path(path)
+    if cache.exists():
+        try:
+            with np.load(cache, allow_pickle=False) as arrays:
+                if str(arrays["format"]) == CACHE_FORMAT and str(arrays["digest"]) == digest:
+                    return _cached_model(arrays)
+        except Exception as exc:  # a damaged zip raises its own errors: never trusted, parsed again
+            if warnings is not None:
+                warnings.append(f"{cache}: the binary copy of {path.name} does not read ({exc}); ignored")
+    model = read_model(path)
+    try:
+        buffer = io.BytesIO()
+        np.savez(buffer, **_cache_arrays(model, digest))
+        write_atomic(cache, buffer.getvalue())
+    except OSError:  # a folder this user cannot write (an installed store): parsed each time
+        pass
+    return model
+
+
 # --- the store --------------------------------------------------------------------------------------
 
 
@@ -462,7 +540,7 @@ class LearnedStore:
         path = self.directory / node.data_file
         if not path.exists():
             raise MocapFormatError(path, None, f"the data file of class {node.path} is missing")
-        model = read_model(path)
+        model = load_model(path, self.warnings)
         if model.length != node.length:
             raise MocapFormatError(path, None, f"has {model.length} key poses but {STORE_FILE} says {node.length}")
         model.cyclic = node.cyclic
@@ -528,6 +606,7 @@ class LearnedStore:
         _fault_point("after-xml")
         if old_file and old_file != data_name and (self.directory / old_file).exists():
             os.unlink(self.directory / old_file)
+            _cache_path(self.directory / old_file).unlink(missing_ok=True)
             sync_folder(self.directory)
         _fault_point("after-cleanup")
         return self.directory / data_name
@@ -553,6 +632,7 @@ class LearnedStore:
         for name in files:
             if (self.directory / name).exists():
                 os.unlink(self.directory / name)
+            _cache_path(self.directory / name).unlink(missing_ok=True)
         return names
 
 
