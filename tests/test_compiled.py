@@ -46,4 +46,6 @@ def test_dtw_alignment_and_peaks_twins_are_bitwise_equal():
         twin_score, twin_start = compare._aligned_numpy(sims, 2)
         assert np.array_equal(score, twin_score / sims.shape[1]) and np.array_equal(start, twin_start)
         x = np.round(rng.normal(size=rng.integers(0, 60)), 1)
+        if len(x) and rng.random() < 0.3:
+            x[rng.integers(len(x))] = np.nan  # a missing value
         assert np.array_equal(keyposes._prominent_peaks(x, 0.3), keyposes._prominent_peaks_numpy(x, 0.3))

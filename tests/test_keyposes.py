@@ -99,3 +99,9 @@ def test_prominent_peaks_are_scipy_s_find_peaks_with_a_prominence():
             for x in (signal, -signal):
                 x = np.ascontiguousarray(x)
                 np.testing.assert_array_equal(prominent_peaks(x, 0.06), find_peaks(x, prominence=0.06)[0])
+
+
+def test_the_command_line_offers_every_extractor():
+    from mocapclass.keyposes import EXTRACTORS
+    from mocapclass.parameters import EXTRACTOR_NAMES
+    assert tuple(sorted(EXTRACTORS)) == EXTRACTOR_NAMES

@@ -235,7 +235,7 @@ def _track_distances_numpy(stretch: np.ndarray, norms: np.ndarray, bank: SampleB
             starts = [p * hop for p in range((n - m) // hop + 1)]
         for start in starts:
             row_starts.append(start)
-            rows.append(min(n, m) if n > 2 * m else n)
+            rows.append(m if n > 2 * m else n)
             column_starts.append(lo)
             columns.append(m)
             owner.append(s)

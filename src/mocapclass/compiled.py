@@ -41,6 +41,6 @@ def _compile(module) -> None:
 
 
 def large(size: int, threshold: int) -> bool:
-    """Whether work of ``size`` goes to the compiled loop: where numba is loaded already, always
-    (it costs nothing more); else from ``threshold`` on."""
-    return size >= threshold or "numba" in sys.modules
+    """Whether work of ``size`` goes to the compiled loop (from ``threshold`` on), whatever the
+    process ran before: which loop computed a number never depends on the order of the work."""
+    return size >= threshold

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import compiled, filters
 from .features import FEATURE_JOINTS, TakeFeatures, column, columns
-from .parameters import DEFAULT_DELTA, DEFAULT_TAU, EXTRACTOR_NAMES
+from .parameters import DEFAULT_DELTA, DEFAULT_TAU
 
 MIN_GAP_S = 0.067  # key poses closer than this (two frames at 30 Hz) are one
 
@@ -89,9 +89,9 @@ def _prominent_peaks_numpy(x: np.ndarray, tau: float) -> np.ndarray:
     out = []
     for peak in peaks:
         height = x[peak]
-        higher = np.flatnonzero(x[:peak] > height)
+        higher = np.flatnonzero(~(x[:peak] <= height))  # a higher sample or a missing one ends the search
         left = x[(higher[-1] + 1 if len(higher) else 0):peak + 1].min()
-        higher = np.flatnonzero(x[peak:] > height)
+        higher = np.flatnonzero(~(x[peak:] <= height))
         right = x[peak:(peak + higher[0] if len(higher) else n)].min()
         if height - max(left, right) >= tau:
             out.append(peak)
@@ -195,7 +195,6 @@ class ClusterKeyPoses:
 
 
 EXTRACTORS = {"reversal": ReversalKeyPoses, "cluster": ClusterKeyPoses}
-assert tuple(sorted(EXTRACTORS)) == EXTRACTOR_NAMES
 
 
 def make_extractor(name: str = "reversal", **params) -> ReversalKeyPoses | ClusterKeyPoses:

@@ -208,9 +208,12 @@ def read_model(path: str | os.PathLike) -> ClassModel:
     """Read and check a data file against the shapes it declares; raise MocapFormatError if off."""
     path = os.fspath(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return _parse_model(path, Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
+
+
+def _parse_model(path: str, text: str) -> ClassModel:
     r = _Reader(path, text)
     version = r.next("mocapclass-motion-object", 1)[0]
     if version not in READABLE_FORMATS:
@@ -355,7 +358,10 @@ def load_model(path: str | os.PathLike, warnings: list[str] | None = None) -> Cl
         except Exception as exc:  # a damaged zip raises its own errors: never trusted, parsed again
             if warnings is not None:
                 warnings.append(f"{cache}: the binary copy of {path.name} does not read ({exc}); ignored")
-    model = read_model(path)
+    try:
+        model = _parse_model(os.fspath(path), data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise MocapFormatError(path, None, f"cannot read: {exc}") from None
     try:
         buffer = io.BytesIO()
         np.savez(buffer, **_cache_arrays(model, digest))
