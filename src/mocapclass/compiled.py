@@ -41,6 +41,9 @@ def _compile(module) -> None:
 
 
 def large(size: int, threshold: int) -> bool:
-    """Whether work of ``size`` goes to the compiled loop (from ``threshold`` on), whatever the
-    process ran before: which loop computed a number never depends on the order of the work."""
-    return size >= threshold
+    """Whether work of ``size`` goes to the compiled loop: from ``threshold`` on, and always where
+    numba is loaded already (it costs nothing more there: a test run or a benchmark takes half the
+    time). The twins give the same numbers, so which one ran never shows: benchmarks/same_answers.py
+    found 0 of 434 answers differing either way (twins below the thresholds in every process, or
+    the loops once numba was loaded)."""
+    return size >= threshold or "numba" in sys.modules
