@@ -7,7 +7,9 @@ beside this Python), as a shell loop over a capture folder runs it: ``--help``, 
 ``classes``, ``recognize`` and ``recognize --json`` of a short sample take with the default model,
 and ``learn`` of three short sample takes into a new store. One warm-up round, then ``--runs``
 rounds, the commands interleaved with ``python -c "import numpy"`` so that a busy machine slows
-both alike. Printed per command: min, median and max wall time, the median's ratio to the numpy
+both alike. The processes may write Python's bytecode cache (``PYTHONDONTWRITEBYTECODE`` is
+dropped from their environment: an installed package has its bytecode compiled, and without it
+every process compiles our 34 modules again, 0.075 s). Printed per command: min, median and max wall time, the median's ratio to the numpy
 import's median (the issue's targets beside), and the peak resident memory of the process.
 """
 
@@ -26,6 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "data" / "samples"
 LEARN_TAKES = ("m21_walk.bvh", "m21_female-walk.bvh", "snu_wd2_WalkForwardNormal00.bvh")
+ENVIRONMENT = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 TARGETS = {"--help": 2.0, "info": 3.0, "classes": 3.0, "recognize": 4.0, "recognize --json": 4.0, "learn": 6.0}
 
 
@@ -37,7 +40,7 @@ def script() -> list[str]:
 def timed(argv: list[str], cwd: Path) -> tuple[float, float]:
     """Wall seconds and peak resident MB of one process."""
     start = time.perf_counter()
-    process = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    process = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=ENVIRONMENT)
     _, status, usage = os.wait4(process.pid, 0)
     wall = time.perf_counter() - start
     process.returncode = os.waitstatus_to_exitcode(status)
