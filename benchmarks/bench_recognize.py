@@ -12,7 +12,8 @@ long take. The same is run with the code of ``--against`` (default 8dfde6e, the 
 speed work of issue 23; its ``src`` is taken from git), interleaved, ``--repeats`` times each;
 medians are printed, with the time per minute of capture, the ratio of this code's time to the
 older one's (target for 10 minutes: at most 0.25) and between the 2- and 1-minute takes
-(linear: 2.0; target at most 2.1).
+(linear: 2.0; target at most 2.1), and the reading and recognizing over parsing the file alone
+(``read_bvh``, timed after in the same process; target for 10 minutes: at most 2).
 """
 
 from __future__ import annotations
@@ -75,12 +76,16 @@ def long_take(data: Path, minutes: float, folder: Path) -> Path:
 
 
 def time_one(data: Path, path: Path) -> None:
-    """In a measuring process: learn, warm up on a short take, time the long one; print the seconds."""
+    """In a measuring process: learn, warm up on a short take, time the long one; print the seconds,
+    the segments and (where this code can) the seconds of parsing the file alone, timed after."""
     recognizer = learn_ten(data)
     recognizer.recognize(read_features(str(data / "cmu" / LONG_SOURCES[1])))
     start = time.perf_counter()
     result = recognizer.recognize(read_features(str(path)))
-    print(f"{time.perf_counter() - start:.4f} {len(result.segments)}")
+    seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    read_bvh(str(path))
+    print(f"{seconds:.4f} {len(result.segments)} {time.perf_counter() - start:.4f}")
 
 
 def older_source(revision: str, folder: Path) -> Path:
@@ -92,11 +97,12 @@ def older_source(revision: str, folder: Path) -> Path:
     return folder / "old" / "src"
 
 
-def measure(data: Path, path: Path, src: Path) -> tuple[float, int]:
+def measure(data: Path, path: Path, src: Path) -> tuple[float, int, float]:
+    """Seconds to read and recognize the take, its segments, seconds to parse it alone."""
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, __file__, "--data", str(data), "--time-one", str(path), str(src)],
                          env=env, check=True, capture_output=True, text=True).stdout.split()
-    return float(out[0]), int(out[1])
+    return float(out[0]), int(out[1]), float(out[2])
 
 
 def main() -> None:
@@ -116,16 +122,22 @@ def main() -> None:
         for minutes in args.minutes:
             path = long_take(args.data, minutes, Path(folder))
             runs: dict[str, list[float]] = {name: [] for name in sources}
+            parses: list[float] = []
             for _ in range(args.repeats):
                 for name, src in sources.items():
-                    seconds, segments = measure(args.data, path, src)
+                    seconds, segments, parse = measure(args.data, path, src)
                     runs[name].append(seconds)
-                    print(f"  {minutes:g} min, {name}: {seconds:.2f} s, {segments} segments", flush=True)
+                    if name == "this code":
+                        parses.append(parse)
+                    print(f"  {minutes:g} min, {name}: {seconds:.2f} s, {segments} segments; parse alone "
+                          f"{parse:.2f} s", flush=True)
             for name in sources:
                 times[name][minutes] = float(np.median(runs[name]))
             new, old = times["this code"][minutes], times[args.against][minutes]
+            parse = float(np.median(parses))
             print(f"{minutes:g} min ({int(round(minutes * 60 * 120))} frames at 120 fps): {new:.2f} s "
-                  f"({new / minutes:.2f} s per minute); {args.against}: {old:.2f} s; ratio {new / old:.2f}")
+                  f"({new / minutes:.2f} s per minute); {args.against}: {old:.2f} s; ratio {new / old:.2f}; "
+                  f"{new / parse:.2f}x parsing it alone ({parse:.2f} s; target <= 2)")
     for name, by_length in times.items():
         if 1 in by_length and 2 in by_length:
             print(f"{name}: 2 min / 1 min = {by_length[2] / by_length[1]:.2f} (target <= 2.1)")

@@ -10,8 +10,9 @@ The modules follow the data flow; each imports only the ones before it:
   ``canonical`` (shared joint names) -> ``annotation`` (the thesis's XML export) -> ``takes``
   (a take as the user names it: file, annotation, ``FILE:START-END``, folder) -> ``sources``
   (frames as they arrive: a TCP stream, a file still being written);
-- computing, on what is handed to it: ``parameters`` (the operating point) and ``rocket``
-  (MiniRocket and a ridge classifier, numpy only) stand alone; ``features`` -> ``keyposes`` ->
+- computing, on what is handed to it: ``parameters`` (the operating point), ``rocket``
+  (MiniRocket and a ridge classifier, numpy only), ``filters`` and ``compiled`` (numba, loaded
+  where a large input needs it) stand alone; ``features`` -> ``keyposes`` ->
   ``compare`` -> ``discriminant`` -> ``model`` (learning) -> ``stretches`` -> ``recognize`` (the decision) ->
   ``stream`` (the same recognizer over the newest window of a stream);
 - around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
