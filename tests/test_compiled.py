@@ -49,3 +49,52 @@ def test_dtw_alignment_and_peaks_twins_are_bitwise_equal():
         if len(x) and rng.random() < 0.3:
             x[rng.integers(len(x))] = np.nan  # a missing value
         assert np.array_equal(keyposes._prominent_peaks(x, 0.3), keyposes._prominent_peaks_numpy(x, 0.3))
+
+
+def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch):
+    """Every similarity, alignment and track distance of recognizing real sample takes, computed
+    by the twins (below the thresholds, as in a fresh process) and by the compiled loops."""
+    from conftest import SAMPLES
+    from mocapclass.learned_store import LearnedStore, shipped_background
+    from mocapclass.pipeline import read_features
+
+    twins = {name: getattr(compare, name) for name in ("_similarities_numpy", "_match_numpy", "_track_distances_numpy")}
+    seen = {name: [] for name in twins}
+    for name, twin in twins.items():
+        monkeypatch.setattr(compare, name, lambda *a, twin=twin, name=name: seen[name].append(a) or twin(*a))
+    monkeypatch.setattr(compiled, "large", lambda size, threshold: size >= threshold)
+    store = LearnedStore(SAMPLES.parent.parent / "learned")
+    recognizer = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())
+    for path in sorted(SAMPLES.glob("*.bvh"))[:4]:
+        recognizer.recognize(read_features(str(path)))
+    assert all(seen.values())
+    for args in seen["_similarities_numpy"]:
+        assert np.array_equal(compare._similarities(*args), twins["_similarities_numpy"](*args))
+    for args in seen["_match_numpy"]:
+        assert all(np.array_equal(x, y) for x, y in zip(compare._match(*args), twins["_match_numpy"](*args)))
+    for stretch, norms, bank, block in seen["_track_distances_numpy"]:
+        n, total = len(stretch), bank.columns.shape[1]
+        whole, pieces, sums = np.empty(total), np.empty((compare.SLOTS, total)), np.zeros(len(bank))
+        for first in range(0, n, block):
+            compare._track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms,
+                                bank.bounds, whole, pieces, sums)
+        cut = n > 2 * bank.lengths
+        sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1
+        assert np.array_equal(sums, twins["_track_distances_numpy"](stretch, norms, bank, block))
+
+
+def test_forward_kinematics_and_the_bvh_scanner_give_the_same_numbers_both_ways(monkeypatch):
+    from conftest import SAMPLES
+    from mocapclass.formats import load_scene
+
+    for path in sorted(SAMPLES.glob("*.bvh"))[:6]:
+        scene = load_scene(path)
+        monkeypatch.setattr(compiled, "large", lambda size, threshold: True)
+        fast = kinematics.forward_kinematics(scene.skeleton, scene.motion)
+        monkeypatch.setattr(compiled, "large", lambda size, threshold: False)
+        assert np.array_equal(fast, kinematics.forward_kinematics(scene.skeleton, scene.motion))
+        raw = path.read_bytes()
+        start = raw.index(b"\n", raw.index(b"Frame Time")) + 1
+        values, ok = bvh._scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1,
+                               bvh._POWERS_OF_TEN)
+        assert ok and np.array_equal(values, bvh._scan_numpy(raw, start))

@@ -95,10 +95,12 @@ def _block_dtw(cost, starts, stops, rows):
     return out
 
 
-# From these sizes on, the compiled loops run (docs/speed.md): cost-matrix cells of the DTWs,
+# From these sizes on, the compiled loops run (docs/speed.md): cost-matrix cells of the DTWs (or
+# PADDED_CELLS of the twin's blocks padded to the largest: 64 MB),
 # reference x take key poses of the similarities, and reference key poses x take key poses of the
 # alignments.
 DTW_COMPILED_CELLS = 1_000_000
+PADDED_CELLS = 8_000_000
 SIMILARITY_COMPILED_PAIRS = 200_000
 ALIGNMENT_COMPILED_CELLS = 2_000_000
 
@@ -145,7 +147,7 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     lengths = np.array([len(x) for x in samples])
     stops = np.cumsum(lengths)
     cost = squared_distances(a, np.concatenate(samples))
-    if compiled.large(cost.size, DTW_COMPILED_CELLS):
+    if compiled.large(cost.size, DTW_COMPILED_CELLS) or len(samples) * len(a) * int(lengths.max()) >= PADDED_CELLS:
         totals = _block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a)))
     else:
         totals = _block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64), np.full(len(samples), len(a)),
@@ -209,7 +211,10 @@ def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
     whole, pieces, sums = np.empty(total), np.empty((SLOTS, total)), np.zeros(len(bank))
     norms = (stretch * stretch).sum(axis=1)
     block = max(1, TRACK_BLOCK // max(total, 1))  # stretch frames per matrix product
-    if not compiled.large(n * total, DTW_COMPILED_CELLS):
+    at_once = n <= 2 * bank.lengths  # aligned whole, else in pieces
+    blocks = np.where(at_once, 1, (n - bank.lengths) // np.maximum(bank.lengths // 2, 1) + 1)
+    padded = int(blocks.sum()) * (n if at_once.any() else int(bank.lengths.max())) * int(bank.lengths.max())
+    if not compiled.large(n * total, DTW_COMPILED_CELLS) and padded < PADDED_CELLS:
         return _track_distances_numpy(stretch, norms, bank, block)
     for first in range(0, n, block):
         _track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms, bank.bounds,
