@@ -51,6 +51,40 @@ def test_dtw_alignment_and_peaks_twins_are_bitwise_equal():
         assert np.array_equal(keyposes._prominent_peaks(x, 0.3), keyposes._prominent_peaks_numpy(x, 0.3))
 
 
+def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_its_twin():
+    """On random tracks and on real sample takes' stretches against the shipped store's samples,
+    aligned whole and in pieces; and the classifier's ``reaches`` answers as aligning every sample would."""
+    from conftest import SAMPLES
+    from mocapclass.features import motion_track
+    from mocapclass.learned_store import LearnedStore, shipped_background
+    from mocapclass.pipeline import read_features
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        bank = compare.SampleBank([rng.normal(size=(rng.integers(1, 30), 4)) for _ in range(rng.integers(1, 5))])
+        stretch = rng.normal(size=(rng.integers(1, 90), 4))
+        assert np.array_equal(compare._box_distances(stretch, bank.lows, bank.highs),
+                              compare._box_distances_numpy(stretch, bank.lows, bank.highs))
+        assert np.all(compare.track_bounds(stretch, bank) <= compare.track_distances(stretch, bank))
+    store = LearnedStore(SAMPLES.parent.parent / "learned")
+    stretches = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())._stretches
+    checked = 0
+    for path in sorted(SAMPLES.glob("*.bvh"))[:6]:
+        take = read_features(str(path))
+        for first, last in ((0, take.frame_count - 1), (take.frame_count // 3, take.frame_count // 2)):
+            track = motion_track(take, first, last)
+            bounds, exact = compare.track_bounds(track, stretches._bank), compare.track_distances(track, stretches._bank)
+            assert np.all(bounds <= exact) and bounds.max() > 0
+            nearest = stretches.distances(track).min()
+            for limit in (0.9 * nearest, nearest, 1.1 * nearest, float(np.median(bounds))):
+                reached = stretches.reaches(track, limit)
+                assert reached or nearest > limit  # never a no where aligning all says yes
+                if abs(nearest - limit) > 1e-3 * limit + 1e-4:
+                    assert reached == bool(nearest <= limit)
+                    checked += 1
+    assert checked >= 24
+
+
 def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch):
     """Every similarity, alignment and track distance of recognizing real sample takes, computed
     by the twins (below the thresholds, as in a fresh process) and by the compiled loops."""

@@ -187,17 +187,79 @@ def _track_rows(dots, first, n, stretch_norms, norms, bounds, whole, pieces, sum
 
 
 class SampleBank:
-    """Sequences (m_k, D) packed for :func:`track_distances`: side by side, transposed."""
+    """Sequences (m_k, D) packed for :func:`track_distances`: side by side, transposed; and each
+    one's box (the least and greatest of each column) for :func:`track_bounds`."""
 
     def __init__(self, samples: list[np.ndarray]):
+        self.samples = list(samples)
         self.lengths = np.array([len(x) for x in samples], dtype=np.int64)
         self.bounds = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
         frames = np.concatenate(samples) if samples else np.zeros((0, 1))
         self.columns = np.ascontiguousarray(frames.T, dtype=float)
         self.norms = (frames * frames).sum(axis=1)
+        dims = frames.shape[1]
+        self.lows = np.array([x.min(axis=0) if len(x) else np.zeros(dims) for x in samples]).reshape(-1, dims)
+        self.highs = np.array([x.max(axis=0) if len(x) else np.zeros(dims) for x in samples]).reshape(-1, dims)
+        self.most = np.array([float(self.norms[a:b].max(initial=0.0)) for a, b in zip(self.bounds[:-1], self.bounds[1:])])
 
     def __len__(self) -> int:
         return len(self.lengths)
+
+    def subset(self, kept: np.ndarray) -> "SampleBank":
+        """The bank of the samples at indices ``kept``, in their order."""
+        return SampleBank([self.samples[k] for k in kept])
+
+
+BOX_COMPILED_CELLS = 1 << 20  # frames x samples from which the box distances' loop runs compiled
+BOUND_SLACK = 1e-9  # what a lower bound gives away for the rounding of the distances it bounds
+
+
+@compiled.njit(error_model="numpy")
+def _box_distances(stretch, lows, highs):
+    """Per sample and stretch frame, the squared distance from the frame to the sample's box
+    (samples, n): no frame of the sample is nearer."""
+    out = np.empty((lows.shape[0], stretch.shape[0]))
+    for s in range(lows.shape[0]):
+        for i in range(stretch.shape[0]):
+            total = 0.0
+            for d in range(stretch.shape[1]):
+                gap = max(lows[s, d] - stretch[i, d], stretch[i, d] - highs[s, d], 0.0)
+                total += gap * gap
+            out[s, i] = total
+    return out
+
+
+def _box_distances_numpy(stretch, lows, highs):
+    """:func:`_box_distances`, its sums over columns in its order."""
+    total = np.zeros((lows.shape[0], stretch.shape[0]))
+    for d in range(stretch.shape[1]):
+        gap = np.maximum(np.maximum(lows[:, d, None] - stretch[None, :, d], stretch[None, :, d] - highs[:, d, None]), 0.0)
+        total = total + gap * gap
+    return total
+
+
+def track_bounds(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
+    """A lower bound of each of :func:`track_distances`, far cheaper: an alignment matches every
+    stretch frame to some sample frame, so its cost is at least the sum over the stretch frames of
+    their squared distances to the sample's box; taken over the same pieces, less a slack for the
+    rounding of the distances bounded (:data:`BOUND_SLACK`)."""
+    if not len(bank):
+        return np.zeros(0)
+    stretch = np.ascontiguousarray(stretch, dtype=float)
+    n = len(stretch)
+    kernel = _box_distances if compiled.large(n * len(bank), BOX_COMPILED_CELLS) else _box_distances_numpy
+    rows = kernel(stretch, bank.lows, bank.highs)
+    slack = BOUND_SLACK * ((stretch * stretch).sum(axis=1)[None, :] + bank.most[:, None])
+    totals = np.concatenate([np.zeros((len(bank), 1)), np.cumsum(np.maximum(rows - slack, 0.0), axis=1)], axis=1)
+    out = np.empty(len(bank))
+    for s, m in enumerate(bank.lengths):
+        if n <= 2 * m:
+            out[s] = np.sqrt(totals[s, n] / (n + m))
+        else:
+            starts = np.arange((n - m) // max(m // 2, 1) + 1) * max(m // 2, 1)
+            pieces = np.maximum(totals[s, starts + m] - totals[s, starts] - BOUND_SLACK * totals[s, n], 0.0)
+            out[s] = np.sqrt(pieces / (2 * m)).mean()  # differences of a running sum: less its rounding
+    return out * (1.0 - BOUND_SLACK)
 
 
 def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:

@@ -525,7 +525,11 @@ class Recognizer:
         measured = [assessed[s.first_feature, s.last_feature][1] for s in parts]
         own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, measured)],
                          weights=[s.last_feature - s.first_feature + 1 for s in parts])
-        whole_assessed = self._assess(take, first, last)
+        track = motion_track(take, first, last)
+        plain = plain_track(take, first, last) if self.decider_ in ("plain", "rocket") else None
+        if not self._stretches.reaches(track, self.parameters.whole_ratio * own, plain):
+            return  # several motions (below): the whole is far from every class, bounds say, unaligned
+        whole_assessed = self._stretches.assess(track, plain)
         whole, _ = self._stretches.likeliest(None, self._stretch_posteriors(timeline, first, last),
                                              assessed=whole_assessed)
         if whole_assessed[1][names.index(whole)] > self.parameters.whole_ratio * own:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .compare import SampleBank, posture_distances, track_distances
+from .compare import BOUND_SLACK, SampleBank, posture_distances, track_bounds, track_distances
 from .features import POSTURE_COUNT, POSTURE_JOINTS, column, mirrored_track
 from .model import ClassModel
 from .parameters import DEFAULT, Parameters
@@ -380,6 +380,21 @@ class StretchClassifier:
             scores = dict(zip(self.rocket_.classes_, self.rocket_.decision(plain)))
             return distances, distances, np.array([scores.get(n, -np.inf) for n in self.classes_])
         return distances, distances, None
+
+    def reaches(self, track: np.ndarray, limit: float, plain: np.ndarray | None = None) -> bool:
+        """Whether the stretch's distance to some class, as :meth:`assess` measures it (its second),
+        may be ``limit`` or less: no when each sample's lower bound
+        (:func:`~mocapclass.compare.track_bounds`) is above the limit, or its alignment is; only the
+        samples the bounds leave are aligned (a 10-minute take's moving part: 6 of 240)."""
+        bank, stretch = self._bank, track
+        if self.decider_ == "plain" and plain is not None and self._plain is not None:
+            bank, stretch = self._plain[0], plain
+        near = np.flatnonzero(track_bounds(stretch, bank) <= limit)
+        if not near.size:
+            return False
+        # the fewer samples' products round otherwise than all of them: a near miss is a yes
+        noise = np.sqrt(BOUND_SLACK * (float((stretch * stretch).sum(axis=1).max()) + float(bank.most.max())))
+        return bool(np.any(track_distances(stretch, bank.subset(near)) <= limit * (1.0 + BOUND_SLACK) + noise))
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
                   plain: np.ndarray | None = None, assessed: tuple[np.ndarray, np.ndarray] | None = None
