@@ -132,3 +132,22 @@ def test_forward_kinematics_and_the_bvh_scanner_give_the_same_numbers_both_ways(
         values, ok = bvh._scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1,
                                bvh._POWERS_OF_TEN)
         assert ok and np.array_equal(values, bvh._scan_numpy(raw, start))
+
+
+def test_window_scores_shared_over_threads_equal_those_in_one(monkeypatch):
+    """The classes' windows matched on a thread per core (long takes) give the same numbers as one
+    after another, on a real sample take with the shipped store."""
+    from conftest import SAMPLES
+    from mocapclass.learned_store import LearnedStore, shipped_background
+    from mocapclass.pipeline import read_features
+
+    store = LearnedStore(SAMPLES.parent.parent / "learned")
+    recognizer = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())
+    take = read_features(str(sorted(SAMPLES.glob("*.bvh"))[0]))
+    runs = []
+    for threshold in (0, 1 << 62):
+        monkeypatch.setattr(compiled, "THREADED_WORK", threshold)
+        runs.append(recognizer.window_scores(take)[0])
+    assert len(runs[0]) >= 3 and runs[0].keys() == runs[1].keys()
+    for name in runs[0]:
+        assert all(np.array_equal(x, y) for x, y in zip(runs[0][name], runs[1][name]))

@@ -10,6 +10,7 @@ first call of any of them."""
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -47,3 +48,23 @@ def large(size: int, threshold: int) -> bool:
     found 0 of 434 answers differing either way (twins below the thresholds in every process, or
     the loops once numba was loaded)."""
     return size >= threshold or "numba" in sys.modules
+
+
+THREADED_WORK = 1 << 20  # cells (alignment or similarity) from which work is shared out over the cores
+
+
+def mapped(function, items, work: int) -> list:
+    """``[function(x) for x in items]``, on a thread per core where the work (cells of the
+    compiled loops) is large and numba loaded: the loops let go of Python's lock, so two classes'
+    windows are matched at once (10-minute take: 0.19 -> 0.11 s). Each item is computed alone, so
+    the numbers are the same either way. Not for the stretches' alignments: their numpy and
+    matrix products hold the lock or use the cores already (two threads were slower)."""
+    items = list(items)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    workers = min(len(items), cores)
+    if workers < 2 or work < THREADED_WORK or "numba" not in sys.modules:
+        return [function(x) for x in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(workers) as pool:
+        return list(pool.map(function, items))

@@ -631,12 +631,16 @@ class Recognizer:
     def window_scores(self, take: TakeFeatures, reuse: Reuse | None = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
         """Per class, (score, start key pose) of the best window ending at each key pose of the take."""
         key_poses = self._key_poses(take)
-        scores = {}
-        for name, model in self.models.items():
+
+        def scored(name: str) -> tuple[np.ndarray, np.ndarray]:
+            model = self.models[name]
             kp = key_poses[_extractor_key(model)]
-            scores[name] = match_references(self._references[name], kp.values, kp.times_s, model.importances,
-                                            **({} if reuse is None else reuse.keys(name, kp.frames)))
-        return scores, key_poses
+            return match_references(self._references[name], kp.values, kp.times_s, model.importances,
+                                    **({} if reuse is None else reuse.keys(name, kp.frames)))
+
+        work = sum(len(kp) for kp in key_poses.values()) * sum(len(r.rows) for r in self._references.values() if r.count)
+        names = list(self.models)
+        return dict(zip(names, compiled.mapped(scored, names, 0 if reuse is not None else work))), key_poses
 
     def how_well(self, take: TakeFeatures, reuse: Reuse | None = None) -> "_Matches":
         """Question 1: how well does each class match here? The best window of each class ending at
