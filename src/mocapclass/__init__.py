@@ -16,7 +16,7 @@ The modules follow the data flow; each imports only the ones before it:
   ``compare`` -> ``discriminant`` -> ``model`` (learning) -> ``stretches`` -> ``recognize`` (the decision) ->
   ``stream`` (the same recognizer over the newest window of a stream);
 - around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
-  ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes or on a Dask
+  ``labels`` (label files written, and read to learn from) / ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes or on a Dask
   cluster) -> ``catalog`` (a library's SQLite file) -> ``search`` / ``evaluation`` -> ``similar``
   (search by example) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
 """
@@ -29,7 +29,7 @@ __version__ = "0.1.0"
 _WHERE = {
     "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
     "TakeFeatures": "features", "load_scene": "formats", "read_bvh": "formats", "write_bvh": "formats",
-    "LearnedStore": "learned_store", "shipped_background": "learned_store", "Background": "model",
+    "LabelsError": "labels", "read_labels": "labels", "LearnedStore": "learned_store", "shipped_background": "learned_store", "Background": "model",
     "ClassModel": "model", "Parameters": "parameters", "Scheduler": "pipeline", "TakeResult": "pipeline",
     "read_features": "pipeline", "Best": "recognize", "Recognition": "recognize", "Recognizer": "recognize",
     "Segment": "recognize", "Motion": "scene", "Scene": "scene", "Skeleton": "scene", "Hit": "search",

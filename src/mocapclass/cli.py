@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import time
 import warnings
@@ -126,6 +127,14 @@ def cmd_learn(args) -> int:
     from .api import measure_store
     from .learned_store import LearnedStore, split_class_path
     from .pipeline import learn_class
+    if args.labels is not None or args.class_path is None:
+        return _learn_labels(args)
+    if not args.files:
+        _error(f"learn {args.class_path}: no takes given (learn CLASS FILE..., or learn --labels FILE)")
+        return EXIT_BAD_INPUT
+    if args.take or args.cyclic_classes:
+        _error(f"--{'take' if args.take else 'cyclic-classes'} goes with --labels")
+        return EXIT_BAD_INPUT
     try:
         split_class_path(args.class_path)
     except ValueError as exc:
@@ -166,6 +175,76 @@ def cmd_learn(args) -> int:
         recognizer = measure_store(store)
         if recognizer is not None:
             print(f"  store: {_measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
+    return 0
+
+
+def _by_line(message: str) -> tuple:
+    """Errors of a file in the order of its lines (``FILE:LINE: ...``)."""
+    match = re.match(r"(.*?):(\d+):", message)
+    return (match[1], int(match[2])) if match else (message, 0)
+
+
+def _learn_labels(args) -> int:
+    """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
+    from .api import measure_store
+    from .labels import LabelsError, read_labels
+    from .learned_store import LearnedStore, split_class_path
+    from .pipeline import learn_labels
+    if args.labels is None:
+        _error("learn: give a class and its takes (learn CLASS FILE...), or a label file (learn --labels FILE)")
+        return EXIT_BAD_INPUT
+    if args.class_path is not None or args.files:
+        _error("learn --labels: the label file names the classes and takes; give no CLASS or FILE beside it")
+        return EXIT_BAD_INPUT
+    store = LearnedStore(args.store)
+    if not args.no_save and store.exists():
+        store.classes()  # an unusable store stops us before any work
+    cyclic = True if args.cyclic else {c.strip() for c in (args.cyclic_classes or "").split(",") if c.strip()}
+    try:
+        try:
+            labels, errors = read_labels(args.labels, args.take), []
+        except LabelsError as exc:
+            labels, errors = exc.labels, list(exc.lines)
+        named = []
+        for label in labels:
+            try:
+                named.append(replace(label, class_path="/".join(split_class_path(label.class_path))))
+            except ValueError as exc:
+                errors.append(f"{label.where}: {exc}")
+        labels = named
+        classes = sorted({label.class_path for label in labels})
+        print(f"learning {len(classes)} class{'es' if len(classes) != 1 else ''} from {len(labels)} labelled "
+              f"stretches of {args.labels}", file=sys.stderr)
+        models, takes = learn_labels(labels, errors=errors, keyposes=args.keyposes, tau=args.tau, delta=args.delta,
+                                     cyclic=cyclic, progress=lambda done, total, take: print(
+                                         f"  [{done}/{total}] {take}", file=sys.stderr), **_reading(args))
+    except LabelsError as exc:
+        for line in sorted(exc.lines, key=_by_line):
+            _error(line)
+        _error(f"nothing learned ({len(exc.lines)} {'row' if len(exc.lines) == 1 else 'rows'} in error)")
+        return EXIT_BAD_INPUT
+    except FileNotFoundError as exc:
+        _error(f"{exc.filename or args.labels}: no such file; nothing learned")
+        return EXIT_BAD_INPUT
+    except (MocapFormatError, ValueError) as exc:
+        _error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    unknown = sorted(cyclic - set(models)) if isinstance(cyclic, set) else []
+    if unknown:
+        _warning(f"--cyclic-classes: {', '.join(unknown)} not in {args.labels}")
+    for cls in classes:
+        count = sum(label.class_path == cls for label in labels)
+        seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)
+        print(f"{cls}: {count} stretch{'es' if count != 1 else ''} ({seconds:.2f} s), {models[cls].length} key poses in the model"
+              + (", cyclic" if models[cls].cyclic else ""))
+    if args.no_save:
+        print("  not saved (--no-save)")
+        return 0
+    store.save_all({cls: models[cls] for cls in classes})
+    print(f"  saved to {store.xml_path}")
+    recognizer = measure_store(store)
+    if recognizer is not None:
+        print(f"  store: {_measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
     return 0
 
 
@@ -662,12 +741,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     p.set_defaults(run=cmd_convert)
 
-    p = sub.add_parser("learn", help="learn a motion class from takes and save it in the store")
-    p.add_argument("class_path", metavar="CLASS", help="class name; walk/step_left nests step_left in walk")
-    p.add_argument("files", nargs="+", metavar="FILE",
+    p = sub.add_parser("learn", help="learn a motion class from takes, or every class a label file names, "
+                       "and save it in the store",
+                       usage="mocapclass learn CLASS FILE... [options]\n       mocapclass learn --labels "
+                             "FILE.csv|FILE.eaf [--take FILE] [options]")
+    p.add_argument("class_path", nargs="?", metavar="CLASS", help="class name; walk/step_left nests step_left in walk")
+    p.add_argument("files", nargs="*", metavar="FILE",
                    help="motion files, annotation files (.xml), or FILE:START-END frame ranges (inclusive)")
+    p.add_argument("--labels", metavar="FILE.csv|FILE.eaf",
+                   help="learn every class this label file names from the frames it gives: the CSV recognize "
+                        "--labels writes (edited), or an ELAN document (a tier per class)")
+    p.add_argument("--take", metavar="FILE", help="with an ELAN --labels: the take it labels, over the one it names")
     _store_option(p)
-    p.add_argument("--cyclic", action="store_true", help="mark the class cyclic (walk, run)")
+    p.add_argument("--cyclic", action="store_true", help="mark the class cyclic (walk, run); with --labels, every class")
+    p.add_argument("--cyclic-classes", metavar="A,B", help="with --labels: the classes to mark cyclic")
     p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
     p.add_argument("--keyposes", choices=EXTRACTOR_NAMES, default="reversal",
                    help="key-pose extractor (default: reversal)")
@@ -847,7 +934,12 @@ _python_showwarning = warnings.showwarning
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if rest and getattr(args, "run", None) is cmd_learn and not any(r.startswith("-") for r in rest):
+        args.files += rest  # learn CLASS --cyclic FILE...: argparse stops at an optional CLASS's files
+    elif rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     warnings.showwarning = _show_repair
     warnings.simplefilter("default", RepairWarning)  # each repair of each file once
     try:

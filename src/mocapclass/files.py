@@ -95,8 +95,8 @@ def ensure_dtd(folder: str | os.PathLike, name: str) -> None:
         write_atomic(target, data)
 
 
-def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree:
-    """Parse an XML file safely and validate it against a packaged DTD; errors name file and line."""
+def read_safe_xml(path: str | os.PathLike, dtd_name: str | None = None) -> etree._ElementTree:
+    """Parse an XML file safely (no entities, no network, no DTD of its own); errors name file and line."""
     path = os.fspath(path)
     try:
         tree = etree.parse(path, etree.XMLParser(**_PARSER_OPTIONS))
@@ -104,10 +104,18 @@ def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree
         raise MocapFormatError(path, exc.lineno or None, f"not well-formed XML: {exc.msg}") from None
     except OSError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
-    docinfo = tree.docinfo
-    internal = docinfo.internalDTD
+    internal = tree.docinfo.internalDTD
     if internal is not None and (list(internal.entities()) or list(internal.elements())):
-        raise MocapFormatError(path, 1, f"declares its own DTD or entities; refused (only {dtd_name} is used)")
+        raise MocapFormatError(path, 1, "declares its own DTD or entities; refused"
+                                        + (f" (only {dtd_name} is used)" if dtd_name else ""))
+    return tree
+
+
+def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree:
+    """Parse an XML file safely and validate it against a packaged DTD; errors name file and line."""
+    path = os.fspath(path)
+    tree = read_safe_xml(path, dtd_name)
+    docinfo = tree.docinfo
     if docinfo.system_url is not None and docinfo.system_url != dtd_name:
         raise MocapFormatError(path, 1, f"refers to the DTD {docinfo.system_url[:80]!r}; refused "
                                         f"(only {dtd_name} is used)")

@@ -13,6 +13,12 @@ The format is the one the file's extension names (:data:`LABEL_FORMATS`):
   that every take's rate is a multiple of (120 fps alone: 60, two of its frames to one; with a 30
   fps take: 30), else the nearest to the first take's, frames rounded to it; a comment beside each
   event keeps the take's own frames.
+
+The CSV and ELAN files are read back too (:func:`read_labels`, what ``learn --labels`` learns
+from): a CSV needs the columns take, class and the two frame columns (the others may be deleted
+or left stale: the frames are the truth); an ELAN document gives its take by the
+``mocapclass:take`` property, else its media descriptor, else ``take=`` (``--take``), and a tier
+per class, an annotation a labelled stretch (its times: frames at the take's own rate).
 """
 
 from __future__ import annotations
@@ -21,12 +27,16 @@ import csv
 import datetime
 import io
 import os
+import urllib.parse
+from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
 
-from .files import write_atomic
+from .errors import MocapFormatError
+from .files import read_safe_xml, write_atomic
 from .recognize import Recognition
+from .takes import parse_take_spec
 
 LABEL_FORMATS = (".csv", ".eaf", ".edl")
 CSV_HEADER = ("take", "class", "start_frame_from_0", "end_frame_from_0_inclusive", "start_s", "end_s", "fps", "score")
@@ -156,3 +166,142 @@ def write_labels(results: list[Recognition], path: str | os.PathLike) -> list[Pa
         write_atomic(target, labels_eaf(result))
         written.append(target)
     return written
+
+
+@dataclass(frozen=True)
+class Label:
+    """One labelled stretch of a label file: its take (the path as the file gives it, resolved),
+    class, and frames (first, last inclusive, counting from 0), or for an ELAN annotation its
+    seconds (the frames follow from the take's rate); ``where`` names the row for errors."""
+
+    take: str
+    class_path: str
+    where: str
+    first: int | None = None
+    last: int | None = None
+    start_s: float | None = None
+    end_s: float | None = None
+
+    def frames(self, fps: float) -> tuple[int, int]:
+        """First and last frame (inclusive) at the take's rate ``fps``."""
+        if self.first is not None:
+            return self.first, self.last
+        first = int(round(self.start_s * fps))
+        return first, max(int(round(self.end_s * fps)) - 1, first)  # the end is the frame after the last
+
+
+class LabelsError(ValueError):
+    """Label rows that cannot be learned from: ``lines``, one a row, each naming it; ``labels``,
+    the rows read well beside them (so that every error of a file is found in one go)."""
+
+    def __init__(self, lines: list[str], labels: list[Label] | None = None):
+        super().__init__("\n".join(lines))
+        self.lines, self.labels = lines, labels or []
+
+
+def _resolved(take: str, labels_path: Path) -> str:
+    """A take path as a label file names it (its frames, when it is ``FILE:START-END``, dropped:
+    a label's frames are the file's): as it stands (from the current folder) where it exists,
+    else from the label file's folder."""
+    take = parse_take_spec(take)[0]
+    if os.path.isabs(take) or os.path.exists(take):
+        return take
+    beside = labels_path.parent / take
+    return str(beside) if beside.exists() else take
+
+
+def read_labels(path: str | os.PathLike, take: str | os.PathLike | None = None) -> list[Label]:
+    """The labelled stretches of a CSV (as ``recognize --labels`` writes it) or an ELAN document;
+    ``take``: the take an ELAN document labels (over what the document names). Raises
+    :class:`LabelsError` naming every row that cannot be read, OSError for a missing file."""
+    path = Path(path)
+    kind = path.suffix.lower()
+    if kind == ".csv":
+        if take is not None:
+            raise LabelsError([f"{path}: a CSV names each row's take (--take is for an ELAN document)"])
+        return _read_csv(path)
+    if kind == ".eaf":
+        return _read_eaf(path, None if take is None else os.fspath(take))
+    raise LabelsError([f"{path}: labels are read from .csv or .eaf (the extension says which)"])
+
+
+def _read_csv(path: Path) -> list[Label]:
+    with open(path, newline="", encoding="utf-8-sig") as f:  # a spreadsheet may lead with a byte-order mark
+        rows = list(csv.reader(f))
+    if not rows:
+        raise LabelsError([f"{path}: empty (expected the header {','.join(CSV_HEADER[:4])},...)"])
+    header = [h.strip().lower() for h in rows[0]]
+    needed = CSV_HEADER[:4]
+    missing = [h for h in needed if h not in header]
+    if missing:
+        raise LabelsError([f"{path}:1: no column {', '.join(missing)} (the header needs {', '.join(needed)})"])
+    at = {h: header.index(h) for h in needed}
+    out, errors = [], []
+    for line, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue  # a blank line a spreadsheet left
+        where = f"{path}:{line}"
+        cells = {h: (row[i].strip() if i < len(row) else "") for h, i in at.items()}
+        take, cls = cells["take"], cells["class"]
+        if not take or not cls:
+            errors.append(f"{where}: {'no take' if not take else 'no class'}")
+            continue
+        try:
+            first, last = int(cells["start_frame_from_0"]), int(cells["end_frame_from_0_inclusive"])
+        except ValueError:
+            errors.append(f"{where}: frames {cells['start_frame_from_0']!r}-{cells['end_frame_from_0_inclusive']!r} "
+                          "are not whole numbers")
+            continue
+        if first < 0 or last < first:
+            errors.append(f"{where}: frames {first}-{last} (first from 0, last not before it)")
+            continue
+        out.append(Label(_resolved(take, path), cls, where, first, last))
+    if errors:
+        raise LabelsError(errors, out)
+    return out
+
+
+def _read_eaf(path: Path, take: str | None) -> list[Label]:
+    try:
+        root = read_safe_xml(path).getroot()
+    except MocapFormatError as exc:
+        raise LabelsError([str(exc)]) from None
+    if root.tag != "ANNOTATION_DOCUMENT":
+        raise LabelsError([f"{path}: not an ELAN document (its root is <{root.tag}>)"])
+    if take is None:
+        named = root.findtext("HEADER/PROPERTY[@NAME='mocapclass:take']")
+        media = root.find("HEADER/MEDIA_DESCRIPTOR")
+        if named:
+            take = named
+        elif media is not None and (media.get("RELATIVE_MEDIA_URL") or media.get("MEDIA_URL")):
+            url = media.get("RELATIVE_MEDIA_URL") or media.get("MEDIA_URL")
+            parsed = urllib.parse.urlparse(url)
+            take = urllib.parse.unquote(parsed.path if parsed.scheme in ("file", "") else url)
+            if parsed.scheme == "" and url.startswith("./"):
+                take = url[2:]
+        else:
+            raise LabelsError([f"{path}: names no take (no mocapclass:take property, no media file): "
+                               "give it with --take FILE"])
+    take = _resolved(take, path)
+    slots = {}
+    for slot in root.iter("TIME_SLOT"):
+        value = slot.get("TIME_VALUE")
+        slots[slot.get("TIME_SLOT_ID")] = None if value is None else float(value) / 1000.0
+    out, errors = [], []
+    for tier in root.iter("TIER"):
+        cls = (tier.get("TIER_ID") or "").strip()
+        for annotation in tier.iter("ALIGNABLE_ANNOTATION"):
+            where = f"{path}:{annotation.sourceline}: annotation {annotation.get('ANNOTATION_ID')} of tier {cls}"
+            ends = [slots.get(annotation.get(k)) for k in ("TIME_SLOT_REF1", "TIME_SLOT_REF2")]
+            if any(e is None for e in ends):
+                errors.append(f"{where}, a time slot without a time")
+                continue
+            if ends[1] <= ends[0]:
+                errors.append(f"{where}, ends at {ends[1]:.3f} s, not after its start {ends[0]:.3f} s")
+                continue
+            out.append(Label(take, cls, where, start_s=ends[0], end_s=ends[1]))
+    if errors:
+        raise LabelsError(errors, out)
+    if not out:
+        raise LabelsError([f"{path}: no time-aligned annotation in any tier"])
+    return out

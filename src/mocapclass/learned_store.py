@@ -582,40 +582,54 @@ class LearnedStore:
 
     def save(self, class_path: str, model: ClassModel) -> Path:
         """Add the class, or replace its model; other classes, nested ones included, stay as they were."""
-        parts = split_class_path(class_path)
+        return self.save_all({class_path: model})[0]
+
+    def save_all(self, models: dict[str, ClassModel]) -> list[Path]:
+        """:meth:`save` of several classes as one change of the store: all of them or, should
+        anything fail, none (``learn --labels``); their data files, in the order given."""
+        items = [(split_class_path(c), m) for c, m in models.items()]
         self.directory.mkdir(parents=True, exist_ok=True)
         with folder_lock(self.directory, exclusive=True):
-            return self._save(parts, model)
+            return self._save(items)
 
-    def _save(self, parts: list[str], model: ClassModel) -> Path:
+    def _save(self, items: list[tuple[list[str], ClassModel]]) -> list[Path]:
         tree = self._tree()
-        text = model_text(model).encode("utf-8")
-        data_name = f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
-        data_path = self.directory / data_name
-        existed = data_path.exists()
-        _fault_point("before-data")
-        write_atomic(data_path, text)
-        _fault_point("after-data")
-        element = self._element(tree, parts, create=True)
-        element.set("cyclic", "true" if model.cyclic else "false")
-        old = element.find("motion_object")
-        old_file = old.get("path") if old is not None else None
-        if old is not None:
-            element.remove(old)
-        element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length), path=data_name))
+        written, created = [], []
         try:
+            _fault_point("before-data")
+            for parts, model in items:
+                text = model_text(model).encode("utf-8")
+                data_path = self.directory / f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
+                if not data_path.exists():
+                    created.append(data_path)
+                write_atomic(data_path, text)
+                written.append(data_path)
+            _fault_point("after-data")
+            replaced = []
+            for (parts, model), data_path in zip(items, written):
+                element = self._element(tree, parts, create=True)
+                element.set("cyclic", "true" if model.cyclic else "false")
+                old = element.find("motion_object")
+                if old is not None:
+                    replaced.append(old.get("path"))
+                    element.remove(old)
+                element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length),
+                                                path=data_path.name))
             self._commit(tree)
         except BaseException:
-            if not existed and data_path.exists():
-                os.unlink(data_path)  # nothing refers to it
+            for data_path in created:
+                data_path.unlink(missing_ok=True)  # nothing refers to it
             raise
         _fault_point("after-xml")
-        if old_file and old_file != data_name and (self.directory / old_file).exists():
-            os.unlink(self.directory / old_file)
-            _cache_path(self.directory / old_file).unlink(missing_ok=True)
+        kept = {p.name for p in written}
+        stale = [name for name in replaced if name and name not in kept and (self.directory / name).exists()]
+        for name in stale:
+            os.unlink(self.directory / name)
+            _cache_path(self.directory / name).unlink(missing_ok=True)
+        if stale:
             sync_folder(self.directory)
         _fault_point("after-cleanup")
-        return self.directory / data_name
+        return written
 
     def forget(self, class_path: str) -> list[str]:
         """Remove a class and the classes nested in it; return their paths (empty if it was not there)."""

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 from .errors import MocapFormatError
 from .features import TakeFeatures, extract_features
+from .labels import Label, LabelsError
 from .model import ClassLearner, ClassModel
 from .recognize import Recognition, Recognizer
-from .takes import Take, load_take, parse_take_spec
+from .takes import Take, load_take, parse_take_spec, read_take
 
 
 def read_features(take: str | os.PathLike | Take | TakeFeatures, *, strict: bool = False,
@@ -47,6 +48,63 @@ def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau
         if progress:
             progress(done, len(specs), spec)
     return learner.fit(takes, [class_path] * len(takes)).models_[class_path], takes
+
+
+def labelled_features(labels: list[Label], *, progress=None, strict: bool = False,
+                      skeleton: str | os.PathLike | None = None, fps: float | None = None) -> list[TakeFeatures]:
+    """The features of each labelled stretch (:func:`~mocapclass.labels.read_labels`), each take
+    read once. Raises :class:`~mocapclass.labels.LabelsError` naming every label whose take is
+    missing or unreadable or whose frames are not in it; then nothing is returned.
+    ``progress(done, total, take)`` is called per take."""
+    by_take: dict[str, list[Label]] = {}
+    for label in labels:
+        by_take.setdefault(parse_take_spec(label.take)[0], []).append(label)
+    out: dict[int, TakeFeatures] = {}
+    errors = []
+    for done, (path, rows) in enumerate(by_take.items(), start=1):
+        try:
+            scene, mapping = read_take(path, strict=strict, skeleton=skeleton, fps=fps)
+        except FileNotFoundError:
+            errors += [f"{row.where}: no take {path}" for row in rows]
+            continue
+        except (MocapFormatError, OSError) as exc:
+            errors += [f"{row.where}: {exc}" for row in rows]
+            continue
+        frames = scene.motion.frame_count
+        for row in rows:
+            first, last = row.frames(1.0 / scene.motion.frame_time_s)
+            if last >= frames:
+                errors.append(f"{row.where}: frames {first}-{last} are not in {path} (frames 0-{frames - 1})")
+                continue
+            try:
+                out[id(row)] = extract_features(scene, mapping, (first, last))
+            except MocapFormatError as exc:
+                errors.append(f"{row.where}: frames {first}-{last} of {path}: {exc.what}")
+        if progress:
+            progress(done, len(by_take), path)
+    if errors:
+        raise LabelsError(errors)
+    return [out[id(row)] for row in labels]
+
+
+def learn_labels(labels: list[Label], *, errors: list[str] = (), keyposes: str = "reversal",
+                 tau: float | None = None, delta: float | None = None, cyclic: bool | set[str] = False,
+                 progress=None, **reading) -> tuple[dict[str, ClassModel], list[TakeFeatures]]:
+    """Every class the labels name, learned from their stretches (:func:`labelled_features`):
+    the models by class, and the stretches' features. ``errors``: rows found bad already (reading
+    the file); they and any the takes show are raised together as one
+    :class:`~mocapclass.labels.LabelsError`, and nothing is learned."""
+    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)  # refuses bad options first
+    errors = list(errors)
+    try:
+        takes = labelled_features(labels, progress=progress, **reading)
+    except LabelsError as exc:
+        errors += exc.lines
+    if not labels and not errors:
+        errors.append("no labelled stretches to learn from")
+    if errors:
+        raise LabelsError(errors)
+    return learner.fit(takes, [label.class_path for label in labels]).models_, takes
 
 
 @dataclass
