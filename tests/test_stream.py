@@ -245,7 +245,8 @@ def test_ctrl_c_stops_listen_cleanly_with_the_segments_so_far():
     server = _Server(_rows(scene), pace_s=scene.motion.frame_time_s)
     listen = subprocess.Popen([sys.executable, "-m", "mocapclass", "listen", "--skeleton", str(path),
                                f"tcp://127.0.0.1:{server.port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True)
+                              text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    # (as at a terminal: a test run started in the background by a shell ignores SIGINT, and its children would)
     first = listen.stdout.readline()  # the first event: frames are flowing
     assert json.loads(first)["event"] in ("started", "unknown")
     listen.send_signal(signal.SIGINT)
