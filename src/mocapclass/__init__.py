@@ -18,7 +18,9 @@ The modules follow the data flow; each imports only the ones before it:
 - around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
   ``labels`` (label files written, and read to learn from) / ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes or on a Dask
   cluster) -> ``catalog`` (a library's SQLite file) -> ``search`` / ``evaluation`` -> ``similar``
-  (search by example) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument parsing only).
+  (search by example) -> ``report`` (the HTML pages) -> ``discover`` (a library's stretches in
+  clusters, to name and learn) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument
+  parsing only).
 """
 
 import importlib

@@ -14,7 +14,7 @@ import hashlib
 import os
 import sqlite3
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -325,6 +325,33 @@ class Catalog:
                 seconds = np.frombuffer(frames, np.int32) / rate
                 source = first_frame + np.rint(seconds / frame_time).astype(int)
                 out[take] = (source, frame_time, np.frombuffer(values, np.float16).reshape(count, -1).astype(float))
+        return out
+
+    def key_pose_takes(self, under: list[str] | None = None) -> Iterator[tuple[str, float, np.ndarray, KeyPoses, np.ndarray]]:
+        """Every take with key poses (under the folders ``under``, by path), in path order: (path,
+        frame rate, the key poses' source frames, the key poses, the track at them)."""
+        where, args = self._filters(under, None, None, None)
+        sql = ("SELECT t.path, t.fps, k.rate_hz, k.duration_s, k.first_frame, k.frame_time_s, k.count, k.frames, "
+               "k.vals, k.track FROM key_poses k JOIN takes t ON t.id = k.take")
+        if where:
+            sql += " WHERE " + " AND ".join(w.format(path="t.path") for w in where)
+        for path, fps, rate, duration, first_frame, frame_time, count, frames, values, track in self._db.execute(
+                sql + " ORDER BY t.path", args):
+            feature_frames = np.frombuffer(frames, np.int32).astype(int)
+            source = first_frame + np.rint(feature_frames / rate / frame_time).astype(int)
+            poses = KeyPoses(feature_frames, np.frombuffer(values, np.float16).reshape(count, -1).astype(float),
+                             rate, duration)
+            yield path, fps, source, poses, np.frombuffer(track, np.float16).reshape(count, -1).astype(float)
+
+    def segment_frames(self, under: list[str] | None = None) -> dict[str, list[tuple[int, int]]]:
+        """Per take path (under ``under``), its top-level segments' source frames (first, last)."""
+        where, args = self._filters(under, None, None, None)
+        sql = "SELECT x.path, x.first_frame, x.last_frame FROM segments x WHERE instr(x.class_path, '/') = 0"
+        if where:
+            sql += " AND " + " AND ".join(w.format(path="x.path") for w in where)
+        out: dict[str, list[tuple[int, int]]] = {}
+        for path, first, last in self._db.execute(sql, args):
+            out.setdefault(path, []).append((first, last))
         return out
 
     def key_poses(self, path: str) -> KeyPoses | None:

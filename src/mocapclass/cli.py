@@ -408,9 +408,52 @@ def cmd_similar(args) -> int:
     for match in found.matches:
         print(json.dumps(match.as_dict()) if args.json else f"{_shown(match.take)}  {match.first_frame}-"
               f"{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s  {match.distance:.3f}")
+    sys.stdout.flush()  # the matches before the summary, also where both go to one file
     print(f"{found.aligned} of {found.candidates} stretches aligned, {found.pruned_share:.0%} pruned by the "
           "lower bound", file=sys.stderr)
     return 0 if found.matches else 1
+
+
+def cmd_discover(args) -> int:
+    from .catalog import Catalog, find_catalog
+    from .discover import cluster, library_stretches, write_discovered
+    missing = [f for f in args.folders if not os.path.isdir(f)]
+    if missing:
+        _error(f"{missing[0]}: not a folder")
+        return EXIT_BAD_INPUT
+    catalog = args.catalog or find_catalog(args.folders[0])
+    if catalog is None or not os.path.exists(catalog):
+        _error(f"{args.catalog or 'no catalog'}: not found at or above {args.folders[0]} (run 'mocapclass describe "
+               f"{' '.join(args.folders)}' first, or give --catalog PATH)")
+        return EXIT_BAD_INPUT
+    started = time.perf_counter()
+    with Catalog(catalog, create=False) as book:
+        stretches = library_stretches(book, [os.path.abspath(f) for f in args.folders], args.all, args.min_s)
+    takes = len({s.take for s in stretches})
+    print(f"{len(stretches)} moving stretches of {takes} takes{'' if args.all else ' outside the learned classes'}"
+          f" ({args.min_s:g} s or longer)", file=sys.stderr, flush=True)
+    try:
+        found = cluster(stretches, args.clusters, progress=lambda done, total: print(
+            f"  aligned {done}/{total}", file=sys.stderr, flush=True))
+    except ValueError as exc:
+        _error(f"{exc}; nothing written")
+        return EXIT_BAD_INPUT
+    print(f"{found.count} clusters ({'given' if found.chosen == 'given' else 'chosen by the eigengap'}), "
+          f"{found.alignments} alignments in {time.perf_counter() - started:.1f} s", file=sys.stderr, flush=True)
+    written = write_discovered(found, args.out, args.shown, **_reading(args))
+    for label in range(found.count):
+        members = found.members(label)
+        first = found.stretches[members[0]]
+        if args.json:
+            print(json.dumps({"cluster": found.name(label), "stretches": len(members), "page": str(Path(args.out) /
+                              f"{found.name(label)}.html"), "most_typical": {"take": first.take, "first_frame":
+                              first.first_frame, "last_frame": first.last_frame}}), flush=True)
+        else:
+            print(f"{found.name(label)}  {len(members)} stretches  e.g. {_shown(first.take)} "
+                  f"{first.first_frame}-{first.last_frame}", flush=True)
+    print(f"wrote {len(written)} files into {args.out}/: rename the clusters in {Path(args.out) / 'clusters.csv'}, "
+          f"then 'mocapclass learn --labels' it", file=sys.stderr)
+    return 0
 
 
 def _open_store(directory) -> LearnedStore | None:
@@ -867,6 +910,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object per stretch per line")
     p.set_defaults(run=cmd_similar)
 
+    p = sub.add_parser("discover", help="group a described library's moving stretches into clusters of like "
+                                        "motion: a page and a labels CSV for each, to name and learn")
+    p.add_argument("folders", nargs="+", metavar="DIR", help="described folders (mocapclass describe DIR first)")
+    p.add_argument("--catalog", metavar="PATH", help="the library's catalog (default: the nearest "
+                                                     ".mocapclass/catalog.sqlite at or above the first folder)")
+    p.add_argument("--clusters", type=int, metavar="K", help="how many clusters (default: chosen by the eigengap)")
+    p.add_argument("--min-s", type=_positive, default=1.0, metavar="S", help="leave out stretches shorter (default 1)")
+    p.add_argument("--all", action="store_true", help="every take's moving part, also what learned classes claim")
+    p.add_argument("--out", metavar="DIR", default="discovered", help="where the pages and clusters.csv go "
+                                                                      "(default ./discovered)")
+    p.add_argument("--shown", type=int, default=4, metavar="N", help="members a cluster's page plays (default 4)")
+    p.add_argument("--json", action="store_true", help="one JSON object per cluster per line on stdout")
+    p.set_defaults(run=cmd_discover)
+
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
     p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")
     p.set_defaults(run=cmd_demo)
@@ -909,7 +966,7 @@ def build_parser() -> argparse.ArgumentParser:
         group.add_argument("--tls-cert", metavar="PEM", help="this client's certificate for a TLS cluster")
         group.add_argument("--tls-key", metavar="PEM", help="this client's private key for a TLS cluster")
     for name in ("export", "info", "convert", "learn", "recognize", "describe", "evaluate", "similar", "cut",
-                 "report"):
+                 "report", "discover"):
         sub.choices[name].add_argument(
             "--strict", action="store_true",
             help="refuse motion files that bend their format instead of reading them with a warning")

@@ -125,9 +125,21 @@ def keypose_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
     this does not vanish at turning points of a swing, where the joints stand still for an instant."""
     if len(values) < 2:
         return np.zeros(len(values))
+    return _keypose_steps(values, times_s).mean(axis=-1)
+
+
+def _keypose_steps(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
     positions = values[:, _POSITION_COLUMNS].reshape(len(values), -1, 3)
-    step = np.gradient(positions, times_s, axis=0)
-    return np.linalg.norm(step, axis=-1).mean(axis=-1)
+    return np.linalg.norm(np.gradient(positions, times_s, axis=0), axis=-1)
+
+
+def keypose_part_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """:func:`keypose_motion` per body part (legs, arms, torso): (n, 3). A wave moves the arms
+    only, which the whole body's mean hardly shows."""
+    if len(values) < 2:
+        return np.zeros((len(values), len(_PART_JOINTS)))
+    steps = _keypose_steps(values, times_s)
+    return np.stack([steps[:, joints].mean(axis=-1) for joints in _PART_JOINTS.values()], axis=-1)
 
 
 @dataclass

@@ -113,8 +113,14 @@ def index_page(rows: list[tuple[str, str | None, Recognition | None, str | None]
         share = result.unknown_frames / max(result.frames, 1)
         lines.append(f'<tr><td><a href="{html.escape(page)}">{name}</a></td><td>{best}</td>'
                      f'<td>{segments or "none"}</td><td>{share:.0%}</td></tr>')
-    return packaged_text("report_index.html").format(style=packaged_text("report.css"), rows="\n".join(lines),
-                                                     count=len(rows))
+    return listing_page(f"{len(rows)} takes", ["take", "best class", "segments (frames)", "unknown"], lines)
+
+
+def listing_page(title: str, columns: list[str], rows: list[str], table: str = "takes") -> str:
+    """A page of one table: ``columns`` its heads, ``rows`` its ``<tr>`` elements (HTML)."""
+    return packaged_text("report_index.html").format(
+        style=packaged_text("report.css"), title=html.escape(title), table=table,
+        columns="".join(f"<th>{html.escape(c)}</th>" for c in columns), rows="\n".join(rows))
 
 
 def report_path(specs: list[str], out: str | os.PathLike | None) -> Path:
