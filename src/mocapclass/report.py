@@ -70,6 +70,8 @@ def page_data(take: Take, result: Recognition) -> dict:
     record = json_record(result)
     return {
         "take": os.path.basename(result.source), "source": result.source, "fps": fps, "first_frame": first,
+        "path": os.path.abspath(parse_take_spec(result.source)[0]),  # what a saved labels CSV names
+        "classes": sorted(set(result.limits) | set(result.class_scores) | {s.class_path for s in result.segments}),
         "frames": result.frames, "step": step, "joints": names,
         "bones": [[names.index(a), names.index(b)] for a, b in BONES if a in names and b in names],
         "scale": scale, "positions": base64.b64encode(quantized.tobytes()).decode("ascii"),

@@ -134,7 +134,10 @@
   button.addEventListener("click", function () { play(!playing); });
   document.addEventListener("keydown", function (event) {
     var second = Math.max(1, Math.round(data.fps));
+    if (event.target && event.target.tagName === "INPUT") return;  // typing a class name
     if (event.key === " ") { play(!playing); }
+    else if (event.key === "i") { markAt("from"); }
+    else if (event.key === "o") { markAt("to"); }
     else if (event.key === "ArrowRight") { seek(frame + (event.shiftKey ? second : 1)); }
     else if (event.key === "ArrowLeft") { seek(frame - (event.shiftKey ? second : 1)); }
     else if (event.key === "]") {
@@ -165,7 +168,14 @@
 
   svg.addEventListener("click", function (event) {
     var start = event.target.getAttribute && event.target.getAttribute("data-start-frame");
-    if (start !== null && start !== undefined && start !== "") { seek(Number(start)); return; }
+    if (start !== null && start !== undefined && start !== "") {
+      var lane = event.target.parentNode.getAttribute("data-class");
+      var hit = data.segments.filter(function (s) { return s.rect === event.target; })[0] ||
+        data.segments.filter(function (s) { return s.start_frame === Number(start) && s.origin === lane; })[0];
+      if (hit) select(hit.id);
+      seek(Number(start));
+      return;
+    }
     var p = svg.createSVGPoint();
     p.x = event.clientX;
     p.y = event.clientY;
@@ -174,9 +184,143 @@
     seek((t.start_s + (at.x - t.left) / t.width * t.duration_s) * data.fps);
   });
 
+  // --- corrections: rename, delete, mark a new segment, save as the CSV learn --labels reads
+  var NAME = /^[A-Za-z0-9_.\-]+(\/[A-Za-z0-9_.\-]+)*$/;  // the learned store's class names
+  var tbody = document.querySelector("#segments tbody");
+  var message = document.getElementById("message");
+  var selected = -1, marks = { from: null, to: null }, made = 0;
+  var rects = Array.prototype.slice.call(svg.querySelectorAll("rect.segment"));
+  data.segments.forEach(function (s, k) {
+    s.id = k;
+    s.origin = s["class"];  // the lane it is drawn in
+    s.rect = rects.filter(function (r) {
+      return r.parentNode.getAttribute("data-class") === s["class"] && Number(r.getAttribute("data-start-frame")) === s.start_frame;
+    })[0] || null;
+  });
+  made = data.segments.length;
+  (data.classes || []).forEach(function (name) {
+    var option = document.createElement("option");
+    option.value = name;
+    document.getElementById("learned").appendChild(option);
+  });
+
+  function say(text, wrong) { message.textContent = text; message.className = wrong ? "error" : ""; }
+  function ordered() {
+    return data.segments.slice().sort(function (a, b) {
+      return a.start_frame - b.start_frame || (a["class"] < b["class"] ? -1 : a["class"] > b["class"] ? 1 : 0);
+    });
+  }
+  function seconds(f) { return f / data.fps; }
+  function cell(row, text) { var td = document.createElement("td"); td.textContent = text; row.appendChild(td); return td; }
+
+  function render() {
+    tbody.textContent = "";
+    ordered().forEach(function (s) {
+      var row = document.createElement("tr");
+      row.dataset.segment = String(s.id);
+      if (s.id === selected) row.className = "selected";
+      var input = document.createElement("input");
+      input.className = "rename";
+      input.value = s["class"];
+      input.setAttribute("list", "learned");
+      input.setAttribute("aria-label", "class of segment " + s.start_frame + "-" + s.end_frame);
+      input.addEventListener("change", function () { rename(s.id, input.value); });
+      cell(row, "").appendChild(input);
+      cell(row, String(s.start_frame));
+      cell(row, String(s.end_frame));
+      cell(row, seconds(s.start_frame).toFixed(2) + "-" + seconds(s.end_frame + 1).toFixed(2) + " s");
+      var remove = document.createElement("button");
+      remove.type = "button";
+      remove.className = "delete";
+      remove.textContent = "Delete";
+      remove.addEventListener("click", function (event) { event.stopPropagation(); erase(s.id); });
+      cell(row, "").appendChild(remove);
+      row.addEventListener("click", function () { select(s.id); seek(s.start_frame); });
+      tbody.appendChild(row);
+    });
+    rects.forEach(function (r) { r.classList.toggle("selected", false); });
+    var chosen = find(selected);
+    if (chosen && chosen.rect) chosen.rect.classList.add("selected");
+  }
+  function find(id) { return data.segments.filter(function (s) { return s.id === id; })[0]; }
+  function select(id) { selected = id; render(); }
+  function rename(id, name) {
+    var s = find(id);
+    name = String(name).trim();
+    if (!s) return false;
+    if (!NAME.test(name)) { say("'" + name + "' is not a class name (letters, digits, _ - . and / to nest)", true); return false; }
+    s["class"] = name;
+    s.score = null;  // a person's label, not a recognition's
+    if (s.rect) s.rect.querySelector("title").textContent = name + " " + s.start_frame + "-" + s.end_frame + " (renamed)";
+    say("renamed to " + name);
+    render();
+    draw();
+    return true;
+  }
+  function erase(id) {
+    var s = find(id);
+    if (!s) return false;
+    data.segments = data.segments.filter(function (t) { return t.id !== id; });
+    if (s.rect) s.rect.classList.add("deleted");
+    if (selected === id) selected = -1;
+    say("deleted " + s["class"] + " " + s.start_frame + "-" + s.end_frame);
+    render();
+    draw();
+    return true;
+  }
+  function markAt(end) {
+    marks[end] = frame;
+    document.getElementById(end === "from" ? "mark-from" : "mark-to").textContent = String(frame);
+  }
+  function add(name, from, to) {
+    name = String(name).trim();
+    if (from === null || to === null) { say("mark the first and the last frame first", true); return null; }
+    if (!NAME.test(name)) { say("'" + name + "' is not a class name (letters, digits, _ - . and / to nest)", true); return null; }
+    var a = Math.min(from, to), b = Math.max(from, to);
+    if (b === a) { say("a segment needs two frames or more", true); return null; }
+    var s = { "class": name, start_frame: a, end_frame: b, start_s: seconds(a), end_s: seconds(b + 1), score: null,
+              id: made++, origin: null, rect: null };
+    data.segments.push(s);
+    selected = s.id;
+    say("added " + name + " " + a + "-" + b);
+    render();
+    draw();
+    return s.id;
+  }
+  function field(value) {
+    var text = String(value);
+    return /[",\n]/.test(text) ? '"' + text.replace(/"/g, '""') + '"' : text;
+  }
+  function labelsCsv() {
+    var fps = data.fps.toFixed(6).replace(/0+$/, "").replace(/\.$/, "");
+    var lines = ["take,class,start_frame_from_0,end_frame_from_0_inclusive,start_s,end_s,fps,score"];
+    ordered().forEach(function (s) {
+      lines.push([data.path, s["class"], s.start_frame, s.end_frame, s.start_s.toFixed(6), s.end_s.toFixed(6), fps,
+                  s.score === null || s.score === undefined ? "" : s.score.toFixed(4)].map(field).join(","));
+    });
+    return lines.join("\n") + "\n";
+  }
+  function save() {
+    var link = document.createElement("a");
+    link.href = URL.createObjectURL(new Blob([labelsCsv()], { type: "text/csv" }));
+    link.download = data.take.replace(/\.[^.]*$/, "") + ".labels.csv";
+    document.body.appendChild(link);
+    link.click();
+    link.remove();
+    say("saved " + link.download + " (" + data.segments.length + " segments)");
+  }
+  document.getElementById("mark-start").addEventListener("click", function () { markAt("from"); });
+  document.getElementById("mark-end").addEventListener("click", function () { markAt("to"); });
+  document.getElementById("mark-add").addEventListener("click", function () {
+    add(document.getElementById("mark-class").value, marks.from, marks.to);
+  });
+  document.getElementById("save").addEventListener("click", save);
+
   window.mocapclassReport = {
-    seek: seek, play: play, classAt: classAt,
-    frame: function () { return frame; }, playing: function () { return playing; }
+    seek: seek, play: play, classAt: classAt, labelsCsv: labelsCsv,
+    frame: function () { return frame; }, playing: function () { return playing; },
+    segments: function () { return ordered().map(function (s) { return [s["class"], s.start_frame, s.end_frame]; }); }
   };
+  render();
   draw();
 })();
