@@ -15,7 +15,9 @@ Usage: python benchmarks/bench_library.py [--data DIR] [--takes 100000] [--simil
    share of the library its lower bound pruned (target 2 s).
 4. Retrieval quality on the real catalog: each labelled take's moving stretch queried, the top 10
    stretches of other takes (among the Bandai-Namco takes of its ten contents, and among every
-   walk, run and jump take), mean precision@10 beside that of a random ranking (target 0.85).
+   walk, run and jump take), mean precision@10 beside that of a random ranking (target 0.85); and
+   across rigs: each walk, run and jump take against every labelled take of the other rig
+   families, precision at min(10, how many of its class the library holds) (target 0.80).
 """
 
 from __future__ import annotations
@@ -213,6 +215,41 @@ def retrieval(real: Path, data: Path) -> None:
             print(f"   {title:32s} {statistics.mean(precisions.values()):.3f} over {len(precisions)} queries "
                   f"(tune half {halves[0]:.3f}, report half {halves[1]:.3f}; random ranking "
                   f"{statistics.mean(chance):.3f}; {time.perf_counter() - started:.0f} s; target 0.85)", flush=True)
+        cross_rig(book, rows, locomotion)
+
+
+def rig_family(row: dict) -> str:
+    """Bandai-Namco's rig, SNU's (extra/), or CMU's (CMU, its 21-joint retargets, Xia retargeted to it)."""
+    name = row["file"]
+    return "bandai" if name.startswith("bandai1/") else "snu" if name.startswith("extra/") else "cmu"
+
+
+def cross_rig(book: Catalog, rows: list[dict], queries: list[dict]) -> None:
+    """Each walk, run and jump take queried against every labelled take of the other rig families:
+    precision at min(10, the library's takes of its class)."""
+    label = {r["path"]: r["class"] for r in rows}
+    family = {r["path"]: rig_family(r) for r in rows}
+    order = {}
+    for r in sorted(queries, key=lambda r: r["file"]):
+        order.setdefault(r["class"], []).append(r["path"])
+    tune = {p for paths in order.values() for p in paths[0::2]}
+    precisions, chance = {}, []
+    started = time.perf_counter()
+    for r in queries:
+        among = {p for p in label if family[p] != family[r["path"]]}
+        relevant = sum(label[p] == r["class"] for p in among)
+        if not relevant:
+            continue
+        k = min(10, relevant)
+        found = similar(r["path"], book, k=k, exclude=r["path"], among=among)
+        if found.matches:
+            precisions[r["path"]] = sum(label[m.take] == r["class"] for m in found.matches) / k
+        chance.append(relevant / len(among))
+    halves = [statistics.mean(v for p, v in precisions.items() if (p in tune) == side) for side in (True, False)]
+    print(f"   {'walk, run, jump across rigs':32s} {statistics.mean(precisions.values()):.3f} over {len(precisions)} "
+          f"queries (tune half {halves[0]:.3f}, report half {halves[1]:.3f}; random ranking "
+          f"{statistics.mean(chance):.3f}; {time.perf_counter() - started:.0f} s; target 0.80): the library every "
+          "labelled take of the other rig families (Bandai-Namco, CMU's, SNU's)", flush=True)
 
 
 def main() -> None:
