@@ -6,8 +6,9 @@ Usage: python benchmarks/bench_discover.py [--data DIR] [--scale 1000 10000] [--
    ``K = 10`` and with K chosen by ``discover`` itself (the eigengap), on the tune half of the
    styles (bench_generalize.py's first seven, on which the constants were chosen), the report
    half (the other eight) and all of them; cluster purity and adjusted Rand index (scikit-learn)
-   against the takes' classes, each stretch counted as its take's class, beside the floor the issue
-   gives: whole-take DTW on the plain 1-NN's channels with Ward linkage.
+   against the takes' classes, each stretch counted as its take's class, beside scikit-learn's
+   average-linkage clustering of all pairs of the same distances, and the floor the issue gives:
+   whole-take DTW on the plain 1-NN's channels with Ward linkage.
 2. A second vocabulary: walk, run and jump of every rig in the shared set (CMU, Xia, SNU, m21,
    Bandai), K = 3 and chosen; and the same without Bandai's takes (four other rigs only).
 3. Scale: the Bandai stretches copied (each copy's track jittered by 1%) to ``--scale`` stretches:
@@ -66,6 +67,19 @@ def floor(data: Path, rows: list[dict], k: int) -> tuple[float, float]:
     return purity(truth, labels), adjusted_rand_score(truth, labels)
 
 
+def linkage_of(stretches: list[Stretch], k: int) -> np.ndarray:
+    """scikit-learn's agglomerative clustering (average linkage) of every pair's alignment distance."""
+    from sklearn.cluster import AgglomerativeClustering
+
+    from mocapclass.compare import posture_distances
+
+    tracks = [s.track for s in stretches]
+    distance = np.array([posture_distances(t, tracks) for t in tracks])
+    distance = np.minimum(distance, distance.T)
+    np.fill_diagonal(distance, 0.0)
+    return AgglomerativeClustering(k, metric="precomputed", linkage="average").fit_predict(distance)
+
+
 def measure(title: str, stretches: list[Stretch], label: dict[str, str], wanted: list[dict], k: int,
             data: Path, baseline: bool) -> None:
     paths = {os.path.abspath(data / r["file"]) for r in wanted}
@@ -77,6 +91,8 @@ def measure(title: str, stretches: list[Stretch], label: dict[str, str], wanted:
         found = cluster(chosen, given)
         line += (f"  K={found.count:2d} ({'given' if given else 'chosen'}) purity {purity(truth, found.labels):.3f}"
                  f" ARI {adjusted_rand_score(truth, found.labels):.3f}")
+    agglomerative = linkage_of(chosen, k)  # the same stretches and distances, all pairs, the other way to cluster
+    line += f"  | average linkage purity {purity(truth, agglomerative):.3f} ARI {adjusted_rand_score(truth, agglomerative):.3f}"
     if baseline:
         p, a = floor(data, wanted, k)
         line += f"  | floor (plain DTW, Ward, K={k}) purity {p:.3f} ARI {a:.3f}"

@@ -1,0 +1,99 @@
+"""Trials for search by example that were not kept: other representations ranked on the same
+retrieval benchmarks as bench_library.py's part 4, from the takes themselves (not the catalog).
+
+Usage: python benchmarks/trials_retrieval.py [--data DIR]
+
+Each labelled take's moving part, as the recognizer's motion track (10 Hz), ranked against the
+others by: the track aligned whole (DTW, ``posture_distances``); in the recognizer's pieces
+(``track_distances``, the mean of both ways); a summary (each column's mean and spread, Euclidean);
+the sum of the whole alignment and the summary over their medians; each also with the columns
+standardized over the library, and with less of the median posture removed. Printed: precision@10
+on the ten Bandai-Namco contents and on walk/run/jump of every rig, and across rigs (precision at
+min(10, the library's takes of its class), the library every labelled take of the other rig
+families), each as all / tune half / report half (bench_library.py's halves).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+import mocapclass.features as features
+from mocapclass.compare import SampleBank, posture_distances, track_distances
+from mocapclass.pipeline import read_features
+
+ROOT = Path(__file__).resolve().parent.parent
+CONTENTS = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")
+
+
+def rig_family(name: str) -> str:
+    return "bandai" if name.startswith("bandai1/") else "snu" if name.startswith("extra/") else "cmu"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    args = parser.parse_args()
+    with open(args.data / "labels.csv", newline="") as f:
+        rows = [dict(r, path=os.path.abspath(args.data / r["file"])) for r in csv.DictReader(f)]
+    takes = {r["path"]: read_features(r["path"]) for r in rows}
+    paths = [r["path"] for r in rows]
+    at = {p: i for i, p in enumerate(paths)}
+    label = {r["path"]: r["class"] for r in rows}
+    family = {r["path"]: rig_family(r["file"]) for r in rows}
+
+    def precision(group, distance, library=None):
+        order = {}
+        for r in sorted(group, key=lambda r: r["file"]):
+            order.setdefault(r["class"], []).append(r["path"])
+        tune = {p for members in order.values() for p in members[0::2]}
+        members, out = {r["path"] for r in group}, {}
+        for r in group:
+            among = (library(r) if library else members) - {r["path"]}
+            relevant = sum(label[p] == r["class"] for p in among)
+            if relevant:
+                k = min(10, relevant)
+                nearest = sorted(among, key=lambda p: distance[at[r["path"]], at[p]])[:k]
+                out[r["path"]] = sum(label[p] == r["class"] for p in nearest) / k
+        return (statistics.mean(out.values()), statistics.mean(v for p, v in out.items() if p in tune),
+                statistics.mean(v for p, v in out.items() if p not in tune))
+
+    bandai = [r for r in rows if r["file"].startswith("bandai1/") and r["class"] in CONTENTS]
+    locomotion = [r for r in rows if r["class"] in ("walk", "run", "jump")]
+    every = set(paths)
+
+    def show(name, distance):
+        a, b = precision(bandai, distance), precision(locomotion, distance)
+        c = precision(locomotion, distance, lambda r: {p for p in every if family[p] != family[r["path"]]})
+        print(f"{name:36s} Bandai {a[0]:.3f} ({a[1]:.3f} / {a[2]:.3f})  walk/run/jump {b[0]:.3f} ({b[1]:.3f} / "
+              f"{b[2]:.3f})  across rigs {c[0]:.3f} ({c[1]:.3f} / {c[2]:.3f})", flush=True)
+
+    kept = features.TRACK_POSTURE_SHARE
+    for share in (kept, 0.25, 0.0):
+        features.TRACK_POSTURE_SHARE = share
+        tracks = [features.motion_track(takes[p], *features.moving_span(takes[p].values)) for p in paths]
+        spread = np.concatenate(tracks).std(axis=0)
+        for scaling in ("as the recognizer", "standardized^0.5") if share == kept else ("as the recognizer",):
+            weights = np.ones(len(spread)) if scaling == "as the recognizer" else 1.0 / np.maximum(spread, 1e-3) ** 0.5
+            weights = weights / np.sqrt((weights ** 2).mean())
+            scaled = [t * weights for t in tracks]
+            whole = np.array([posture_distances(t, scaled) for t in scaled])
+            summary = np.array([np.concatenate([t.mean(axis=0), t.std(axis=0)]) for t in scaled])
+            apart = np.sqrt(((summary[:, None] - summary[None]) ** 2).sum(axis=-1))
+            tag = f"share {share:.2f}, {scaling}"
+            show(f"whole, {tag}", whole)
+            show(f"summary, {tag}", apart)
+            show(f"whole + summary, {tag}", whole / np.median(whole) + apart / np.median(apart))
+            if share == kept and scaling == "as the recognizer":
+                pieces = np.array([track_distances(t, SampleBank(scaled)) for t in scaled])
+                show(f"pieces (both ways), {tag}", (pieces + pieces.T) / 2)
+    features.TRACK_POSTURE_SHARE = kept
+
+
+if __name__ == "__main__":
+    main()
