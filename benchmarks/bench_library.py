@@ -188,6 +188,14 @@ def similar_speed(real: Path, work: Path, data: Path, takes: int) -> None:
                   f"{found.pruned_share:.1%} pruned (target 2 s)", flush=True)
 
 
+def tune_half(group: list[dict]) -> set[str]:
+    """Every other take of each class, in file order: the half the representation was chosen on."""
+    order: dict[str, list[str]] = {}
+    for r in sorted(group, key=lambda r: r["file"]):
+        order.setdefault(r["class"], []).append(r["path"])
+    return {p for paths in order.values() for p in paths[0::2]}
+
+
 def retrieval(real: Path, data: Path) -> None:
     with open(data / "labels.csv", newline="") as f:
         rows = [dict(r, path=os.path.abspath(data / r["file"])) for r in csv.DictReader(f)]
@@ -199,10 +207,7 @@ def retrieval(real: Path, data: Path) -> None:
         for title, group in (("Bandai-Namco, ten contents", bandai), ("walk, run and jump, every rig", locomotion)):
             label = {r["path"]: r["class"] for r in group}
             among = set(label)
-            order = {}
-            for r in sorted(group, key=lambda r: r["file"]):
-                order.setdefault(r["class"], []).append(r["path"])
-            tune = {p for paths in order.values() for p in paths[0::2]}
+            tune = tune_half(group)
             precisions, chance = {}, []
             started = time.perf_counter()
             for r in group:
@@ -229,10 +234,7 @@ def cross_rig(book: Catalog, rows: list[dict], queries: list[dict]) -> None:
     precision at min(10, the library's takes of its class)."""
     label = {r["path"]: r["class"] for r in rows}
     family = {r["path"]: rig_family(r) for r in rows}
-    order = {}
-    for r in sorted(queries, key=lambda r: r["file"]):
-        order.setdefault(r["class"], []).append(r["path"])
-    tune = {p for paths in order.values() for p in paths[0::2]}
+    tune = tune_half(queries)
     precisions, chance = {}, []
     started = time.perf_counter()
     for r in queries:
