@@ -221,6 +221,12 @@ def retrieval(real: Path, data: Path) -> None:
                   f"(tune half {halves[0]:.3f}, report half {halves[1]:.3f}; random ranking "
                   f"{statistics.mean(chance):.3f}; {time.perf_counter() - started:.0f} s; target 0.85)", flush=True)
         cross_rig(book, rows, locomotion)
+        label = {r["path"]: r["class"] for r in rows}
+        take = os.path.abspath(data / "cmu" / "cmu_131_01_start_walk_stop.bvh")
+        for frames, what in (("528-811", "its walk, as recognized"), ("200-500", "turning on the spot before it")):
+            found = similar(f"{take}:{frames}", book, k=5, exclude=take)
+            print(f"   CMU 131_01 frames {frames} ({what}): the 5 nearest of other takes are "
+                  + ", ".join(f"{label.get(m.take, '?')} ({os.path.basename(m.take)})" for m in found.matches), flush=True)
 
 
 def rig_family(row: dict) -> str:

@@ -29,7 +29,8 @@ from .search import class_matches
 
 CHUNK = 256  # candidates aligned at once, in lower-bound order
 MAX_ADVANCE = 2  # as recognition: a stretch from half to any times as fast as the clip...
-MAX_TEMPO_RATIO = 3.0  # ...but of at least a third of the clip's key poses (not the clip on one pose)
+MAX_TEMPO_RATIO = 2.0  # ...but of at least half the clip's key poses (not the clip on one pose), or
+# the whole candidate where it has fewer (a 2.7 s take for a 6.5 s clip)
 
 
 @dataclass
@@ -94,16 +95,16 @@ def _align(query: np.ndarray, candidates: list[np.ndarray]) -> list[tuple[float,
         blocked[offset:offset + length] = False
     distance[:, blocked] = np.inf
     score, start = subsequence_alignment(-distance, MAX_ADVANCE)
-    score = np.where(np.arange(len(columns)) - start + 1 >= len(query) / MAX_TEMPO_RATIO, score, -np.inf)
+    shortest = np.concatenate([np.full(n + gap, min(len(query) / MAX_TEMPO_RATIO, n)) for n in lengths])
+    held = np.where(np.arange(len(columns)) - start + 1 >= shortest - 1e-9, score, -np.inf)
     out = []
     for offset, length in zip(offsets, lengths):
         if length == 0:
             out.append((np.inf, 0, 0))
             continue
-        end = offset + int(np.argmax(score[offset:offset + length]))
-        if not np.isfinite(score[end]):  # shorter than a third of the clip: the whole candidate
-            out.append((float(np.inf), 0, int(length - 1)))
-            continue
+        end = offset + int(np.argmax(held[offset:offset + length]))
+        if not np.isfinite(held[end]):  # no stretch long enough ends anywhere: its best, however short
+            end = offset + int(np.argmax(score[offset:offset + length]))
         out.append((float(-score[end]), int(start[end] - offset), int(end - offset)))
     return out
 
