@@ -1,7 +1,7 @@
 """Trials for search by example that were not kept: other representations ranked on the same
 retrieval benchmarks as bench_library.py's part 4, from the takes themselves (not the catalog).
 
-Usage: python benchmarks/trials_retrieval.py [--data DIR]
+Usage: python benchmarks/trials_retrieval.py [--data DIR] [--diffusion]
 
 Each labelled take's moving part, as the recognizer's motion track (10 Hz), ranked against the
 others by: the track aligned whole (DTW, ``posture_distances``); in the recognizer's pieces
@@ -11,6 +11,10 @@ standardized over the library, and with less of the median posture removed. Prin
 on the ten Bandai-Namco contents and on walk/run/jump of every rig, and across rigs (precision at
 min(10, the library's takes of its class), the library every labelled take of the other rig
 families), each as all / tune half / report half (bench_library.py's halves).
+
+``--diffusion``: instead, ``similar``'s own distances (the shared takes described into a temporary
+catalog) re-ranked by diffusion over the library's graph (manifold ranking: each take joined to its
+k nearest, self-tuned weights; the query's k nearest as the seed; f = (I - a S)^-1 y).
 """
 
 from __future__ import annotations
@@ -38,11 +42,14 @@ def rig_family(name: str) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    parser.add_argument("--diffusion", action="store_true", help="similar's distances re-ranked over the library's graph")
     args = parser.parse_args()
     with open(args.data / "labels.csv", newline="") as f:
         rows = [dict(r, path=os.path.abspath(args.data / r["file"])) for r in csv.DictReader(f)]
-    takes = {r["path"]: read_features(r["path"]) for r in rows}
     paths = [r["path"] for r in rows]
+    if args.diffusion:
+        return diffusion_trials(args.data, rows, paths)
+    takes = {r["path"]: read_features(r["path"]) for r in rows}
     at = {p: i for i, p in enumerate(paths)}
     label = {r["path"]: r["class"] for r in rows}
     family = {r["path"]: rig_family(r["file"]) for r in rows}
@@ -93,6 +100,75 @@ def main() -> None:
                 pieces = np.array([track_distances(t, SampleBank(scaled)) for t in scaled])
                 show(f"pieces (both ways), {tag}", (pieces + pieces.T) / 2)
     features.TRACK_POSTURE_SHARE = kept
+
+
+def _ranked(distance: np.ndarray, query: int, among: list[int], alpha: float | None, k: int) -> list[int]:
+    """``among`` nearest first by ``distance``, or by diffusion from the query over their graph."""
+    if alpha is None:
+        return sorted(among, key=lambda j: distance[query, j])
+    pairs = np.minimum(distance[np.ix_(among, among)], distance[np.ix_(among, among)].T)
+    scale = np.sort(pairs, axis=1)[:, min(k, len(among) - 1)]
+    weights = np.exp(-pairs ** 2 / (scale[:, None] * scale[None, :] + 1e-12))
+    np.fill_diagonal(weights, 0.0)
+    nearest = np.zeros_like(weights, dtype=bool)
+    np.put_along_axis(nearest, np.argsort(-weights, axis=1)[:, :k], True, axis=1)
+    weights = np.where(nearest | nearest.T, weights, 0.0)
+    degree = weights.sum(axis=1)
+    graph = weights / np.sqrt(np.outer(degree, degree) + 1e-12)
+    seed_distance = distance[query, among]
+    reach = np.sort(seed_distance)[min(k, len(among) - 1)]
+    seed = np.exp(-seed_distance ** 2 / (reach ** 2 + 1e-12))
+    seed[np.argsort(seed_distance)[k:]] = 0.0
+    scores = np.linalg.solve(np.eye(len(among)) - alpha * graph, seed)
+    return [among[i] for i in np.argsort(-scores)]
+
+
+def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
+    import tempfile
+
+    from mocapclass.catalog import Catalog
+    from mocapclass.learned_store import LearnedStore
+    from mocapclass.search import describe
+    from mocapclass.similar import similar
+
+    at = {p: i for i, p in enumerate(paths)}
+    label = {r["path"]: r["class"] for r in rows}
+    family = {r["path"]: rig_family(r["file"]) for r in rows}
+    distance = np.full((len(paths), len(paths)), np.inf)
+    with tempfile.TemporaryDirectory() as folder:
+        catalog = Path(folder) / "catalog.sqlite"
+        describe([str(data)], LearnedStore(ROOT / "learned"), catalog=catalog, mpeg7=False, jobs=2)
+        with Catalog(catalog, create=False) as book:
+            for p in paths:
+                for m in similar(p, book, k=len(paths), exclude=p).matches:
+                    if m.take in at:
+                        distance[at[p], at[m.take]] = m.distance
+    np.fill_diagonal(distance, 0.0)
+    bandai = [r for r in rows if r["file"].startswith("bandai1/") and r["class"] in CONTENTS]
+    locomotion = [r for r in rows if r["class"] in ("walk", "run", "jump")]
+
+    def precision(group, alpha, k, across=False):
+        order = {}
+        for r in sorted(group, key=lambda r: r["file"]):
+            order.setdefault(r["class"], []).append(r["path"])
+        tune = {p for members in order.values() for p in members[0::2]}
+        members, out = [r["path"] for r in group], {}
+        for r in group:
+            among = [at[p] for p in (paths if across else members) if p != r["path"]
+                     and (not across or family[p] != family[r["path"]])]
+            relevant = sum(label[paths[j]] == r["class"] for j in among)
+            if relevant:
+                n = min(10, relevant)
+                top = _ranked(distance, at[r["path"]], among, alpha, k)[:n]
+                out[r["path"]] = sum(label[paths[j]] == r["class"] for j in top) / n
+        return (statistics.mean(out.values()), statistics.mean(v for p, v in out.items() if p in tune),
+                statistics.mean(v for p, v in out.items() if p not in tune))
+
+    for alpha, k in ((None, 0), (0.5, 5), (0.9, 5), (0.9, 10)):
+        a, b, c = precision(bandai, alpha, k), precision(locomotion, alpha, k), precision(locomotion, alpha, k, True)
+        name = "similar's ranking" if alpha is None else f"diffusion, a = {alpha}, k = {k}"
+        print(f"{name:36s} Bandai {a[0]:.3f} ({a[1]:.3f} / {a[2]:.3f})  walk/run/jump {b[0]:.3f} ({b[1]:.3f} / "
+              f"{b[2]:.3f})  across rigs {c[0]:.3f} ({c[1]:.3f} / {c[2]:.3f})", flush=True)
 
 
 if __name__ == "__main__":
