@@ -14,7 +14,8 @@ families), each as all / tune half / report half (bench_library.py's halves).
 
 ``--diffusion``: instead, ``similar``'s own distances (the shared takes described into a temporary
 catalog) re-ranked by diffusion over the library's graph (manifold ranking: each take joined to its
-k nearest, self-tuned weights; the query's k nearest as the seed; f = (I - a S)^-1 y).
+k nearest, self-tuned weights; the query's k nearest as the seed; f = (I - a S)^-1 y), the graph
+of each query's library, and one graph of the whole catalog as discover makes it (a = 0.9, k = 5).
 """
 
 from __future__ import annotations
@@ -134,6 +135,11 @@ def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
     at = {p: i for i, p in enumerate(paths)}
     label = {r["path"]: r["class"] for r in rows}
     family = {r["path"]: rig_family(r["file"]) for r in rows}
+    from scipy import sparse
+    from scipy.sparse.linalg import spsolve
+
+    from mocapclass.discover import affinity, library_stretches, nearest
+
     distance = np.full((len(paths), len(paths)), np.inf)
     with tempfile.TemporaryDirectory() as folder:
         catalog = Path(folder) / "catalog.sqlite"
@@ -143,6 +149,22 @@ def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
                 for m in similar(p, book, k=len(paths), exclude=p).matches:
                     if m.take in at:
                         distance[at[p], at[m.take]] = m.distance
+            whole = {s.take: s for s in library_stretches(book, [str(data)], everything=True, min_s=0.0)}
+    nodes = [p for p in paths if p in whole]  # the catalog's one graph, as discover makes it: each take whole
+    node = {p: i for i, p in enumerate(nodes)}
+    graph = affinity(*nearest([whole[p] for p in nodes]), 5)
+    degree = np.asarray(graph.sum(axis=1)).ravel()
+    scaled = sparse.diags(1.0 / np.sqrt(np.maximum(degree, 1e-12)))
+    system = (sparse.eye(len(nodes)) - 0.9 * (scaled @ graph @ scaled)).tocsc()
+
+    def over_the_catalog(query: int, among: list[int]) -> list[int]:
+        seeds = sorted((j for j in among if paths[j] in node), key=lambda j: distance[query, j])[:5]
+        reach = distance[query, seeds[-1]]
+        seed = np.zeros(len(nodes))
+        for j in seeds:
+            seed[node[paths[j]]] = np.exp(-distance[query, j] ** 2 / (reach ** 2 + 1e-12))
+        scores = spsolve(system, seed)
+        return sorted(among, key=lambda j: -scores[node[paths[j]]] if paths[j] in node else np.inf)
     np.fill_diagonal(distance, 0.0)
     bandai = [r for r in rows if r["file"].startswith("bandai1/") and r["class"] in CONTENTS]
     locomotion = [r for r in rows if r["class"] in ("walk", "run", "jump")]
@@ -159,14 +181,17 @@ def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
             relevant = sum(label[paths[j]] == r["class"] for j in among)
             if relevant:
                 n = min(10, relevant)
-                top = _ranked(distance, at[r["path"]], among, alpha, k)[:n]
+                ranked = over_the_catalog(at[r["path"]], among) if alpha == "catalog" else \
+                    _ranked(distance, at[r["path"]], among, alpha, k)
+                top = ranked[:n]
                 out[r["path"]] = sum(label[paths[j]] == r["class"] for j in top) / n
         return (statistics.mean(out.values()), statistics.mean(v for p, v in out.items() if p in tune),
                 statistics.mean(v for p, v in out.items() if p not in tune))
 
-    for alpha, k in ((None, 0), (0.5, 5), (0.9, 5), (0.9, 10)):
+    for alpha, k in ((None, 0), (0.5, 5), (0.9, 5), (0.9, 10), ("catalog", 5)):
         a, b, c = precision(bandai, alpha, k), precision(locomotion, alpha, k), precision(locomotion, alpha, k, True)
-        name = "similar's ranking" if alpha is None else f"diffusion, a = {alpha}, k = {k}"
+        name = ("similar's ranking" if alpha is None else "diffusion over the catalog's graph" if alpha == "catalog"
+                else f"diffusion, a = {alpha}, k = {k}")
         print(f"{name:36s} Bandai {a[0]:.3f} ({a[1]:.3f} / {a[2]:.3f})  walk/run/jump {b[0]:.3f} ({b[1]:.3f} / "
               f"{b[2]:.3f})  across rigs {c[0]:.3f} ({c[1]:.3f} / {c[2]:.3f})", flush=True)
 
