@@ -66,6 +66,13 @@ def test_discover_groups_the_sample_takes_by_their_motion(library, tmp_path):
         played = sorted((out / c["cluster"]).glob("*.html"))
         assert 1 <= len(played) <= 4 and "report-data" in played[0].read_text()
     assert "cluster-01.html" in (out / "index.html").read_text()
+    (out / "clusters.csv").write_text((out / "clusters.csv").read_text().replace("cluster-01", "leap"))
+    again = run_cli("discover", library, "--all", "--clusters", "2", "--out", out)
+    assert again.returncode == 2 and "--force" in again.stderr and "leap" in (out / "clusters.csv").read_text()
+    again = run_cli("discover", library, "--all", "--clusters", "2", "--out", out, "--force")
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in out.glob("cluster-*.html")) == ["cluster-01.html", "cluster-02.html"]
+    assert not (out / "cluster-03").exists()
 
 
 def test_discover_rename_learn_labels_recognize_is_one_loop(library, tmp_path):

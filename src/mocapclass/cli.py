@@ -421,6 +421,10 @@ def cmd_discover(args) -> int:
     if missing:
         _error(f"{missing[0]}: not a folder")
         return EXIT_BAD_INPUT
+    if (Path(args.out) / "clusters.csv").exists() and not args.force:
+        _error(f"{Path(args.out) / 'clusters.csv'}: there already (renamed clusters would be lost); --force replaces "
+               "it, or give another --out")
+        return EXIT_BAD_INPUT
     catalog = args.catalog or find_catalog(args.folders[0])
     if catalog is None or not os.path.exists(catalog):
         _error(f"{args.catalog or 'no catalog'}: not found at or above {args.folders[0]} (run 'mocapclass describe "
@@ -921,6 +925,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default="discovered", help="where the pages and clusters.csv go "
                                                                       "(default ./discovered)")
     p.add_argument("--shown", type=int, default=4, metavar="N", help="members a cluster's page plays (default 4)")
+    p.add_argument("--force", action="store_true", help="replace an earlier run's clusters.csv and pages in --out")
     p.add_argument("--json", action="store_true", help="one JSON object per cluster per line on stdout")
     p.set_defaults(run=cmd_discover)
 

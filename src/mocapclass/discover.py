@@ -235,6 +235,14 @@ def write_discovered(found: Clusters, out: str | os.PathLike, shown: int = SHOWN
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in sorted(out.glob(f"{PREFIX}*")):  # an earlier run's clusters, were there more of them
+        if stale.is_dir():
+            for page in stale.glob("*.html"):
+                page.unlink()
+            if not any(stale.iterdir()):
+                stale.rmdir()
+        elif stale.suffix == ".html":
+            stale.unlink()
     written = [out / "clusters.csv"]
     write_atomic(written[0], clusters_csv(found).encode("utf-8"))
     clusters = []
