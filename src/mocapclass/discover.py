@@ -130,7 +130,7 @@ def nearest(stretches: list[Stretch], candidates: int = CANDIDATES,
     distance = np.empty((n, m))
     for i, s in enumerate(stretches):
         distance[i] = posture_distances(s.track, [stretches[j].track for j in index[i]])
-        if progress and (i + 1) % 200 == 0 or progress and i + 1 == n:
+        if progress and ((i + 1) % 200 == 0 or i + 1 == n):
             progress(i + 1, n)
     order = np.argsort(distance, axis=1, kind="stable")
     return np.take_along_axis(index, order, axis=1), np.take_along_axis(distance, order, axis=1)
