@@ -22,8 +22,8 @@ from .formats import WRITERS, frames_of, write_take
 from .learned_store import LearnedStore, default_store, shipped_background
 from .model import Background, ClassLearner, ClassModel
 from .outputs import text_lines
-from .labels import LabelsError, read_labels
-from .pipeline import TakeResult, labelled_features, learn_class, read_features, recognize_takes
+from .labels import read_labels
+from .pipeline import TakeResult, learn_class, learn_labels, read_features, recognize_takes
 from .parameters import DEFAULT, Parameters
 from .recognize import Recognition, Recognizer, check_options
 from .report import report_path, take_page, write_reports
@@ -90,11 +90,9 @@ class Classifier:
         --labels`` writes (edited), or an ELAN document (a tier per class; ``take``: the take it
         labels, over the one it names). Raises :class:`~mocapclass.labels.LabelsError` naming
         every row that cannot be learned from; nothing is learned then."""
-        labels = read_labels(path, take)
-        takes = labelled_features(labels, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
-        if not labels:
-            raise LabelsError([f"{path}: no labelled stretches to learn from"])
-        self.models_ = {**self.models_, **self._learner.fit(takes, [label.class_path for label in labels]).models_}
+        models, _ = learn_labels(read_labels(path, take), self._learner, strict=self.strict, skeleton=self.skeleton,
+                                 fps=self.fps)
+        self.models_ = {**self.models_, **models}
         self._recognizer = None
         return self
 

@@ -189,6 +189,7 @@ def _learn_labels(args) -> int:
     from .api import measure_store
     from .labels import LabelsError, read_labels
     from .learned_store import LearnedStore, split_class_path
+    from .model import ClassLearner
     from .pipeline import learn_labels
     if args.labels is None:
         _error("learn: give a class and its takes (learn CLASS FILE...), or a label file (learn --labels FILE)")
@@ -215,9 +216,9 @@ def _learn_labels(args) -> int:
         classes = sorted({label.class_path for label in labels})
         print(f"learning {len(classes)} class{'es' if len(classes) != 1 else ''} from {len(labels)} labelled "
               f"stretches of {args.labels}", file=sys.stderr)
-        models, takes = learn_labels(labels, errors=errors, keyposes=args.keyposes, tau=args.tau, delta=args.delta,
-                                     cyclic=cyclic, progress=lambda done, total, take: print(
-                                         f"  [{done}/{total}] {take}", file=sys.stderr), **_reading(args))
+        learner = ClassLearner(keyposes=args.keyposes, tau=args.tau, delta=args.delta, cyclic=cyclic)
+        models, takes = learn_labels(labels, learner, errors=errors, progress=lambda done, total, take: print(
+            f"  [{done}/{total}] {take}", file=sys.stderr), **_reading(args))
     except LabelsError as exc:
         for line in sorted(exc.lines, key=_by_line):
             _error(line)

@@ -191,7 +191,6 @@ class SampleBank:
     one's box (the least and greatest of each column) for :func:`track_bounds`."""
 
     def __init__(self, samples: list[np.ndarray]):
-        self.samples = list(samples)
         self.lengths = np.array([len(x) for x in samples], dtype=np.int64)
         self.bounds = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
         frames = np.concatenate(samples) if samples else np.zeros((0, 1))
@@ -207,7 +206,7 @@ class SampleBank:
 
     def subset(self, kept: np.ndarray) -> "SampleBank":
         """The bank of the samples at indices ``kept``, in their order."""
-        return SampleBank([self.samples[k] for k in kept])
+        return SampleBank([self.columns[:, self.bounds[k]:self.bounds[k + 1]].T for k in kept])
 
 
 BOX_COMPILED_CELLS = 1 << 20  # frames x samples from which the box distances' loop runs compiled

@@ -56,45 +56,43 @@ def labelled_features(labels: list[Label], *, progress=None, strict: bool = Fals
     read once. Raises :class:`~mocapclass.labels.LabelsError` naming every label whose take is
     missing or unreadable or whose frames are not in it; then nothing is returned.
     ``progress(done, total, take)`` is called per take."""
-    by_take: dict[str, list[Label]] = {}
-    for label in labels:
-        by_take.setdefault(parse_take_spec(label.take)[0], []).append(label)
+    by_take: dict[str, list[tuple[int, Label]]] = {}
+    for k, label in enumerate(labels):
+        by_take.setdefault(parse_take_spec(label.take)[0], []).append((k, label))
     out: dict[int, TakeFeatures] = {}
     errors = []
     for done, (path, rows) in enumerate(by_take.items(), start=1):
         try:
             scene, mapping = read_take(path, strict=strict, skeleton=skeleton, fps=fps)
         except FileNotFoundError:
-            errors += [f"{row.where}: no take {path}" for row in rows]
+            errors += [f"{row.where}: no take {path}" for _, row in rows]
             continue
         except (MocapFormatError, OSError) as exc:
-            errors += [f"{row.where}: {exc}" for row in rows]
+            errors += [f"{row.where}: {exc}" for _, row in rows]
             continue
         frames = scene.motion.frame_count
-        for row in rows:
+        for k, row in rows:
             first, last = row.frames(1.0 / scene.motion.frame_time_s)
             if last >= frames:
                 errors.append(f"{row.where}: frames {first}-{last} are not in {path} (frames 0-{frames - 1})")
                 continue
             try:
-                out[id(row)] = extract_features(scene, mapping, (first, last))
+                out[k] = extract_features(scene, mapping, (first, last))
             except MocapFormatError as exc:
                 errors.append(f"{row.where}: frames {first}-{last} of {path}: {exc.what}")
         if progress:
             progress(done, len(by_take), path)
     if errors:
         raise LabelsError(errors)
-    return [out[id(row)] for row in labels]
+    return [out[k] for k in range(len(labels))]
 
 
-def learn_labels(labels: list[Label], *, errors: list[str] = (), keyposes: str = "reversal",
-                 tau: float | None = None, delta: float | None = None, cyclic: bool | set[str] = False,
-                 progress=None, **reading) -> tuple[dict[str, ClassModel], list[TakeFeatures]]:
-    """Every class the labels name, learned from their stretches (:func:`labelled_features`):
-    the models by class, and the stretches' features. ``errors``: rows found bad already (reading
-    the file); they and any the takes show are raised together as one
+def learn_labels(labels: list[Label], learner: ClassLearner, *, errors: list[str] = (), progress=None,
+                 **reading) -> tuple[dict[str, ClassModel], list[TakeFeatures]]:
+    """Every class the labels name, learned by ``learner`` from their stretches
+    (:func:`labelled_features`): the models by class, and the stretches' features. ``errors``: rows
+    found bad already (reading the file); they and any the takes show are raised together as one
     :class:`~mocapclass.labels.LabelsError`, and nothing is learned."""
-    learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)  # refuses bad options first
     errors = list(errors)
     try:
         takes = labelled_features(labels, progress=progress, **reading)

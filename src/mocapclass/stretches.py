@@ -373,7 +373,7 @@ class StretchClassifier:
         decider measures it (the plain track's for ``plain``, else the same), and the ``rocket``
         classifier's scores (None for the others): three (classes,)."""
         distances = self.distances(track)
-        if self.decider_ == "plain" and plain is not None and self._plain is not None:
+        if self._plain_measures(plain):
             return distances, self._masked(track_distances(plain, self._plain[0]),
                                            np.zeros(len(self._plain[1]), dtype=bool), self._plain[1]), None
         if self.decider_ == "rocket" and plain is not None and self.rocket_ is not None:
@@ -381,14 +381,16 @@ class StretchClassifier:
             return distances, distances, np.array([scores.get(n, -np.inf) for n in self.classes_])
         return distances, distances, None
 
+    def _plain_measures(self, plain: np.ndarray | None) -> bool:
+        """Whether a stretch's distances are measured on its plain track (the plain decider's)."""
+        return self.decider_ == "plain" and plain is not None and self._plain is not None
+
     def reaches(self, track: np.ndarray, limit: float, plain: np.ndarray | None = None) -> bool:
         """Whether the stretch's distance to some class, as :meth:`assess` measures it (its second),
         may be ``limit`` or less: no when each sample's lower bound
         (:func:`~mocapclass.compare.track_bounds`) is above the limit, or its alignment is; only the
         samples the bounds leave are aligned (a 10-minute take's moving part: 6 of 240)."""
-        bank, stretch = self._bank, track
-        if self.decider_ == "plain" and plain is not None and self._plain is not None:
-            bank, stretch = self._plain[0], plain
+        bank, stretch = (self._plain[0], plain) if self._plain_measures(plain) else (self._bank, track)
         near = np.flatnonzero(track_bounds(stretch, bank) <= limit)
         if not near.size:
             return False
