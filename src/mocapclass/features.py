@@ -118,6 +118,51 @@ def part_activity(values: np.ndarray) -> np.ndarray:
 
 _POSITION_COLUMNS = _VELOCITY_COLUMNS - 3
 
+# The body parts a class can be about (`learn --parts`; "arms" is both arms), and the two lanes
+# recognition per body part runs in: the lower body carries the pelvis, spine and head with it (a
+# walk's torso is the walk's), the upper body is the arms. A class whose parts lie in one lane is
+# matched there on that lane alone; one whose parts are in both is a whole-body class.
+PARTS = ("legs", "torso", "left_arm", "right_arm")
+PART_ALIASES = {"arms": ("left_arm", "right_arm")}
+LANES = {"lower": ("legs", "torso"), "upper": ("left_arm", "right_arm")}
+_SIDE_PART_JOINTS = {
+    "legs": _PART_JOINTS["legs"], "torso": _PART_JOINTS["torso"],
+    **{f"{side}_arm": np.array([k for k, j in enumerate(FEATURE_JOINTS)
+                                if j.startswith(f"{side}_") and j.split("_", 1)[1] in BODY_PARTS["arms"]])
+       for side in ("left", "right")}}
+
+
+def parse_parts(text: str) -> tuple[str, ...]:
+    """``legs,arms`` -> the :data:`PARTS` named (``arms`` is both), in :data:`PARTS` order; a
+    ValueError naming what is not a part."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in PARTS and n not in PART_ALIASES]
+    if bad or not names:
+        raise ValueError(f"not a body part: {', '.join(bad) or repr(text)} (one or more of "
+                         f"{', '.join(PARTS + tuple(PART_ALIASES))}, comma-separated)")
+    chosen = {p for n in names for p in PART_ALIASES.get(n, (n,))}
+    return tuple(p for p in PARTS if p in chosen)
+
+
+def lane_of(parts: tuple[str, ...]) -> str | None:
+    """The lane (:data:`LANES`) holding all of ``parts``, or None for a whole-body class."""
+    return next((lane for lane, held in LANES.items() if set(parts) <= set(held)), None)
+
+
+def parts_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """How much each of :data:`PARTS` moves over key poses (n, FEATURE_COUNT) at ``times_s``: the
+    mean of :func:`keypose_motion`'s joint steps over the part's joints, (len(PARTS),)."""
+    if len(values) < 2:
+        return np.zeros(len(PARTS))
+    steps = _keypose_steps(values, times_s)
+    return np.array([steps[:, _SIDE_PART_JOINTS[p]].mean() for p in PARTS])
+
+
+def lane_activity(values: np.ndarray, lane: str) -> np.ndarray:
+    """:func:`activity` of one lane's joints (the arms', or the legs' and torso's), per frame."""
+    joints = np.concatenate([_SIDE_PART_JOINTS[p] for p in LANES[lane]])
+    return _joint_speeds(values)[..., joints].mean(axis=-1)
+
 
 def keypose_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
     """How much the body moves around each key pose (n, FEATURE_COUNT): mean joint displacement
@@ -663,6 +708,29 @@ def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     velocity = take.values[np.ix_(frames, columns("root", "velocity_forward", "velocity_left"))]
     speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), DIRECTION_FULL_SPEED)
     return np.column_stack([track, DIRECTION_WEIGHT * velocity / speed])
+
+
+def _posture_columns(joints) -> list[int]:
+    return [3 * POSTURE_JOINTS.index(j) + axis for j in joints for axis in range(3)]
+
+
+_CHEST_COLUMNS = _posture_columns(["chest"])
+_ARM_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j.split("_", 1)[-1] in BODY_PARTS["arms"]])
+_LOWER_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j.split("_", 1)[-1] not in BODY_PARTS["arms"]]) + \
+    list(range(3 * len(POSTURE_JOINTS), TRACK_COUNT))  # and the pelvis height, speed and gait
+
+
+def lane_track(track: np.ndarray, lane: str) -> np.ndarray:
+    """A :func:`motion_track` as one lane (:data:`LANES`) sees it, the same columns with the rest
+    zero: the lower body's joints, pelvis height, speed and gait; or the arms, from the chest (so a
+    walk's sway under a wave is not the wave's)."""
+    out = np.zeros_like(track)
+    if lane == "lower":
+        out[:, _LOWER_COLUMNS] = track[:, _LOWER_COLUMNS]
+    else:
+        arms = track[:, _ARM_COLUMNS].reshape(len(track), -1, 3) - track[:, None, _CHEST_COLUMNS]
+        out[:, _ARM_COLUMNS] = arms.reshape(len(track), -1)
+    return out
 
 
 MIRRORED_POSTURE = (0, 1) + tuple(range(7, 12)) + tuple(range(2, 7))  # POSTURE_JOINTS, left and right swapped

@@ -56,7 +56,7 @@ import numpy as np
 from lxml import etree
 
 from .errors import MocapFormatError
-from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT
+from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT, parse_parts
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
 from .model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar
@@ -384,6 +384,7 @@ class StoredClass:
     data_file: str | None
     children: list["StoredClass"] = field(default_factory=list)
     leave_one_out: tuple[int, int] | None = None  # (samples named right, counted) when each is left out
+    parts: tuple[str, ...] | None = None  # the body parts the user set (learn --parts), None: learned
 
     @property
     def name(self) -> str:
@@ -432,9 +433,15 @@ class LearnedStore:
             measured = None
             if all(f is not None and f.isascii() and f.isdigit() for f in figures):
                 measured = (int(figures[0]), int(figures[1]))
+            parts = None
+            if element.get("parts"):
+                try:
+                    parts = parse_parts(element.get("parts"))
+                except ValueError as exc:
+                    raise MocapFormatError(self.xml_path, element.sourceline, f"class {path}: {exc}") from None
             return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
                                model.get("path") if model is not None else None,
-                               [walk(child, path + "/") for child in element.findall("motion_class")], measured)
+                               [walk(child, path + "/") for child in element.findall("motion_class")], measured, parts)
 
         return [walk(element, "") for element in self._tree().getroot().findall("motion_class")]
 
@@ -549,7 +556,7 @@ class LearnedStore:
         model = load_model(path, self.warnings)
         if model.length != node.length:
             raise MocapFormatError(path, None, f"has {model.length} key poses but {STORE_FILE} says {node.length}")
-        model.cyclic = node.cyclic
+        model.cyclic, model.parts = node.cyclic, node.parts
         return model
 
     def check(self) -> tuple[list[tuple[str, str | None]], list[str]]:
@@ -609,6 +616,10 @@ class LearnedStore:
             for (parts, model), data_path in zip(items, written):
                 element = self._element(tree, parts, create=True)
                 element.set("cyclic", "true" if model.cyclic else "false")
+                if model.parts:
+                    element.set("parts", ",".join(model.parts))
+                elif "parts" in element.attrib:
+                    del element.attrib["parts"]
                 old = element.find("motion_object")
                 if old is not None:
                     replaced.append(old.get("path"))

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
-from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, TakeFeatures, columns, keypose_motion,
-                       motion_track, moving_span, plain_track)
+from .features import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, keypose_motion,
+                       motion_track, moving_span, parts_motion, plain_track)
 from .keyposes import EXTRACTORS, KeyPoses, make_extractor
 
 MODEL_FORMAT = 4
@@ -31,6 +31,8 @@ BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get prop
 STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed
 MIN_PIECE_KEY_POSES = 3  # a stretch with fewer key poses holds no swing to compare
 UNIT_S = 1.0  # a cyclic class is matched in stretches of its samples this long (a gait cycle or two)
+PART_SHARE = 0.5  # a body part is a class's when it moves at least this share of its most moving part...
+# ...but arms swing with a gait: where the legs are a class's, the arms are too only if they move more
 
 
 @dataclass
@@ -60,6 +62,7 @@ class ClassModel:
     cyclic: bool = False
     exemplars: list[Exemplar] = field(default_factory=list)
     learning_time_s: float = 0.0
+    parts: tuple[str, ...] | None = None  # the body parts it is about, as the user set them; None: learned (class_parts)
 
     @property
     def length(self) -> int:
@@ -85,6 +88,28 @@ def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.nd
         return values, times
     first, last = max(moving[0] - 1, 0), min(moving[-1] + 1, len(values) - 1)  # keep one still pose each side
     return values[first:last + 1], times[first:last + 1]
+
+
+def class_parts(model: "ClassModel") -> tuple[str, ...]:
+    """The body parts (:data:`~mocapclass.features.PARTS`) a class is about: the user's
+    (``learn --parts``), else learned from its samples: the median over them of how much each part
+    moves (:func:`~mocapclass.features.parts_motion` over the moving key poses), each part moving
+    at least :data:`PART_SHARE` of the most moving one; the arms of a class whose legs are among
+    them only where they move more than the legs (a walk's arm swing follows its steps; a jump's
+    arms lead). Legs and pelvis for a walk, one arm for a wave, whatever else the samples' arms do."""
+    if model.parts:
+        return tuple(model.parts)
+    moving = [parts_motion(*trim_still(e.key_poses.values, e.key_poses.times_s)) for e in model.exemplars]
+    if not moving:
+        return PARTS
+    motion = dict(zip(PARTS, np.median(np.array(moving), axis=0)))
+    most = max(motion.values())
+    if most <= 0:
+        return PARTS
+    chosen = [p for p in PARTS if motion[p] >= PART_SHARE * most]
+    if "legs" in chosen:
+        chosen = [p for p in chosen if not p.endswith("_arm") or motion[p] > motion["legs"]]
+    return tuple(chosen)
 
 
 def pieces(values: np.ndarray, times: np.ndarray, cyclic: bool) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -230,8 +255,8 @@ def fingerprint(*parts) -> str:
             digest.update(np.ascontiguousarray(value).tobytes())
         elif dataclasses.is_dataclass(value) and not isinstance(value, type):
             digest.update(type(value).__name__.encode())
-            for f in dataclasses.fields(value):
-                if f.name != "learning_time_s":
+            for f in dataclasses.fields(value):  # a model's parts only where the user set them (older stores' hashes)
+                if f.name != "learning_time_s" and not (f.name == "parts" and getattr(value, f.name) is None):
                     digest.update(f.name.encode())
                     add(getattr(value, f.name))
         elif isinstance(value, dict):

@@ -34,17 +34,18 @@ ones. The numbers are the operating point's (:class:`~mocapclass.parameters.Para
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from . import compiled, filters
 from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
-from .features import (BODY_PARTS, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
-                       key_pose_track, motion_track, moving_span, part_activity, plain_track)
+from .features import (BODY_PARTS, LANES, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
+                       key_pose_track, lane_activity, lane_of, lane_track, motion_track, moving_span, part_activity,
+                       plain_track)
 from .keyposes import KeyPoses, make_extractor
-from .model import FITTED, Background, ClassModel, fingerprint, moving_key_poses, references, trim_still
+from .model import FITTED, Background, ClassModel, class_parts, fingerprint, moving_key_poses, references, trim_still
 from .parameters import DEFAULT, Parameters
 from .stretches import StretchClassifier, sample_groups
 
@@ -90,6 +91,7 @@ class Segment:
     first_feature: int  # the take's feature frames (FEATURE_RATE_HZ) the segment covers, inclusive
     last_feature: int
     details: dict[str, float] = field(default_factory=dict)  # steps (cyclic classes), speeds
+    parts: tuple[str, ...] = ()  # the body parts its class is about (mocapclass.model.class_parts)
 
     @property
     def frames(self) -> int:
@@ -326,6 +328,7 @@ class Recognizer:
         p = parameters
         self._references = {name: ReferenceSet(references(m) or [(m.key_poses, m.times_s)])
                             for name, m in models.items()}
+        self.parts_ = {name: class_parts(m) for name, m in models.items()}
         self.fingerprint_ = fingerprint(self.models, background, min_score, p)
         self._stretches = StretchClassifier(decider=decider, parameters=p)
         saved = FITTED.get(self.fingerprint_)
@@ -378,6 +381,31 @@ class Recognizer:
             top, background.tracks,
             None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
                                            for n, ps in left_out.items()})
+        self._lanes = {lane: StretchClassifier(parameters=p, decider="track", rocket=False).fit(*self._lane_samples(lane, background))
+                       for lane in self._composing()}
+
+    def _composing(self) -> list[str]:
+        """The lanes (:data:`~mocapclass.features.LANES`) a found segment can be composed with: where
+        the store's top-level classes have some in each lane, both; else none."""
+        held = {lane_of(self.parts_[n]) for n in self.models if not _parent(n)}
+        return [lane for lane in LANES if lane in held] if set(LANES) <= held else []
+
+    def _lane_samples(self, lane: str, background: Background) -> tuple[dict[str, ClassModel], list[np.ndarray]]:
+        """What a lane's classifier is fit on: its classes' models with their samples' tracks as
+        the lane sees them (:func:`~mocapclass.features.lane_track`; no plain tracks), and what is
+        none of them there: the background's tracks and the other classes' samples, as the lane
+        sees them (a walk's arm swing is no wave)."""
+        models, others = {}, [lane_track(t, lane) for t in background.tracks]
+        for name, model in self.models.items():
+            if _parent(name):
+                continue
+            tracks = [e for e in model.exemplars if e.track is not None and len(e.track)]
+            if lane_of(self.parts_[name]) == lane:
+                models[name] = replace(model, exemplars=[replace(e, track=lane_track(e.track, lane), plain=None)
+                                                         for e in tracks])
+            else:
+                others += [lane_track(e.track, lane) for e in tracks]
+        return models, others
 
     def fitted_(self) -> dict[str, np.ndarray]:
         """What :meth:`_fit` measured, as arrays a store saves beside its models (with
@@ -393,6 +421,8 @@ class Recognizer:
         if self._none is not None:
             out.update({f"none.{key}": v for key, v in self._none.arrays().items()})
         out.update({f"stretches.{key}": v for key, v in self._stretches.arrays().items()})
+        for lane, classifier in self._lanes.items():
+            out.update({f"lane.{lane}.{key}": v for key, v in classifier.arrays().items()})
         return out
 
     def _restore(self, background: Background, saved: Mapping[str, np.ndarray]) -> None:
@@ -408,6 +438,13 @@ class Recognizer:
         self._none = Discriminant.from_arrays(part("none.")) if "none.classes" in saved else None
         top = {n: m for n, m in self.models.items() if not _parent(n)}
         self._stretches.restore(top, background.tracks, part("stretches."))
+        self._lanes = {}
+        for lane in self._composing():
+            arrays = part(f"lane.{lane}.")
+            if not arrays:
+                raise KeyError(f"lane.{lane}")  # saved before lanes: measured again
+            self._lanes[lane] = StretchClassifier(parameters=self.parameters, decider="track", rocket=False).restore(
+                *self._lane_samples(lane, background), arrays)
 
     @property
     def decider_(self) -> str:
@@ -717,14 +754,47 @@ class Recognizer:
         segments = [s for s in segments if s.end_s - s.start_s >= self.parameters.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
         segments = self._name_stretches(take, matches.timeline, segments, matched_by_class, decided)
-        for segment in segments:
+        composed = self._composed(take, segments, matched_by_class, decided)
+        for segment in segments + composed:
+            segment.parts = self.parts_[segment.class_path]
             if segment.end_frame > decided:
                 segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
-        return self._result(take, matches, segments, track)
+        return self._result(take, matches, segments, track, composed)
 
-    def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment], track: bool) -> Recognition:
+    def _composed(self, take: TakeFeatures, segments: list[Segment], matched: dict[str, np.ndarray],
+                  decided: int = -1) -> list[Segment]:
+        """Segments of classes on the other lane's parts during the found ones (walking while waving):
+        in each top-level segment of a class in one lane (:data:`~mocapclass.features.LANES`), the
+        other lane's moving frames judged whole by that lane's classifier, on those parts alone, and
+        a segment where it names a class (within its limit, nearer it than what is none of them).
+        Classes on the same parts compete there as everywhere; a whole-body class composes with none."""
+        out = []
+        for segment in segments:
+            lane = lane_of(self.parts_[segment.class_path])
+            if "/" in segment.class_path or lane not in self._lanes or segment.end_frame <= decided:
+                continue
+            other = next(x for x in self._lanes if x != lane)
+            a, b = segment.first_feature, segment.last_feature
+            moving = np.flatnonzero(lane_activity(take.values[a:b + 1], other) >= MOVING_SPEED)
+            if len(moving) < MIN_MOVING_FRAMES:
+                continue
+            first, last = a + int(moving[0]), a + int(moving[-1])
+            cls, _, distance = self._lanes[other].decide(lane_track(motion_track(take, first, last), other))
+            if cls is None:
+                continue
+            found = self._segment(take, cls, first, last, matched)
+            if found.end_s - found.start_s < self.parameters.min_segment_s:
+                continue
+            found.score = self._lanes[other].confidence(distance, self.limits_[cls])
+            out.append(found)
+        return out
+
+    def _result(self, take: TakeFeatures, matches: "_Matches", segments: list[Segment], track: bool,
+                composed: list[Segment] = ()) -> Recognition:
         """The take's recognition: its segments, the frames none covers, and its best class, the one
-        covering most frames if it covers the parameters' ``best_coverage`` of the moving ones."""
+        covering most frames if it covers the parameters' ``best_coverage`` of the moving ones;
+        ``composed``: segments on other parts during those (:meth:`_composed`), among the segments
+        and in the coverage, but not the take's best (a walk with a wave is a walk first)."""
         fps = 1.0 / take.source_frame_time_s
         total_frames = take.source_frame_count
         top_level = [s for s in segments if "/" not in s.class_path]
@@ -735,6 +805,8 @@ class Recognizer:
             frames_by_class[s.class_path] = frames_by_class.get(s.class_path, 0) + s.frames
         moving = _moving_frames(take, self.parameters.standing_speed)
         coverage = {name: min(count / moving, 1.0) for name, count in frames_by_class.items()}
+        for s in composed:
+            coverage[s.class_path] = min(coverage.get(s.class_path, 0.0) + s.frames / moving, 1.0)
         best = None
         if frames_by_class:
             top = max(frames_by_class, key=frames_by_class.get)
@@ -743,7 +815,8 @@ class Recognizer:
                 best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
         scores, names, count = matches.scores, matches.names, len(matches.timeline)
         return Recognition(
-            source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps, segments=segments,
+            source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps,
+            segments=sorted(segments + list(composed), key=lambda s: (s.start_frame, s.class_path)) if composed else segments,
             best=best, unknown_frames=int((~covered).sum()),
             probabilities=self._probabilities(scores, names), limits=dict(self.limits_), key_poses=matches.timeline,
             first_frame=take.first_source_frame,

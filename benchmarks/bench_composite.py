@@ -1,0 +1,168 @@
+"""Composite motions: walking or running while waving, each class found on the body parts it uses.
+
+Usage: python benchmarks/bench_composite.py [--data DIR] [--half tune|report|all] [--protocol loso|several]
+                                            [--out DIR] [--verbose]
+
+The material is real Bandai-Namco dataset 1 captures layered as an animator layers them
+(:func:`mocapclass.layering.layered`): the lower body (legs, pelvis, spine, head) of a walk or run
+and the arms of a bye, byebye or guide of the same style, as long as the shorter of the two. The
+truth of each class is its own take's moving part (the locomotion's, the gesture's), in the layered
+take's frames. The store learns walk, run, bye, byebye and guide from one-class takes of other
+styles, never layered: ``loso`` leaves one style of the half out at a time (the store learns the
+half's other styles), ``several`` learns the half's first 3 styles and recognizes the others. The
+halves are bench_generalize.py's (constants chosen on ``tune``, figures reported on ``report``).
+
+Printed per half: frame F1 of the locomotion class and of the gesture class over all layered
+takes, with composition (mocapclass) and without it (the one-class recognizer: the same store
+and takes, composed segments left out); and how many one-class takes of the tested styles gained
+a composed segment they should not have (a walk's arm swing taken for a wave).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+import tempfile
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from bench_generalize import HALVES
+from mocapclass.features import moving_span
+from mocapclass.layering import layered
+from mocapclass.learned_store import shipped_background
+from mocapclass.model import ClassLearner
+from mocapclass.pipeline import read_features
+from mocapclass.recognize import Recognizer
+
+ROOT = Path(__file__).resolve().parent.parent
+LOWER, UPPER = ("walk", "run"), ("bye", "byebye", "guide")
+
+
+def takes(data: Path, cls: str, style: str) -> list[Path]:
+    return sorted((data / "bandai1").glob(f"dataset-1_{cls}_{style}_*.bvh"))
+
+
+def truth_span(path: Path, frames: int) -> tuple[int, int]:
+    """The moving part of a take in its source frames, within the layered take's ``frames``."""
+    features = read_features(str(path))
+    first, last = (int(f) for f in features.source_frame(np.array(moving_span(features.values))))
+    return first, min(last, frames - 1)
+
+
+def layered_takes(data: Path, style: str, folder: Path) -> list[dict]:
+    """Every locomotion take of the style layered with every gesture of the style."""
+    out = []
+    for lower_class in LOWER:
+        for lower in takes(data, lower_class, style):
+            for upper_class in UPPER:
+                for upper in takes(data, upper_class, style):
+                    path = folder / f"{lower.stem}+{upper_class}.bvh"
+                    frames = layered(lower, upper, path)
+                    out.append({"path": path, "frames": frames, "style": style,
+                                "truth": {lower_class: truth_span(lower, frames), upper_class: truth_span(upper, frames)}})
+    return out
+
+
+def store(data: Path, styles) -> Recognizer:
+    features, labels = [], []
+    for style in styles:
+        for cls in LOWER + UPPER:
+            for path in takes(data, cls, style):
+                features.append(read_features(str(path)))
+                labels.append(cls)
+    models = ClassLearner(cyclic=set(LOWER)).fit(features, labels).models_
+    return Recognizer(models, shipped_background())
+
+
+def one_class(recognizer: Recognizer) -> Recognizer:
+    """The same recognizer without composition (what recognition gave before it)."""
+    plain = copy.copy(recognizer)
+    plain._lanes = {}
+    return plain
+
+
+def frame_f1(items: list[dict], found: list[list[tuple[str, int, int]]], role: tuple[str, ...]) -> float:
+    """F1 over all layered takes' frames of the class of ``role`` (LOWER or UPPER) they hold."""
+    tp = fp = fn = 0
+    for item, segments in zip(items, found):
+        cls = next(c for c in item["truth"] if c in role)
+        truth, predicted = np.zeros(item["frames"], bool), np.zeros(item["frames"], bool)
+        first, last = item["truth"][cls]
+        truth[first:last + 1] = True
+        for name, a, b in segments:
+            if name == cls:
+                predicted[a:b + 1] = True
+        tp += int((truth & predicted).sum())
+        fp += int((~truth & predicted).sum())
+        fn += int((truth & ~predicted).sum())
+    return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else float("nan")
+
+
+def folds(half: str, protocol: str):
+    styles = HALVES[half]
+    if protocol == "several":
+        yield styles[:3], styles[3:]
+        return
+    for style in styles:
+        yield [s for s in styles if s != style], [style]
+
+
+def run(data: Path, half: str, protocol: str, folder: Path, verbose: bool) -> None:
+    items, found, plain_found, names = [], [], [], Counter()
+    false_layers, one_class_takes = [], 0
+    for train, test in folds(half, protocol):
+        recognizer = store(data, train)
+        plain = one_class(recognizer)
+        for style in test:
+            for item in layered_takes(data, style, folder):
+                features = read_features(str(item["path"]))
+                segments = [(s.class_path, s.start_frame, s.end_frame) for s in recognizer.recognize(features).segments]
+                items.append(item)
+                found.append(segments)
+                plain_found.append([(s.class_path, s.start_frame, s.end_frame)
+                                    for s in plain.recognize(features).segments])
+                gesture = next(c for c in item["truth"] if c in UPPER)
+                named = [n for n, _, _ in segments if n in UPPER]
+                names[(gesture, named[0] if named else "-")] += 1
+                if verbose:
+                    print(f"  {item['path'].name}: truth {item['truth']}; found {segments}", flush=True)
+            for cls in LOWER + UPPER:
+                for path in takes(data, cls, style):
+                    features = read_features(str(path))
+                    with_layers, without = (len(r.recognize(features).segments) for r in (recognizer, plain))
+                    one_class_takes += 1
+                    if with_layers > without:
+                        false_layers.append(f"{path.name}: {[s.class_path for s in recognizer.recognize(features).segments]}")
+        print(f"  fold {train[0]}..: {len(items)} layered takes so far", file=sys.stderr, flush=True)
+    print(f"{half} half, {protocol}: {len(items)} layered takes")
+    print(f"  locomotion frame F1  {frame_f1(items, found, LOWER):.3f}   one-class recognizer {frame_f1(items, plain_found, LOWER):.3f}")
+    print(f"  gesture frame F1     {frame_f1(items, found, UPPER):.3f}   one-class recognizer {frame_f1(items, plain_found, UPPER):.3f}")
+    print(f"  gestures named (truth -> first named): {dict(sorted(names.items()))}")
+    print(f"  one-class takes given a composed segment: {len(false_layers)} of {one_class_takes}")
+    for line in false_layers:
+        print(f"    {line}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    parser.add_argument("--half", choices=tuple(HALVES), default="tune")
+    parser.add_argument("--protocol", choices=("loso", "several"), default="loso")
+    parser.add_argument("--out", type=Path, help="keep the layered takes here (default: a temporary folder)")
+    parser.add_argument("--verbose", action="store_true")
+    args = parser.parse_args()
+    if not (args.data / "bandai1").is_dir():
+        parser.error(f"no Bandai-Namco dataset 1 under {args.data}")
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        run(args.data, args.half, args.protocol, args.out, args.verbose)
+        return
+    with tempfile.TemporaryDirectory() as folder:
+        run(args.data, args.half, args.protocol, Path(folder), args.verbose)
+
+
+if __name__ == "__main__":
+    main()
