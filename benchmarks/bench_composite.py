@@ -6,8 +6,8 @@ Usage: python benchmarks/bench_composite.py [--data DIR] [--half tune|report|all
 The material is real Bandai-Namco dataset 1 captures layered as an animator layers them
 (:func:`mocapclass.layering.layered`): the lower body (legs, pelvis, spine, head) of a walk or run
 and the arms of a bye, byebye or guide of the same style, as long as the shorter of the two. The
-truth of each class is its own take's moving part (the locomotion's, the gesture's), in the layered
-take's frames. The store learns walk, run, bye, byebye and guide from one-class takes of other
+truth of each class is where its own take moves (the locomotion's legs, the gesture's arms:
+:func:`truth_span`), in the layered take's frames. The store learns walk, run, bye, byebye and guide from one-class takes of other
 styles, never layered: ``loso`` leaves one style of the half out at a time (the store learns the
 half's other styles), ``several`` learns the half's first 3 styles and recognizes the others. The
 halves are bench_generalize.py's (constants chosen on ``tune``, figures reported on ``report``).
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from bench_generalize import HALVES
-from mocapclass.features import moving_span
+from mocapclass.features import lane_activity
 from mocapclass.layering import layered
 from mocapclass.learned_store import shipped_background
 from mocapclass.model import ClassLearner
@@ -39,17 +39,23 @@ from mocapclass.recognize import Recognizer
 
 ROOT = Path(__file__).resolve().parent.parent
 LOWER, UPPER = ("walk", "run"), ("bye", "byebye", "guide")
+TRUTH_SHARE = 0.2
 
 
 def takes(data: Path, cls: str, style: str) -> list[Path]:
     return sorted((data / "bandai1").glob(f"dataset-1_{cls}_{style}_*.bvh"))
 
 
-def truth_span(path: Path, frames: int) -> tuple[int, int]:
-    """The moving part of a take in its source frames, within the layered take's ``frames``."""
+def truth_span(path: Path, frames: int, lane: str) -> tuple[int, int]:
+    """Where a take's motion is, in its source frames within the layered take's ``frames``: from the
+    first to the last frame its lane's joints (the locomotion's legs and torso, the gesture's arms)
+    move at a fifth of their 95th-percentile speed or more (a threshold of the take's own, not the
+    recognizer's; a sad wave's arms move at a tenth of a normal one's)."""
     features = read_features(str(path))
-    first, last = (int(f) for f in features.source_frame(np.array(moving_span(features.values))))
-    return first, min(last, frames - 1)
+    speed = lane_activity(features.values, lane)
+    moving = np.flatnonzero(speed >= TRUTH_SHARE * np.percentile(speed, 95))
+    first, last = (int(f) for f in features.source_frame(moving[[0, -1]]))
+    return min(first, frames - 1), min(last, frames - 1)
 
 
 def layered_takes(data: Path, style: str, folder: Path) -> list[dict]:
@@ -62,7 +68,8 @@ def layered_takes(data: Path, style: str, folder: Path) -> list[dict]:
                     path = folder / f"{lower.stem}+{upper_class}.bvh"
                     frames = layered(lower, upper, path)
                     out.append({"path": path, "frames": frames, "style": style,
-                                "truth": {lower_class: truth_span(lower, frames), upper_class: truth_span(upper, frames)}})
+                                "truth": {lower_class: truth_span(lower, frames, "lower"),
+                                          upper_class: truth_span(upper, frames, "upper")}})
     return out
 
 
@@ -140,6 +147,8 @@ def run(data: Path, half: str, protocol: str, folder: Path, verbose: bool) -> No
     print(f"{half} half, {protocol}: {len(items)} layered takes")
     print(f"  locomotion frame F1  {frame_f1(items, found, LOWER):.3f}   one-class recognizer {frame_f1(items, plain_found, LOWER):.3f}")
     print(f"  gesture frame F1     {frame_f1(items, found, UPPER):.3f}   one-class recognizer {frame_f1(items, plain_found, UPPER):.3f}")
+    anyname = [[(next((c for c in it["truth"] if c in UPPER)) if n in UPPER else n, a, b) for n, a, b in f] for it, f in zip(items, found)]
+    print(f"  gesture frames, any gesture's name counted: F1 {frame_f1(items, anyname, UPPER):.3f}")
     print(f"  gestures named (truth -> first named): {dict(sorted(names.items()))}")
     print(f"  one-class takes given a composed segment: {len(false_layers)} of {one_class_takes}")
     for line in false_layers:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .features import column, columns
+from .features import FEATURE_COUNT, column, columns
 
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
 CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class
@@ -23,6 +23,7 @@ CONFIDENT = 0.9  # a training window this surely another class's is not taken as
 
 TRAVEL_SPEED = 0.5  # leg lengths per second: slower, the direction of travel counts for less
 
+COORDINATION = 5  # columns with_coordination adds
 _FOOT = columns("root", "left_foot_height", "right_foot_height")
 _TRAVEL = columns("root", "velocity_forward", "velocity_left")
 _KNEE = columns("angles", "left_knee", "right_knee")
@@ -60,6 +61,15 @@ def describe(values: np.ndarray, times: np.ndarray) -> np.ndarray:
     steps = _step_changes(values)[1:].sum() / max(times[-1] - times[0], 1.0 / 30)
     values = with_coordination(values)
     return np.concatenate([values.mean(axis=0), values.std(axis=0), [steps]])
+
+
+def descriptor_columns(feature_columns, coordination: bool) -> np.ndarray:
+    """Where :func:`describe` puts the mean and spread of these feature columns (of D), and with
+    ``coordination`` those of the legs' coordination (:func:`with_coordination`) and the steps:
+    what a discriminant over some body parts looks at."""
+    count = FEATURE_COUNT + COORDINATION
+    columns = list(feature_columns) + (list(range(FEATURE_COUNT, count)) if coordination else [])
+    return np.array(sorted(columns + [count + c for c in columns] + ([2 * count] if coordination else [])))
 
 
 def describe_windows(values: np.ndarray, times: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:

@@ -158,6 +158,20 @@ def parts_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
     return np.array([steps[:, _SIDE_PART_JOINTS[p]].mean() for p in PARTS])
 
 
+def lane_columns(lane: str) -> np.ndarray:
+    """The feature columns (of :data:`GROUPS`) of one lane's parts: the arms' joints and elbows, or
+    the rest (the root's, the legs', the torso's and the knees)."""
+    arms = {j for j in FEATURE_JOINTS if j.split("_", 1)[-1] in BODY_PARTS["arms"]}
+    out = []
+    for name, size in GROUPS:
+        group = range(_SLICES[name].start, _SLICES[name].start + size)
+        if name == "angles":
+            out += [c for c, angle in zip(group, ANGLE_FEATURES) if ("elbow" in angle) == (lane == "upper")]
+        elif (name in arms) == (lane == "upper"):
+            out += list(group)
+    return np.array(out)
+
+
 def lane_activity(values: np.ndarray, lane: str) -> np.ndarray:
     """:func:`activity` of one lane's joints (the arms', or the legs' and torso's), per frame."""
     joints = np.concatenate([_SIDE_PART_JOINTS[p] for p in LANES[lane]])

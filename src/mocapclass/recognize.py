@@ -40,18 +40,19 @@ import numpy as np
 
 from . import compiled, filters
 from .compare import ReferenceSet, RememberedColumns, match_references
-from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, sample_windows
-from .features import (BODY_PARTS, LANES, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
-                       key_pose_track, lane_activity, lane_of, lane_track, motion_track, moving_span, part_activity,
+from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, descriptor_columns, sample_windows
+from .features import (BODY_PARTS, FEATURE_COUNT, FEATURE_RATE_HZ, LANES, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
+                       key_pose_track, lane_activity, lane_columns, lane_of, lane_track, motion_track, moving_span, part_activity,
                        plain_track)
 from .keyposes import KeyPoses, make_extractor
-from .model import FITTED, Background, ClassModel, class_parts, fingerprint, moving_key_poses, references, trim_still
+from .model import FITTED, Background, ClassModel, Exemplar, class_parts, fingerprint, moving_key_poses, references, trim_still
 from .parameters import DEFAULT, Parameters
 from .stretches import StretchClassifier, sample_groups
 
 # The operating point (limits, windows, segments, the take's answer) is one Parameters object
 # (mocapclass.parameters), passed to the Recognizer and kept in the store.
 NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (_is_none)
+_NO_KEY_POSES = KeyPoses(np.zeros(0, dtype=int), np.zeros((0, FEATURE_COUNT)), FEATURE_RATE_HZ, 0.0)
 
 
 def class_limit(model: ClassModel, parameters: Parameters = DEFAULT) -> float:
@@ -381,8 +382,27 @@ class Recognizer:
             top, background.tracks,
             None if left_out is None else {n: [np.array([p.get(c, -np.inf) for c in top]) for p in ps]
                                            for n, ps in left_out.items()})
-        self._lanes = {lane: StretchClassifier(parameters=p, decider="track", rocket=False).fit(*self._lane_samples(lane, background))
-                       for lane in self._composing()}
+        self._lanes, self._lane_names = {}, {}
+        for lane in self._composing():
+            self._lanes[lane] = StretchClassifier(parameters=p, decider="fused", rocket=False).fit(
+                *self._lane_samples(lane, background))
+            names = self._lane_discriminant(lane)
+            if names is not None:
+                self._lane_names[lane] = names
+
+    def _lane_discriminant(self, lane: str) -> Discriminant | None:
+        """What tells a lane's classes apart (None for fewer than two): a discriminant over the
+        descriptors of their samples' windows, of that lane's feature columns alone (the arms' for
+        a wave, whatever the legs do), the rig's anatomy left out as everywhere."""
+        windows = {name: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), self.parameters.describe_s)
+                          for e in model.exemplars]
+                   for name, model in self.models.items() if not _parent(name) and lane_of(self.parts_[name]) == lane}
+        if len(windows) < 2:
+            return None
+        width = next(iter(windows.values()))[0].shape[1]
+        kept = descriptor_columns(lane_columns(lane), coordination=lane == "lower")
+        ignored = tuple(sorted(set(range(width)) - set(kept.tolist()) | set(ANATOMY_COLUMNS)))
+        return Discriminant(ignore=ignored).fit_samples(windows)
 
     def _composing(self) -> list[str]:
         """The lanes (:data:`~mocapclass.features.LANES`) a found segment can be composed with: where
@@ -391,21 +411,23 @@ class Recognizer:
         return [lane for lane in LANES if lane in held] if set(LANES) <= held else []
 
     def _lane_samples(self, lane: str, background: Background) -> tuple[dict[str, ClassModel], list[np.ndarray]]:
-        """What a lane's classifier is fit on: its classes' models with their samples' tracks as
-        the lane sees them (:func:`~mocapclass.features.lane_track`; no plain tracks), and what is
-        none of them there: the background's tracks and the other classes' samples, as the lane
-        sees them (a walk's arm swing is no wave)."""
-        models, others = {}, [lane_track(t, lane) for t in background.tracks]
+        """What a lane's classifier is fit on: its classes' models with their samples' tracks as the
+        lane sees them (:func:`~mocapclass.features.lane_track`; no plain tracks), and one more
+        class, :data:`NONE`, of what is none of them there: the other classes' samples and the
+        background's tracks as the lane sees them (a walk's or a run's arm swing is no wave)."""
+        models, others = {}, [Exemplar("background", _NO_KEY_POSES, track=lane_track(t, lane)) for t in background.tracks]
         for name, model in self.models.items():
             if _parent(name):
                 continue
-            tracks = [e for e in model.exemplars if e.track is not None and len(e.track)]
+            tracks = [replace(e, track=lane_track(e.track, lane), plain=None)
+                      for e in model.exemplars if e.track is not None and len(e.track)]
             if lane_of(self.parts_[name]) == lane:
-                models[name] = replace(model, exemplars=[replace(e, track=lane_track(e.track, lane), plain=None)
-                                                         for e in tracks])
+                models[name] = replace(model, exemplars=tracks)
             else:
-                others += [lane_track(e.track, lane) for e in tracks]
-        return models, others
+                others += tracks
+        if models:
+            models[NONE] = replace(next(iter(models.values())), name=NONE, exemplars=others)
+        return models, []
 
     def fitted_(self) -> dict[str, np.ndarray]:
         """What :meth:`_fit` measured, as arrays a store saves beside its models (with
@@ -423,6 +445,8 @@ class Recognizer:
         out.update({f"stretches.{key}": v for key, v in self._stretches.arrays().items()})
         for lane, classifier in self._lanes.items():
             out.update({f"lane.{lane}.{key}": v for key, v in classifier.arrays().items()})
+        for lane, discriminant in self._lane_names.items():
+            out.update({f"names.{lane}.{key}": v for key, v in discriminant.arrays().items()})
         return out
 
     def _restore(self, background: Background, saved: Mapping[str, np.ndarray]) -> None:
@@ -438,13 +462,15 @@ class Recognizer:
         self._none = Discriminant.from_arrays(part("none.")) if "none.classes" in saved else None
         top = {n: m for n, m in self.models.items() if not _parent(n)}
         self._stretches.restore(top, background.tracks, part("stretches."))
-        self._lanes = {}
+        self._lanes, self._lane_names = {}, {}
         for lane in self._composing():
             arrays = part(f"lane.{lane}.")
             if not arrays:
                 raise KeyError(f"lane.{lane}")  # saved before lanes: measured again
-            self._lanes[lane] = StretchClassifier(parameters=self.parameters, decider="track", rocket=False).restore(
+            self._lanes[lane] = StretchClassifier(parameters=self.parameters, decider="fused", rocket=False).restore(
                 *self._lane_samples(lane, background), arrays)
+            if part(f"names.{lane}."):
+                self._lane_names[lane] = Discriminant.from_arrays(part(f"names.{lane}."))
 
     @property
     def decider_(self) -> str:
@@ -477,11 +503,12 @@ class Recognizer:
         mean = np.exp(self._none.log_posteriors(windows)).mean(axis=0)
         return self._none.classes_[int(np.argmax(mean))] == NONE
 
-    def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int) -> dict[str, float]:
-        """The top-level discriminant's mean posterior over the windows of the key poses of feature
-        frames ``first..last`` and the one before and after, without still ones at the ends as the
-        samples it was fit on, as logs ({} without a discriminant)."""
-        discriminant = self._discriminants.get("")
+    def _stretch_posteriors(self, timeline: KeyPoses, first: int, last: int,
+                            discriminant: Discriminant | None = None) -> dict[str, float]:
+        """The top-level discriminant's (or ``discriminant``'s) mean posterior over the windows of the
+        key poses of feature frames ``first..last`` and the one before and after, without still
+        ones at the ends as the samples it was fit on, as logs ({} without a discriminant)."""
+        discriminant = discriminant or self._discriminants.get("")
         lo = max(int(np.searchsorted(timeline.frames, first)) - 1, 0)  # and the key pose before and after
         hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
         if discriminant is None or hi - lo < 2:
@@ -754,15 +781,15 @@ class Recognizer:
         segments = [s for s in segments if s.end_s - s.start_s >= self.parameters.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
         segments = self._name_stretches(take, matches.timeline, segments, matched_by_class, decided)
-        composed = self._composed(take, segments, matched_by_class, decided)
+        composed = self._composed(take, matches.timeline, segments, matched_by_class, decided)
         for segment in segments + composed:
             segment.parts = self.parts_[segment.class_path]
             if segment.end_frame > decided:
                 segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
         return self._result(take, matches, segments, track, composed)
 
-    def _composed(self, take: TakeFeatures, segments: list[Segment], matched: dict[str, np.ndarray],
-                  decided: int = -1) -> list[Segment]:
+    def _composed(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+                  matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Segments of classes on the other lane's parts during the found ones (walking while waving):
         in each top-level segment of a class in one lane (:data:`~mocapclass.features.LANES`), the
         other lane's moving frames judged whole by that lane's classifier, on those parts alone, and
@@ -779,9 +806,14 @@ class Recognizer:
             if len(moving) < MIN_MOVING_FRAMES:
                 continue
             first, last = a + int(moving[0]), a + int(moving[-1])
-            cls, _, distance = self._lanes[other].decide(lane_track(motion_track(take, first, last), other))
-            if cls is None:
-                continue
+            classifier, view = self._lanes[other], lane_track(motion_track(take, first, last), other)
+            assessed = classifier.assess(view)
+            cls, _, distance = classifier.decide(view, assessed=assessed)
+            if cls is None or cls == NONE:
+                continue  # no learned motion there, or the lane's motion of some other class (a walk's arm swing)
+            if other in self._lane_names:  # which one: the track fused with the lane's discriminant
+                cls, distance = classifier.likeliest(
+                    None, self._stretch_posteriors(timeline, first, last, self._lane_names[other]), assessed=assessed)
             found = self._segment(take, cls, first, last, matched)
             if found.end_s - found.start_s < self.parameters.min_segment_s:
                 continue
