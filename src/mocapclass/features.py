@@ -149,13 +149,16 @@ def lane_of(parts: tuple[str, ...]) -> str | None:
     return next((lane for lane, held in LANES.items() if set(parts) <= set(held)), None)
 
 
-def parts_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:
-    """How much each of :data:`PARTS` moves over key poses (n, FEATURE_COUNT) at ``times_s``: the
-    mean of :func:`keypose_motion`'s joint steps over the part's joints, (len(PARTS),)."""
+def parts_motion(values: np.ndarray) -> np.ndarray:
+    """How far each of :data:`PARTS` moves over key poses (n, FEATURE_COUNT): the mean over the
+    part's joints of their positions' spread (the root of the summed variances of the three axes,
+    each joint from its anchor in its body part's lengths), (len(PARTS),). Far, not fast: a bow
+    moves the torso slowly but far (its spread 0.82-1.00 of its most moving part's over Bandai's
+    15 styles, against the gestures' medians of 0.12-0.34), where its speed is as the arms'."""
     if len(values) < 2:
         return np.zeros(len(PARTS))
-    steps = _keypose_steps(values, times_s)
-    return np.array([steps[:, _SIDE_PART_JOINTS[p]].mean() for p in PARTS])
+    spread = np.sqrt(values[:, _POSITION_COLUMNS].reshape(len(values), -1, 3).var(axis=0).sum(axis=-1))
+    return np.array([spread[_SIDE_PART_JOINTS[p]].mean() for p in PARTS])
 
 
 def lane_columns(lane: str) -> np.ndarray:

@@ -92,14 +92,14 @@ def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def class_parts(model: "ClassModel") -> tuple[str, ...]:
     """The body parts (:data:`~mocapclass.features.PARTS`) a class is about: the user's
-    (``learn --parts``), else learned from its samples: the median over them of how much each part
+    (``learn --parts``), else learned from its samples: the median over them of how far each part
     moves (:func:`~mocapclass.features.parts_motion` over the moving key poses), each part moving
     at least :data:`PART_SHARE` of the most moving one; the arms of a class whose legs are among
     them only where they move more than the legs (a walk's arm swing follows its steps; a jump's
     arms lead). Legs and pelvis for a walk, one arm for a wave, whatever else the samples' arms do."""
     if model.parts:
         return tuple(model.parts)
-    moving = [parts_motion(*trim_still(e.key_poses.values, e.key_poses.times_s)) for e in model.exemplars]
+    moving = [parts_motion(trim_still(e.key_poses.values, e.key_poses.times_s)[0]) for e in model.exemplars]
     if not moving:
         return PARTS
     motion = dict(zip(PARTS, np.median(np.array(moving), axis=0)))
