@@ -212,7 +212,7 @@ def test_json_for_every_shared_take(shared, tmp_path):
         assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}, record
         assert record["frames"] > 0 and record["unknown_frames"] <= record["frames"]
         for segment in record["segments"]:
-            assert set(segment) == {"class", "start_frame", "end_frame", "start_s", "end_s", "score"}
+            assert set(segment) == {"class", "start_frame", "end_frame", "start_s", "end_s", "score", "parts"}
             assert 0 <= segment["start_frame"] <= segment["end_frame"] < record["frames"]
     assert result.returncode == 0, result.stderr
 

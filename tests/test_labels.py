@@ -37,10 +37,10 @@ def test_csv_rows_are_the_segments_of_recognize_json(tmp_path):
     with open(labels, newline="") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == ["take", "class", "start_frame_from_0", "end_frame_from_0_inclusive", "start_s", "end_s",
-                             "fps", "score"]
-    expected = [(file, s["class"], s["start_frame"], s["end_frame"]) for file, r in records.items()
+                             "fps", "score", "parts"]
+    expected = [(file, s["class"], s["start_frame"], s["end_frame"], "+".join(s["parts"])) for file, r in records.items()
                 for s in r["segments"]]
-    assert [(r["take"], r["class"], int(r["start_frame_from_0"]), int(r["end_frame_from_0_inclusive"]))
+    assert [(r["take"], r["class"], int(r["start_frame_from_0"]), int(r["end_frame_from_0_inclusive"]), r["parts"])
             for r in rows] == expected
     times = [(s["start_s"], s["end_s"], r["fps"]) for r in records.values() for s in r["segments"]]
     for row, (start_s, end_s, fps) in zip(rows, times):

@@ -17,7 +17,7 @@ from mocapclass.recognize import Recognizer
 from conftest import ROOT
 
 KEYS = {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}
-SEGMENT_KEYS = {"class", "start_frame", "end_frame", "start_s", "end_s", "score"}
+SEGMENT_KEYS = {"class", "start_frame", "end_frame", "start_s", "end_s", "score", "parts"}
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +34,7 @@ def test_json_contract(result):
     for segment in record["segments"]:
         assert set(segment) == SEGMENT_KEYS
         assert isinstance(segment["start_frame"], int) and segment["end_frame"] <= 161
+        assert segment["parts"] == ["legs"]  # what the shipped walk is about: its legs, not its arm swing
     assert record["unknown_frames"] == 162 - sum(s["end_frame"] - s["start_frame"] + 1 for s in record["segments"])
     assert "\n" not in json_line(result)
 

@@ -125,6 +125,7 @@ def cmd_info(args) -> int:
 
 def cmd_learn(args) -> int:
     from .api import measure_store
+    from .features import parse_parts
     from .learned_store import LearnedStore, split_class_path
     from .pipeline import learn_class
     if args.labels is not None or args.class_path is None:
@@ -135,6 +136,13 @@ def cmd_learn(args) -> int:
     if args.take or args.cyclic_classes:
         _error(f"--{'take' if args.take else 'cyclic-classes'} goes with --labels")
         return EXIT_BAD_INPUT
+    parts = None
+    if args.parts is not None:
+        try:
+            parts = parse_parts(args.parts)
+        except ValueError as exc:
+            _error(f"--parts: {exc}")
+            return EXIT_BAD_INPUT
     try:
         split_class_path(args.class_path)
     except ValueError as exc:
@@ -165,8 +173,10 @@ def cmd_learn(args) -> int:
     print(f"{args.class_path}: {len(takes)} takes, mean length {frames:.0f} frames ({seconds:.2f} s), "
           f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
           f"(model {model.learning_time_s:.3f} s)")
+    model.parts = parts
     ranked = ", ".join(f"{g} {w:.2f}" for g, w in model.ranked_importances()[:args.top])
     print(f"  most important: {ranked}")
+    print(f"  body parts: {_parts_text(model)}")
     if args.no_save:
         print("  not saved (--no-save)")
     else:
@@ -176,6 +186,12 @@ def cmd_learn(args) -> int:
         if recognizer is not None:
             print(f"  store: {_measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
     return 0
+
+
+def _parts_text(model) -> str:
+    """'legs (learned from its samples)', 'right_arm (--parts)'."""
+    from .model import class_parts
+    return f"{','.join(class_parts(model))} ({'--parts' if model.parts else 'learned from its samples'})"
 
 
 def _by_line(message: str) -> tuple:
@@ -196,6 +212,9 @@ def _learn_labels(args) -> int:
         return EXIT_BAD_INPUT
     if args.class_path is not None or args.files:
         _error("learn --labels: the label file names the classes and takes; give no CLASS or FILE beside it")
+        return EXIT_BAD_INPUT
+    if args.parts is not None:
+        _error("learn --labels: --parts sets one class's parts; learn that class on its own with it")
         return EXIT_BAD_INPUT
     store = LearnedStore(args.store)
     if not args.no_save and store.exists():
@@ -237,7 +256,7 @@ def _learn_labels(args) -> int:
         count = sum(label.class_path == cls for label in labels)
         seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)
         print(f"{cls}: {count} stretch{'es' if count != 1 else ''} ({seconds:.2f} s), {models[cls].length} key poses in the model"
-              + (", cyclic" if models[cls].cyclic else ""))
+              + (", cyclic" if models[cls].cyclic else "") + f", body parts {_parts_text(models[cls])}")
     if args.no_save:
         print("  not saved (--no-save)")
         return 0
@@ -270,6 +289,7 @@ def cmd_classes(args) -> int:
     def as_dict(node):
         right, counted = node.leave_one_out or (None, None)
         return {"class": node.path, "cyclic": node.cyclic, "key_poses": node.length,
+                "parts": list(node.parts) if node.parts else None,
                 "leave_one_out": None if not counted else {"right": right, "samples": counted,
                                                            "accuracy": right / counted},
                 "children": [as_dict(c) for c in node.children]}
@@ -278,6 +298,8 @@ def cmd_classes(args) -> int:
         details = [f"{node.length} key poses" if node.length is not None else "no model of its own"]
         if node.cyclic:
             details.insert(0, "cyclic")
+        if node.parts:
+            details.append(f"on {','.join(node.parts)}{' (--parts)' if node.parts_by_user else ''}")
         if node.leave_one_out and node.leave_one_out[1]:
             right, counted = node.leave_one_out
             details.append(f"leave-one-out {right}/{counted} samples named right ({right / counted:.2f})")
@@ -803,6 +825,9 @@ def build_parser() -> argparse.ArgumentParser:
     _store_option(p)
     p.add_argument("--cyclic", action="store_true", help="mark the class cyclic (walk, run); with --labels, every class")
     p.add_argument("--cyclic-classes", metavar="A,B", help="with --labels: the classes to mark cyclic")
+    p.add_argument("--parts", metavar="P,Q", help="the body parts the class is about, over the ones learned from "
+                   "its samples: legs, torso, left_arm, right_arm, arms (both); a class on the legs and one on "
+                   "the arms are found together (walking while waving)")
     p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
     p.add_argument("--keyposes", choices=EXTRACTOR_NAMES, default="reversal",
                    help="key-pose extractor (default: reversal)")

@@ -205,7 +205,7 @@ def clusters_csv(found: Clusters) -> str:
         for i in found.members(label):
             s = found.stretches[i]
             writer.writerow([s.take, found.name(label), s.first_frame, s.last_frame, f"{s.start_s:.6f}",
-                             f"{s.end_s:.6f}", f"{s.fps:.6f}".rstrip("0").rstrip("."), f"{found.typical[i]:.4f}"])
+                             f"{s.end_s:.6f}", f"{s.fps:.6f}".rstrip("0").rstrip("."), f"{found.typical[i]:.4f}", ""])
     return out.getvalue()
 
 

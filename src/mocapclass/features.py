@@ -176,9 +176,10 @@ def lane_columns(lane: str) -> np.ndarray:
 
 
 def lane_activity(values: np.ndarray, lane: str) -> np.ndarray:
-    """:func:`activity` of one lane's joints (the arms', or the legs' and torso's), per frame."""
-    joints = np.concatenate([_SIDE_PART_JOINTS[p] for p in LANES[lane]])
-    return _joint_speeds(values)[..., joints].mean(axis=-1)
+    """How much one lane moves per frame: the most moving of its parts (:data:`LANES`), each part's
+    :func:`activity` over its joints (a wave with one hand is not halved by the other one's rest)."""
+    speeds = _joint_speeds(values)
+    return np.max([speeds[..., _SIDE_PART_JOINTS[p]].mean(axis=-1) for p in LANES[lane]], axis=0)
 
 
 def keypose_motion(values: np.ndarray, times_s: np.ndarray) -> np.ndarray:

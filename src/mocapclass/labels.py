@@ -39,7 +39,8 @@ from .recognize import Recognition
 from .takes import parse_take_spec
 
 LABEL_FORMATS = (".csv", ".eaf", ".edl")
-CSV_HEADER = ("take", "class", "start_frame_from_0", "end_frame_from_0_inclusive", "start_s", "end_s", "fps", "score")
+CSV_HEADER = ("take", "class", "start_frame_from_0", "end_frame_from_0_inclusive", "start_s", "end_s", "fps", "score",
+              "parts")  # parts: the body parts of the segment's class, + between (read by no one: for the user)
 TIMECODE_RATES = (60, 50, 48, 30, 25, 24)  # the SMPTE rates of whole frames an EDL can count in
 
 
@@ -64,7 +65,7 @@ def labels_csv(results: list[Recognition]) -> str:
     for result in results:
         for s in _segments(result):
             writer.writerow([result.source, s.class_path, s.start_frame, s.end_frame, f"{s.start_s:.6f}",
-                             f"{s.end_s:.6f}", _rate(result.fps), f"{s.score:.4f}"])
+                             f"{s.end_s:.6f}", _rate(result.fps), f"{s.score:.4f}", "+".join(s.parts)])
     return out.getvalue()
 
 

@@ -59,7 +59,7 @@ from .errors import MocapFormatError
 from .features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT, parse_parts
 from .files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from .keyposes import KeyPoses
-from .model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar
+from .model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar, class_parts
 from .parameters import DEFAULT_STORE, Parameters
 from .rocket import Rocket, remember
 
@@ -384,7 +384,8 @@ class StoredClass:
     data_file: str | None
     children: list["StoredClass"] = field(default_factory=list)
     leave_one_out: tuple[int, int] | None = None  # (samples named right, counted) when each is left out
-    parts: tuple[str, ...] | None = None  # the body parts the user set (learn --parts), None: learned
+    parts: tuple[str, ...] | None = None  # the body parts it is about, as saved (None: a store before them)
+    parts_by_user: bool = False  # set by learn --parts; else learned from the samples (and again when read)
 
     @property
     def name(self) -> str:
@@ -441,7 +442,8 @@ class LearnedStore:
                     raise MocapFormatError(self.xml_path, element.sourceline, f"class {path}: {exc}") from None
             return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
                                model.get("path") if model is not None else None,
-                               [walk(child, path + "/") for child in element.findall("motion_class")], measured, parts)
+                               [walk(child, path + "/") for child in element.findall("motion_class")], measured, parts,
+                               element.get("parts_by") == "user")
 
         return [walk(element, "") for element in self._tree().getroot().findall("motion_class")]
 
@@ -556,7 +558,7 @@ class LearnedStore:
         model = load_model(path, self.warnings)
         if model.length != node.length:
             raise MocapFormatError(path, None, f"has {model.length} key poses but {STORE_FILE} says {node.length}")
-        model.cyclic, model.parts = node.cyclic, node.parts
+        model.cyclic, model.parts = node.cyclic, node.parts if node.parts_by_user else None
         return model
 
     def check(self) -> tuple[list[tuple[str, str | None]], list[str]]:
@@ -616,10 +618,8 @@ class LearnedStore:
             for (parts, model), data_path in zip(items, written):
                 element = self._element(tree, parts, create=True)
                 element.set("cyclic", "true" if model.cyclic else "false")
-                if model.parts:
-                    element.set("parts", ",".join(model.parts))
-                elif "parts" in element.attrib:
-                    del element.attrib["parts"]
+                element.set("parts", ",".join(class_parts(model)))
+                element.set("parts_by", "user" if model.parts else "samples")
                 old = element.find("motion_object")
                 if old is not None:
                     replaced.append(old.get("path"))

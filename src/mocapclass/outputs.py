@@ -29,16 +29,25 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
         head = (f"{result.source}: unknown (closest {closest} {result.class_scores[closest]:.2f}, "
                 f"limit {result.limits[closest]:.2f})")
     lines = [f"{head}, {result.frames} frames, {result.duration_s:.2f} s, {result.unknown_frames} frames unknown"]
+    layered = composed(result)
     for s in result.segments:
         indent = "  " * (1 + s.class_path.count("/"))
         steps = f", {s.details['steps']} steps" if "steps" in s.details else ""
+        parts = f", on {'+'.join(s.parts)}" if layered and s.parts and "/" not in s.class_path else ""
         lines.append(f"{indent}{s.class_path} from: {s.start_frame} to: {s.end_frame}  "
-                     f"({s.start_s:.2f}-{s.end_s:.2f} s)  score {s.score:.2f}{steps}")
+                     f"({s.start_s:.2f}-{s.end_s:.2f} s)  score {s.score:.2f}{steps}{parts}")
     if verbose:
         lines.append("  per class: " + ", ".join(
             f"{n} best {result.class_scores[n]:.2f} limit {result.limits[n]:.2f} p {result.probabilities[n]:.2f}"
             for n in result.class_scores))
     return lines
+
+
+def composed(result: Recognition) -> bool:
+    """Whether two top-level segments of different classes overlap (walking while waving): then the
+    text names each segment's body parts."""
+    top = sorted((s for s in result.segments if "/" not in s.class_path), key=lambda s: s.start_frame)
+    return any(b.start_frame <= a.end_frame and a.class_path != b.class_path for i, a in enumerate(top) for b in top[i + 1:])
 
 
 def json_record(result: Recognition) -> dict:
@@ -50,7 +59,8 @@ def json_record(result: Recognition) -> dict:
         "duration_s": round(result.duration_s, 6),
         "best": {"class": result.best.cls, "score": round(result.best.score, 6)} if result.best else None,
         "segments": [{"class": s.class_path, "start_frame": s.start_frame, "end_frame": s.end_frame,
-                      "start_s": round(s.start_s, 6), "end_s": round(s.end_s, 6), "score": round(s.score, 6)}
+                      "start_s": round(s.start_s, 6), "end_s": round(s.end_s, 6), "score": round(s.score, 6),
+                      "parts": list(s.parts)}
                      for s in result.segments],
         "unknown_frames": result.unknown_frames,
     }
@@ -116,8 +126,9 @@ def _segment_element(parent, result: Recognition, segment, ident: str):
         etree.SubElement(descriptor, "Detail", name=name).text = f"{value:g}"
     parts = etree.SubElement(descriptor, "BodyPartDecomposition")
     for part in ("legs", "arms", "torso"):
+        used = any(p == part or p.endswith(f"_{part[:-1]}") for p in segment.parts)  # arms: either arm
         etree.SubElement(parts, "BodyPart", name=part, speed=f"{segment.details[f'{part}_speed_leg_lengths_per_s']:.4f}",
-                         unit="leg lengths per second")
+                         unit="leg lengths per second", used="true" if used else "false")
     etree.SubElement(descriptor, "MotionSpeed", unit="leg lengths per second").text = \
         f"{segment.details['speed_leg_lengths_per_s']:.4f}"
     # nested classes found inside this segment: general to specific, as in the thesis

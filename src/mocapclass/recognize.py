@@ -788,20 +788,33 @@ class Recognizer:
                 segment.details = segment_details(take, segment, self.models[segment.class_path].cyclic)
         return self._result(take, matches, segments, track, composed)
 
+    def _lane_runs(self, take: TakeFeatures, segments: list[Segment], decided: int = -1) -> list[tuple[str, int, int]]:
+        """(lane, first, last feature frame) of each run of top-level segments of classes in one lane
+        that a composition can hold (:meth:`_composed`), with gaps under ``gap_s`` between them
+        bridged: a wave that starts in one walk segment and ends in the next is one wave."""
+        runs: list[list] = []
+        bridge = self.parameters.gap_s * take.rate_hz
+        for segment in sorted((s for s in segments if "/" not in s.class_path), key=lambda s: s.first_feature):
+            lane = lane_of(self.parts_[segment.class_path])
+            if lane not in self._lanes or segment.end_frame <= decided:
+                continue
+            if runs and runs[-1][0] == lane and segment.first_feature - runs[-1][2] <= bridge:
+                runs[-1][2] = max(runs[-1][2], segment.last_feature)
+            else:
+                runs.append([lane, segment.first_feature, segment.last_feature])
+        return [tuple(r) for r in runs]
+
     def _composed(self, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
                   matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
         """Segments of classes on the other lane's parts during the found ones (walking while waving):
-        in each top-level segment of a class in one lane (:data:`~mocapclass.features.LANES`), the
-        other lane's moving frames judged whole by that lane's classifier, on those parts alone, and
-        a segment where it names a class (within its limit, nearer it than what is none of them).
+        in each run of top-level segments of classes in one lane (:data:`~mocapclass.features.LANES`;
+        :meth:`_lane_runs`), the other lane's moving frames judged whole by that lane's classifier,
+        on those parts alone, and a segment where it names a class (within its limit, nearer it than
+        what is none of them: :meth:`_lane_samples`; which one, by :meth:`_lane_discriminant` too).
         Classes on the same parts compete there as everywhere; a whole-body class composes with none."""
         out = []
-        for segment in segments:
-            lane = lane_of(self.parts_[segment.class_path])
-            if "/" in segment.class_path or lane not in self._lanes or segment.end_frame <= decided:
-                continue
+        for lane, a, b in self._lane_runs(take, segments, decided):
             other = next(x for x in self._lanes if x != lane)
-            a, b = segment.first_feature, segment.last_feature
             moving = np.flatnonzero(lane_activity(take.values[a:b + 1], other) >= MOVING_SPEED)
             if len(moving) < MIN_MOVING_FRAMES:
                 continue

@@ -39,13 +39,15 @@
   var starts = data.segments.filter(function (s) { return s["class"].indexOf("/") < 0; })
     .map(function (s) { return s.start_frame; }).sort(function (a, b) { return a - b; });
 
-  function classAt(f) {  // the most nested class whose segment holds frame f, else "unknown"
-    var found = "unknown", depth = -1;
+  function classAt(f) {  // the most nested class of each segment holding frame f ("walk + bye" on two body parts), else "unknown"
+    var held = [];
     data.segments.forEach(function (s) {
-      var d = s["class"].split("/").length;
-      if (f >= s.start_frame && f <= s.end_frame && d > depth) { found = s["class"]; depth = d; }
+      if (f >= s.start_frame && f <= s.end_frame && held.indexOf(s["class"]) < 0) held.push(s["class"]);
     });
-    return found;
+    var found = held.filter(function (c) {
+      return !held.some(function (other) { return other.indexOf(c + "/") === 0; });
+    });
+    return found.length ? found.join(" + ") : "unknown";
   }
 
   function point(k, j) {
@@ -229,6 +231,7 @@
       cell(row, String(s.start_frame));
       cell(row, String(s.end_frame));
       cell(row, seconds(s.start_frame).toFixed(2) + "-" + seconds(s.end_frame + 1).toFixed(2) + " s");
+      cell(row, (s.parts || []).join("+"));
       var remove = document.createElement("button");
       remove.type = "button";
       remove.className = "delete";
@@ -293,10 +296,11 @@
   }
   function labelsCsv() {
     var fps = data.fps.toFixed(6).replace(/0+$/, "").replace(/\.$/, "");
-    var lines = ["take,class,start_frame_from_0,end_frame_from_0_inclusive,start_s,end_s,fps,score"];
+    var lines = ["take,class,start_frame_from_0,end_frame_from_0_inclusive,start_s,end_s,fps,score,parts"];
     ordered().forEach(function (s) {
       lines.push([data.path, s["class"], s.start_frame, s.end_frame, s.start_s.toFixed(6), s.end_s.toFixed(6), fps,
-                  s.score === null || s.score === undefined ? "" : s.score.toFixed(4)].map(field).join(","));
+                  s.score === null || s.score === undefined ? "" : s.score.toFixed(4),
+                  (s.parts || []).join("+")].map(field).join(","));
     });
     return lines.join("\n") + "\n";
   }
