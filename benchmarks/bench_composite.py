@@ -11,6 +11,8 @@ truth of each class is where its own take moves (the locomotion's legs, the gest
 styles, never layered: ``loso`` leaves one style of the half out at a time (the store learns the
 half's other styles), ``several`` learns the half's first 3 styles and recognizes the others. The
 halves are bench_generalize.py's (constants chosen on ``tune``, figures reported on ``report``).
+``--layered-training`` learns each walk and run with another take's gesture on its arms: what the
+arms do must not matter to walk (its learned parts, and one-class walks still named walk).
 
 Printed per half: frame F1 of the locomotion class and of the gesture class over all layered
 takes, with composition (mocapclass) and without it (the one-class recognizer: the same store
@@ -73,11 +75,19 @@ def layered_takes(data: Path, style: str, folder: Path) -> list[dict]:
     return out
 
 
-def store(data: Path, styles) -> Recognizer:
+def store(data: Path, styles, layered_in: Path | None = None) -> Recognizer:
+    """Walk, run, bye, byebye and guide learned from the styles' takes; with ``layered_in``, each
+    walk and run learned with the arms of one of the style's gestures instead (in turn), layered
+    into that folder: what the arms do must not matter to walk."""
     features, labels = [], []
     for style in styles:
+        gestures = [g for cls in UPPER for g in takes(data, cls, style)]
         for cls in LOWER + UPPER:
-            for path in takes(data, cls, style):
+            for k, path in enumerate(takes(data, cls, style)):
+                if layered_in is not None and cls in LOWER and gestures:
+                    arms = gestures[(k + LOWER.index(cls)) % len(gestures)]
+                    layered(path, arms, layered_in / f"train-{path.stem}+{arms.stem}.bvh")
+                    path = layered_in / f"train-{path.stem}+{arms.stem}.bvh"
                 features.append(read_features(str(path)))
                 labels.append(cls)
     models = ClassLearner(cyclic=set(LOWER)).fit(features, labels).models_
@@ -117,11 +127,12 @@ def folds(half: str, protocol: str):
         yield [s for s in styles if s != style], [style]
 
 
-def run(data: Path, half: str, protocol: str, folder: Path, verbose: bool) -> None:
+def run(data: Path, half: str, protocol: str, folder: Path, verbose: bool, layered_training: bool = False) -> None:
     items, found, plain_found, names = [], [], [], Counter()
-    false_layers, one_class_takes = [], 0
+    false_layers, one_class_takes, parts, walks_named = [], 0, Counter(), Counter()
     for train, test in folds(half, protocol):
-        recognizer = store(data, train)
+        recognizer = store(data, train, folder if layered_training else None)
+        parts.update(f"{cls} on {'+'.join(recognizer.parts_[cls])}" for cls in LOWER + UPPER)
         plain = one_class(recognizer)
         for style in test:
             for item in layered_takes(data, style, folder):
@@ -140,11 +151,17 @@ def run(data: Path, half: str, protocol: str, folder: Path, verbose: bool) -> No
                 for path in takes(data, cls, style):
                     features = read_features(str(path))
                     with_layers, without = (len(r.recognize(features).segments) for r in (recognizer, plain))
+                    if cls in LOWER:
+                        best = recognizer.recognize(features).best
+                        walks_named[best.cls == cls if best else False] += 1
                     one_class_takes += 1
                     if with_layers > without:
                         false_layers.append(f"{path.name}: {[s.class_path for s in recognizer.recognize(features).segments]}")
         print(f"  fold {train[0]}..: {len(items)} layered takes so far", file=sys.stderr, flush=True)
-    print(f"{half} half, {protocol}: {len(items)} layered takes")
+    print(f"{half} half, {protocol}{', walk and run learned from layered takes' if layered_training else ''}: "
+          f"{len(items)} layered takes")
+    print(f"  body parts of the folds' classes: {dict(sorted(parts.items()))}")
+    print(f"  one-class walks and runs of the tested styles named right: {walks_named[True]} of {sum(walks_named.values())}")
     print(f"  locomotion frame F1  {frame_f1(items, found, LOWER):.3f}   one-class recognizer {frame_f1(items, plain_found, LOWER):.3f}")
     print(f"  gesture frame F1     {frame_f1(items, found, UPPER):.3f}   one-class recognizer {frame_f1(items, plain_found, UPPER):.3f}")
     anyname = [[(next((c for c in it["truth"] if c in UPPER)) if n in UPPER else n, a, b) for n, a, b in f] for it, f in zip(items, found)]
@@ -162,15 +179,17 @@ def main() -> None:
     parser.add_argument("--protocol", choices=("loso", "several"), default="loso")
     parser.add_argument("--out", type=Path, help="keep the layered takes here (default: a temporary folder)")
     parser.add_argument("--verbose", action="store_true")
+    parser.add_argument("--layered-training", action="store_true",
+                        help="learn walk and run from layered takes (their arms another take's gesture)")
     args = parser.parse_args()
     if not (args.data / "bandai1").is_dir():
         parser.error(f"no Bandai-Namco dataset 1 under {args.data}")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        run(args.data, args.half, args.protocol, args.out, args.verbose)
+        run(args.data, args.half, args.protocol, args.out, args.verbose, args.layered_training)
         return
     with tempfile.TemporaryDirectory() as folder:
-        run(args.data, args.half, args.protocol, Path(folder), args.verbose)
+        run(args.data, args.half, args.protocol, Path(folder), args.verbose, args.layered_training)
 
 
 if __name__ == "__main__":
