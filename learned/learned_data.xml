@@ -29,13 +29,13 @@
     <parameter name="confidence_floor" value="0.01" unit="score"/>
     <parameter name="single_scale" value="0.35" unit="ratio"/>
   </parameters>
-  <motion_class name="walk" cyclic="true" loo_right="6" loo_samples="6">
+  <motion_class name="walk" cyclic="true" parts="legs" parts_by="samples" loo_right="6" loo_samples="6">
     <motion_object name="walk" length="17" path="walk-7abffc6b74.motion"/>
   </motion_class>
-  <motion_class name="run" cyclic="true" loo_right="4" loo_samples="6">
+  <motion_class name="run" cyclic="true" parts="legs" parts_by="samples" loo_right="4" loo_samples="6">
     <motion_object name="run" length="12" path="run-e423716b1b.motion"/>
   </motion_class>
-  <motion_class name="jump" cyclic="false" loo_right="5" loo_samples="6">
+  <motion_class name="jump" cyclic="false" parts="legs,torso,left_arm,right_arm" parts_by="samples" loo_right="5" loo_samples="6">
     <motion_object name="jump" length="22" path="jump-ed69b10d31.motion"/>
   </motion_class>
 </learned_data>

@@ -39,6 +39,12 @@ SAMPLES = [
 # binary FBX takes for the FBX reader's tests, copied into fbx/ (not in labels.csv: the default
 # model is learned from the BVH samples above)
 FBX_SAMPLES = ["fbx/cmu_09_11.fbx"]
+# Bandai-Namco takes for the tests of composite motions, copied into gestures/ (not in labels.csv:
+# the default model is walk, run and jump): two gestures of one style to learn, and a walk and the
+# same gestures of another style to layer (mocapclass.layering) into walking while gesturing
+GESTURE_SAMPLES = ["bandai1/dataset-1_bye_normal_001.bvh", "bandai1/dataset-1_guide_normal_001.bvh",
+                   "bandai1/dataset-1_walk_angry_001.bvh", "bandai1/dataset-1_bye_angry_001.bvh",
+                   "bandai1/dataset-1_guide_angry_001.bvh"]
 # The background shipped with the package (src/mocapclass/background, built by
 # scripts/build_default_model.py): ordinary motion that is none of walk, run or jump, CMU-licensed
 # (free for commercial use), so that a store of few or alike classes still has negative evidence.
@@ -107,6 +113,14 @@ def main(shared: Path, out: Path) -> None:
         meta = shared_labels[origin]
         shutil.copyfile(shared / origin, out / "fbx" / Path(origin).name)
         lines.append(f"- `fbx/{Path(origin).name}` ({meta['class']}, {meta['detail']}): {meta['source']}; "
+                     f"{meta['license']}; from `{origin}`")
+    (out / "gestures").mkdir(exist_ok=True)
+    lines += ["", "Bandai-Namco takes in `gestures/` (for the tests of composite motions, layered by",
+              "`mocapclass.layering`; not in labels.csv):", ""]
+    for origin in GESTURE_SAMPLES:
+        meta = shared_labels[origin]
+        shutil.copyfile(shared / origin, out / "gestures" / Path(origin).name)
+        lines.append(f"- `gestures/{Path(origin).name}` ({meta['class']}, {meta['detail']}): {meta['source']}; "
                      f"{meta['license']}; from `{origin}`")
     (out / "ATTRIBUTION.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{len(rows)} takes written to {out}")
