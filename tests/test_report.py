@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SAMPLES, run_cli, sample
+from conftest import ROOT, SAMPLES, run_cli, sample
+from mocapclass.layering import layered
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
@@ -218,3 +219,31 @@ def test_corrections_on_the_page_are_saved_as_the_labels_csv_learn_reads(browser
     learned = run_cli("learn", "--labels", saved, "--store", store)
     assert learned.returncode == 0, learned.stderr
     assert {c["class"] for c in json.loads(run_cli("classes", "--json", "--store", store).stdout)} == {"leap", "stand"}
+
+
+def test_walking_while_gesturing_shows_both_classes_and_their_parts(browser, tmp_path):
+    """A layered take (the angry walk's legs, the angry bye's arms) under a store of walk, run, jump,
+    bye and guide: both lanes on the timeline, the cursor's class names both, the table their parts."""
+    gestures = SAMPLES / "gestures"
+    store = tmp_path / "store"
+    shutil.copytree(ROOT / "learned", store)
+    for name in ("bye", "guide"):
+        assert run_cli("learn", name, gestures / f"dataset-1_{name}_normal_001.bvh", "--store", store).returncode == 0
+    take = tmp_path / "walk+bye.bvh"
+    layered(gestures / "dataset-1_walk_angry_001.bvh", gestures / "dataset-1_bye_angry_001.bvh", take)
+    record = json.loads(run_cli("recognize", "--json", "--store", store, take).stdout)
+    assert run_cli("report", take, "--store", store, "--out", tmp_path / "page.html").returncode == 0
+    _open(browser, tmp_path / "page.html")
+    lanes = {s["class"] for s in record["segments"]}
+    assert "walk" in lanes and lanes & {"bye", "guide"}, record["segments"]
+    drawn = {r.get_attribute("data-class") for r in browser.find_elements("css selector", "#timeline g.lane")
+             if r.find_elements("css selector", "rect.segment")}
+    assert drawn == lanes
+    gesture = next(s for s in record["segments"] if s["class"] != "walk")
+    frame = (gesture["start_frame"] + gesture["end_frame"]) // 2
+    browser.execute_script(f"window.mocapclassReport.seek({frame})")
+    held = [s["class"] for s in record["segments"] if s["start_frame"] <= frame <= s["end_frame"]]
+    assert len(held) == 2 and browser.find_element("id", "status").text.endswith(" " + " + ".join(held))
+    rows = [[td.text for td in tr.find_elements("css selector", "td")]
+            for tr in browser.find_elements("css selector", "#segments tbody tr")]
+    assert sorted(row[4] for row in rows) == sorted("+".join(s["parts"]) for s in record["segments"])

@@ -68,7 +68,8 @@ def timeline_svg(result: Recognition) -> etree._Element:
             fill = "#999999"
         else:
             spans = [(s.start_frame, s.start_s, s.end_s, f"{name} {s.start_frame}-{s.end_frame} "
-                      f"({s.start_s:.2f}-{s.end_s:.2f} s) score {s.score:.2f}")
+                      f"({s.start_s:.2f}-{s.end_s:.2f} s) score {s.score:.2f}"
+                      + (f", on {'+'.join(s.parts)}" if s.parts else ""))
                      for s in result.segments if s.class_path == name]
             fill = colour[name]
         for start_frame, a, b, text in spans:
