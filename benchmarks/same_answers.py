@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import csv
 import io
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -47,6 +48,18 @@ def answers(data: Path, jobs: int) -> list[str]:
     return lines
 
 
+def _as_reference(line: str, reference: str) -> str:
+    """``line`` without the segments' ``parts`` where the reference's segments have none (written
+    before classes had body parts): the answers compared, not the new key."""
+    if '"parts": ' not in line or '"parts": ' in reference:
+        return line
+    tag, _, text = line.partition(" ")
+    record = json.loads(text)
+    for segment in record.get("segments") or []:
+        segment.pop("parts", None)
+    return f"{tag} {json.dumps(record, separators=(', ', ': '))}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
@@ -59,7 +72,7 @@ def main() -> None:
     print(f"{len(lines)} answers written to {args.out}")
     if args.compare:
         reference = args.compare.read_text().splitlines()
-        differ = [(a, b) for a, b in zip(reference, lines) if a != b]
+        differ = [(a, b) for a, b in zip(reference, lines) if a != _as_reference(b, a)]
         for a, b in differ:
             print(f"- {a[:300]}\n+ {b[:300]}")
         if len(reference) != len(lines):
