@@ -96,7 +96,8 @@ def class_parts(model: "ClassModel") -> tuple[str, ...]:
     moves (:func:`~mocapclass.features.parts_motion` over the moving key poses), each part moving
     at least :data:`PART_SHARE` of the most moving one; the arms of a class whose legs are among
     them only where they move more than the legs (a walk's arm swing follows its steps; a jump's
-    arms lead). Legs and pelvis for a walk, one arm for a wave, whatever else the samples' arms do."""
+    arms lead). The legs for a walk (among plain walks, also where some samples' arms gesture;
+    not where all of theirs do), one arm for a wave."""
     if model.parts:
         return tuple(model.parts)
     moving = [parts_motion(trim_still(e.key_poses.values, e.key_poses.times_s)[0]) for e in model.exemplars]

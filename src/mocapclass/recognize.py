@@ -29,7 +29,10 @@ is then named whole (:class:`~mocapclass.stretches.StretchClassifier`: its motio
 with the training samples', fused with the discriminant), and moving stretches no window found,
 ``gap_s`` or longer, become segments where, judged whole, they are a learned motion. The
 take's best class is the one covering most frames, if it covers ``best_coverage`` of the moving
-ones. The numbers are the operating point's (:class:`~mocapclass.parameters.Parameters`)."""
+ones. Where the store has classes on the lower body and classes on the arms (their parts,
+:func:`~mocapclass.model.class_parts`), the found segments are composed with the other lane's
+(``_composed``: walking while waving is walk and bye over the same frames). The numbers are the
+operating point's (:class:`~mocapclass.parameters.Parameters`)."""
 
 from __future__ import annotations
 
@@ -41,11 +44,12 @@ import numpy as np
 from . import compiled, filters
 from .compare import ReferenceSet, RememberedColumns, match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant, describe_windows, descriptor_columns, sample_windows
-from .features import (BODY_PARTS, FEATURE_COUNT, FEATURE_RATE_HZ, LANES, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, column, columns,
-                       key_pose_track, lane_activity, lane_columns, lane_of, lane_track, motion_track, moving_span, part_activity,
-                       plain_track)
+from .features import (BODY_PARTS, FEATURE_COUNT, FEATURE_RATE_HZ, LANES, MIN_MOVING_FRAMES, MOVING_SPEED,
+                       TakeFeatures, activity, column, columns, key_pose_track, lane_activity, lane_columns, lane_of,
+                       lane_track, motion_track, moving_span, part_activity, plain_track)
 from .keyposes import KeyPoses, make_extractor
-from .model import FITTED, Background, ClassModel, Exemplar, class_parts, fingerprint, moving_key_poses, references, trim_still
+from .model import (FITTED, Background, ClassModel, Exemplar, class_parts, fingerprint, moving_key_poses, references,
+                    trim_still)
 from .parameters import DEFAULT, Parameters
 from .stretches import StretchClassifier, sample_groups
 
@@ -385,7 +389,7 @@ class Recognizer:
         self._lanes, self._lane_names = {}, {}
         for lane in self._composing():
             self._lanes[lane] = StretchClassifier(parameters=p, decider="fused", rocket=False).fit(
-                *self._lane_samples(lane, background))
+                self._lane_samples(lane, background), [])
             names = self._lane_discriminant(lane)
             if names is not None:
                 self._lane_names[lane] = names
@@ -410,7 +414,7 @@ class Recognizer:
         held = {lane_of(self.parts_[n]) for n in self.models if not _parent(n)}
         return [lane for lane in LANES if lane in held] if set(LANES) <= held else []
 
-    def _lane_samples(self, lane: str, background: Background) -> tuple[dict[str, ClassModel], list[np.ndarray]]:
+    def _lane_samples(self, lane: str, background: Background) -> dict[str, ClassModel]:
         """What a lane's classifier is fit on: its classes' models with their samples' tracks as the
         lane sees them (:func:`~mocapclass.features.lane_track`; no plain tracks), and one more
         class, :data:`NONE`, of what is none of them there: the other classes' samples and the
@@ -427,7 +431,7 @@ class Recognizer:
                 others += tracks
         if models:
             models[NONE] = replace(next(iter(models.values())), name=NONE, exemplars=others)
-        return models, []
+        return models
 
     def fitted_(self) -> dict[str, np.ndarray]:
         """What :meth:`_fit` measured, as arrays a store saves beside its models (with
@@ -468,7 +472,7 @@ class Recognizer:
             if not arrays:
                 raise KeyError(f"lane.{lane}")  # saved before lanes: measured again
             self._lanes[lane] = StretchClassifier(parameters=self.parameters, decider="fused", rocket=False).restore(
-                *self._lane_samples(lane, background), arrays)
+                self._lane_samples(lane, background), [], arrays)
             if part(f"names.{lane}."):
                 self._lane_names[lane] = Discriminant.from_arrays(part(f"names.{lane}."))
 
