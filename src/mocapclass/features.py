@@ -125,10 +125,10 @@ _POSITION_COLUMNS = _VELOCITY_COLUMNS - 3
 PARTS = ("legs", "torso", "left_arm", "right_arm")
 PART_ALIASES = {"arms": ("left_arm", "right_arm")}
 LANES = {"lower": ("legs", "torso"), "upper": ("left_arm", "right_arm")}
+_ARM_JOINTS = {j for j in FEATURE_JOINTS if j.split("_", 1)[-1] in BODY_PARTS["arms"]}
 _SIDE_PART_JOINTS = {
     "legs": _PART_JOINTS["legs"], "torso": _PART_JOINTS["torso"],
-    **{f"{side}_arm": np.array([k for k, j in enumerate(FEATURE_JOINTS)
-                                if j.startswith(f"{side}_") and j.split("_", 1)[1] in BODY_PARTS["arms"]])
+    **{f"{side}_arm": np.array([k for k, j in enumerate(FEATURE_JOINTS) if j in _ARM_JOINTS and j.startswith(f"{side}_")])
        for side in ("left", "right")}}
 
 
@@ -164,13 +164,12 @@ def parts_motion(values: np.ndarray) -> np.ndarray:
 def lane_columns(lane: str) -> np.ndarray:
     """The feature columns (of :data:`GROUPS`) of one lane's parts: the arms' joints and elbows, or
     the rest (the root's, the legs', the torso's and the knees)."""
-    arms = {j for j in FEATURE_JOINTS if j.split("_", 1)[-1] in BODY_PARTS["arms"]}
     out = []
     for name, size in GROUPS:
         group = range(_SLICES[name].start, _SLICES[name].start + size)
         if name == "angles":
             out += [c for c, angle in zip(group, ANGLE_FEATURES) if ("elbow" in angle) == (lane == "upper")]
-        elif (name in arms) == (lane == "upper"):
+        elif (name in _ARM_JOINTS) == (lane == "upper"):
             out += list(group)
     return np.array(out)
 
@@ -733,8 +732,8 @@ def _posture_columns(joints) -> list[int]:
 
 
 _CHEST_COLUMNS = _posture_columns(["chest"])
-_ARM_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j.split("_", 1)[-1] in BODY_PARTS["arms"]])
-_LOWER_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j.split("_", 1)[-1] not in BODY_PARTS["arms"]]) + \
+_ARM_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j in _ARM_JOINTS])
+_LOWER_COLUMNS = _posture_columns([j for j in POSTURE_JOINTS if j not in _ARM_JOINTS]) + \
     list(range(3 * len(POSTURE_JOINTS), TRACK_COUNT))  # and the pelvis height, speed and gait
 
 

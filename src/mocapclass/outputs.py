@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from .features import PART_ALIASES
 from .files import ensure_dtd, write_atomic
 from .recognize import Recognition
 
@@ -126,7 +127,7 @@ def _segment_element(parent, result: Recognition, segment, ident: str):
         etree.SubElement(descriptor, "Detail", name=name).text = f"{value:g}"
     parts = etree.SubElement(descriptor, "BodyPartDecomposition")
     for part in ("legs", "arms", "torso"):
-        used = any(p == part or p.endswith(f"_{part[:-1]}") for p in segment.parts)  # arms: either arm
+        used = bool(set(segment.parts) & set(PART_ALIASES.get(part, (part,))))  # arms: either arm
         etree.SubElement(parts, "BodyPart", name=part, speed=f"{segment.details[f'{part}_speed_leg_lengths_per_s']:.4f}",
                          unit="leg lengths per second", used="true" if used else "false")
     etree.SubElement(descriptor, "MotionSpeed", unit="leg lengths per second").text = \

@@ -390,16 +390,17 @@ class Recognizer:
         for lane in self._composing():
             self._lanes[lane] = StretchClassifier(parameters=p, decider="fused", rocket=False).fit(
                 self._lane_samples(lane, background), [])
-            names = self._lane_discriminant(lane)
+            names = self._lane_discriminant(lane, top_windows)
             if names is not None:
                 self._lane_names[lane] = names
 
-    def _lane_discriminant(self, lane: str) -> Discriminant | None:
+    def _lane_discriminant(self, lane: str, top_windows: dict[str, list]) -> Discriminant | None:
         """What tells a lane's classes apart (None for fewer than two): a discriminant over the
-        descriptors of their samples' windows, of that lane's feature columns alone (the arms' for
-        a wave, whatever the legs do), the rig's anatomy left out as everywhere."""
-        windows = {name: [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s), self.parameters.describe_s)
-                          for e in model.exemplars]
+        descriptors of their samples' windows (``top_windows``: those the top-level discriminant was
+        fit on), of that lane's feature columns alone (the arms' for a wave, whatever the legs do),
+        the rig's anatomy left out as everywhere."""
+        windows = {name: top_windows.get(name) or [sample_windows(*trim_still(e.key_poses.values, e.key_poses.times_s),
+                                                                  self.parameters.describe_s) for e in model.exemplars]
                    for name, model in self.models.items() if not _parent(name) and lane_of(self.parts_[name]) == lane}
         if len(windows) < 2:
             return None
