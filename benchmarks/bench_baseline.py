@@ -2,10 +2,10 @@
 
 Usage: python benchmarks/bench_baseline.py LABELS.csv [the split options of ``mocapclass evaluate``]
 
-A take is its posture at 30 Hz (:data:`mocapclass.features.POSTURE_JOINTS`: twelve joints relative
+A take is its posture at 30 Hz (:data:`mocapclass.body.features.POSTURE_JOINTS`: twelve joints relative
 to the pelvis in a frame turned with the line between the thighs, the pelvis height and horizontal
 speed, all over the body's height). Its class is the class of the training take nearest by dynamic
-time warping (:func:`mocapclass.compare.posture_distance`: sqrt of the path's squared Euclidean
+time warping (:func:`mocapclass.recognition.compare.posture_distance`: sqrt of the path's squared Euclidean
 cost over n + m), and ``unknown`` when that distance is beyond ``LIMIT_FACTOR`` times the
 ``LIMIT_QUANTILE`` of the training takes' leave-one-out nearest same-class distances (no limit when
 no class has two takes). One fixed setting for every protocol. It runs on exactly the folds
@@ -20,8 +20,8 @@ import json
 
 import numpy as np
 
-from mocapclass.compare import posture_distance
-from mocapclass.evaluation import UNKNOWN, evaluate, read_labels
+from mocapclass.recognition.compare import posture_distance
+from mocapclass.library.evaluation import UNKNOWN, evaluate, read_labels
 
 LIMIT_FACTOR = 2.0
 LIMIT_QUANTILE = 0.95

@@ -4,7 +4,7 @@ Usage: python benchmarks/bench_composite.py [--data DIR] [--half tune|report|all
                                             [--out DIR] [--verbose]
 
 The material is real Bandai-Namco dataset 1 captures layered as an animator layers them
-(:func:`mocapclass.layering.layered`): the lower body (legs, pelvis, spine, head) of a walk or run
+(:func:`layering.layered (tests/layering.py)`): the lower body (legs, pelvis, spine, head) of a walk or run
 and the arms of a bye, byebye or guide of the same style, as long as the shorter of the two. The
 truth of each class is where its own take moves (the locomotion's legs, the gesture's arms:
 :func:`truth_span`), in the layered take's frames. The store learns walk, run, bye, byebye and guide from one-class takes of other
@@ -32,12 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from bench_generalize import HALVES
-from mocapclass.features import lane_activity
-from mocapclass.layering import layered
-from mocapclass.learned_store import shipped_background
-from mocapclass.model import ClassLearner
-from mocapclass.pipeline import read_features
-from mocapclass.recognize import Recognizer
+from mocapclass.body.features import lane_activity
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from layering import layered  # noqa: E402
+from mocapclass.store.learned import shipped_background
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.recognizer import Recognizer
 
 ROOT = Path(__file__).resolve().parent.parent
 LOWER, UPPER = ("walk", "run"), ("bye", "byebye", "guide")

@@ -20,11 +20,11 @@ import csv
 from pathlib import Path
 
 from bench_baseline import nearest_neighbour
-from mocapclass.learned_store import shipped_background
-from mocapclass.evaluation import UNKNOWN, read_labels
-from mocapclass.pipeline import read_features
-from mocapclass.learned_store import LearnedStore
-from mocapclass.recognize import Recognizer
+from mocapclass.store.learned import shipped_background
+from mocapclass.library.evaluation import UNKNOWN, read_labels
+from mocapclass.library.pipeline import read_features
+from mocapclass.store.learned import LearnedStore
+from mocapclass.recognition.recognizer import Recognizer
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "jump")

@@ -33,10 +33,10 @@ from sklearn.metrics import adjusted_rand_score
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import HALVES, family, style  # noqa: E402
-from mocapclass.catalog import Catalog  # noqa: E402
-from mocapclass.discover import Stretch, cluster, library_stretches  # noqa: E402
-from mocapclass.learned_store import LearnedStore  # noqa: E402
-from mocapclass.search import describe  # noqa: E402
+from mocapclass.store.catalog import Catalog  # noqa: E402
+from mocapclass.library.discover import Stretch, cluster, library_stretches  # noqa: E402
+from mocapclass.store.learned import LearnedStore  # noqa: E402
+from mocapclass.library.search import describe  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CONTENTS = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")
@@ -51,9 +51,9 @@ def floor(data: Path, rows: list[dict], k: int) -> tuple[float, float]:
     from scipy.cluster.hierarchy import fcluster, linkage
     from scipy.spatial.distance import squareform
 
-    from mocapclass.compare import posture_distances
-    from mocapclass.features import moving_span, plain_track
-    from mocapclass.pipeline import read_features
+    from mocapclass.recognition.compare import posture_distances
+    from mocapclass.body.features import moving_span, plain_track
+    from mocapclass.library.pipeline import read_features
 
     tracks = []
     for r in rows:
@@ -71,7 +71,7 @@ def linkage_of(stretches: list[Stretch], k: int) -> np.ndarray:
     """scikit-learn's agglomerative clustering (average linkage) of every pair's alignment distance."""
     from sklearn.cluster import AgglomerativeClustering
 
-    from mocapclass.compare import posture_distances
+    from mocapclass.recognition.compare import posture_distances
 
     tracks = [s.track for s in stretches]
     distance = np.array([posture_distances(t, tracks) for t in tracks])

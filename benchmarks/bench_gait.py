@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapclass.evaluation import read_labels
-from mocapclass.features import gait_columns, moving_span
-from mocapclass.pipeline import read_features
+from mocapclass.library.evaluation import read_labels
+from mocapclass.body.features import gait_columns, moving_span
+from mocapclass.library.pipeline import read_features
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "dash", "jump", "hop", "walk-back", "walk-left", "walk-right")

@@ -31,9 +31,9 @@ import csv
 from pathlib import Path
 
 from bench_baseline import nearest_neighbour
-from mocapclass.evaluation import evaluate, read_labels
+from mocapclass.library.evaluation import evaluate, read_labels
 from mocapclass.parameters import Parameters
-from mocapclass.stretches import DECIDERS
+from mocapclass.recognition.stretches import DECIDERS
 
 ROOT = Path(__file__).resolve().parent.parent
 CYCLIC = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right")

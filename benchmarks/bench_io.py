@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from mocapclass import read_bvh
-from mocapclass.formats import read_fbx
-from mocapclass.formats.fbx_tree import read_tree, write_text
+from mocapclass.io.formats import read_fbx
+from mocapclass.io.formats.fbx_tree import read_tree, write_text
 
 ROOT = Path(__file__).resolve().parent.parent
 

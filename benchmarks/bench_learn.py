@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 from mocapclass import read_bvh, write_bvh
-from mocapclass.pipeline import learn_class
-from mocapclass.scene import Motion, Scene
+from mocapclass.library.pipeline import learn_class
+from mocapclass.body.scene import Motion, Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED_TAKE = ROOT.parent / "shared" / "data" / "cmu" / "cmu_01_01_forward_jumps_turn_around.bvh"

@@ -33,11 +33,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from mocapclass.catalog import Catalog
-from mocapclass.learned_store import LearnedStore
-from mocapclass.pipeline import Scheduler
-from mocapclass.search import catalog_search, describe
-from mocapclass.similar import similar
+from mocapclass.store.catalog import Catalog
+from mocapclass.store.learned import LearnedStore
+from mocapclass.library.pipeline import Scheduler
+from mocapclass.library.search import catalog_search, describe
+from mocapclass.library.similar import similar
 
 ROOT = Path(__file__).resolve().parent.parent
 CONTENTS = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")

@@ -34,12 +34,12 @@ import numpy as np
 if __name__ == "__main__" and "--time-one" in sys.argv:  # a measuring process: the code under test first
     sys.path.insert(0, sys.argv[sys.argv.index("--time-one") + 2])
 
-from mocapclass.learned_store import shipped_background  # noqa: E402
+from mocapclass.store.learned import shipped_background  # noqa: E402
 from mocapclass import read_bvh, write_bvh  # noqa: E402
-from mocapclass.pipeline import read_features  # noqa: E402
-from mocapclass.model import ClassLearner  # noqa: E402
-from mocapclass.recognize import Recognizer  # noqa: E402
-from mocapclass.scene import Motion, Scene  # noqa: E402
+from mocapclass.library.pipeline import read_features  # noqa: E402
+from mocapclass.recognition.model import ClassLearner  # noqa: E402
+from mocapclass.recognition.recognizer import Recognizer  # noqa: E402
+from mocapclass.body.scene import Motion, Scene  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")

@@ -23,10 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_recognize import long_take  # noqa: E402
 
 from mocapclass import Classifier  # noqa: E402
-from mocapclass.files import write_atomic  # noqa: E402
-from mocapclass.pipeline import read_features  # noqa: E402
-from mocapclass.report import take_page  # noqa: E402
-from mocapclass.takes import load_take  # noqa: E402
+from mocapclass.io.files import write_atomic  # noqa: E402
+from mocapclass.library.pipeline import read_features  # noqa: E402
+from mocapclass.outputs.report import take_page  # noqa: E402
+from mocapclass.io.takes import load_take  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapclass.learned_store import shipped_background
+from mocapclass.store.learned import shipped_background
 from mocapclass import read_bvh, write_bvh
-from mocapclass.pipeline import read_features
-from mocapclass.model import ClassLearner
-from mocapclass.recognize import Recognizer
-from mocapclass.scene import Motion, Scene
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.recognition.recognizer import Recognizer
+from mocapclass.body.scene import Motion, Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "jump")

@@ -42,9 +42,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_recognize import learn_ten, long_take, older_source  # noqa: E402
 
 from mocapclass import Classifier, read_bvh  # noqa: E402
-from mocapclass.pipeline import read_features  # noqa: E402
-from mocapclass.scene import Motion, Scene  # noqa: E402
-from mocapclass.stream import StreamRecognizer  # noqa: E402
+from mocapclass.library.pipeline import read_features  # noqa: E402
+from mocapclass.body.scene import Motion, Scene  # noqa: E402
+from mocapclass.library.stream import StreamRecognizer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mocapclass.evaluation import evaluate, read_labels
+from mocapclass.library.evaluation import evaluate, read_labels
 
 ROOT = Path(__file__).resolve().parent.parent
 CYCLIC = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right")

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-import mocapclass.features as features
-from mocapclass.compare import SampleBank, posture_distances, track_distances
-from mocapclass.pipeline import read_features
+import mocapclass.body.features as features
+from mocapclass.recognition.compare import SampleBank, posture_distances, track_distances
+from mocapclass.library.pipeline import read_features
 
 ROOT = Path(__file__).resolve().parent.parent
 CONTENTS = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right", "bow", "bye", "byebye", "guide")
@@ -127,10 +127,10 @@ def _ranked(distance: np.ndarray, query: int, among: list[int], alpha: float | N
 def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
     import tempfile
 
-    from mocapclass.catalog import Catalog
-    from mocapclass.learned_store import LearnedStore
-    from mocapclass.search import describe
-    from mocapclass.similar import similar
+    from mocapclass.store.catalog import Catalog
+    from mocapclass.store.learned import LearnedStore
+    from mocapclass.library.search import describe
+    from mocapclass.library.similar import similar
 
     at = {p: i for i, p in enumerate(paths)}
     label = {r["path"]: r["class"] for r in rows}
@@ -138,7 +138,7 @@ def diffusion_trials(data: Path, rows: list[dict], paths: list[str]) -> None:
     from scipy import sparse
     from scipy.sparse.linalg import spsolve
 
-    from mocapclass.discover import affinity, library_stretches, nearest
+    from mocapclass.library.discover import affinity, library_stretches, nearest
 
     distance = np.full((len(paths), len(paths)), np.inf)
     with tempfile.TemporaryDirectory() as folder:

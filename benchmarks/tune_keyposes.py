@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapclass.takes import read_take
-from mocapclass.features import extract_features
-from mocapclass.keyposes import ClusterKeyPoses, ReversalKeyPoses
-from mocapclass.scene import Motion, Scene
+from mocapclass.io.takes import read_take
+from mocapclass.body.features import extract_features
+from mocapclass.body.keyposes import ClusterKeyPoses, ReversalKeyPoses
+from mocapclass.body.scene import Motion, Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 

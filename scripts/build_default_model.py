@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 
 from mocapclass.api import measure_store
-from mocapclass.learned_store import LearnedStore, shipped_background
-from mocapclass.pipeline import learn_class
+from mocapclass.store.learned import LearnedStore, shipped_background
+from mocapclass.library.pipeline import learn_class
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = {"walk": True, "run": True, "jump": False}  # class -> cyclic

@@ -11,8 +11,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from mocapclass.formats import load_scene, read_bvh, write_bvh
-from mocapclass.scene import Motion, Scene
+from mocapclass.io.formats import load_scene, read_bvh, write_bvh
+from mocapclass.body.scene import Motion, Scene
 
 # (origin relative to the shared data folder, class, frame range to cut [start, stop) or None = whole take)
 SAMPLES = [
@@ -41,7 +41,7 @@ SAMPLES = [
 FBX_SAMPLES = ["fbx/cmu_09_11.fbx"]
 # Bandai-Namco takes for the tests of composite motions, copied into gestures/ (not in labels.csv:
 # the default model is walk, run and jump): two gestures of one style to learn, and a walk and the
-# same gestures of another style to layer (mocapclass.layering) into walking while gesturing
+# same gestures of another style to layer (tests/layering.py) into walking while gesturing
 GESTURE_SAMPLES = ["bandai1/dataset-1_bye_normal_001.bvh", "bandai1/dataset-1_guide_normal_001.bvh",
                    "bandai1/dataset-1_walk_angry_001.bvh", "bandai1/dataset-1_bye_angry_001.bvh",
                    "bandai1/dataset-1_guide_angry_001.bvh"]
@@ -116,7 +116,7 @@ def main(shared: Path, out: Path) -> None:
                      f"{meta['license']}; from `{origin}`")
     (out / "gestures").mkdir(exist_ok=True)
     lines += ["", "Bandai-Namco takes in `gestures/` (for the tests of composite motions, layered by",
-              "`mocapclass.layering`; not in labels.csv):", ""]
+              "`tests/layering.py`; not in labels.csv):", ""]
     for origin in GESTURE_SAMPLES:
         meta = shared_labels[origin]
         shutil.copyfile(shared / origin, out / "gestures" / Path(origin).name)

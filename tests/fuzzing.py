@@ -108,7 +108,7 @@ def _binary_value(v) -> bytes:
 
 
 def binary_fbx(root, version: int = 7400) -> bytes:
-    """A binary FBX file of a node tree (as :mod:`mocapclass.formats.fbx_tree` reads it)."""
+    """A binary FBX file of a node tree (as :mod:`mocapclass.io.formats.fbx_tree` reads it)."""
     head = struct.Struct("<QQQB" if version >= 7500 else "<IIIB")
     out = bytearray(b"Kaydara FBX Binary  \x00\x1a\x00" + struct.pack("<I", version))
 

@@ -10,9 +10,9 @@ from lxml import etree
 
 from conftest import run_cli, sample
 from mocapclass import MocapFormatError, read_bvh
-from mocapclass.annotation import DTD_NAME, annotation_path, export_annotation, read_annotation
-from mocapclass.takes import read_take
-from mocapclass.canonical import CORE_JOINTS, map_joints
+from mocapclass.io.annotation import DTD_NAME, annotation_path, export_annotation, read_annotation
+from mocapclass.io.takes import read_take
+from mocapclass.body.canonical import CORE_JOINTS, map_joints
 
 BANDAI = sample("dataset-1_walk_normal_001.bvh")
 

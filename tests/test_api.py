@@ -12,7 +12,7 @@ import pytest
 
 import mocapclass
 from conftest import ROOT, SAMPLES
-from mocapclass.model import ClassLearner
+from mocapclass.recognition.model import ClassLearner
 
 WALKS = [SAMPLES / "m21_walk.bvh", SAMPLES / "m21_female-walk.bvh"]
 

@@ -11,9 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from conftest import ROOT, run_cli
 from mocapclass import MocapFormatError
-from mocapclass.formats import load_scene, read_amc
-from mocapclass.formats.asf_amc import read_asf
-from mocapclass.kinematics import forward_kinematics
+from mocapclass.io.formats import load_scene, read_amc
+from mocapclass.io.formats.asf_amc import read_asf
+from mocapclass.body.kinematics import forward_kinematics
 
 CORPUS = ROOT / "tests" / "compat" / "files"
 ASF, AMC = CORPUS / "lambada.asf", CORPUS / "lambada_01.amc"  # CMU data, 40 frames

@@ -10,7 +10,7 @@ from bvh import Bvh
 
 from conftest import SAMPLES, run_cli, sample, shared_bvh_files
 from mocapclass import MocapFormatError, read_bvh, write_bvh
-from mocapclass.formats import RepairWarning, load_scene
+from mocapclass.io.formats import RepairWarning, load_scene
 
 SMALL = sample("snu_wd2_long_broad_jump.bvh")  # 20 joints, 6 + 19 x 3 channels, 79 frames
 

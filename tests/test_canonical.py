@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from conftest import SAMPLES, sample, shared_bvh_files
 from mocapclass import Scene, read_bvh
-from mocapclass.canonical import CORE_JOINTS, map_joints, name_side, name_stem
+from mocapclass.body.canonical import CORE_JOINTS, map_joints, name_side, name_stem
 
 
 @pytest.mark.parametrize("name, side, stem", [
@@ -138,8 +138,8 @@ def test_take_without_frames_maps_from_its_rest_pose():
 def test_any_tree_gets_a_mapping_or_a_named_refusal():
     """Random joint trees (synthetic: this is about the mapping's control flow, not about bodies),
     some with humanoid names, never make the mapping raise; the ones that lack core joints say which."""
-    from mocapclass.canonical import CANONICAL_JOINTS
-    from mocapclass.scene import Motion, Skeleton
+    from mocapclass.body.canonical import CANONICAL_JOINTS
+    from mocapclass.body.scene import Motion, Skeleton
 
     rng = np.random.default_rng(14)
     words = ["Hips", "Spine", "Chest", "Neck", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg",
@@ -163,7 +163,7 @@ def test_any_tree_gets_a_mapping_or_a_named_refusal():
 
 def _skeleton_scene(tree, name="rig.bvh") -> Scene:
     """A one-frame rest-pose scene from (name, offset, children) tuples (synthetic: a rig's layout)."""
-    from mocapclass.scene import Motion, Skeleton
+    from mocapclass.body.scene import Motion, Skeleton
 
     names, parents, offsets = [], [], []
 

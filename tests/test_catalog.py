@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, SAMPLES, run_cli
-from mocapclass.catalog import Catalog, default_catalog
-from mocapclass.learned_store import LearnedStore
-from mocapclass.search import describe
+from mocapclass.store.catalog import Catalog, default_catalog
+from mocapclass.store.learned import LearnedStore
+from mocapclass.library.search import describe
 
 DEFAULT = LearnedStore(ROOT / "learned")
 TAKES = ("m21_walk.bvh", "m21_female-walk.bvh", "xia_angry_13_000.bvh", "dataset-1_run_active_001.bvh",
@@ -180,7 +180,7 @@ def described(tmp_path_factory):
 def test_similar_finds_walks_for_a_walk_and_prunes_without_losing_any(described, monkeypatch):
     """The four stretches most like a walk, from other takes, are walks; aligning every candidate
     (no pruning) gives the same ranking the lower bound let through."""
-    import mocapclass.similar as module
+    import mocapclass.library.similar as module
     from conftest import sample_labels
 
     labels = {r["file"]: r["class"] for r in sample_labels()}
@@ -221,7 +221,7 @@ def test_overlap_queries_of_nested_classes_agree_with_the_descriptions(tmp_path)
     """Segments of a nested class overlap their parent's: the catalog's recorded overlaps answer
     ``a+b`` with the hits the descriptions give (also a class overlapping itself, and a page)."""
     from mocapclass import read_features
-    from mocapclass.model import ClassLearner
+    from mocapclass.recognition.model import ClassLearner
     walks = [read_features(str(SAMPLES / name)) for name in ("m21_walk.bvh", "m21_female-walk.bvh",
                                                              "dataset-1_walk_normal_001.bvh")]
     store = LearnedStore(tmp_path / "store")

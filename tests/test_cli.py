@@ -13,7 +13,7 @@ import pytest
 from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli, sample
-from mocapclass.annotation import DTD_NAME
+from mocapclass.io.annotation import DTD_NAME
 
 
 def _check_export(out_dir, take, nodes, min_annotated=15):
@@ -180,7 +180,7 @@ def test_recognize_folder_with_jobs_in_input_order_and_mpeg7(tmp_path):
                      str(folder / "sub" / "jump.bvh")]
     written = sorted(p.name for p in (tmp_path / "mpeg7").glob("*.xml"))
     assert len(written) == 3
-    from mocapclass.outputs import MPEG7_DTD
+    from mocapclass.outputs.records import MPEG7_DTD
     dtd = etree.DTD(str(tmp_path / "mpeg7" / MPEG7_DTD))
     assert all(dtd.validate(etree.parse(str(p))) for p in (tmp_path / "mpeg7").glob("*.mpeg7.xml"))
 
@@ -270,8 +270,8 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     """The shipped store's figures are what leave-one-out measures on its models; a store written
     before (format 1, data files of format 3) recognizes as it did and gains them when a class is
     learned into it."""
-    from mocapclass.learned_store import LearnedStore, shipped_background
-    from mocapclass.recognize import Recognizer
+    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.recognition.recognizer import Recognizer
     store = tmp_path / "store"
     shutil.copytree(ROOT / "learned", store)
     measured = Recognizer(LearnedStore(store).load(), shipped_background()).leave_one_out()

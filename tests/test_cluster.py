@@ -17,10 +17,10 @@ from conftest import ROOT, SAMPLES, run_cli, sample_labels
 
 distributed = pytest.importorskip("distributed", reason="dask.distributed not installed (pip install '.[cluster]')")
 
-from mocapclass.evaluation import evaluate  # noqa: E402
-from mocapclass.learned_store import LearnedStore  # noqa: E402
-from mocapclass.pipeline import Scheduler  # noqa: E402
-from mocapclass.search import describe  # noqa: E402
+from mocapclass.library.evaluation import evaluate  # noqa: E402
+from mocapclass.store.learned import LearnedStore  # noqa: E402
+from mocapclass.library.pipeline import Scheduler  # noqa: E402
+from mocapclass.library.search import describe  # noqa: E402
 
 DEFAULT = LearnedStore(ROOT / "learned")
 

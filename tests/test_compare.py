@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapclass.compare import SIMILARITY_FLOOR, dtw, group_norms, posture_distance, posture_distances, similarity_matrix
-from mocapclass.features import FEATURE_COUNT, GROUPS
+from mocapclass.recognition.compare import SIMILARITY_FLOOR, dtw, group_norms, posture_distance, posture_distances, similarity_matrix
+from mocapclass.body.features import FEATURE_COUNT, GROUPS
 
 
 def _reference_dtw(cost):
@@ -49,8 +49,8 @@ def test_similarity_is_the_thesis_formula_per_group():
 
 def test_a_window_must_move_every_body_part_the_reference_moves():
     """Arms waving hard do not make up for legs standing still against a walking reference."""
-    from mocapclass.features import group_slices
-    from mocapclass.compare import match_references
+    from mocapclass.body.features import group_slices
+    from mocapclass.recognition.compare import match_references
 
     slices = group_slices()
     times = np.arange(6) / 6.0
@@ -84,7 +84,7 @@ def test_posture_distances_are_the_plain_dynamic_programme_over_squared_distance
 
 
 def test_track_distances_align_whole_or_average_the_pieces_of_a_long_stretch():
-    from mocapclass.compare import SampleBank, track_distances
+    from mocapclass.recognition.compare import SampleBank, track_distances
 
     rng = np.random.default_rng(4)
     for _ in range(20):
@@ -119,7 +119,7 @@ def test_similarity_matrix_is_the_formula_for_every_pair():
 def test_subsequence_alignment_is_the_best_path_found_by_brute_force():
     from itertools import product
 
-    from mocapclass.compare import subsequence_alignment
+    from mocapclass.recognition.compare import subsequence_alignment
 
     rng = np.random.default_rng(6)
     for rows, columns in ((1, 4), (3, 6), (4, 9)):
@@ -142,7 +142,7 @@ def test_remembered_columns_give_the_same_similarities_over_overlapping_windows(
     """A stream's windows share key poses: their columns come back from the ring, the others are
     computed; a key pose without a key (-1) is neither taken nor kept; a key a ring's size later
     takes the slot over."""
-    from mocapclass.compare import RememberedColumns
+    from mocapclass.recognition.compare import RememberedColumns
 
     rng = np.random.default_rng(3)
     reference, poses = rng.normal(size=(7, FEATURE_COUNT)), rng.normal(size=(40, FEATURE_COUNT))

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from mocapclass.takes import read_take
-from mocapclass.canonical import SIDES, name_side
+from mocapclass.io.takes import read_take
+from mocapclass.body.canonical import SIDES, name_side
 from mocapclass.errors import MocapFormatError
-from mocapclass.features import extract_features
+from mocapclass.body.features import extract_features
 
 CORPUS = Path(__file__).parent / "compat"
 ROWS = list(csv.DictReader(open(CORPUS / "MANIFEST.csv", encoding="utf-8")))

@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
-from mocapclass import compare, compiled, filters, keyposes, kinematics, recognize
-from mocapclass.formats import bvh
+from mocapclass.recognition import compare
+from mocapclass.kernels import compiled
+from mocapclass.kernels import filters
+from mocapclass.body import keyposes
+from mocapclass.body import kinematics
+from mocapclass.recognition import recognizer as recognize
+from mocapclass.io.formats import bvh
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -55,9 +60,9 @@ def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_i
     """On random tracks and on real sample takes' stretches against the shipped store's samples,
     aligned whole and in pieces; and the classifier's ``reaches`` answers as aligning every sample would."""
     from conftest import SAMPLES
-    from mocapclass.features import motion_track
-    from mocapclass.learned_store import LearnedStore, shipped_background
-    from mocapclass.pipeline import read_features
+    from mocapclass.body.features import motion_track
+    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.library.pipeline import read_features
 
     rng = np.random.default_rng(3)
     for _ in range(50):
@@ -89,8 +94,8 @@ def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch
     """Every similarity, alignment and track distance of recognizing real sample takes, computed
     by the twins (below the thresholds, as in a fresh process) and by the compiled loops."""
     from conftest import SAMPLES
-    from mocapclass.learned_store import LearnedStore, shipped_background
-    from mocapclass.pipeline import read_features
+    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.library.pipeline import read_features
 
     twins = {name: getattr(compare, name) for name in ("_similarities_numpy", "_match_numpy", "_track_distances_numpy")}
     seen = {name: [] for name in twins}
@@ -119,7 +124,7 @@ def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch
 
 def test_forward_kinematics_and_the_bvh_scanner_give_the_same_numbers_both_ways(monkeypatch):
     from conftest import SAMPLES
-    from mocapclass.formats import load_scene
+    from mocapclass.io.formats import load_scene
 
     for path in sorted(SAMPLES.glob("*.bvh"))[:6]:
         scene = load_scene(path)
@@ -138,8 +143,8 @@ def test_window_scores_shared_over_threads_equal_those_in_one(monkeypatch):
     """The classes' windows matched on a thread per core (long takes) give the same numbers as one
     after another, on a real sample take with the shipped store."""
     from conftest import SAMPLES
-    from mocapclass.learned_store import LearnedStore, shipped_background
-    from mocapclass.pipeline import read_features
+    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.library.pipeline import read_features
 
     store = LearnedStore(SAMPLES.parent.parent / "learned")
     recognizer = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())

@@ -14,14 +14,14 @@ from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli
 from mocapclass.errors import MocapFormatError
-from mocapclass.features import lane_of, parse_parts
-from mocapclass.layering import arm_joints, layered
-from mocapclass.learned_store import LearnedStore, shipped_background
-from mocapclass.model import class_parts
-from mocapclass.outputs import mpeg7_tree, text_lines
-from mocapclass.pipeline import learn_class, read_features
-from mocapclass.recognize import Recognizer
-from mocapclass.takes import read_take
+from mocapclass.body.features import lane_of, parse_parts
+from layering import arm_joints, layered
+from mocapclass.store.learned import LearnedStore, shipped_background
+from mocapclass.recognition.model import class_parts
+from mocapclass.outputs.records import mpeg7_tree, text_lines
+from mocapclass.library.pipeline import learn_class, read_features
+from mocapclass.recognition.recognizer import Recognizer
+from mocapclass.io.takes import read_take
 
 GESTURES = SAMPLES / "gestures"
 ARMS = {"left_arm", "right_arm"}
@@ -162,7 +162,7 @@ def test_cli_parts_json_search_and_a_store_that_refuses_bad_parts(store, layered
 def test_a_stored_recognizer_composes_as_the_one_it_was_measured_on(store, layered_takes):
     """The lanes' classifiers are saved with what learn measured, and loaded back alike."""
     from mocapclass.api import measure_store
-    from mocapclass.model import FITTED
+    from mocapclass.recognition.model import FITTED
     measure_store(store)
     take = read_features(str(layered_takes["guide"]))
     loaded = Recognizer(store.load(), shipped_background())

@@ -8,8 +8,8 @@ import pytest
 
 from conftest import SAMPLES, SHARED, run_cli, sample
 from mocapclass import Classifier
-from mocapclass.formats import load_scene
-from mocapclass.kinematics import forward_kinematics
+from mocapclass.io.formats import load_scene
+from mocapclass.body.kinematics import forward_kinematics
 
 CLASSIFIER = Classifier.from_store()  # the shipped walk/run/jump model
 LONG = SHARED / "cmu" / "cmu_01_01_forward_jumps_turn_around.bvh"  # 23 s: jumps, turns between

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from conftest import ROOT
-from mocapclass.learned_store import LearnedStore
+from mocapclass.store.learned import LearnedStore
 
 sys.path.insert(0, str(ROOT / "scripts"))
 import build_default_model  # noqa: E402
@@ -37,9 +37,9 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     (a stretch named whole used to report 0.00 when no window of its class matched there), and at
     or above its class's limit; the take's best score is its segments'."""
     from conftest import shared_bvh_files
-    from mocapclass.learned_store import shipped_background
-    from mocapclass.pipeline import read_features
-    from mocapclass.recognize import Recognizer
+    from mocapclass.store.learned import shipped_background
+    from mocapclass.library.pipeline import read_features
+    from mocapclass.recognition.recognizer import Recognizer
     recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
     scores, under = [], 0
     for path in shared_bvh_files() + sorted(shared.rglob("*.fbx")):

@@ -15,7 +15,7 @@ import pytest
 from scipy import sparse
 
 from conftest import run_cli, sample
-from mocapclass.discover import eigengap
+from mocapclass.library.discover import eigengap
 
 SAMPLES = sample("m21_walk.bvh").parent
 

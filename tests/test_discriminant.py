@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from conftest import sample, sample_labels
-from mocapclass.discriminant import Discriminant, describe, describe_windows
-from mocapclass.pipeline import read_features
-from mocapclass.keyposes import make_extractor
-from mocapclass.model import trim_still
+from mocapclass.recognition.discriminant import Discriminant, describe, describe_windows
+from mocapclass.library.pipeline import read_features
+from mocapclass.body.keyposes import make_extractor
+from mocapclass.recognition.model import trim_still
 
 
 def test_window_descriptors_equal_describing_each_window():

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import SAMPLES, run_cli
 from mocapclass import MocapFormatError
-from mocapclass.evaluation import UNKNOWN, evaluate, parse_filter, read_labels
+from mocapclass.library.evaluation import UNKNOWN, evaluate, parse_filter, read_labels
 
 LABELS = SAMPLES / "labels.csv"
 

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli, sample
-from mocapclass.learned_store import shipped_background
-from mocapclass.canonical import map_joints
+from mocapclass.store.learned import shipped_background
+from mocapclass.body.canonical import map_joints
 from mocapclass.errors import MocapFormatError
-from mocapclass.pipeline import read_features
-from mocapclass.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
-from mocapclass.formats.fbx import scene_tree
-from mocapclass.formats.fbx_tree import read_tree, write_text
-from mocapclass.kinematics import forward_kinematics
-from mocapclass.model import ClassLearner
-from mocapclass.recognize import Recognizer
+from mocapclass.library.pipeline import read_features
+from mocapclass.io.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
+from mocapclass.io.formats.fbx import scene_tree
+from mocapclass.io.formats.fbx_tree import read_tree, write_text
+from mocapclass.body.kinematics import forward_kinematics
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.recognition.recognizer import Recognizer
 
 SAMPLE_FBX = sample("fbx/cmu_09_11.fbx")
 SHARED_FBX = ("cmu_01_01", "cmu_07_01", "cmu_08_02", "cmu_09_11", "cmu_49_08", "cmu_55_01")

@@ -9,11 +9,11 @@ import pytest
 
 from conftest import sample
 from mocapclass import MocapFormatError, read_bvh
-from mocapclass.canonical import map_joints
-from mocapclass.features import FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices
-from mocapclass.pipeline import read_features
-from mocapclass.takes import parse_take_spec
-from mocapclass.scene import Motion, Scene
+from mocapclass.body.canonical import map_joints
+from mocapclass.body.features import FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices
+from mocapclass.library.pipeline import read_features
+from mocapclass.io.takes import parse_take_spec
+from mocapclass.body.scene import Motion, Scene
 
 WALKS = {"bandai": "dataset-1_walk_normal_001.bvh", "xia": "xia_neutral_01_000.bvh", "m21": "m21_walk.bvh",
          "woody2": "snu_wd2_WalkForwardNormal00.bvh"}
@@ -108,7 +108,7 @@ def test_a_one_frame_pose_is_that_pose_held_still():
 
 
 def _gait(name):
-    from mocapclass.features import gait_columns, moving_span
+    from mocapclass.body.features import gait_columns, moving_span
     take = read_features(str(sample(name)))
     first, last = moving_span(take.values)
     return gait_columns(take, first, last).mean(axis=0)
@@ -127,7 +127,7 @@ def test_gait_columns_tell_a_walk_from_a_run_on_every_rig():
 
 
 def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
-    from mocapclass.features import POSTURE_JOINTS, mirrored_track, motion_track
+    from mocapclass.body.features import POSTURE_JOINTS, mirrored_track, motion_track
     take = read_features(str(sample("m21_walk.bvh")))
     track = motion_track(take)
     mirrored = mirrored_track(track)
@@ -139,7 +139,7 @@ def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
 
 
 def _stream_features(scene, chunks, **options):
-    from mocapclass.features import FeatureStream
+    from mocapclass.body.features import FeatureStream
 
     stream = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, **options)
     values, frames = scene.motion.values, len(scene.motion.values)
@@ -164,7 +164,7 @@ def test_stream_features_before_the_first_calibration_are_the_take_so_far(name):
 
 
 def _whole_take_positions(scene):
-    from mocapclass import features
+    from mocapclass.body import features
 
     mapping = map_joints(scene)
     names, indices = features._position_joints(mapping), mapping.indices(scene.skeleton)
@@ -178,7 +178,7 @@ def test_stream_features_are_the_take_in_the_stream_calibration_and_it_converges
     whole take's features in the stream's calibration of the moment, whatever the pieces; the
     calibration, measured again every 0.5 s over all final frames so far, ends within the bins of
     the whole take's; the buffer keeps what was asked for and drops the rest."""
-    from mocapclass import features
+    from mocapclass.body import features
 
     scene = read_bvh(sample("xia_neutral_01_000.bvh"))  # 327 frames at 120 fps: 82 feature frames
     at, mapping = _whole_take_positions(scene)
@@ -205,7 +205,7 @@ def test_stream_features_are_the_take_in_the_stream_calibration_and_it_converges
 
 
 def test_stream_features_refuse_a_frame_no_longer_kept():
-    from mocapclass.features import FeatureStream
+    from mocapclass.body.features import FeatureStream
 
     scene = read_bvh(sample("xia_neutral_01_000.bvh"))
     stream = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, keep_s=0.5, calibrate_s=0.5)

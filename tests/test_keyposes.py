@@ -7,11 +7,11 @@ import pytest
 
 from conftest import SAMPLES, sample
 from mocapclass import read_bvh
-from mocapclass.canonical import map_joints
-from mocapclass.features import extract_features
-from mocapclass.pipeline import read_features
-from mocapclass.keyposes import ClusterKeyPoses, ReversalKeyPoses, _pose_columns, make_extractor
-from mocapclass.scene import Motion, Scene
+from mocapclass.body.canonical import map_joints
+from mocapclass.body.features import extract_features
+from mocapclass.library.pipeline import read_features
+from mocapclass.body.keyposes import ClusterKeyPoses, ReversalKeyPoses, _pose_columns, make_extractor
+from mocapclass.body.scene import Motion, Scene
 
 EXTRACTORS = [ReversalKeyPoses(), ClusterKeyPoses()]
 
@@ -82,8 +82,8 @@ def test_prominent_peaks_are_scipy_s_find_peaks_with_a_prominence():
     from scipy.ndimage import gaussian_filter1d
     from scipy.signal import find_peaks
 
-    from mocapclass.keyposes import ReversalKeyPoses, prominent_peaks
-    from mocapclass.pipeline import read_features
+    from mocapclass.body.keyposes import ReversalKeyPoses, prominent_peaks
+    from mocapclass.library.pipeline import read_features
 
     rng = np.random.default_rng(0)
     for _ in range(500):
@@ -102,6 +102,6 @@ def test_prominent_peaks_are_scipy_s_find_peaks_with_a_prominence():
 
 
 def test_the_command_line_offers_every_extractor():
-    from mocapclass.keyposes import EXTRACTORS
+    from mocapclass.body.keyposes import EXTRACTORS
     from mocapclass.parameters import EXTRACTOR_NAMES
     assert tuple(sorted(EXTRACTORS)) == EXTRACTOR_NAMES

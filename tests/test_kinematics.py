@@ -8,8 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from conftest import SAMPLES, sample, shared_bvh_files
 from mocapclass import Motion, Skeleton, read_bvh
-from mocapclass.canonical import map_joints, reference_positions
-from mocapclass.kinematics import forward_kinematics, rest_positions, up_axis
+from mocapclass.body.canonical import map_joints, reference_positions
+from mocapclass.body.kinematics import forward_kinematics, rest_positions, up_axis
 
 
 def _elementary(axis: str, degrees: float) -> np.ndarray:

@@ -12,7 +12,7 @@ import pytest
 from lxml import etree
 
 from conftest import SHARED, run_cli, sample
-from mocapclass.labels import timecode, timecode_rate, timecode_step
+from mocapclass.outputs.labels import timecode, timecode_rate, timecode_step
 
 TAKES = [sample("xia_neutral_01_000.bvh"), sample("cmu_01_01_forward_jumps_turn_around_frames720-879.bvh"),
          sample("snu_wd2_1foot_contact_run.bvh")]

@@ -10,11 +10,11 @@ from lxml import etree
 
 from conftest import SAMPLES, sample, sample_labels
 from mocapclass import MocapFormatError
-from mocapclass import learned_store as store_module
-from mocapclass.pipeline import read_features
-from mocapclass.learned_store import STORE_DTD, LearnedStore, read_model, split_class_path
-from mocapclass.model import ClassLearner
-from mocapclass.pipeline import learn_class
+from mocapclass.store import learned as store_module
+from mocapclass.library.pipeline import read_features
+from mocapclass.store.learned import STORE_DTD, LearnedStore, read_model, split_class_path
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.library.pipeline import learn_class
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +169,7 @@ def test_a_data_file_reads_back_from_its_binary_copy_only_while_its_text_is_unch
     """The binary copy beside a data file gives the model its text gives (every field, the same
     types); a damaged copy is a warning and the text is parsed; a copy of other text is not used."""
     import shutil
-    from mocapclass.model import fingerprint
+    from mocapclass.recognition.model import fingerprint
     store = LearnedStore(tmp_path / "store")
     data = store.save("walk", models["walk"])
     copy = data.with_name(data.name + ".npz")

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.features import FEATURE_COUNT, GROUPS, group_slices
-from mocapclass.pipeline import read_features
-from mocapclass.model import ClassLearner, combine
+from mocapclass.body.features import FEATURE_COUNT, GROUPS, group_slices
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.model import ClassLearner, combine
 
 GROUP_NAMES = [g for g, _ in GROUPS]
 

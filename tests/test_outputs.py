@@ -9,11 +9,11 @@ import pytest
 from lxml import etree
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.learned_store import shipped_background
-from mocapclass.pipeline import read_features
-from mocapclass.learned_store import LearnedStore
-from mocapclass.outputs import MPEG7_DTD, MPEG7_NAMESPACE, json_line, text_lines, write_mpeg7
-from mocapclass.recognize import Recognizer
+from mocapclass.store.learned import shipped_background
+from mocapclass.library.pipeline import read_features
+from mocapclass.store.learned import LearnedStore
+from mocapclass.outputs.records import MPEG7_DTD, MPEG7_NAMESPACE, json_line, text_lines, write_mpeg7
+from mocapclass.recognition.recognizer import Recognizer
 from conftest import ROOT
 
 KEYS = {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}
@@ -66,7 +66,7 @@ def test_mpeg7_validates_and_describes_segments(result, tmp_path):
 
 
 def test_nested_descriptors(tmp_path):
-    from mocapclass.model import ClassLearner
+    from mocapclass.recognition.model import ClassLearner
     rows = [r for r in sample_labels() if r["class"] == "walk"]
     walks = [read_features(str(SAMPLES / r["file"])) for r in rows]
     models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_

@@ -11,10 +11,10 @@ import pytest
 
 from conftest import SAMPLES, sample_labels
 from mocapclass import Classifier
-from mocapclass.learned_store import LearnedStore, shipped_background
+from mocapclass.store.learned import LearnedStore, shipped_background
 from mocapclass.parameters import DEFAULT, Parameters
-from mocapclass.pipeline import read_features
-from mocapclass.recognize import Recognizer
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.recognizer import Recognizer
 
 
 def test_parameters_read_back_from_text_and_refuse_unknown_names():
@@ -64,7 +64,7 @@ def test_the_shipped_model_was_measured_at_the_default_operating_point():
     """scripts/build_default_model.py measured the shipped store at the defaults, with the shipped
     background: a default or the background changed without rebuilding it would show its figures
     for another operating point, and every recognizer over it would measure again."""
-    from mocapclass.model import FITTED
+    from mocapclass.recognition.model import FITTED
     FITTED.clear()
     shipped = LearnedStore(SAMPLES.parent.parent / "learned")
     models = shipped.load()

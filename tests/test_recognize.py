@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.learned_store import shipped_background
-from mocapclass.features import group_slices
-from mocapclass.pipeline import read_features
-from mocapclass.model import ClassLearner
+from mocapclass.store.learned import shipped_background
+from mocapclass.body.features import group_slices
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.model import ClassLearner
 from mocapclass.parameters import DEFAULT
-from mocapclass.recognize import Recognizer, class_limit
+from mocapclass.recognition.recognizer import Recognizer, class_limit
 
 CYCLIC = ("walk", "run")
 

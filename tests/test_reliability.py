@@ -24,14 +24,14 @@ import pytest
 
 from conftest import ROOT, run_cli, sample
 from fuzzing import binary_fbx, deep_ascii_fbx, deep_bvh, deep_xml, mutate
-from mocapclass.annotation import export_annotation
-from mocapclass.takes import read_take
+from mocapclass.io.annotation import export_annotation
+from mocapclass.io.takes import read_take
 from mocapclass.errors import MocapFormatError
-from mocapclass.formats import read_bvh, read_fbx, write_fbx
-from mocapclass.formats.fbx import scene_tree
-from mocapclass.learned_store import FAULT_ENV, LearnedStore, read_model
-from mocapclass.pipeline import learn_class
-from mocapclass.scene import Motion, Scene
+from mocapclass.io.formats import read_bvh, read_fbx, write_fbx
+from mocapclass.io.formats.fbx import scene_tree
+from mocapclass.store.learned import FAULT_ENV, LearnedStore, read_model
+from mocapclass.library.pipeline import learn_class
+from mocapclass.body.scene import Motion, Scene
 
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1" if os.environ.get("MOCAPCLASS_LONG") == "1" else "0.25"))
 CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.features import moving_span, plain_track
-from mocapclass.learned_store import LearnedStore, shipped_background
-from mocapclass.model import ClassLearner
-from mocapclass.pipeline import read_features
-from mocapclass.recognize import Recognizer
-from mocapclass.rocket import ALPHAS, Kernels, Rocket, balanced, dilations, resampled
+from mocapclass.body.features import moving_span, plain_track
+from mocapclass.store.learned import LearnedStore, shipped_background
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.recognizer import Recognizer
+from mocapclass.recognition.rocket import ALPHAS, Kernels, Rocket, balanced, dilations, resampled
 
 REFERENCE = Path(__file__).resolve().parent / "reference" / "aeon_minirocket.npz"
 
@@ -100,7 +100,7 @@ def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(t
     the XML; a recognizer over the store only loads it and answers as one that measured; a damaged
     file is a warning and recognition goes on (measured again); one measured on other models is
     not used."""
-    from mocapclass.model import FITTED
+    from mocapclass.recognition.model import FITTED
     rows = [r for r in sample_labels() if r["class"] in ("walk", "run")]
     store = tmp_path / "store"
     for cls in ("walk", "run"):
@@ -151,8 +151,8 @@ def test_a_store_of_format_3_keeps_its_rocket_classifier(tmp_path):
     """A store written before format 4 kept the rocket classifier alone in rocket-HASH.npz: it is
     read, and the recognizer uses it rather than fitting its own."""
     import shutil
-    from mocapclass import rocket as rocket_module
-    from mocapclass.model import FITTED
+    from mocapclass.recognition import rocket as rocket_module
+    from mocapclass.recognition.model import FITTED
     store = tmp_path / "store"
     shutil.copytree(Path(__file__).resolve().parents[1] / "learned", store)
     (saved,) = store.glob("fitted-*.npz")

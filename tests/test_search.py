@@ -12,14 +12,14 @@ import pytest
 from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli, sample, sample_labels
-from mocapclass.learned_store import shipped_background
-from mocapclass.pipeline import read_features
-from mocapclass.learned_store import LearnedStore
-from mocapclass.model import ClassLearner
-from mocapclass.pipeline import learn_class
-from mocapclass.recognize import Recognizer
-from mocapclass.search import class_matches, describe, find_descriptions, read_description, search
-from mocapclass.timeline import SVG, timeline_svg
+from mocapclass.store.learned import shipped_background
+from mocapclass.library.pipeline import read_features
+from mocapclass.store.learned import LearnedStore
+from mocapclass.recognition.model import ClassLearner
+from mocapclass.library.pipeline import learn_class
+from mocapclass.recognition.recognizer import Recognizer
+from mocapclass.library.search import class_matches, describe, find_descriptions, read_description, search
+from mocapclass.outputs.timeline import SVG, timeline_svg
 
 DEFAULT = LearnedStore(ROOT / "learned")
 

@@ -15,8 +15,8 @@ import pytest
 
 from conftest import SHARED, sample
 from mocapclass import Classifier, read_bvh
-from mocapclass.sources import MAX_ROW_BYTES, FrameRows, parse_address, tcp_frames
-from mocapclass.stream import StreamRecognizer
+from mocapclass.io.sources import MAX_ROW_BYTES, FrameRows, parse_address, tcp_frames
+from mocapclass.library.stream import StreamRecognizer
 
 CLASSIFIER = Classifier.from_store()  # the shipped walk/run/jump model (or ./learned)
 
@@ -262,8 +262,8 @@ def test_a_stream_within_one_window_ends_with_the_offline_answer_even_after_deci
     """Segments decided while the frames came (settle 1 s) are named and described again at the end
     when the whole stream fits in the window: the result is the offline recognition, details too.
     The stream: a Bandai-Namco walk, then a run of the same actor's skeleton (9 s at 30 fps)."""
-    from mocapclass.formats.bvh import write_bvh
-    from mocapclass.scene import Motion, Scene
+    from mocapclass.io.formats.bvh import write_bvh
+    from mocapclass.body.scene import Motion, Scene
 
     walk, run = read_bvh(sample("dataset-1_walk_normal_001.bvh")), read_bvh(sample("dataset-1_run_active_001.bvh"))
     values = np.concatenate([walk.motion.values, run.motion.values])

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.compare import posture_distance
-from mocapclass.features import mirrored_track, motion_track, moving_span
-from mocapclass.pipeline import read_features
-from mocapclass.model import ClassLearner
+from mocapclass.recognition.compare import posture_distance
+from mocapclass.body.features import mirrored_track, motion_track, moving_span
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.model import ClassLearner
 from mocapclass.parameters import DEFAULT
-from mocapclass.learned_store import shipped_background
-from mocapclass.stretches import StretchClassifier, track_distance
+from mocapclass.store.learned import shipped_background
+from mocapclass.recognition.stretches import StretchClassifier, track_distance
 
 
 def _track(path):
@@ -58,7 +58,7 @@ def test_the_background_competes(classifier, models):
 def test_moving_stretches_no_window_found_are_judged_whole(models):
     """The half of a held-out walk that no segment covers becomes a walk segment; a background take
     of other motion gives none."""
-    from mocapclass.recognize import Recognizer
+    from mocapclass.recognition.recognizer import Recognizer
     recognizer = Recognizer(models, shipped_background())
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
     timeline = next(iter(recognizer._key_poses(take).values()))
@@ -95,8 +95,8 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     """Synthetic tracks: a sideways class first (not mirrored), then a class of two samples that are
     each their own mirror: each one's nearest other sample is the other one, never itself."""
     from types import SimpleNamespace
-    from mocapclass.features import FEATURE_COUNT, TRACK_COUNT
-    from mocapclass.stretches import TRACK_VELOCITY
+    from mocapclass.body.features import FEATURE_COUNT, TRACK_COUNT
+    from mocapclass.recognition.stretches import TRACK_VELOCITY
 
     def model(*tracks):
         still_poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)), times_s=np.arange(3.0))
@@ -120,8 +120,8 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
     """Synthetic: two classes with the same tracks, one whose key poses turn left at 0.6 rad/s (a
     walk turning left mirrored is a walk turning right), one that turns both ways in turn."""
     from types import SimpleNamespace
-    from mocapclass.features import FEATURE_COUNT, ROOT_FEATURES, TRACK_COUNT, group_slices
-    from mocapclass.stretches import TRACK_VELOCITY
+    from mocapclass.body.features import FEATURE_COUNT, ROOT_FEATURES, TRACK_COUNT, group_slices
+    from mocapclass.recognition.stretches import TRACK_VELOCITY
 
     yaw = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
 
@@ -140,8 +140,8 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
 
 
 def test_a_sample_done_faster_has_fewer_frames_and_faster_travel():
-    from mocapclass.features import TRACK_COUNT
-    from mocapclass.stretches import TRACK_VELOCITY, retimed_track
+    from mocapclass.body.features import TRACK_COUNT
+    from mocapclass.recognition.stretches import TRACK_VELOCITY, retimed_track
 
     track = np.zeros((21, TRACK_COUNT))
     track[:, 0] = np.linspace(0.0, 1.0, 21)  # a joint moving steadily
@@ -157,7 +157,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     """Synthetic: a class of two different still tracks, each also counted slower and faster (a
     still track retimed is itself): each one's nearest other sample is the other one."""
     from types import SimpleNamespace
-    from mocapclass.features import FEATURE_COUNT, TRACK_COUNT
+    from mocapclass.body.features import FEATURE_COUNT, TRACK_COUNT
 
     poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)), times_s=np.arange(3.0))
     tracks = [np.zeros((8, TRACK_COUNT)), np.full((8, TRACK_COUNT), 0.05)]
@@ -173,7 +173,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
 def test_mirrored_features_give_the_mirrored_track():
     """A take's features mirrored (left for right) have the mirror of its motion track, and
     mirrored twice are the take again (a real sample take)."""
-    from mocapclass.features import mirrored_features
+    from mocapclass.body.features import mirrored_features
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
     mirrored = mirrored_features(take)
     first, last = moving_span(take.values)
@@ -187,7 +187,7 @@ def test_mirrored_features_give_the_mirrored_track():
 def test_one_handed_classes_are_not_mirrored(shared):
     """Bandai-Namco's bye and guide are done with the right hand: their samples count only as they
     are; walks and bows (both sides alike) also count mirrored."""
-    from mocapclass.stretches import _one_sided
+    from mocapclass.recognition.stretches import _one_sided
     styles = ("normal", "happy", "sad")
     names = ("bye", "guide", "walk", "bow", "byebye")
     takes = [read_features(str(shared / "bandai1" / f"dataset-1_{n}_{s}_001.bvh")) for n in names for s in styles]
@@ -201,8 +201,8 @@ def test_left_is_not_right(shared, gesture, least):
     from three other styles' takes mirrored: five more styles' takes come out right-hand as they
     are and left-hand mirrored (measured 9 of 10 for bye, one unknown; 8 of 10 for guide; with
     mirrored sample copies of both classes bye 8 of 10, two right-hand takes named left)."""
-    from mocapclass.features import mirrored_features
-    from mocapclass.recognize import Recognizer
+    from mocapclass.body.features import mirrored_features
+    from mocapclass.recognition.recognizer import Recognizer
 
     def take(style):
         return read_features(str(shared / "bandai1" / f"dataset-1_{gesture}_{style}_001.bvh"))
@@ -222,10 +222,10 @@ def test_a_store_of_several_rigs_leaves_each_rig_out_at_once():
     """The shipped model's samples come from several skeletons: leave-one-out leaves out every
     sample of the left-out one's rig (what carries across rigs), so no sample is named by one of its
     own rig; samples of one rig are left out one at a time."""
-    from mocapclass.features import rig_of
-    from mocapclass.formats import load_scene
-    from mocapclass.learned_store import LearnedStore
-    from mocapclass.stretches import sample_groups
+    from mocapclass.body.features import rig_of
+    from mocapclass.io.formats import load_scene
+    from mocapclass.store.learned import LearnedStore
+    from mocapclass.recognition.stretches import sample_groups
     models = LearnedStore(SAMPLES.parent.parent / "learned").load()
     groups = sample_groups(models)
     for name, model in models.items():
@@ -247,7 +247,7 @@ def _turning(shared, style: str, rate: float):
     heading turning: a walk in a wide circle)."""
     from dataclasses import replace
 
-    from mocapclass.features import column
+    from mocapclass.body.features import column
     take = read_features(str(shared / "bandai1" / f"dataset-1_walk_{style}_001.bvh"))
     values = take.values.copy()
     values[:, column("root", "yaw_rate")] += rate
@@ -257,7 +257,7 @@ def _turning(shared, style: str, rate: float):
 def test_a_walk_turning_left_is_not_one_turning_right(shared):
     """Walks turning 0.2 rad/s left and right learned from three styles come out turning the way
     they do in five more styles, each way (measured 10 of 10)."""
-    from mocapclass.recognize import Recognizer
+    from mocapclass.recognition.recognizer import Recognizer
 
     styles = ("normal", "happy", "sad")
     takes = [_turning(shared, s, 0.2) for s in styles] + [_turning(shared, s, -0.2) for s in styles]
@@ -276,7 +276,7 @@ def test_a_class_turning_slowly_but_far_is_not_mirrored(shared):
     more than a radian over the take: its class is one-sided (mirrored copies of it would be the
     circle the other way round); the same walks straight are mirrored."""
     from mocapclass.parameters import DEFAULT
-    from mocapclass.stretches import _one_sided
+    from mocapclass.recognition.stretches import _one_sided
 
     styles = ("normal", "happy", "sad")
     circle = ClassLearner(cyclic=True).fit([_turning(shared, s, 0.2) for s in styles], ["circle"] * 3).models_["circle"]

@@ -30,15 +30,15 @@ __version__ = "0.1.0"
 # command that needs little (``mocapclass --help``) do not pay for the recognizer's modules.
 _WHERE = {
     "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
-    "TakeFeatures": "features", "load_scene": "formats", "read_bvh": "formats", "write_bvh": "formats",
-    "LabelsError": "labels", "read_labels": "labels", "LearnedStore": "learned_store", "shipped_background": "learned_store", "Background": "model",
-    "ClassModel": "model", "Parameters": "parameters", "Scheduler": "pipeline", "TakeResult": "pipeline",
-    "read_features": "pipeline", "Best": "recognize", "Recognition": "recognize", "Recognizer": "recognize",
-    "Segment": "recognize", "Motion": "scene", "Scene": "scene", "Skeleton": "scene", "Hit": "search",
-    "describe": "search", "search_library": "search", "Match": "similar", "StreamEvent": "stream",
-    "StreamRecognizer": "stream", "Take": "takes", "collect_takes": "takes", "load_take": "takes",
+    "TakeFeatures": "body.features", "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
+    "LabelsError": "outputs.labels", "read_labels": "outputs.labels", "LearnedStore": "store.learned", "shipped_background": "store.learned", "Background": "recognition.model",
+    "ClassModel": "recognition.model", "Parameters": "parameters", "Scheduler": "library.pipeline", "TakeResult": "library.pipeline",
+    "read_features": "library.pipeline", "Best": "recognition.recognizer", "Recognition": "recognition.recognizer", "Recognizer": "recognition.recognizer",
+    "Segment": "recognition.recognizer", "Motion": "body.scene", "Scene": "body.scene", "Skeleton": "body.scene", "Hit": "library.search",
+    "describe": "library.search", "search_library": "library.search", "Match": "library.similar", "StreamEvent": "library.stream",
+    "StreamRecognizer": "library.stream", "Take": "io.takes", "collect_takes": "io.takes", "load_take": "io.takes",
 }
-_RENAMED = {"find_similar": ("similar", "similar")}  # the module keeps its name: mocapclass.similar
+_RENAMED = {"find_similar": ("library.similar", "similar")}  # the module keeps its name: mocapclass.library.similar
 __all__ = sorted([*_WHERE, *_RENAMED])
 
 

@@ -17,19 +17,19 @@ import tempfile
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 
-from .features import TakeFeatures
-from .formats import WRITERS, frames_of, write_take
-from .learned_store import LearnedStore, default_store, shipped_background
-from .model import Background, ClassLearner, ClassModel
-from .outputs import text_lines
-from .labels import read_labels
-from .pipeline import TakeResult, learn_class, learn_labels, read_features, recognize_takes
+from .body.features import TakeFeatures
+from .io.formats import WRITERS, frames_of, write_take
+from .store.learned import LearnedStore, default_store, shipped_background
+from .recognition.model import Background, ClassLearner, ClassModel
+from .outputs.records import text_lines
+from .outputs.labels import read_labels
+from .library.pipeline import TakeResult, learn_class, learn_labels, read_features, recognize_takes
 from .parameters import DEFAULT, Parameters
-from .recognize import Recognition, Recognizer, check_options
-from .report import report_path, take_page, write_reports
-from .scene import Skeleton
-from .stream import StreamRecognizer
-from .takes import Take, collect_takes, load_take, parse_take_spec
+from .recognition.recognizer import Recognition, Recognizer, check_options
+from .outputs.report import report_path, take_page, write_reports
+from .body.scene import Skeleton
+from .library.stream import StreamRecognizer
+from .io.takes import Take, collect_takes, load_take, parse_take_spec
 
 SHIPPED = "shipped"  # the background shipped with the package
 
@@ -38,7 +38,7 @@ class Classifier:
     """Learns motion classes from labelled takes and finds them, with frame ranges, in new takes.
 
     Takes are paths (motion files, annotation files, ``FILE:START-END``; ``str`` or
-    ``os.PathLike``), read :class:`~mocapclass.takes.Take` objects, or their features.
+    ``os.PathLike``), read :class:`~mocapclass.io.takes.Take` objects, or their features.
     """
 
     def __init__(self, *, keyposes: str = "reversal", tau: float | None = None, delta: float | None = None,
@@ -88,7 +88,7 @@ class Classifier:
     def fit_labels(self, path: str | os.PathLike, take: str | os.PathLike | None = None) -> "Classifier":
         """Learn every class a label file names from the frames it gives: the CSV ``recognize
         --labels`` writes (edited), or an ELAN document (a tier per class; ``take``: the take it
-        labels, over the one it names). Raises :class:`~mocapclass.labels.LabelsError` naming
+        labels, over the one it names). Raises :class:`~mocapclass.outputs.labels.LabelsError` naming
         every row that cannot be learned from; nothing is learned then."""
         models, _ = learn_labels(read_labels(path, take), self._learner, strict=self.strict, skeleton=self.skeleton,
                                  fps=self.fps)
@@ -97,7 +97,7 @@ class Classifier:
         return self
 
     def add(self, models: dict[str, ClassModel]) -> "Classifier":
-        """Use already learned classes too (a store's :meth:`~mocapclass.learned_store.LearnedStore.load`)."""
+        """Use already learned classes too (a store's :meth:`~mocapclass.store.learned.LearnedStore.load`)."""
         self.models_ = {**self.models_, **models}
         self._recognizer = None
         return self
@@ -171,7 +171,7 @@ class Classifier:
         return written, kept
 
     def stream(self, skeleton: Skeleton, frame_time_s: float, **options) -> StreamRecognizer:
-        """A :class:`~mocapclass.stream.StreamRecognizer` over the learned classes for frames of
+        """A :class:`~mocapclass.library.stream.StreamRecognizer` over the learned classes for frames of
         ``skeleton`` arriving every ``frame_time_s``: ``push(frames)`` returns events, ``close()``
         ends it, ``result()`` gives its segments (``options``: ``window_s``, ``hop_s``,
         ``settle_s``, ``source``)."""
@@ -188,7 +188,7 @@ class Classifier:
         return list(write_reports(results, report_path(specs, out), len(specs) > 1))
 
     def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
-        """A :class:`~mocapclass.pipeline.TakeResult` per take (folders expanded with ``recursive``),
+        """A :class:`~mocapclass.library.pipeline.TakeResult` per take (folders expanded with ``recursive``),
         in order, ``jobs`` worker processes; a take that cannot be read is reported, not raised."""
         specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
         return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton, fps=self.fps)

@@ -19,15 +19,15 @@ from .parameters import AXIS_PORT, DEFAULT_DELTA, DEFAULT_STORE, DEFAULT_TAU, EX
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     from .api import Classifier
-    from .learned_store import LearnedStore
-    from .pipeline import Scheduler
+    from .store.learned import LearnedStore
+    from .library.pipeline import Scheduler
 
 EXIT_BAD_INPUT = 2
 
 
 def _scheduler(args) -> Scheduler | None:
     """The Dask scheduler of --scheduler (with its --tls-* files), or None: local processes."""
-    from .pipeline import Scheduler
+    from .library.pipeline import Scheduler
     if not getattr(args, "scheduler", None):
         return None
     return Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
@@ -72,8 +72,8 @@ def _each_file(files, work) -> int:
 
 
 def cmd_export(args) -> int:
-    from .annotation import annotation_path, export_annotation
-    from .formats import load_scene
+    from .io.annotation import annotation_path, export_annotation
+    from .io.formats import load_scene
     def work(path):
         target = annotation_path(path, args.out)
         if target.exists() and not args.force:
@@ -86,7 +86,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_convert(args) -> int:
-    from .formats import convert
+    from .io.formats import convert
     if os.path.exists(args.target) and not args.force:
         _error(f"{args.target}: exists, kept (use --force to overwrite)")
         return 1
@@ -97,8 +97,8 @@ def cmd_convert(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .annotation import take_info
-    from .takes import read_take
+    from .io.annotation import take_info
+    from .io.takes import read_take
     rows = []
 
     def work(path):
@@ -125,9 +125,9 @@ def cmd_info(args) -> int:
 
 def cmd_learn(args) -> int:
     from .api import measure_store
-    from .features import parse_parts
-    from .learned_store import LearnedStore, split_class_path
-    from .pipeline import learn_class
+    from .body.features import parse_parts
+    from .store.learned import LearnedStore, split_class_path
+    from .library.pipeline import learn_class
     if args.labels is not None or args.class_path is None:
         return _learn_labels(args)
     if not args.files:
@@ -190,7 +190,7 @@ def cmd_learn(args) -> int:
 
 def _parts_text(model) -> str:
     """'legs (learned from its samples)', 'right_arm (--parts)'."""
-    from .model import class_parts
+    from .recognition.model import class_parts
     return f"{','.join(class_parts(model))} ({'--parts' if model.parts else 'learned from its samples'})"
 
 
@@ -203,10 +203,10 @@ def _by_line(message: str) -> tuple:
 def _learn_labels(args) -> int:
     """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
     from .api import measure_store
-    from .labels import LabelsError, read_labels
-    from .learned_store import LearnedStore, split_class_path
-    from .model import ClassLearner
-    from .pipeline import learn_labels
+    from .outputs.labels import LabelsError, read_labels
+    from .store.learned import LearnedStore, split_class_path
+    from .recognition.model import ClassLearner
+    from .library.pipeline import learn_labels
     if args.labels is None:
         _error("learn: give a class and its takes (learn CLASS FILE...), or a label file (learn --labels FILE)")
         return EXIT_BAD_INPUT
@@ -277,7 +277,7 @@ def _measured(figures: dict[str, tuple[int, int]]) -> str:
 
 
 def cmd_classes(args) -> int:
-    from .learned_store import LearnedStore
+    from .store.learned import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
         print(f"no classes learned in {store.directory}/", file=sys.stderr)
@@ -323,7 +323,7 @@ def cmd_classes(args) -> int:
 
 def cmd_forget(args) -> int:
     from .api import measure_store
-    from .learned_store import LearnedStore
+    from .store.learned import LearnedStore
     try:
         removed = LearnedStore(args.store).forget(args.class_path)
     except ValueError as exc:
@@ -338,7 +338,7 @@ def cmd_forget(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .learned_store import LearnedStore
+    from .store.learned import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
         _error(f"no store at {store.xml_path}")
@@ -354,7 +354,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from .search import describe
+    from .library.search import describe
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE}")
@@ -379,7 +379,7 @@ def cmd_describe(args) -> int:
 
 
 def cmd_search(args) -> int:
-    from .search import find_descriptions, search_library, xpath
+    from .library.search import find_descriptions, search_library, xpath
     from lxml import etree
     if args.xpath:
         try:
@@ -412,9 +412,9 @@ def _shown(take: str) -> str:
 
 
 def cmd_similar(args) -> int:
-    from .catalog import Catalog, find_catalog
-    from .similar import similar
-    from .takes import parse_take_spec
+    from .store.catalog import Catalog, find_catalog
+    from .library.similar import similar
+    from .io.takes import parse_take_spec
     clip_path = parse_take_spec(args.clip)[0]
     catalog = args.catalog or find_catalog(clip_path, ".")
     if catalog is None or not os.path.exists(catalog):
@@ -438,8 +438,8 @@ def cmd_similar(args) -> int:
 
 
 def cmd_discover(args) -> int:
-    from .catalog import Catalog, find_catalog
-    from .discover import cluster, library_stretches, write_discovered
+    from .store.catalog import Catalog, find_catalog
+    from .library.discover import cluster, library_stretches, write_discovered
     missing = [f for f in args.folders if not os.path.isdir(f)]
     if missing:
         _error(f"{missing[0]}: not a folder")
@@ -485,7 +485,7 @@ def cmd_discover(args) -> int:
 
 def _open_store(directory) -> LearnedStore | None:
     """The store to recognize with: --store, else ./learned, else the shipped default model."""
-    from .learned_store import LearnedStore, default_store
+    from .store.learned import LearnedStore, default_store
     if directory is not None:
         return LearnedStore(directory)
     found = default_store()
@@ -516,7 +516,7 @@ def _load_models(args) -> tuple[dict, Parameters] | None:
 def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
     """The classes to recognize with, the store's operating point and the takes named (folders
     expanded with -r); None with the error printed."""
-    from .takes import collect_takes
+    from .io.takes import collect_takes
     loaded = _load_models(args)
     if loaded is None:
         return None
@@ -529,12 +529,12 @@ def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
 
 def cmd_recognize(args) -> int:
     from .api import learn_unknown, unknown_stretches
-    from .labels import check_labels_path, write_labels
-    from .learned_store import LearnedStore, shipped_background
-    from .outputs import error_line, json_line, text_lines, write_mpeg7
-    from .pipeline import recognize_takes
-    from .recognize import Recognizer
-    from .timeline import write_timeline
+    from .outputs.labels import check_labels_path, write_labels
+    from .store.learned import LearnedStore, shipped_background
+    from .outputs.records import error_line, json_line, text_lines, write_mpeg7
+    from .library.pipeline import recognize_takes
+    from .recognition.recognizer import Recognizer
+    from .outputs.timeline import write_timeline
     if args.follow:
         return _follow(args)
     loaded = _models_and_takes(args)
@@ -619,7 +619,7 @@ def _stream_store(args) -> Classifier | None:
 def _run_stream(stream, frames, args, rows) -> int:
     """Push the frames into the stream, one JSON event a line; at the end (of the frames, or on
     Ctrl-C) the final segments as ``recognize`` prints them."""
-    from .outputs import json_line, text_lines
+    from .outputs.records import json_line, text_lines
     def emit(events):
         for event in events:
             print(json.dumps(event.record()), flush=True)
@@ -645,10 +645,10 @@ def _run_stream(stream, frames, args, rows) -> int:
 
 
 def cmd_report(args) -> int:
-    from .learned_store import shipped_background
-    from .pipeline import recognize_takes
-    from .recognize import Recognizer
-    from .report import report_path, take_page, write_reports
+    from .store.learned import shipped_background
+    from .library.pipeline import recognize_takes
+    from .recognition.recognizer import Recognizer
+    from .outputs.report import report_path, take_page, write_reports
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
@@ -698,7 +698,7 @@ def cmd_cut(args) -> int:
 
 
 def cmd_listen(args) -> int:
-    from . import sources
+    from .io import sources
     try:
         host, port = sources.parse_address(args.address)
     except ValueError as exc:
@@ -714,7 +714,7 @@ def cmd_listen(args) -> int:
 
 
 def _follow(args) -> int:
-    from . import sources
+    from .io import sources
     if len(args.files) != 1:
         _error("--follow: one file at a time")
         return EXIT_BAD_INPUT
@@ -741,7 +741,7 @@ def _names(text: str | None) -> list[str]:
 
 
 def cmd_evaluate(args) -> int:
-    from .evaluation import UNKNOWN, evaluate, read_labels
+    from .library.evaluation import UNKNOWN, evaluate, read_labels
     rows = read_labels(args.labels)
 
     def progress(what):

@@ -1,8 +1,8 @@
 """The recognition's operating point: every constant a recognition decides by, in one object with
 its unit and what it means.
 
-:class:`Parameters` is passed to :class:`~mocapclass.recognize.Recognizer` (and through it to
-:class:`~mocapclass.stretches.StretchClassifier`), kept in a store by ``learn`` (the values its
+:class:`Parameters` is passed to :class:`~mocapclass.recognition.recognizer.Recognizer` (and through it to
+:class:`~mocapclass.recognition.stretches.StretchClassifier`), kept in a store by ``learn`` (the values its
 leave-one-out figures were measured with) and read back by every command that recognizes with
 the store, so a benchmark varies one (``--set merge_ratio=1.3``) without editing source. The
 defaults were chosen on the tune half of ``benchmarks/bench_generalize.py`` and

@@ -1,6 +1,6 @@
 """Write tests/reference/aeon_minirocket.npz: aeon's MiniRocket fitted on the plain tracks of four
 sample takes, its kernels and the features it computes, which tests/test_rocket.py checks
-mocapclass.rocket's transform against (aeon itself is not installed with the project: it pins
+mocapclass.recognition.rocket's transform against (aeon itself is not installed with the project: it pins
 numba and numpy below their current releases).
 
     python -m venv /tmp/aeon && /tmp/aeon/bin/pip install aeon==1.6.0 -e .
@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 from aeon.transformations.collection.convolution_based import MiniRocket
 
-from mocapclass.features import moving_span, plain_track
-from mocapclass.pipeline import read_features
-from mocapclass.rocket import resampled
+from mocapclass.body.features import moving_span, plain_track
+from mocapclass.library.pipeline import read_features
+from mocapclass.recognition.rocket import resampled
 
 HERE = Path(__file__).resolve().parent
 TAKES = ["xia_neutral_01_000.bvh", "xia_neutral_16_000.bvh", "snu_wd2_WalkForwardFast00.bvh", "dataset-1_run_active_001.bvh"]

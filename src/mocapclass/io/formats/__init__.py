@@ -1,0 +1,101 @@
+"""Readers and writers, one module per file format; all produce :class:`mocapclass.body.scene.Scene`."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import warnings
+from contextlib import contextmanager
+from dataclasses import replace
+
+from ...errors import MocapFormatError, RepairWarning
+from ...body.scene import Scene
+from .asf_amc import read_amc, read_asf_take
+from .bvh import read_bvh, write_bvh
+from .fbx import read_fbx, write_fbx
+from .fbx_tree import read_tree, write_text
+
+READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take}
+TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc")  # what a folder scan picks up (an .asf is a skeleton, not a take)
+
+
+def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+               fps: float | None = None) -> Scene:
+    """Read any supported motion file, choosing the reader by extension.
+
+    What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
+    (one per repair); ``strict`` refuses such files instead. ``skeleton`` is the ``.asf`` of an
+    ``.amc`` take (default: found beside it, :func:`~mocapclass.io.formats.asf_amc.find_skeleton`).
+    ``fps`` is the take's frame rate when the file holds none or a wrong one (AMC holds none and is
+    read at 120 Hz).
+    """
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    reader = READERS.get(ext)
+    if reader is None:
+        known = ", ".join(sorted(READERS))
+        raise MocapFormatError(path, None, f"unsupported file type {ext or '(none)'!r} (supported: {known})")
+    scene = reader(path, strict=strict, skeleton=skeleton) if reader is read_amc else reader(path, strict=strict)
+    for repair in scene.warnings:
+        warnings.warn(RepairWarning(repair), stacklevel=2)
+    if fps is not None:
+        if not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
+            raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
+        scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / fps))
+    return scene
+
+
+WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
+
+
+@contextmanager
+def _replacing(target: str):
+    """A temporary path beside ``target``, renamed over it when the block ends without an error
+    (and removed when it does not): the target appears complete or not at all."""
+    ext = os.path.splitext(target)[1].lower()
+    if ext not in WRITERS:
+        raise MocapFormatError(target, None, f"cannot write {ext or '(none)'!r} (writable: {', '.join(sorted(WRITERS))})")
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=".write-", suffix=ext, dir=os.path.dirname(os.path.abspath(target)))
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, target) from None
+    os.close(handle)
+    try:
+        yield temporary
+        os.replace(temporary, target)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+
+
+def write_take(scene: Scene, target: str | os.PathLike) -> None:
+    """Write a scene as ``target``, the format by extension (BVH, or FBX as ASCII), complete or not at all."""
+    target = os.fspath(target)
+    with _replacing(target) as temporary:
+        WRITERS[os.path.splitext(target)[1].lower()](scene, temporary)
+
+
+def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: bool = False,
+            skeleton: str | os.PathLike | None = None, fps: float | None = None) -> None:
+    """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
+    ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted
+    (``source`` read as :func:`load_scene` would, with ``strict``, ``skeleton`` and ``fps``).
+    The target appears complete or not at all (written beside it, then renamed)."""
+    source, target = os.fspath(source), os.fspath(target)
+    with _replacing(target) as temporary:
+        if target.lower().endswith(".fbx") and source.lower().endswith(".fbx"):
+            tree, version = read_tree(source)
+            write_text(tree, temporary, version)
+        else:
+            WRITERS[os.path.splitext(target)[1].lower()](load_scene(source, strict=strict, skeleton=skeleton, fps=fps),
+                                                         temporary)
+
+
+def frames_of(scene: Scene, first: int, last: int) -> Scene:
+    """The take's frames ``first..last`` (inclusive) as a take of their own."""
+    if not 0 <= first <= last < scene.motion.frame_count:
+        raise ValueError(f"frames {first}-{last} are not within the take's 0-{scene.motion.frame_count - 1}")
+    return replace(scene, motion=replace(scene.motion, values=scene.motion.values[first:last + 1]), warnings=[])
+
+
+__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]

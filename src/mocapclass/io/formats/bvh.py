@@ -1,0 +1,683 @@
+"""BVH reader and writer.
+
+The hierarchy is parsed here line by line (it is small, and a line-oriented parser can name the
+line of every error); the numeric block goes to a compiled scanner (:func:`_scan_numbers`) that
+reads plain decimal numbers exactly, or, for anything else it meets, to ``numpy.loadtxt`` in one
+call. Only when numpy rejects the block is it re-read in Python to find and name the offending line.
+
+Files that bend the format where the intent is clear are read, and each repair is reported (see
+:class:`Repairs`): a ``Frames:`` count other than the rows that follow, rows with more values than
+channels, text after the last frame, CR-only line endings, misspelt ``Frames:`` / ``Frame Time:``
+labels, ``CHANNELS 0``, a root written ``JOINT``, and ``nan`` values (filled from the neighbouring
+frames). With ``strict=True`` every repair is the error it would otherwise be.
+"""
+
+from __future__ import annotations
+
+import codecs
+import io
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...kernels import compiled
+from ...errors import MocapFormatError
+from ...body.scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
+
+_KNOWN_CHANNELS = {c.lower(): c for c in POSITION_CHANNELS + ROTATION_CHANNELS}
+
+
+@dataclass
+class Repairs:
+    """What a tolerant read repaired, as ``file:line: what`` lines; strict, each repair raises."""
+
+    path: str
+    strict: bool
+    done: list[str] = field(default_factory=list)
+
+    def fix(self, line: int | None, what: str, refusal: str) -> None:
+        """Note the repair ``what`` at ``line``, or (strict) raise ``refusal`` there."""
+        if self.strict:
+            raise MocapFormatError(self.path, line, refusal)
+        self.done.append(f"{self.path}:{line}: {what}" if line else f"{self.path}: {what}")
+
+
+@dataclass
+class _Node:
+    kind: str  # "ROOT", "JOINT" or "End Site"
+    name: str
+    line: int
+    parent: int  # joint index of the parent, -1 for a root
+    index: int = -1  # this joint's index (unused for an End Site)
+    offset: tuple[float, float, float] | None = None
+    channels: tuple[str, ...] | None = None
+
+    @property
+    def label(self) -> str:
+        return "End Site" if self.kind == "End Site" else f"joint {self.name!r}"
+
+
+def decode_text(raw: bytes) -> str:
+    """Text of a file's bytes: UTF-8, else Latin-1 (every byte is a character, nothing fails)."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+LARGEST_VALUE = 1e9  # no offset, position or angle in a real capture comes near this
+
+
+def _floats(path, line_no: int, tokens: list[str], what: str) -> list[float]:
+    try:
+        values = [float(t) for t in tokens]
+    except ValueError:
+        bad = next(t for t in tokens if not _is_float(t))
+        raise MocapFormatError(path, line_no, f"non-numeric token {bad!r} in {what}") from None
+    if not all(abs(v) <= LARGEST_VALUE for v in values):  # also NaN
+        bad = next(t for t, v in zip(tokens, values) if not abs(v) <= LARGEST_VALUE)
+        raise MocapFormatError(path, line_no, f"{what} value {bad!r} is not a finite number up to {LARGEST_VALUE:g}")
+    return values
+
+
+def _is_float(token: str) -> bool:
+    try:
+        float(token)
+        return True
+    except ValueError:
+        return False
+
+
+_KEYWORDS = ("HIERARCHY", "ROOT", "JOINT", "OFFSET", "CHANNELS", "MOTION")
+
+
+def _keyword_spelling(tokens: list[str]) -> tuple[list[str], str | None]:
+    """A line's tokens with its keyword in BVH's spelling, and the other spelling found, if any."""
+    low = tokens[0].lower()
+    if low == "endsite" or (low == "end" and len(tokens) > 1 and tokens[1].lower() == "site"):
+        cut = 1 if low == "endsite" else 2
+        written = " ".join(tokens[:cut])
+        return ["End", "Site", *tokens[cut:]], (None if written == "End Site" else written)
+    if tokens[0] != tokens[0].upper() and tokens[0].upper() in _KEYWORDS:
+        return [tokens[0].upper(), *tokens[1:]], tokens[0]
+    return tokens, None
+
+
+def _parse_hierarchy(path, lines: list[str], repairs: Repairs) -> tuple[Skeleton, int]:
+    """Parse HIERARCHY up to MOTION; return the skeleton and the index of the MOTION line."""
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[tuple[float, float, float]] = []
+    channels: list[tuple[str, ...]] = []
+    end_parents: list[int] = []
+    end_offsets: list[tuple[float, float, float]] = []
+    name_lines: dict[str, int] = {}
+
+    stack: list[_Node] = []  # open nodes
+    pending: _Node | None = None  # a ROOT/JOINT/End Site line waiting for its '{'
+    seen_hierarchy = False
+
+    def open_pending(line_no: int):
+        nonlocal pending
+        if pending is None:
+            raise MocapFormatError(path, line_no, "'{' without a ROOT, JOINT or End Site before it")
+        if pending.kind != "End Site":
+            name_lines[pending.name] = pending.line
+        stack.append(pending)
+        pending = None
+
+    def close_top(line_no: int):
+        if not stack:
+            raise MocapFormatError(path, line_no, "unbalanced braces: '}' without a matching '{'")
+        node = stack.pop()
+        if node.offset is None:
+            raise MocapFormatError(path, node.line, f"{node.label} has no OFFSET")
+        if node.kind == "End Site":
+            end_parents.append(node.parent)
+            end_offsets.append(node.offset)
+        elif node.channels is None:
+            raise MocapFormatError(path, node.line, f"joint {node.name!r} has no CHANNELS")
+
+    respelt: set[str] = set()
+    for i, raw_line in enumerate(lines):
+        line_no = i + 1
+        tokens = raw_line.split()
+        if not tokens:
+            continue
+        tokens, written = _keyword_spelling(tokens)
+        if written is not None and written not in respelt:  # 'End site', 'EndSite', 'hierarchy': once per file
+            respelt.add(written)
+            canonical = " ".join(tokens[:2]) if tokens[0] == "End" else tokens[0]
+            repairs.fix(line_no, f"{written!r} read as {canonical!r} (on every line that has it)",
+                        f"unexpected {written!r} (BVH writes {canonical!r})")
+        keyword = tokens[0]
+        if not seen_hierarchy:
+            if keyword != "HIERARCHY":
+                raise MocapFormatError(path, line_no, f"expected HIERARCHY, found {keyword!r}")
+            seen_hierarchy = True
+            continue
+        if keyword == "MOTION":
+            if pending is not None:
+                raise MocapFormatError(path, pending.line, f"{pending.label} has no '{{'")
+            if stack:
+                raise MocapFormatError(
+                    path, stack[-1].line,
+                    f"unbalanced braces: {len(stack)} '{{' not closed before MOTION (line {line_no})")
+            if not names:
+                raise MocapFormatError(path, line_no, "no ROOT joint before MOTION")
+            skeleton = Skeleton(names, np.array(parents, dtype=int), np.array(offsets, float).reshape(-1, 3),
+                                channels, np.array(end_parents, dtype=int),
+                                np.array(end_offsets, float).reshape(-1, 3))
+            return skeleton, i
+        if keyword in ("ROOT", "JOINT") or (keyword == "End" and len(tokens) > 1 and tokens[1] == "Site"):
+            if pending is not None:
+                raise MocapFormatError(path, pending.line, f"{pending.label} has no '{{'")
+            opens = tokens[-1] == "{"
+            if opens:
+                tokens = tokens[:-1]
+            if keyword == "End":
+                if not stack or stack[-1].kind == "End Site":
+                    raise MocapFormatError(path, line_no, "End Site outside a joint")
+                pending = _Node("End Site", "", line_no, stack[-1].index)
+            else:
+                name = " ".join(tokens[1:])
+                if not name:
+                    raise MocapFormatError(path, line_no, f"{keyword} without a name")
+                if keyword == "ROOT" and stack:
+                    raise MocapFormatError(path, line_no, "ROOT inside another joint")
+                if keyword == "JOINT" and not stack:
+                    if names:
+                        raise MocapFormatError(path, line_no, f"JOINT {name!r} outside ROOT")
+                    repairs.fix(line_no, f"the root is written JOINT {name!r}; read as ROOT",
+                                f"JOINT {name!r} outside ROOT")
+                    keyword = "ROOT"
+                if stack and stack[-1].kind == "End Site":
+                    raise MocapFormatError(path, line_no, "JOINT inside an End Site")
+                if name in name_lines:  # a hand-edited T-pose names its leaf joints alike: renamed
+                    number = 1
+                    while f"{name}.{number}" in name_lines:
+                        number += 1
+                    refusal = f"duplicate joint name {name!r} (first at line {name_lines[name]})"
+                    repairs.fix(line_no, f"{refusal}; read as {name}.{number}", refusal)
+                    name = f"{name}.{number}"
+                parent = stack[-1].index if stack else -1
+                pending = _Node(keyword, name, line_no, parent, len(names))
+                # reserve the index now so children can refer to it; offset/channels follow
+                names.append(name)
+                parents.append(parent)
+                offsets.append((0.0, 0.0, 0.0))
+                channels.append(())
+            if opens:
+                open_pending(line_no)
+            continue
+        if keyword == "{":
+            open_pending(line_no)
+            continue
+        if keyword == "}":
+            close_top(line_no)
+            continue
+        if keyword in ("Frames:", "Frame") and not stack:
+            raise MocapFormatError(path, line_no, f"missing MOTION before {keyword!r}")
+        if not stack:
+            raise MocapFormatError(path, line_no, f"unexpected {keyword!r} outside a joint")
+        node = stack[-1]
+        if keyword == "OFFSET":
+            if len(tokens) != 4:
+                raise MocapFormatError(path, line_no, f"OFFSET needs 3 numbers, found {len(tokens) - 1}")
+            node.offset = tuple(_floats(path, line_no, tokens[1:], "OFFSET"))
+            if node.kind != "End Site":
+                offsets[node.index] = node.offset
+        elif keyword == "CHANNELS":
+            if node.kind == "End Site":
+                raise MocapFormatError(path, line_no, "CHANNELS in an End Site")
+            if len(tokens) < 2 or not (tokens[1].isascii() and tokens[1].isdigit()):
+                raise MocapFormatError(path, line_no, "CHANNELS needs a count")
+            count = int(tokens[1])
+            listed = tokens[2:]
+            if count != len(listed):
+                raise MocapFormatError(path, line_no, f"CHANNELS says {count} but lists {len(listed)}")
+            if count == 0:
+                repairs.fix(line_no, f"joint {node.name!r} has CHANNELS 0; read as fixed at its offset",
+                            f"joint {node.name!r} has no channels")
+            canonical = []
+            for c in listed:
+                if c.lower() not in _KNOWN_CHANNELS:
+                    raise MocapFormatError(path, line_no, f"unknown channel {c!r}")
+                canonical.append(_KNOWN_CHANNELS[c.lower()])
+            if len(set(canonical)) != len(canonical):
+                raise MocapFormatError(path, line_no, "a channel is listed twice")
+            node.channels = tuple(canonical)
+            channels[node.index] = node.channels
+        else:
+            raise MocapFormatError(path, line_no, f"unexpected {keyword!r} in the hierarchy")
+
+    if not seen_hierarchy:
+        raise MocapFormatError(path, None, "empty file, expected HIERARCHY")
+    if stack or pending is not None:
+        where = (stack[-1] if stack else pending).line
+        raise MocapFormatError(path, where, f"unbalanced braces: {len(stack)} '{{' not closed at end of file")
+    raise MocapFormatError(path, len(lines), "missing MOTION section")
+
+
+_NOT_SPACE = re.compile(rb"\S")
+_MOTION_LINE = re.compile(rb"(?i)(?:^|\n)[ \t]*MOTION[ \t\r]*(?=\n|$)")
+_FRAMES_LINE = re.compile(r"(?i)frames?\s*[:=]?\s*(\S+)")
+_FRAME_TIME_LINE = re.compile(r"(?i)frames?\s*[-_]?\s*time\s*[:=]?\s*(\S+)")
+
+
+def _header_end(raw: bytes) -> int:
+    """Byte offset just past the frame-time line (the end of the file when there is no MOTION)."""
+    found = _MOTION_LINE.search(raw)
+    if found is None:
+        return len(raw)
+    position, seen = found.end(), 0
+    while seen < 2 and position < len(raw):
+        end = raw.find(b"\n", position)
+        end = len(raw) if end < 0 else end
+        text = raw[position:end].strip()
+        if text:
+            seen += 2 if _FRAME_TIME_LINE.fullmatch(decode_text(text)) else 1  # a missing Frames: line
+        position = end + 1
+    return min(position, len(raw))
+
+
+def _header_value(path, lines: list[str], index: int, label: str, pattern: re.Pattern,
+                  repairs: Repairs) -> tuple[str | None, int]:
+    """The value after ``label`` on the next non-blank line; a misspelt label is a repair."""
+    while index < len(lines) and not lines[index].strip():
+        index += 1
+    if index >= len(lines):
+        raise MocapFormatError(path, len(lines), f"missing '{label}' line after MOTION")
+    text = lines[index].strip()
+    if text.startswith(label):
+        return text[len(label):].strip(), index
+    refusal = f"expected '{label}', found {text[:40]!r}"
+    if label == "Frames:" and _FRAME_TIME_LINE.fullmatch(text):
+        repairs.fix(index + 1, "no 'Frames:' line; counting the frame rows", refusal)
+        return None, index - 1
+    spelt = pattern.fullmatch(text)
+    if spelt is None:
+        raise MocapFormatError(path, index + 1, refusal)
+    repairs.fix(index + 1, f"{text[:spelt.start(1)].strip()!r} read as {label!r}", refusal)
+    return spelt.group(1), index
+
+
+def _is_row(text: str) -> bool:
+    """A frame row, whole or broken (a row cut short can end in half a number); not a text line."""
+    tokens = text.split()
+    return bool(tokens) and _is_float(tokens[0])
+
+
+def _split_trailer(block: bytes) -> tuple[bytes, str | None, int]:
+    """The block without the text lines after its last frame row: (block, first text line, its line index)."""
+    lines = block.split(b"\n")
+    last = len(lines) - 1
+    while last >= 0 and not (lines[last].strip() and _is_row(decode_text(lines[last]))):
+        last -= 1
+    trailer = [k for k in range(last + 1, len(lines)) if lines[k].strip()]
+    if not trailer:
+        return block, None, -1
+    return b"\n".join(lines[:last + 1]), decode_text(lines[trailer[0]]).strip(), trailer[0]
+
+
+def _parse_rows(path, block_lines: list[str], first_line_no: int, width: int, repairs: Repairs,
+                declared: int | None = None) -> np.ndarray:
+    """The numeric block in Python (after numpy refused it): name the first bad row, or repair it.
+
+    Rows of another length right after the ``declared`` frames (QAvimator appends such lines) are
+    not frames: they are ignored with a repair.
+    """
+    rows: list[list[float]] = []
+    longer = None
+    final = max((k for k, text in enumerate(block_lines) if text.strip()), default=-1)  # the last row's line
+    for k, text in enumerate(block_lines):
+        tokens = text.split()
+        if not tokens:
+            continue
+        last = k == final
+        for col, token in enumerate(tokens, start=1):
+            if not _is_float(token):
+                refusal = f"non-numeric token {token!r} in frame {len(rows) + 1}, value {col}"
+                if not (last and rows and col == len(tokens) and col <= width):
+                    raise MocapFormatError(path, first_line_no + k, refusal)
+                tokens = tokens[:-1]  # half a number: the file was cut off here
+        values = [float(t) for t in tokens]
+        if len(values) != width and rows and len(rows) == declared:
+            extra = sum(1 for t in block_lines[k:] if t.strip())
+            repairs.fix(first_line_no + k, f"{extra} lines after the {declared} frames the header declares are not "
+                        f"frames ({len(values)} values, not {width}); ignored",
+                        f"frame {len(rows) + 1} has {len(values)} values, expected {width}")
+            break
+        if len(values) > width and longer is None:
+            longer = (first_line_no + k, len(rows) + 1, len(values))
+        if len(values) < width:
+            refusal = f"frame {len(rows) + 1} has {len(values)} values, expected {width}"
+            if not (last and rows):
+                raise MocapFormatError(path, first_line_no + k, refusal)
+            repairs.fix(first_line_no + k, f"the last frame has {len(values)} of {width} values (the file is cut "
+                        "short); dropped", refusal)
+            break
+        rows.append(values[:width])
+    if longer is not None:
+        line, row, count = longer
+        repairs.fix(line, f"frame {row} has {count} values for {width} channels; values past {width} ignored",
+                    f"frame {row} has {count} values, expected {width}")
+    return np.array(rows, dtype=np.float64).reshape(-1, width)
+
+
+def _finite(values: np.ndarray) -> bool:
+    """Every value a finite number up to :data:`LARGEST_VALUE` (NaN fails the comparisons)."""
+    return not values.size or bool(-LARGEST_VALUE <= values.min() and values.max() <= LARGEST_VALUE)
+
+
+def _fill_nan(path, values: np.ndarray, row_line, repairs: Repairs) -> None:
+    """Fill ``nan`` (a tracker's lost joint) from the neighbouring frames of its channel, in place;
+    a channel nan in every frame (a recorder's untracked joint) is its rest value, 0."""
+    lost = np.isnan(values)
+    row, col = (int(i) for i in np.argwhere(lost)[0])
+    refusal = f"frame {row + 1}, value {col + 1} is nan, not a finite number up to {LARGEST_VALUE:g}"
+    empty = np.flatnonzero(lost.all(axis=0))
+    if len(empty):
+        more = f" (and {len(empty) - 1} more channels)" if len(empty) > 1 else ""
+        repairs.fix(row_line(0), f"value {empty[0] + 1} is nan in every frame{more} (an untracked joint); read as "
+                    "0, its rest value", refusal)
+        values[:, empty] = 0.0
+        lost[:, empty] = False
+        if not lost.any():
+            return
+        row = int(np.argwhere(lost)[0][0])
+    columns = np.flatnonzero(lost.any(axis=0))
+    repairs.fix(row_line(row), f"{int(lost.sum())} nan values (lost tracking) in {len(columns)} channels, filled "
+                "from the neighbouring frames", refusal)
+    frames = np.arange(len(values))
+    for c in columns:
+        known = ~lost[:, c]
+        values[~known, c] = np.interp(frames[~known], frames[known], values[known, c])
+
+
+_POWERS_OF_TEN = np.array([10.0 ** k for k in range(23)])  # each exact in a double
+
+
+@compiled.njit(error_model="numpy")
+def _scan(data, start, lines, powers):
+    """Rows of whitespace-separated plain decimals (``-12.345``, ``1e-05``) from byte ``start``, in
+    one pass (``lines`` bounds the rows): (values, True), or (empty, False) at anything else (rows
+    of other lengths, ``nan``, other text, digits beyond a double's 2^53). Each number is its
+    digits as a whole number divided or multiplied by a power of ten, both exact in a double, so
+    the one rounding is IEEE's: the value ``float()`` gives."""
+    failed = (np.zeros((0, 0)), False)
+    n = len(data)
+    p, width, rows, in_row = start, -1, 0, 0
+    out = np.empty(0)
+    while True:
+        while p < n and (data[p] == 32 or data[p] == 9 or data[p] == 13):
+            p += 1
+        if p == n or data[p] == 10:  # a line ends: a row if it held numbers
+            if in_row:
+                if width < 0:  # the first row's numbers move from the scratch array
+                    width = in_row
+                    first = out[:width].copy()
+                    out = np.empty(lines * width)
+                    out[:width] = first
+                elif in_row != width:
+                    return failed
+                rows += 1
+                in_row = 0
+            if p == n:
+                break
+            p += 1
+            continue
+        if width >= 0 and in_row == width:
+            return failed
+        negative = False
+        if data[p] == 45 or data[p] == 43:
+            negative = data[p] == 45
+            p += 1
+        mantissa, scale, begin = 0, 0, p
+        while p < n and 48 <= data[p] <= 57:  # the whole part
+            mantissa = mantissa * 10 + (data[p] - 48)
+            p += 1
+        digits = p - begin
+        if p < n and data[p] == 46:  # the fraction
+            p += 1
+            begin = p
+            while p < n and 48 <= data[p] <= 57:
+                mantissa = mantissa * 10 + (data[p] - 48)
+                p += 1
+            scale = p - begin
+            digits += scale
+        if digits == 0 or digits > 18 or mantissa > 9007199254740992:  # exact in an int64, then in a double
+            return failed
+        if p < n and (data[p] == 101 or data[p] == 69):  # an exponent
+            p += 1
+            sign = 1
+            if p < n and (data[p] == 45 or data[p] == 43):
+                sign = -1 if data[p] == 45 else 1
+                p += 1
+            exponent, any_digit = 0, False
+            while p < n and 48 <= data[p] <= 57 and exponent < 1000:
+                exponent = exponent * 10 + (data[p] - 48)
+                any_digit = True
+                p += 1
+            if not any_digit:
+                return failed
+            scale -= sign * exponent
+        if p < n and not (data[p] == 32 or data[p] == 9 or data[p] == 13 or data[p] == 10):
+            return failed
+        if scale >= 0:
+            if scale > 22:
+                return failed
+            value = mantissa / powers[scale]
+        else:
+            if -scale > 22 or mantissa * powers[-scale] > 9007199254740992.0:
+                return failed
+            value = mantissa * powers[-scale]
+        if width < 0:  # the first row: its numbers go to a scratch array until its width is known
+            if in_row == 0:
+                out = np.empty(4096)
+            if in_row == len(out):
+                return failed
+        out[rows * max(width, 0) + in_row] = -value if negative else value
+        in_row += 1
+    if rows == 0:
+        return failed
+    return out[:rows * width].reshape(rows, width), True
+
+
+SCAN_COMPILED_BYTES = 4 << 20  # from this many bytes of numbers on, the compiled scanner reads them (docs/speed.md)
+_NOT_PLAIN = re.compile(rb"[^0-9eE.+\- \t\r\n]")
+
+
+def _scan_numpy(raw: bytes, start: int) -> np.ndarray | None:
+    """:func:`_scan`'s rows by splitting the text (each number as ``float()`` reads it, as there)."""
+    if _NOT_PLAIN.search(raw, start):
+        return None
+    rows = [line.split() for line in raw[start:].split(b"\n")]
+    rows = [row for row in rows if row]
+    if not rows or any(len(row) != len(rows[0]) for row in rows):
+        return None
+    try:
+        return np.array([float(token) for row in rows for token in row]).reshape(len(rows), len(rows[0]))
+    except ValueError:  # "1.2.3", "--1", "1e": not plain decimals
+        return None
+
+
+def _scan_numbers(raw: bytes, start: int) -> np.ndarray | None:
+    """The rows of numbers from byte ``start`` of ``raw`` (:func:`_scan`), or None when they are
+    not all plain decimals in rows of one length (``numpy.loadtxt`` then reads them)."""
+    if not compiled.large(len(raw) - start, SCAN_COMPILED_BYTES):
+        return _scan_numpy(raw, start)
+    values, ok = _scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1, _POWERS_OF_TEN)
+    return values if ok else None
+
+
+def read_bvh(path: str | os.PathLike, strict: bool = False) -> Scene:
+    """Read a BVH file into a :class:`Scene`; raise :class:`MocapFormatError` for bad input.
+
+    Repairs of files that bend the format are listed in ``Scene.warnings``; ``strict`` refuses them.
+    """
+    path = os.fspath(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise MocapFormatError(path, None, f"cannot read: {exc.strerror or exc}") from None
+    repairs = Repairs(path, strict)
+    if raw.startswith(codecs.BOM_UTF8):  # Windows tools mark UTF-8 so; the mark is not text
+        raw = raw[len(codecs.BOM_UTF8):]
+    elif raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        try:  # (two such bytes before other text are left to the header check)
+            text = raw.decode("utf-16")
+        except UnicodeDecodeError:
+            text = None
+        if text is not None:
+            repairs.fix(None, "UTF-16 text; read as UTF-8", "UTF-16 text (BVH is ASCII)")
+            raw = text.encode("utf-8")
+    head = raw[:65536].rstrip(b"\r")  # old Mac files end every line in CR; the header tells
+    if b"\r" in head and head.count(b"\r") != head.count(b"\r\n"):
+        repairs.fix(None, "lines end in CR alone (old Mac); read as line ends",
+                    "lines end in CR alone (old Mac line endings); expected LF or CRLF")
+        raw = raw.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    header_end = _header_end(raw)
+    header_lines = decode_text(raw[:header_end]).splitlines()
+
+    skeleton, motion_index = _parse_hierarchy(path, header_lines, repairs)
+    frames_text, frames_index = _header_value(path, header_lines, motion_index + 1, "Frames:", _FRAMES_LINE,
+                                              repairs)
+    if frames_text is not None and not (frames_text.isascii() and frames_text.isdigit()):
+        raise MocapFormatError(path, frames_index + 1, f"Frames: needs a whole number, found {frames_text!r}")
+    frame_count = None if frames_text is None else int(frames_text)
+    time_text, time_index = _header_value(path, header_lines, frames_index + 1, "Frame Time:", _FRAME_TIME_LINE,
+                                          repairs)
+    try:
+        frame_time_s = float(time_text)
+    except ValueError:
+        raise MocapFormatError(path, time_index + 1, f"non-numeric Frame Time {time_text!r}") from None
+    if not frame_time_s > 0 or not np.isfinite(frame_time_s):
+        raise MocapFormatError(path, time_index + 1, f"Frame Time must be > 0, found {time_text}")
+
+    width = skeleton.channel_count
+    first_row_line = time_index + 2
+    taken = header_lines[time_index + 1:]  # rows the header scan took in, if any
+    block = ("\n".join(taken).encode("utf-8") + b"\n" + raw[header_end:]) if any(t.strip() for t in taken) else None
+    try:
+        if block is None and _NOT_SPACE.search(raw, header_end) is None:
+            values = np.zeros((0, width))
+        else:  # numpy reads the rows straight from the file's bytes (a BytesIO of raw shares its buffer)
+            values = _scan_numbers(raw, header_end) if block is None else None
+            if values is None:
+                numbers = io.BytesIO(raw if block is None else block)
+                numbers.seek(header_end if block is None else 0)
+                values = np.loadtxt(numbers, dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        values = None
+    if block is None and values is None or values is not None and not _finite(values):
+        block = raw[header_end:]  # the slow paths below name lines in it
+    if values is None:  # text after the last frame (an exporter's signature), or rows of other lengths
+        block, trailer, at = _split_trailer(block)
+        if trailer is not None:
+            token = trailer.split()[0]
+            rows_before = sum(1 for line in block.split(b"\n") if line.strip())
+            repairs.fix(first_row_line + at, f"text after the last frame ignored: {trailer[:40]!r}",
+                        f"non-numeric token {token!r} in frame {rows_before + 1}, value 1")
+            try:
+                values = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+            except ValueError:
+                values = None
+        if values is None:
+            values = _parse_rows(path, decode_text(block).splitlines(), first_row_line, width, repairs, frame_count)
+    fixed = [n for n, c in zip(skeleton.names, skeleton.channels) if not c]
+    if values.shape[1] > width and fixed:  # the extra values may be the CHANNELS 0 joint's: ambiguous
+        raise MocapFormatError(path, first_row_line, f"frame 1 has {values.shape[1]} values, expected {width} "
+                               f"(joint {fixed[0]!r} has CHANNELS 0)")
+    if values.shape[1] > width:
+        repairs.fix(first_row_line, f"every frame has {values.shape[1]} values for {width} channels; values past "
+                    f"{width} ignored", f"frame 1 has {values.shape[1]} values, expected {width} (one per channel)")
+        values = values[:, :width]
+    if values.shape[1] != width:
+        raise MocapFormatError(path, first_row_line,
+                               f"frame 1 has {values.shape[1]} values, expected {width} (one per channel)")
+    if frame_count is not None and values.shape[0] != frame_count:
+        repairs.fix(frames_index + 1, f"header says {frame_count} frames, {values.shape[0]} follow; reading "
+                    f"{values.shape[0]}",
+                    f"Frames: {frame_count} in the header but {values.shape[0]} frame rows follow")
+
+    def row_line(row: int) -> int:
+        rows = [k for k, text in enumerate(decode_text(block).splitlines()) if text.strip()]
+        return first_row_line + rows[row]
+
+    if _finite(values):
+        return Scene(skeleton, Motion(frame_time_s, values), path, repairs.done)
+    wild = ~(np.abs(values) <= LARGEST_VALUE) & ~np.isnan(values)  # inf, absurdly large
+    if wild.any():
+        row, col = (int(i) for i in np.argwhere(wild)[0])
+        raise MocapFormatError(path, row_line(row),
+                               f"frame {row + 1}, value {col + 1} is {float(values[row, col])!r}, not a finite number "
+                               f"up to {LARGEST_VALUE:g}")
+    if np.isnan(values).any():
+        _fill_nan(path, values, row_line, repairs)
+    return Scene(skeleton, Motion(frame_time_s, values), path, repairs.done)
+
+
+def _format_number(value: float) -> str:
+    text = f"{value:.6f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def write_bvh(scene: Scene, path: str | os.PathLike) -> None:
+    """Write a scene as BVH (tabs, LF, 6 decimals), preserving channel layout and rotation orders.
+
+    A fixed joint (no channels, e.g. an ASF bone without dofs) is written with three rotation
+    channels at 0: BVH readers expect channels on every joint."""
+    skeleton, motion = scene.skeleton, scene.motion
+    if any(not c for c in skeleton.channels):
+        fixed = ("Zrotation", "Xrotation", "Yrotation")
+        columns, channels = [], []
+        for j, layout in enumerate(skeleton.channels):
+            start = skeleton.channel_starts[j]
+            columns.append(motion.values[:, start:start + len(layout)] if layout
+                           else np.zeros((motion.frame_count, 3)))
+            channels.append(layout or fixed)
+        skeleton = Skeleton(skeleton.names, skeleton.parents, skeleton.offsets, channels,
+                            skeleton.end_site_parents, skeleton.end_site_offsets)
+        motion = Motion(motion.frame_time_s, np.hstack(columns) if columns else motion.values)
+    out: list[str] = ["HIERARCHY"]
+    children: dict[int, list[int]] = {}
+    for j, p in enumerate(skeleton.parents):
+        children.setdefault(int(p), []).append(j)
+    ends: dict[int, list[int]] = {}
+    for e, p in enumerate(skeleton.end_site_parents):
+        ends.setdefault(int(p), []).append(e)
+
+    def vec(v) -> str:
+        return " ".join(_format_number(x) for x in v)
+
+    def emit(j: int, depth: int):
+        emitted.append(j)
+        pad = "\t" * depth
+        kind = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
+        out.append(f"{pad}{kind} {skeleton.names[j]}")
+        out.append(pad + "{")
+        out.append(f"{pad}\tOFFSET {vec(skeleton.offsets[j])}")
+        out.append(f"{pad}\tCHANNELS {len(skeleton.channels[j])} {' '.join(skeleton.channels[j])}")
+        for c in children.get(j, []):
+            emit(c, depth + 1)
+        for e in ends.get(j, []):
+            out.extend([f"{pad}\tEnd Site", pad + "\t{", f"{pad}\t\tOFFSET {vec(skeleton.end_site_offsets[e])}",
+                    pad + "\t}"])
+        out.append(pad + "}")
+
+    emitted: list[int] = []
+    for root in children.get(-1, []):
+        emit(root, 0)
+    # BVH rows follow the joints in the order written (depth first): reorder columns if ours differ
+    columns = np.concatenate([np.arange(skeleton.channel_starts[j], skeleton.channel_starts[j] + len(skeleton.channels[j]))
+                              for j in emitted]).astype(int) if emitted else np.zeros(0, int)
+    out += ["MOTION", f"Frames: {motion.frame_count}", f"Frame Time: {motion.frame_time_s:.7g}"]
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write("\n".join(out) + "\n")
+        if motion.frame_count:
+            in_order = np.array_equal(columns, np.arange(skeleton.channel_count))
+            np.savetxt(f, motion.values if in_order else motion.values[:, columns], fmt="%.6f", delimiter=" ")

@@ -1,0 +1,112 @@
+"""Takes as the user names them: a motion file, its annotation file, ``FILE:START-END``, or a folder.
+
+The last reading stage: it turns a name into a :class:`Take` (the scene, its joint mapping and the
+frames asked for) and computes nothing. How a file is read is passed down as keyword arguments
+(``strict``, ``skeleton``), never set globally, so worker processes read as the caller asked.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+
+from .annotation import ANNOTATION_SUFFIX, read_annotation
+from ..body.canonical import JointMapping, map_joints
+from ..errors import MocapFormatError
+from .formats import TAKE_EXTENSIONS, load_scene
+from ..body.scene import Scene
+
+_RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
+
+
+@dataclass
+class Take:
+    """A take read from a file: its scene, its joint mapping, and the source frames asked for
+    (``frame_range`` = (first, last), inclusive; None for all)."""
+
+    spec: str  # as the user gave it
+    scene: Scene
+    mapping: JointMapping
+    frame_range: tuple[int, int] | None = None
+
+    @property
+    def path(self) -> str:
+        return parse_take_spec(self.spec)[0]
+
+
+def parse_take_spec(spec: str | os.PathLike) -> tuple[str, tuple[int, int] | None]:
+    """``take.bvh`` -> (path, None); ``take.bvh:120-480`` -> (path, (120, 480)), frames inclusive.
+    A file whose name really ends in ``:A-B`` is that file."""
+    spec = os.fspath(spec)
+    match = _RANGE.match(spec)
+    if match and not os.path.exists(spec):
+        first, last = int(match["first"]), int(match["last"])
+        if last < first:
+            raise MocapFormatError(match["path"], None, f"frame range {first}-{last} ends before it starts")
+        return match["path"], (first, last)
+    return spec, None
+
+
+def read_take(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+              fps: float | None = None) -> tuple[Scene, JointMapping]:
+    """A take and its joint mapping, from a motion file (automatic mapping) or an annotation file
+    (the user's mapping); ``strict``, ``skeleton`` and ``fps`` as :func:`~mocapclass.io.formats.load_scene`."""
+    path = os.fspath(path)
+    if not path.lower().endswith(ANNOTATION_SUFFIX):
+        scene = load_scene(path, strict=strict, skeleton=skeleton, fps=fps)
+        return scene, map_joints(scene)
+    annotation = read_annotation(path)
+    if not os.path.exists(annotation.source_path):
+        raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
+    scene = load_scene(annotation.source_path, strict=strict, skeleton=skeleton, fps=fps)
+    missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
+    if missing:
+        raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
+    names = set(annotation.joints.values())
+    auto = map_joints(scene)
+    return scene, JointMapping(
+        joints=dict(annotation.joints),
+        unmapped=[n for n in scene.skeleton.names if n not in names],
+        methods={c: "annotation" for c in annotation.joints},
+        up_axis=auto.up_axis,
+    )
+
+
+def load_take(spec: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
+              fps: float | None = None) -> Take:
+    """Read a take given as a motion file, an annotation file, or ``FILE:START-END``.
+
+    ``strict`` refuses files that bend their format (else they are read with a
+    :class:`~mocapclass.io.formats.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes;
+    ``fps`` the frame rate when the file holds none or a wrong one."""
+    if not isinstance(spec, (str, os.PathLike)):
+        raise TypeError(f"spec: a path or 'FILE:START-END', got {type(spec).__name__}")
+    spec = os.fspath(spec)
+    path, frame_range = parse_take_spec(spec)
+    scene, mapping = read_take(path, strict=strict, skeleton=skeleton, fps=fps)
+    return Take(spec, scene, mapping, frame_range)
+
+
+def collect_takes(paths: list[str | os.PathLike], recursive: bool = False) -> list[str]:
+    """Take specs from files and folders (``recursive``: folders and their subfolders), in the order
+    given.
+
+    In a folder, every motion file is taken; where ``FILE.xml`` (its annotation) lies beside it, the
+    annotation is used instead, so the user's joint mapping applies.
+    """
+    out = []
+    for path in map(os.fspath, paths):
+        if not os.path.isdir(path):
+            out.append(path)
+            continue
+        if not recursive:
+            raise IsADirectoryError(f"{path}: is a folder (use -r to recognize the takes in it)")
+        for folder, subfolders, files in os.walk(path):
+            subfolders.sort()
+            for name in sorted(files):
+                if os.path.splitext(name)[1].lower() in TAKE_EXTENSIONS:
+                    take = os.path.join(folder, name)
+                    annotation = take + ".xml"
+                    out.append(annotation if os.path.exists(annotation) else take)
+    return out
