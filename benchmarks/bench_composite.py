@@ -92,13 +92,14 @@ def store(data: Path, styles, layered_in: Path | None = None) -> Recognizer:
                 features.append(read_features(str(path)))
                 labels.append(cls)
     models = ClassLearner(cyclic=set(LOWER)).fit(features, labels).models_
-    return Recognizer(models, shipped_background())
+    return Recognizer().fit(models, shipped_background())
 
 
 def one_class(recognizer: Recognizer) -> Recognizer:
     """The same recognizer without composition (what recognition gave before it)."""
     plain = copy.copy(recognizer)
-    plain._lanes = {}
+    plain.fitted_ = copy.copy(recognizer.fitted_)
+    plain.fitted_.lanes = {}
     return plain
 
 

@@ -20,11 +20,9 @@ import csv
 from pathlib import Path
 
 from bench_baseline import nearest_neighbour
-from mocapclass.store.learned import shipped_background
 from mocapclass.library.evaluation import UNKNOWN, read_labels
 from mocapclass.library.pipeline import read_features
 from mocapclass.store.learned import LearnedStore
-from mocapclass.recognition.recognizer import Recognizer
 
 ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "jump")
@@ -44,7 +42,7 @@ def main() -> None:
     every = read_labels(args.data / "labels.csv")
     rows = [r for r in every if r["class"] in CLASSES and r["file"] not in learned_from]
     others = [r for r in every if r["class"] not in CLASSES + VARIANTS and r["file"] not in background]
-    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    recognizer = LearnedStore(ROOT / "learned").recognizer()
     sample_takes = [read_features(str(ROOT / "data" / "samples" / r["file"])) for r in samples]
     lowest = float("inf")
     for title, subset, truth in (("walk/run/jump", rows, lambda r: r["class"]), ("other motions", others, lambda r: UNKNOWN)):

@@ -57,7 +57,7 @@ def learn_ten(data: Path) -> Recognizer:
         chosen += [r for r in rows if r["class"] == label][:5]
     takes = [read_features(str(data / r["file"])) for r in chosen]
     models = ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in chosen]).models_
-    return Recognizer(models, shipped_background())
+    return Recognizer().fit(models, shipped_background())
 
 
 def long_take(data: Path, minutes: float, folder: Path) -> Path:

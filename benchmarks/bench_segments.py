@@ -83,7 +83,7 @@ def main() -> None:
             scene, starts = join([args.data / p for p, _ in parts], args.blend_s)
             path = Path(folder) / "joined.bvh"
             write_bvh(scene, path)
-            result = Recognizer(models, shipped_background()).recognize(read_features(str(path)))
+            result = Recognizer().fit(models, shipped_background()).recognize(read_features(str(path)))
             frames = scene.motion.frame_count
             truth = np.empty(frames, dtype=object)
             for (_, label), first, last in zip(parts, starts, starts[1:] + [frames]):

@@ -167,7 +167,7 @@ def main() -> None:
         stream, events, seconds, _ = run(recognizer, scene, **options)
     capture = scene.motion.frame_count * scene.motion.frame_time_s
     fps = 1 / scene.motion.frame_time_s
-    print(f"{len(recognizer.models)} classes; {capture:.0f} s of 120 fps capture in {seconds:.1f} s: "
+    print(f"{len(recognizer.models_)} classes; {capture:.0f} s of 120 fps capture in {seconds:.1f} s: "
           f"throughput {capture / seconds:.1f}x real time (target >= 20x)")
     final = stream.result().segments
     started = [e for e in events if e.kind == "started"]

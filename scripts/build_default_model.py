@@ -1,5 +1,5 @@
 """Rebuild the shipped default model, ./learned: walk (cyclic), run (cyclic) and jump from data/samples,
-and the shipped background, src/mocapclass/background: the takes of data/samples/background.
+and the shipped background, src/mocapclass/store/background: the takes of data/samples/background.
 
 Usage (from the repository root): python scripts/build_default_model.py [STORE]
 The same as ``mocapclass learn walk --cyclic data/samples/<walk takes>`` and so on, per class (the
@@ -27,7 +27,7 @@ def sample_files() -> dict[str, list[str]]:
     return {label: [f"data/samples/{r['file']}" for r in rows if r["class"] == label] for label in CLASSES}
 
 
-def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "background") -> None:
+def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "store" / "background") -> None:
     os.chdir(ROOT)  # exemplar sources are recorded relative to the repository
     background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
     model, _ = learn_class("background", background)

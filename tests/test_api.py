@@ -74,8 +74,8 @@ def test_cyclic_is_a_set_of_class_names_not_a_substring():
     (lambda: mocapclass.Classifier(best_coverage=-0.1), ValueError, "best_coverage"),
     (lambda: mocapclass.Classifier(strict="yes"), TypeError, "strict"),
     (lambda: mocapclass.Classifier(smoothing=3), TypeError, "smoothing"),
-    (lambda: mocapclass.Recognizer(ClassLearner()), TypeError, "models"),
-    (lambda: mocapclass.Recognizer({}), ValueError, "models"),
+    (lambda: mocapclass.Recognizer().fit(ClassLearner()), TypeError, "models"),
+    (lambda: mocapclass.Recognizer().fit({}), ValueError, "models"),
     (lambda: mocapclass.Classifier.from_store(ROOT / "learned").recognizer.recognize("x.bvh"), TypeError, "take"),
     (lambda: mocapclass.load_take(3), TypeError, "spec"),
 ])

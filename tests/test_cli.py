@@ -270,11 +270,10 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     """The shipped store's figures are what leave-one-out measures on its models; a store written
     before (format 1, data files of format 3) recognizes as it did and gains them when a class is
     learned into it."""
-    from mocapclass.store.learned import LearnedStore, shipped_background
-    from mocapclass.recognition.recognizer import Recognizer
+    from mocapclass.store.learned import LearnedStore
     store = tmp_path / "store"
     shutil.copytree(ROOT / "learned", store)
-    measured = Recognizer(LearnedStore(store).load(), shipped_background()).leave_one_out()
+    measured = LearnedStore(store).recognizer().leave_one_out()
     tree = json.loads(run_cli("classes", "--store", store, "--json").stdout)
     for node in tree:
         right, counted = measured[node["class"]]

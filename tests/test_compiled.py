@@ -61,7 +61,7 @@ def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_i
     aligned whole and in pieces; and the classifier's ``reaches`` answers as aligning every sample would."""
     from conftest import SAMPLES
     from mocapclass.body.features import motion_track
-    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.store.learned import LearnedStore
     from mocapclass.library.pipeline import read_features
 
     rng = np.random.default_rng(3)
@@ -72,7 +72,7 @@ def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_i
                               compare._box_distances_numpy(stretch, bank.lows, bank.highs))
         assert np.all(compare.track_bounds(stretch, bank) <= compare.track_distances(stretch, bank))
     store = LearnedStore(SAMPLES.parent.parent / "learned")
-    stretches = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())._stretches
+    stretches = store.recognizer().fitted_.stretches
     checked = 0
     for path in sorted(SAMPLES.glob("*.bvh"))[:6]:
         take = read_features(str(path))
@@ -94,7 +94,7 @@ def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch
     """Every similarity, alignment and track distance of recognizing real sample takes, computed
     by the twins (below the thresholds, as in a fresh process) and by the compiled loops."""
     from conftest import SAMPLES
-    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.store.learned import LearnedStore
     from mocapclass.library.pipeline import read_features
 
     twins = {name: getattr(compare, name) for name in ("_similarities_numpy", "_match_numpy", "_track_distances_numpy")}
@@ -103,7 +103,7 @@ def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch
         monkeypatch.setattr(compare, name, lambda *a, twin=twin, name=name: seen[name].append(a) or twin(*a))
     monkeypatch.setattr(compiled, "large", lambda size, threshold: size >= threshold)
     store = LearnedStore(SAMPLES.parent.parent / "learned")
-    recognizer = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())
+    recognizer = store.recognizer()
     for path in sorted(SAMPLES.glob("*.bvh"))[:4]:
         recognizer.recognize(read_features(str(path)))
     assert all(seen.values())
@@ -143,16 +143,17 @@ def test_window_scores_shared_over_threads_equal_those_in_one(monkeypatch):
     """The classes' windows matched on a thread per core (long takes) give the same numbers as one
     after another, on a real sample take with the shipped store."""
     from conftest import SAMPLES
-    from mocapclass.store.learned import LearnedStore, shipped_background
+    from mocapclass.store.learned import LearnedStore
     from mocapclass.library.pipeline import read_features
+    from mocapclass.recognition.windows import window_scores
 
     store = LearnedStore(SAMPLES.parent.parent / "learned")
-    recognizer = recognize.Recognizer(store.load(), shipped_background(), parameters=store.parameters())
+    recognizer = store.recognizer()
     take = read_features(str(sorted(SAMPLES.glob("*.bvh"))[0]))
     runs = []
     for threshold in (0, 1 << 62):
         monkeypatch.setattr(compiled, "THREADED_WORK", threshold)
-        runs.append(recognizer.window_scores(take)[0])
+        runs.append(window_scores(recognizer, take)[0])
     assert len(runs[0]) >= 3 and runs[0].keys() == runs[1].keys()
     for name in runs[0]:
         assert all(np.array_equal(x, y) for x, y in zip(runs[0][name], runs[1][name]))

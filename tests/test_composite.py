@@ -10,7 +10,6 @@ import shutil
 
 import numpy as np
 import pytest
-from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli
 from mocapclass.errors import MocapFormatError
@@ -41,7 +40,7 @@ def store(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def recognizer(store):
-    return Recognizer(store.load(), shipped_background())
+    return Recognizer().fit(store.load(), shipped_background())
 
 
 @pytest.fixture(scope="module")
@@ -162,12 +161,11 @@ def test_cli_parts_json_search_and_a_store_that_refuses_bad_parts(store, layered
 def test_a_stored_recognizer_composes_as_the_one_it_was_measured_on(store, layered_takes):
     """The lanes' classifiers are saved with what learn measured, and loaded back alike."""
     from mocapclass.api import measure_store
-    from mocapclass.recognition.model import FITTED
     measure_store(store)
     take = read_features(str(layered_takes["guide"]))
-    loaded = Recognizer(store.load(), shipped_background())
-    assert loaded.fingerprint_ in FITTED
-    FITTED.clear()
-    fitted = Recognizer(store.load(), shipped_background())
+    saved = store.saved_fit()
+    loaded = Recognizer().fit(store.load(), shipped_background(), saved)
+    assert loaded.fitted_.key == saved.key and not loaded.remeasured_ and loaded.fitted_.lanes
+    fitted = Recognizer().fit(store.load(), shipped_background())
     spans = [[(s.class_path, s.start_frame, s.end_frame, s.parts) for s in r.recognize(take).segments] for r in (loaded, fitted)]
     assert spans[0] == spans[1] and any(p == ("right_arm",) for *_, p in spans[0])

@@ -37,10 +37,8 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     (a stretch named whole used to report 0.00 when no window of its class matched there), and at
     or above its class's limit; the take's best score is its segments'."""
     from conftest import shared_bvh_files
-    from mocapclass.store.learned import shipped_background
     from mocapclass.library.pipeline import read_features
-    from mocapclass.recognition.recognizer import Recognizer
-    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    recognizer = LearnedStore(ROOT / "learned").recognizer()
     scores, under = [], 0
     for path in shared_bvh_files() + sorted(shared.rglob("*.fbx")):
         result = recognizer.recognize(read_features(str(path)))

@@ -116,7 +116,7 @@ def test_fbx_takes_recognized_with_classes_learned_from_bvh_only(shared):
                 and "cmu_01_01" not in r["file"]]  # not the BVH twin of the FBX jump take
     models = ClassLearner(cyclic=("walk", "run")).fit([read_features(str(shared / r["file"])) for r in rows],
                                                       [r["class"] for r in rows]).models_
-    recognizer = Recognizer(models, shipped_background())
+    recognizer = Recognizer().fit(models, shipped_background())
     for name, expected in (("cmu_07_01", "walk"), ("cmu_08_02", "walk"), ("cmu_09_11", "run"), ("cmu_01_01", "jump")):
         result = recognizer.recognize(read_features(str(shared / "fbx" / f"{name}.fbx")))
         assert result.best is not None and result.best.cls == expected, (name, result.best)

@@ -22,7 +22,7 @@ SEGMENT_KEYS = {"class", "start_frame", "end_frame", "start_s", "end_s", "score"
 
 @pytest.fixture(scope="module")
 def result():
-    recognizer = Recognizer(LearnedStore(ROOT / "learned").load(), shipped_background())
+    recognizer = LearnedStore(ROOT / "learned").recognizer()
     return recognizer.recognize(read_features(str(SAMPLES / "m21_walk.bvh")))
 
 
@@ -71,7 +71,7 @@ def test_nested_descriptors(tmp_path):
     walks = [read_features(str(SAMPLES / r["file"])) for r in rows]
     models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_
     models["walk/fast"] = ClassLearner().fit(walks[-1:], ["walk/fast"]).models_["walk/fast"]
-    result = Recognizer(models, shipped_background()).recognize(read_features(str(SAMPLES / "snu_wd2_WalkForwardFast00.bvh")))
+    result = Recognizer().fit(models, shipped_background()).recognize(read_features(str(SAMPLES / "snu_wd2_WalkForwardFast00.bvh")))
     assert any(s.class_path == "walk/fast" for s in result.segments)
     tree = etree.parse(str(write_mpeg7(result, tmp_path)))
     assert etree.DTD(str(tmp_path / MPEG7_DTD)).validate(tree)

@@ -33,11 +33,11 @@ def test_the_recognizer_decides_by_its_parameters():
     1000 s and no stretch judged whole within the limit, nothing is reported."""
     models = LearnedStore(SAMPLES.parent.parent / "learned").load()
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
-    assert Recognizer(models, shipped_background()).recognize(take).best.cls == "walk"
-    strict = Recognizer(models, shipped_background(), parameters=DEFAULT.with_(min_segment_s=1000.0, limit_factor=0.0))
+    assert Recognizer().fit(models, shipped_background()).recognize(take).best.cls == "walk"
+    strict = Recognizer(parameters=DEFAULT.with_(min_segment_s=1000.0, limit_factor=0.0)).fit(models, shipped_background())
     assert strict.parameters.min_segment_s == 1000.0 and strict.recognize(take).segments == []
     with pytest.raises(TypeError, match="parameters"):
-        Recognizer(models, parameters={"gap_s": 2.0})
+        Recognizer(parameters={"gap_s": 2.0}).fit(models)
 
 
 def test_a_store_keeps_the_operating_point_it_was_measured_at(tmp_path):
@@ -46,7 +46,7 @@ def test_a_store_keeps_the_operating_point_it_was_measured_at(tmp_path):
     store = Classifier(cyclic=True, parameters=point).fit([SAMPLES / r["file"] for r in rows],
                                                             [r["class"] for r in rows]).save(tmp_path / "store")
     assert LearnedStore(store.directory).parameters() == point
-    assert Classifier.from_store(store.directory).recognizer.parameters == point
+    assert Classifier.from_store(store.directory).recognizer.parameters_ == point
     # learning more through the CLI keeps them; a name this version does not know is a warning
     learned = subprocess.run([sys.executable, "-m", "mocapclass", "learn", "jump", "--store", str(store.directory),
                               str(SAMPLES / "xia_neutral_16_000.bvh")], capture_output=True, text=True)
@@ -64,9 +64,9 @@ def test_the_shipped_model_was_measured_at_the_default_operating_point():
     """scripts/build_default_model.py measured the shipped store at the defaults, with the shipped
     background: a default or the background changed without rebuilding it would show its figures
     for another operating point, and every recognizer over it would measure again."""
-    from mocapclass.recognition.model import FITTED
-    FITTED.clear()
     shipped = LearnedStore(SAMPLES.parent.parent / "learned")
     models = shipped.load()
+    saved = shipped.saved_fit()
     assert shipped.parameters() == DEFAULT and shipped.warnings == []
-    assert Recognizer(models, shipped_background()).fingerprint_ in FITTED
+    recognizer = Recognizer().fit(models, shipped_background(), saved)
+    assert recognizer.fitted_.key == saved.key and not recognizer.remeasured_

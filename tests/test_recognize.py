@@ -13,7 +13,8 @@ from mocapclass.body.features import group_slices
 from mocapclass.library.pipeline import read_features
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.parameters import DEFAULT
-from mocapclass.recognition.recognizer import Recognizer, class_limit
+from mocapclass.recognition.fitting import class_limit
+from mocapclass.recognition.recognizer import Recognizer
 
 CYCLIC = ("walk", "run")
 
@@ -26,7 +27,7 @@ def sample_takes():
 
 def _recognizer(takes, background="shipped", **kwargs):
     models = ClassLearner(cyclic=CYCLIC).fit([t for _, _, t in takes], [c for _, c, _ in takes]).models_
-    return Recognizer(models, shipped_background() if background == "shipped" else background, **kwargs)
+    return Recognizer(**kwargs).fit(models, shipped_background() if background == "shipped" else background)
 
 
 def test_leave_one_out_over_the_samples(sample_takes):
@@ -65,13 +66,13 @@ def test_limits_come_from_the_training_takes_and_the_background(sample_takes):
     recognizer = _recognizer(sample_takes)
     alone = _recognizer(sample_takes, background=None)
     assert set(recognizer.background_levels_) == {"walk", "run", "jump"}
-    for name, model in recognizer.models.items():
+    for name, model in recognizer.models_.items():
         lowest = min(e.score for e in model.exemplars)
         assert alone.limits_[name] == pytest.approx(np.clip(lowest - 0.05, 0.3, 0.95))
         level = recognizer.background_levels_[name]
         assert 0 < level < 1
         assert recognizer.limits_[name] == pytest.approx(max(0.3, min(alone.limits_[name], level)))
-    assert any(recognizer.limits_[n] < alone.limits_[n] for n in recognizer.models)  # the background counts
+    assert any(recognizer.limits_[n] < alone.limits_[n] for n in recognizer.models_)  # the background counts
     single = ClassLearner().fit([sample_takes[0][2]], ["walk"]).models_["walk"]
     assert class_limit(single) == DEFAULT.thesis_limit
     assert sample_takes[0][0] == "dataset-1_walk_normal_001.bvh"
@@ -91,7 +92,7 @@ def test_nested_classes_stay_inside_their_parent(sample_takes):
     models = ClassLearner(cyclic=True).fit(walks, ["walk"] * len(walks)).models_
     steps = [read_features(str(SAMPLES / name) + ":0-40") for name in ("m21_walk.bvh", "m21_female-walk.bvh")]
     models["walk/start"] = ClassLearner().fit(steps, ["walk/start"] * 2).models_["walk/start"]
-    result = Recognizer(models, shipped_background()).recognize(read_features(str(SAMPLES / "xia_neutral_01_000.bvh")))
+    result = Recognizer().fit(models, shipped_background()).recognize(read_features(str(SAMPLES / "xia_neutral_01_000.bvh")))
     walk = [s for s in result.segments if s.class_path == "walk"]
     for inner in (s for s in result.segments if s.class_path == "walk/start"):
         assert any(w.start_frame <= inner.start_frame and inner.end_frame <= w.end_frame for w in walk)
@@ -105,7 +106,7 @@ def _shared_rows(shared):
 def _learned_without(shared, test):
     rows = [r for r in _shared_rows(shared) if r["file"] != test]
     takes = [read_features(str(shared / r["file"])) for r in rows]
-    return Recognizer(ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in rows]).models_, shipped_background())
+    return Recognizer().fit(ClassLearner(cyclic=CYCLIC).fit(takes, [r["class"] for r in rows]).models_, shipped_background())
 
 
 def test_walk_found_between_standing_start_and_end(shared):
@@ -142,8 +143,8 @@ def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
     walking frames, 86% of 131_02's (target 80% each; 131_01 not met)."""
     walks = [read_features(str(shared / f)) for f in ("cmu/xia_neutral_01_000.bvh", "cmu/m21_walk.bvh",
                                                       "extra/snu_wd2_WalkForwardNormal00.bvh")]
-    recognizer = Recognizer(ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_, shipped_background())
-    assert recognizer.limits_["walk"] < Recognizer(recognizer.models).limits_["walk"]
+    recognizer = Recognizer().fit(ClassLearner(cyclic=True).fit(walks, ["walk"] * 3).models_, shipped_background())
+    assert recognizer.limits_["walk"] < Recognizer().fit(recognizer.models_).limits_["walk"]
     for test, share in (("cmu/cmu_131_01_start_walk_stop.bvh", 0.5), ("cmu/cmu_131_02_start_walk_stop.bvh", 0.8)):
         take = read_features(str(shared / test))
         result = recognizer.recognize(take)

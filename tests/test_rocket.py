@@ -15,6 +15,7 @@ from mocapclass.body.features import moving_span, plain_track
 from mocapclass.store.learned import LearnedStore, shipped_background
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.library.pipeline import read_features
+from mocapclass.recognition import fitting
 from mocapclass.recognition.recognizer import Recognizer
 from mocapclass.recognition.rocket import ALPHAS, Kernels, Rocket, balanced, dilations, resampled
 
@@ -100,7 +101,6 @@ def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(t
     the XML; a recognizer over the store only loads it and answers as one that measured; a damaged
     file is a warning and recognition goes on (measured again); one measured on other models is
     not used."""
-    from mocapclass.recognition.model import FITTED
     rows = [r for r in sample_labels() if r["class"] in ("walk", "run")]
     store = tmp_path / "store"
     for cls in ("walk", "run"):
@@ -111,24 +111,23 @@ def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(t
     saved = list(store.glob("fitted-*.npz"))
     assert len(saved) == 1 and LearnedStore(store).xml_path.read_text().count(saved[0].name) == 1
     assert not list(store.glob("rocket-*.npz"))
-    FITTED.clear()
     loaded = LearnedStore(store)
     models = loaded.load()
-    assert loaded.warnings == [] and len(FITTED) == 1
+    kept = loaded.saved_fit()
+    assert loaded.warnings == [] and kept is not None
     arrays = np.load(saved[0])
-    measured = Recognizer(models, shipped_background(), parameters=loaded.parameters())
-    assert measured.fingerprint_ == str(arrays["fingerprint"])
+    measured = Recognizer(parameters=loaded.parameters()).fit(models, shipped_background())
+    assert measured.fitted_.key == str(arrays["fingerprint"]) == kept.key
     assert np.array_equal(measured.rocket_.weights_, arrays["stretches.rocket.weights"])
     take = read_features(str(SAMPLES / "m21_walk.bvh"))
     with monkeypatch.context() as patch:
-        patch.setattr(Recognizer, "_fit", lambda *a: pytest.fail("a store's recognizer measured again"))
-        recognizer = Recognizer(models, shipped_background(), parameters=loaded.parameters())
+        patch.setattr(fitting, "measure", lambda *a: pytest.fail("a store's recognizer measured again"))
+        recognizer = Recognizer(parameters=loaded.parameters()).fit(models, shipped_background(), kept)
     assert recognizer.rocket_ is not None and recognizer.leave_one_out() == measured.leave_one_out()
     assert recognizer.limits_ == measured.limits_ and recognizer.decider_ == measured.decider_
-    FITTED.clear()
-    fitted_now = Recognizer(models, shipped_background(), parameters=loaded.parameters())
+    fitted_now = Recognizer(parameters=loaded.parameters()).fit(models, shipped_background())
     assert _segments(recognizer.recognize(take)) == _segments(fitted_now.recognize(take))
-    again = fitted_now.fitted_()
+    again = fitted_now.fitted_.arrays()
     assert set(again) == set(arrays.files)
     for key, value in again.items():  # the same up to the matrix products' last bits (thread counts)
         if value.dtype.kind in "fc":
@@ -137,10 +136,10 @@ def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(t
             assert np.array_equal(value, arrays[key]), key
     others = dict(models)
     others.pop("run")
-    assert Recognizer(others, shipped_background()).fingerprint_ != measured.fingerprint_
+    assert Recognizer().fit(others, shipped_background()).fitted_.key != measured.fitted_.key
     saved[0].write_bytes(b"not a zip")
     damaged = LearnedStore(store)
-    assert damaged.load() and any("does not read" in w for w in damaged.warnings)
+    assert damaged.load() and damaged.saved_fit() is None and any("does not read" in w for w in damaged.warnings)
     done = subprocess.run([sys.executable, "-m", "mocapclass", "recognize", str(SAMPLES / "m21_walk.bvh"),
                            "--store", str(store)], capture_output=True, text=True)
     assert done.returncode == 0 and "does not read" in done.stderr and "walk" in done.stdout
@@ -151,8 +150,6 @@ def test_a_store_of_format_3_keeps_its_rocket_classifier(tmp_path):
     """A store written before format 4 kept the rocket classifier alone in rocket-HASH.npz: it is
     read, and the recognizer uses it rather than fitting its own."""
     import shutil
-    from mocapclass.recognition import rocket as rocket_module
-    from mocapclass.recognition.model import FITTED
     store = tmp_path / "store"
     shutil.copytree(Path(__file__).resolve().parents[1] / "learned", store)
     (saved,) = store.glob("fitted-*.npz")
@@ -164,12 +161,11 @@ def test_a_store_of_format_3_keeps_its_rocket_classifier(tmp_path):
     xml = store / "learned_data.xml"
     xml.write_text(xml.read_text().replace('format="4"', 'format="3"').replace(f'fitted="{saved.name}"',
                                                                               'rocket="rocket-0123456789.npz"'))
-    FITTED.clear()
-    rocket_module._FITTED.clear()
     old = LearnedStore(store)
     models = old.load()
-    assert old.warnings == [] and not FITTED
-    recognizer = Recognizer(models, shipped_background(), parameters=old.parameters())
+    kept_fit = old.saved_fit()
+    assert old.warnings == [] and kept_fit.arrays is None and kept_fit.rocket is not None
+    recognizer = Recognizer(parameters=old.parameters()).fit(models, shipped_background(), kept_fit)
     assert np.array_equal(recognizer.rocket_.weights_, kept["weights"])
 
 
@@ -180,9 +176,30 @@ def test_rocket_names_sample_takes_when_chosen():
     learn = [r for r in rows if not r["file"].startswith("xia_")]
     takes = [read_features(str(SAMPLES / r["file"])) for r in learn]
     models = ClassLearner(cyclic={"walk", "run"}).fit(takes, [r["class"] for r in learn]).models_
-    recognizer = Recognizer(models, shipped_background(), decider="rocket")
+    recognizer = Recognizer(decider="rocket").fit(models, shipped_background())
     assert recognizer.decider_ == "rocket" and recognizer.rocket_ is not None
     named = {r["file"]: best(recognizer.recognize(read_features(str(SAMPLES / r["file"]))))
              for r in rows if r["file"].startswith("xia_")}
     truth = {r["file"]: r["class"] for r in rows if r["file"].startswith("xia_")}
     assert sum(named[f] == truth[f] for f in named) >= len(named) - 1, named
+
+
+def test_a_fit_saved_by_another_version_is_refused_and_remade(tmp_path, monkeypatch):
+    """The saved fit's key holds the package version: after an upgrade (the version changed here)
+    the shipped store's fit is not used but measured again, answers alike, and kept in the store,
+    so the next recognizer loads it."""
+    import shutil
+    store = LearnedStore(shutil.copytree(Path(__file__).resolve().parents[1] / "learned", tmp_path / "store"))
+    take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
+    before = store.recognizer()
+    assert not before.remeasured_
+    old_name = store.xml_path.read_text().split('fitted="')[1].split('"')[0]
+    monkeypatch.setattr(fitting, "__version__", "99.0.0")
+    upgraded = store.recognizer()
+    assert upgraded.remeasured_ and upgraded.fitted_.key != before.fitted_.key
+    assert _segments(upgraded.recognize(take)) == _segments(before.recognize(take))
+    assert old_name not in store.xml_path.read_text() and not (store.directory / old_name).exists()
+    with monkeypatch.context() as patch:
+        patch.setattr(fitting, "measure", lambda *a: pytest.fail("the remade fit was not kept"))
+        again = store.recognizer()
+    assert again.fitted_.key == upgraded.fitted_.key and not again.remeasured_

@@ -12,12 +12,10 @@ import pytest
 from lxml import etree
 
 from conftest import ROOT, SAMPLES, run_cli, sample, sample_labels
-from mocapclass.store.learned import shipped_background
 from mocapclass.library.pipeline import read_features
 from mocapclass.store.learned import LearnedStore
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.library.pipeline import learn_class
-from mocapclass.recognition.recognizer import Recognizer
 from mocapclass.library.search import class_matches, describe, find_descriptions, read_description, search
 from mocapclass.outputs.timeline import SVG, timeline_svg
 
@@ -128,7 +126,7 @@ def _svg_of(result):
 
 
 def test_timeline_svg_shows_segments_scores_limits_and_unknown():
-    result = Recognizer(DEFAULT.load(), shipped_background()).recognize(read_features(str(sample("m21_walk.bvh"))))
+    result = DEFAULT.recognizer().recognize(read_features(str(sample("m21_walk.bvh"))))
     svg, lanes = _svg_of(result)
     assert set(lanes) == {"walk", "run", "jump", "unknown"}
     rects = [r for r in lanes["walk"].iter(f"{{{SVG}}}rect") if r.get("class") == "segment"]

@@ -58,20 +58,23 @@ def test_the_background_competes(classifier, models):
 def test_moving_stretches_no_window_found_are_judged_whole(models):
     """The half of a held-out walk that no segment covers becomes a walk segment; a background take
     of other motion gives none."""
+    from mocapclass.recognition.naming import name_gaps
     from mocapclass.recognition.recognizer import Recognizer
-    recognizer = Recognizer(models, shipped_background())
+    from mocapclass.recognition.segments import segment
+    from mocapclass.recognition.windows import key_poses
+    recognizer = Recognizer().fit(models, shipped_background())
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
-    timeline = next(iter(recognizer._key_poses(take).values()))
+    timeline = next(iter(key_poses(recognizer, take).values()))
     first, last = moving_span(take.values)
     middle = (first + last) // 2
-    found = recognizer._segment(take, "walk", first, middle, {})
-    gaps = recognizer._name_gaps(take, timeline, [found], {})
+    found = segment(take, "walk", first, middle, {})
+    gaps = name_gaps(recognizer, take, timeline, [found], {})
     assert [g.class_path for g in gaps] == ["walk"]
     assert gaps[0].first_feature == middle + 1 and gaps[0].last_feature >= last - 3
-    assert recognizer._name_gaps(take, timeline, [recognizer._segment(take, "walk", first, last, {})], {}) == []
+    assert name_gaps(recognizer, take, timeline, [segment(take, "walk", first, last, {})], {}) == []
     wipe = read_features(str(SAMPLES / "background" / "m21_wipe_frames0-899.bvh"))
     assert wipe.duration_s > DEFAULT.gap_s
-    assert recognizer._name_gaps(wipe, next(iter(recognizer._key_poses(wipe).values())), [], {}) == []
+    assert name_gaps(recognizer, wipe, next(iter(key_poses(recognizer, wipe).values())), [], {}) == []
 
 
 def test_a_class_that_travels_to_one_side_is_not_mirrored(shared):
@@ -210,7 +213,7 @@ def test_left_is_not_right(shared, gesture, least):
     right = [take(s) for s in ("normal", "happy", "sad")]
     left = [mirrored_features(take(s)) for s in ("angry", "old", "proud")]
     models = ClassLearner().fit(right + left, [f"{gesture}-right"] * 3 + [f"{gesture}-left"] * 3).models_
-    recognizer = Recognizer(models, shipped_background())
+    recognizer = Recognizer().fit(models, shipped_background())
     named = 0
     for style in ("tired", "childish", "feminine", "giant", "active"):
         as_is, mirrored = recognizer.recognize(take(style)).best, recognizer.recognize(mirrored_features(take(style))).best
@@ -262,7 +265,7 @@ def test_a_walk_turning_left_is_not_one_turning_right(shared):
     styles = ("normal", "happy", "sad")
     takes = [_turning(shared, s, 0.2) for s in styles] + [_turning(shared, s, -0.2) for s in styles]
     models = ClassLearner(cyclic=True).fit(takes, ["turn-left"] * 3 + ["turn-right"] * 3).models_
-    recognizer = Recognizer(models, shipped_background())
+    recognizer = Recognizer().fit(models, shipped_background())
     named = 0
     for style in ("tired", "childish", "feminine", "giant", "active"):
         for rate, cls in ((0.2, "turn-left"), (-0.2, "turn-right")):

@@ -32,9 +32,9 @@ _WHERE = {
     "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
     "TakeFeatures": "body.features", "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
     "LabelsError": "outputs.labels", "read_labels": "outputs.labels", "LearnedStore": "store.learned", "shipped_background": "store.learned", "Background": "recognition.model",
-    "ClassModel": "recognition.model", "Parameters": "parameters", "Scheduler": "library.pipeline", "TakeResult": "library.pipeline",
-    "read_features": "library.pipeline", "Best": "recognition.recognizer", "Recognition": "recognition.recognizer", "Recognizer": "recognition.recognizer",
-    "Segment": "recognition.recognizer", "Motion": "body.scene", "Scene": "body.scene", "Skeleton": "body.scene", "Hit": "library.search",
+    "ClassModel": "recognition.model", "Parameters": "parameters", "Scheduler": "library.pipeline", "TakeResult": "recognition.results",
+    "read_features": "library.pipeline", "Best": "recognition.results", "Recognition": "recognition.results", "Recognizer": "recognition.recognizer",
+    "Segment": "recognition.results", "Motion": "body.scene", "Scene": "body.scene", "Skeleton": "body.scene", "Hit": "library.search",
     "describe": "library.search", "search_library": "library.search", "Match": "library.similar", "StreamEvent": "library.stream",
     "StreamRecognizer": "library.stream", "Take": "io.takes", "collect_takes": "io.takes", "load_take": "io.takes",
 }

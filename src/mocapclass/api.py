@@ -25,7 +25,9 @@ from .outputs.records import text_lines
 from .outputs.labels import read_labels
 from .library.pipeline import TakeResult, learn_class, learn_labels, read_features, recognize_takes
 from .parameters import DEFAULT, Parameters
-from .recognition.recognizer import Recognition, Recognizer, check_options
+from .recognition.fitting import SavedFit
+from .recognition.recognizer import Recognizer, check_options
+from .recognition.results import Recognition
 from .outputs.report import report_path, take_page, write_reports
 from .body.scene import Skeleton
 from .library.stream import StreamRecognizer
@@ -65,6 +67,7 @@ class Classifier:
         self.skeleton = skeleton
         self.fps = fps
         self.models_: dict[str, ClassModel] = {}
+        self._saved: SavedFit | None = None  # what a store's last learn measured on models_
         self._recognizer: Recognizer | None = None
 
     # --- learning ------------------------------------------------------------------------------
@@ -81,9 +84,7 @@ class Classifier:
         if not all(isinstance(label, str) and label for label in labels):
             raise TypeError("labels: class names (non-empty strings)")
         models = self._learner.fit([self.read(t) for t in takes], labels).models_
-        self.models_ = {**self.models_, **models}
-        self._recognizer = None
-        return self
+        return self.add(models)
 
     def fit_labels(self, path: str | os.PathLike, take: str | os.PathLike | None = None) -> "Classifier":
         """Learn every class a label file names from the frames it gives: the CSV ``recognize
@@ -92,13 +93,14 @@ class Classifier:
         every row that cannot be learned from; nothing is learned then."""
         models, _ = learn_labels(read_labels(path, take), self._learner, strict=self.strict, skeleton=self.skeleton,
                                  fps=self.fps)
-        self.models_ = {**self.models_, **models}
-        self._recognizer = None
-        return self
+        return self.add(models)
 
-    def add(self, models: dict[str, ClassModel]) -> "Classifier":
-        """Use already learned classes too (a store's :meth:`~mocapclass.store.learned.LearnedStore.load`)."""
+    def add(self, models: dict[str, ClassModel], saved: SavedFit | None = None) -> "Classifier":
+        """Use already learned classes too (a store's :meth:`~mocapclass.store.learned.LearnedStore.load`,
+        and what its last learn measured on them: its
+        :meth:`~mocapclass.store.learned.LearnedStore.saved_fit`, used where it still fits)."""
         self.models_ = {**self.models_, **models}
+        self._saved = saved
         self._recognizer = None
         return self
 
@@ -114,7 +116,7 @@ class Classifier:
         if not store.exists():
             raise FileNotFoundError(f"{store.xml_path}: no learned store there")
         models = store.load()
-        return cls(**{"parameters": store.parameters(), **options}).add(models)
+        return cls(**{"parameters": store.parameters(), **options}).add(models, store.saved_fit())
 
     def save(self, store: str | os.PathLike | LearnedStore) -> LearnedStore:
         """Save every learned class into a store (created if missing); returns the store."""
@@ -133,8 +135,8 @@ class Classifier:
             raise ValueError("nothing learned yet: call fit() or from_store() first")
         if self._recognizer is None:
             background = shipped_background() if self.background == SHIPPED else self.background
-            self._recognizer = Recognizer(self.models_, background, min_score=self.min_score,
-                                          parameters=self.parameters)
+            self._recognizer = Recognizer(min_score=self.min_score, parameters=self.parameters).fit(
+                self.models_, background, self._saved)
         return self._recognizer
 
     def recognize(self, take: str | os.PathLike | Take | TakeFeatures) -> Recognition:
@@ -211,8 +213,8 @@ def measure_store(store: LearnedStore, parameters: Parameters | None = None) -> 
     if not models:
         return None
     parameters = store.parameters() if parameters is None else parameters
-    recognizer = Recognizer(models, shipped_background(), parameters=parameters)
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_(), parameters)
+    recognizer = Recognizer(parameters=parameters).fit(models, shipped_background())
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(), parameters)
     return recognizer
 
 

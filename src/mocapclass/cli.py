@@ -492,16 +492,17 @@ def _open_store(directory) -> LearnedStore | None:
     return LearnedStore(found) if found else None
 
 
-def _load_models(args) -> tuple[dict, Parameters] | None:
-    """The classes to recognize with (--store, else ./learned, else the shipped model) and the
-    store's operating point; None with the error printed when there are none. Damaged classes are
-    left out with a warning."""
+def _load_models(args) -> tuple[dict, Parameters, object] | None:
+    """The classes to recognize with (--store, else ./learned, else the shipped model), the
+    store's operating point and what its last learn measured (its saved fit); None with the error
+    printed when there are none. Damaged classes are left out with a warning."""
     store = _open_store(args.store)
     if store is None or not store.exists():
         _error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
         return None
     models = store.load()
     parameters = store.parameters()
+    saved = store.saved_fit()
     for problem in store.warnings:
         _warning(problem)
     for path, problem in store.damaged.items():
@@ -510,10 +511,10 @@ def _load_models(args) -> tuple[dict, Parameters] | None:
     if not models:
         _error(f"{store.xml_path}: holds no usable class with a model")
         return None
-    return models, parameters
+    return models, parameters, saved
 
 
-def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
+def _models_and_takes(args) -> tuple[dict, Parameters, object, list[str]] | None:
     """The classes to recognize with, the store's operating point and the takes named (folders
     expanded with -r); None with the error printed."""
     from .io.takes import collect_takes
@@ -530,17 +531,17 @@ def _models_and_takes(args) -> tuple[dict, Parameters, list[str]] | None:
 def cmd_recognize(args) -> int:
     from .api import learn_unknown, unknown_stretches
     from .outputs.labels import check_labels_path, write_labels
-    from .store.learned import LearnedStore, shipped_background
+    from .store.learned import LearnedStore
     from .outputs.records import error_line, json_line, text_lines, write_mpeg7
+    from .api import Classifier
     from .library.pipeline import recognize_takes
-    from .recognition.recognizer import Recognizer
     from .outputs.timeline import write_timeline
     if args.follow:
         return _follow(args)
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters, specs = loaded
+    models, parameters, saved, specs = loaded
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         _error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
@@ -551,7 +552,7 @@ def cmd_recognize(args) -> int:
             _error(f"--labels {exc}")
             return EXIT_BAD_INPUT
     labelled = []
-    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score, parameters=parameters)
+    recognizer = Classifier(min_score=args.min_score, parameters=parameters).add(models, saved).recognizer
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
     for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args),
@@ -612,8 +613,8 @@ def _stream_store(args) -> Classifier | None:
     loaded = _load_models(args)
     if loaded is None:
         return None
-    models, parameters = loaded
-    return Classifier(min_score=args.min_score, parameters=parameters).add(models)
+    models, parameters, saved = loaded
+    return Classifier(min_score=args.min_score, parameters=parameters).add(models, saved)
 
 
 def _run_stream(stream, frames, args, rows) -> int:
@@ -645,20 +646,19 @@ def _run_stream(stream, frames, args, rows) -> int:
 
 
 def cmd_report(args) -> int:
-    from .store.learned import shipped_background
+    from .api import Classifier
     from .library.pipeline import recognize_takes
-    from .recognition.recognizer import Recognizer
     from .outputs.report import report_path, take_page, write_reports
     loaded = _models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters, specs = loaded
+    models, parameters, saved, specs = loaded
     try:
         out = report_path(specs, args.out)
     except ValueError as exc:
         _error(f"--out {exc}")
         return EXIT_BAD_INPUT
-    recognizer = Recognizer(models, shipped_background(), min_score=args.min_score, parameters=parameters)
+    recognizer = Classifier(min_score=args.min_score, parameters=parameters).add(models, saved).recognizer
     results = recognize_takes(recognizer, specs, args.jobs, scheduler=_scheduler(args), page=take_page, **_reading(args))
     failed = 0
     for _, written, error in write_reports(results, out, len(specs) > 1):
@@ -675,8 +675,8 @@ def cmd_cut(args) -> int:
     loaded = _load_models(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters = loaded
-    classifier = Classifier(min_score=args.min_score, parameters=parameters, **_reading(args)).add(models)
+    models, parameters, saved = loaded
+    classifier = Classifier(min_score=args.min_score, parameters=parameters, **_reading(args)).add(models, saved)
     if args.cls is not None and args.cls not in models and not any(n.startswith(args.cls + "/") for n in models):
         _error(f"--class {args.cls}: not a learned class (learned: {', '.join(sorted(models))})")
         return EXIT_BAD_INPUT

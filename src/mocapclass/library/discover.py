@@ -211,7 +211,7 @@ def clusters_csv(found: Clusters) -> str:
 
 def _as_recognition(take, stretch: Stretch, name: str, score: float):
     """What a take's page shows of a member: the take, its stretch a segment of the cluster."""
-    from ..recognition.recognizer import Best, Recognition, Segment
+    from ..recognition.results import Best, Recognition, Segment
 
     motion = take.scene.motion
     fps = 1.0 / motion.frame_time_s

@@ -227,7 +227,7 @@ def _run_fold(fold, state: tuple | None = None) -> tuple[list[tuple[dict, str]],
                            [features[r["path"]] for r in test], classes)
         return list(zip(test, predicted)), None
     models = learner.fit([features[r["path"]] for r in learned], [r["class"] for r in learned]).models_
-    recognizer = Recognizer(models, shipped_background(), **options)
+    recognizer = Recognizer(**options).fit(models, shipped_background())
     out = []
     for row in test:
         recognition = recognizer.recognize(features[row["path"]])

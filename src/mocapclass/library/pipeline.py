@@ -19,7 +19,8 @@ from ..errors import MocapFormatError
 from ..body.features import TakeFeatures, extract_features
 from ..outputs.labels import Label, LabelsError
 from ..recognition.model import ClassLearner, ClassModel
-from ..recognition.recognizer import Recognition, Recognizer
+from ..recognition.recognizer import Recognizer
+from ..recognition.results import TakeResult
 from ..io.takes import Take, load_take, parse_take_spec, read_take
 
 
@@ -103,19 +104,6 @@ def learn_labels(labels: list[Label], learner: ClassLearner, *, errors: list[str
     if errors:
         raise LabelsError(errors)
     return learner.fit(takes, [label.class_path for label in labels]).models_, takes
-
-
-@dataclass
-class TakeResult:
-    """One take of a batch: its recognition, or the one-line error that kept it from one."""
-
-    spec: str
-    recognition: Recognition | None
-    error: str | None = None
-    page: str | None = None  # what ``recognize_takes(page=)`` made of the take and its recognition
-
-    def __iter__(self):  # spec, recognition, error = result
-        return iter((self.spec, self.recognition, self.error))
 
 
 class _Worker:

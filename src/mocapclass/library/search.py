@@ -20,10 +20,9 @@ from lxml import etree
 from ..store.catalog import Catalog, default_catalog, store_fingerprint
 from ..errors import MocapFormatError
 from ..io.files import read_valid_xml
-from ..store.learned import LearnedStore, shipped_background
+from ..store.learned import LearnedStore
 from ..outputs.records import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
 from .pipeline import Scheduler, recognize_takes
-from ..recognition.recognizer import Recognizer
 from ..io.takes import collect_takes
 
 NS = {"m": MPEG7_NAMESPACE}
@@ -86,7 +85,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         gone = [p for p in recorded if p not in seen and any(p == u or p.startswith(u.rstrip(os.sep) + os.sep)
                                                               for u in under)]
         removed = book.forget(gone) if gone else 0
-        recognizer = Recognizer(store.load(), shipped_background(), parameters=store.parameters()) if todo else None
+        recognizer = store.recognizer() if todo else None
         described, failed, pending = 0, [], []
         results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton, fps=fps,
                                   scheduler=scheduler, ordered=False) if todo else []

@@ -13,7 +13,7 @@ window per hop, and memory the window, whatever the length of the stream. What t
 is not done again: each frame's features are computed once
 (:class:`~mocapclass.body.features.FeatureStream`, in units measured again every window over all the
 frames so far), the similarities of key poses already seen are kept
-(:class:`~mocapclass.recognition.recognizer.Reuse`), and segments already decided are not named again.
+(:class:`~mocapclass.recognition.windows.Reuse`), and segments already decided are not named again.
 
 When the whole stream still fits in the window at its end (a take shorter than :data:`WINDOW_S`),
 the final segments are the offline recognition of it, exactly.
@@ -28,7 +28,9 @@ import numpy as np
 from ..body.canonical import map_joints
 from ..errors import MocapFormatError
 from ..body.features import FEATURE_RATE_HZ, FeatureStream, activity, extract_features
-from ..recognition.recognizer import Best, Recognition, Recognizer, Reuse, Segment
+from ..recognition.recognizer import Recognizer
+from ..recognition.results import Recognition, Segment, take_answer
+from ..recognition.windows import Reuse
 from ..body.scene import Motion, Scene, Skeleton
 
 WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
@@ -171,7 +173,7 @@ class StreamRecognizer:
         else:
             self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
-        moving = np.flatnonzero(activity(features.values) >= self.recognizer.parameters.standing_speed)
+        moving = np.flatnonzero(activity(features.values) >= self.recognizer.parameters_.standing_speed)
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
         return result, np.asarray(features.source_frame(moving))
@@ -189,7 +191,7 @@ class StreamRecognizer:
         now = self._count - 1
         settled = now + 1 if final else max(self._settled, now - self._settle + 1)
         window_start = result.first_frame
-        truncated = window_start + int(round(self.recognizer.parameters.min_segment_s / self.frame_time_s))
+        truncated = window_start + int(round(self.recognizer.parameters_.min_segment_s / self.frame_time_s))
         top = sorted((s for s in result.segments if "/" not in s.class_path), key=lambda s: s.start_frame)
         events, pending = [], None
         for s in top:
@@ -250,7 +252,7 @@ class StreamRecognizer:
         self._last_end = end
         self._unknown_reported = False
         self._announced = None
-        if (end - start + 1) / fps < self.recognizer.parameters.min_segment_s:  # a sliver left where windows disagreed
+        if (end - start + 1) / fps < self.recognizer.parameters_.min_segment_s:  # a sliver left where windows disagreed
             return []
         self._done.append(Segment(cls, start, end, start / fps, (end + 1) / fps, score, -1, -1))
         return [StreamEvent("ended", end, (end + 1) / fps, now, cls=cls, score=score, start_frame=start)]
@@ -278,18 +280,11 @@ class StreamRecognizer:
         fps = 1.0 / self.frame_time_s
         segments = list(self._done)
         covered = np.zeros(self._count, dtype=bool)
-        by_class: dict[str, int] = {}
         for s in segments:
-            covered[s.start_frame:s.end_frame + 1] = True
-            by_class[s.class_path] = by_class.get(s.class_path, 0) + s.frames
-        best = None
-        if by_class:
-            top = max(by_class, key=by_class.get)
-            if by_class[top] >= self.recognizer.parameters.best_coverage * max(self._moving, 1.0):
-                weights = [(s.score, s.frames) for s in segments if s.class_path == top]
-                best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
+            if "/" not in s.class_path:
+                covered[s.start_frame:s.end_frame + 1] = True
+        best, coverage = take_answer(segments, max(self._moving, 1.0), self.recognizer.parameters_.best_coverage)
         return Recognition(source=self.source, frames=self._count, fps=fps, duration_s=self._count / fps,
                            segments=segments, best=best, unknown_frames=int((~covered).sum()),
-                           class_scores={n: self._class_scores.get(n, 0.0) for n in self.recognizer.models},
-                           limits=dict(self.recognizer.limits_),
-                           coverage={n: min(c / max(self._moving, 1.0), 1.0) for n, c in by_class.items()})
+                           class_scores={n: self._class_scores.get(n, 0.0) for n in self.recognizer.models_},
+                           limits=dict(self.recognizer.limits_), coverage=coverage)

@@ -35,7 +35,7 @@ from lxml import etree
 
 from ..errors import MocapFormatError
 from ..io.files import read_safe_xml, write_atomic
-from ..recognition.recognizer import Recognition
+from ..recognition.results import Recognition
 from ..io.takes import parse_take_spec
 
 LABEL_FORMATS = (".csv", ".eaf", ".edl")

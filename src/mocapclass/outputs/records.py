@@ -10,7 +10,7 @@ from lxml import etree
 
 from ..body.features import PART_ALIASES
 from ..io.files import ensure_dtd, write_atomic
-from ..recognition.recognizer import Recognition
+from ..recognition.results import Recognition
 
 MPEG7_NAMESPACE = "urn:mpeg:mpeg7:schema:2001"
 XSI_NAMESPACE = "http://www.w3.org/2001/XMLSchema-instance"

@@ -27,9 +27,8 @@ from lxml import etree
 from ..io.files import packaged_text, write_atomic
 from ..body.kinematics import forward_kinematics
 from .records import json_record
-from ..recognition.recognizer import Recognition
+from ..recognition.results import Recognition, TakeResult
 from ..body.scene import Motion
-from ..library.pipeline import TakeResult
 from ..io.takes import Take, parse_take_spec
 from .timeline import LEFT, RIGHT, WIDTH, class_colours, timeline_svg
 

@@ -13,7 +13,7 @@ import numpy as np
 from lxml import etree
 
 from ..io.files import write_atomic
-from ..recognition.recognizer import Recognition
+from ..recognition.results import Recognition
 
 SVG = "http://www.w3.org/2000/svg"
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")

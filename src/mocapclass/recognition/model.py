@@ -239,12 +239,6 @@ def leave_one_out_score(index: int, model: "ClassModel") -> float:
     return float(np.median(valid)) if len(valid) else 0.0
 
 
-# What recognizers measured on their models, by fingerprint (:func:`fingerprint`): the arrays a
-# store saved beside its models (LearnedStore.load hands them here); a recognizer built on the same
-# models, background and parameters loads them instead of measuring again.
-FITTED: dict[str, dict[str, np.ndarray]] = {}
-
-
 def fingerprint(*parts) -> str:
     """A hash of everything in ``parts`` (models, backgrounds, key poses, parameters, arrays,
     numbers, strings, and lists and dicts of them; a model's learning time left out)."""

@@ -49,22 +49,6 @@ def fingerprint(tracks: list[np.ndarray], labels: list[str], groups: list | None
     return digest.hexdigest()[:16]
 
 
-_FITTED: dict[str, "Rocket"] = {}  # by fingerprint: what a store saved, or this process fitted
-
-
-def remember(rocket: "Rocket") -> None:
-    """Keep a fitted Rocket (a store's, read back) for :func:`fitted` to hand out."""
-    _FITTED[rocket.fingerprint_] = rocket
-
-
-def fitted(tracks: list[np.ndarray], labels: list[str], groups: list | None = None) -> "Rocket":
-    """The Rocket of these samples: the one a store saved, or fitted now (and kept)."""
-    key = fingerprint(tracks, labels, groups)
-    if key not in _FITTED:
-        remember(Rocket().fit(tracks, labels, groups))
-    return _FITTED[key]
-
-
 def dilations(length: int = LENGTH, features: int = FEATURES, most: int = MOST_DILATIONS) -> tuple[np.ndarray, np.ndarray]:
     """The dilations (spread exponentially from 1 to where a kernel spans the series) and how many
     biases each kernel has at each: two int arrays."""

@@ -29,7 +29,8 @@ from .compare import BOUND_SLACK, SampleBank, posture_distances, track_bounds, t
 from ..body.features import POSTURE_COUNT, POSTURE_JOINTS, column, mirrored_track
 from .model import ClassModel
 from ..parameters import DEFAULT, Parameters
-from .rocket import Rocket, fitted
+from .rocket import Rocket
+from .rocket import fingerprint as rocket_fingerprint
 
 TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
 _YAW_RATE = column("root", "yaw_rate")
@@ -187,17 +188,19 @@ class StretchClassifier:
     """Names stretches by their nearest training samples and the discriminant, estimator-style."""
 
     def __init__(self, parameters: Parameters = DEFAULT, *, mirror: bool = True, decider: str | None = None,
-                 rocket: bool = True):
+                 rocket: bool = True, saved_rocket: Rocket | None = None):
         """``parameters``: the operating point (its fusion weight, limit, background margin,
         laterality, tempos, lead and floors); ``mirror``: count mirrored copies of the samples;
         ``decider``: one of :data:`DECIDERS`, or None to choose by leave-one-out; ``rocket``: fit
-        (or take the store's) MiniRocket classifier as a candidate."""
+        (or take the store's) MiniRocket classifier as a candidate; ``saved_rocket``: a store's,
+        used where it is of the same samples."""
         if decider is not None and decider not in DECIDERS:
             raise ValueError(f"decider: one of {', '.join(DECIDERS)} or None (chosen by leave-one-out), got {decider!r}")
         self.parameters = parameters
         self.mirror = mirror
         self.decider = decider
         self.rocket = rocket
+        self.saved_rocket = saved_rocket
 
     def fit(self, models: dict[str, ClassModel], background: list[np.ndarray],
             left_out: dict[str, list[np.ndarray]] | None = None) -> "StretchClassifier":
@@ -326,7 +329,11 @@ class StretchClassifier:
         labels = [n for n, _, _ in kept]
         if all(labels.count(n) < 2 for n in self.classes_):
             return None
-        return fitted([e.plain for _, _, e in kept], labels, self.groups_)
+        tracks = [e.plain for _, _, e in kept]
+        saved = self.saved_rocket
+        if saved is not None and saved.fingerprint_ == rocket_fingerprint(tracks, labels, self.groups_):
+            return saved
+        return Rocket().fit(tracks, labels, self.groups_)
 
     def _leave_one_out(self, kept, left_out) -> dict[str, dict[str, list[int]]]:
         """Per decider, per class: [samples named right, samples] when each sample is left out

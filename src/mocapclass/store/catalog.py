@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import MocapFormatError
 from ..body.keyposes import KeyPoses
-from ..recognition.recognizer import Recognition
+from ..recognition.results import Recognition
 
 CATALOG_DIR = ".mocapclass"
 CATALOG_FILE = "catalog.sqlite"

@@ -30,12 +30,15 @@ skips it and names it in :attr:`LearnedStore.damaged`; :meth:`LearnedStore.check
 
 What the recognizer measured on the models at the last learn (limits, discriminants, the stretch
 classifier's leave-one-out counts, the ``rocket`` decider's kernels and ridge weights:
-:meth:`~mocapclass.recognition.recognizer.Recognizer.fitted_`) is kept beside them in ``fitted-HASH.npz``,
+:class:`~mocapclass.recognition.fitting.Fitted`) is kept beside them in ``fitted-HASH.npz``,
 named by the XML's root (store format 4; format 3 kept the rocket classifier alone in
-``rocket-HASH.npz``), written by :meth:`LearnedStore.save_measures`; a recognizer only loads it.
-It is derived from the data files and the operating point, and carries their fingerprint: one
-that was measured on other models is not used, and a damaged one is ignored with a warning
-(:attr:`LearnedStore.warnings`); either way the recognizer measures again.
+``rocket-HASH.npz``), written by :meth:`LearnedStore.save_measures` and handed to a recognizer by
+:meth:`LearnedStore.saved_fit` (:meth:`LearnedStore.recognizer` does both). It carries its key
+(:func:`~mocapclass.recognition.fitting.fit_key`: the data files, the operating point, the package
+version and the fit's format): one measured on other models or by another version is refused, a
+damaged one is ignored with a warning (:attr:`LearnedStore.warnings`); either way the recognizer
+measures again, and :meth:`LearnedStore.recognizer` keeps what it measured where the store can be
+written.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from lxml import etree
@@ -59,9 +63,13 @@ from ..errors import MocapFormatError
 from ..body.features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT, parse_parts
 from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from ..body.keyposes import KeyPoses
-from ..recognition.model import FITTED, MODEL_FORMAT, Background, ClassModel, Exemplar, class_parts
+from ..recognition.model import MODEL_FORMAT, Background, ClassModel, Exemplar, class_parts
 from ..parameters import DEFAULT_STORE, Parameters
-from ..recognition.rocket import Rocket, remember
+from ..recognition.rocket import Rocket
+
+if TYPE_CHECKING:  # imported where used: a store's listing needs no recognizer
+    from ..recognition.fitting import SavedFit
+    from ..recognition.recognizer import Recognizer
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
@@ -457,7 +465,7 @@ class LearnedStore:
         """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
         class path, (samples named right, counted); other classes' figures are removed. And what
         the recognizer measured on the models (``fitted``: its
-        :meth:`~mocapclass.recognition.recognizer.Recognizer.fitted_`; None removes the old), and the operating
+        :meth:`~mocapclass.recognition.fitting.Fitted.arrays`; None removes the old), and the operating
         point it was all measured with (``parameters``; None keeps the store's)."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
@@ -505,28 +513,53 @@ class LearnedStore:
         self.warnings += [f"{self.xml_path}: {problem}" for problem in ignored]
         return parameters
 
-    def _read_fitted(self) -> None:
-        """Hand what the recognizer measured at the last learn to :data:`~mocapclass.recognition.model.FITTED`
-        (a store of format 3: its rocket classifier to :func:`~mocapclass.recognition.rocket.remember`); a
-        file that does not read is a warning, and the recognizer measures again."""
-        root = self._tree().getroot()
-        attribute = "fitted" if root.get("fitted") is not None else "rocket"
-        name = root.get(attribute)
-        if name is None:
-            return
-        path = self.directory / name
-        try:
-            if not _FITTED_FILE.match(name) or not name.startswith(attribute):
-                raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
-            with np.load(path, allow_pickle=False) as arrays:
-                if attribute == "rocket":
-                    remember(Rocket.from_arrays(arrays))
-                else:
-                    saved = {key: arrays[key] for key in arrays.files}
-                    FITTED[str(saved["fingerprint"])] = saved
-        except Exception as exc:  # a damaged zip raises its own errors: never trusted, measured again
-            self.warnings.append(f"{path}: what the last learn measured does not read ({exc}); ignored "
-                                 "(relearn a class or run 'mocapclass learn' again to measure it)")
+    def saved_fit(self) -> SavedFit | None:
+        """What the recognizer measured at the last learn (a store of format 3: its rocket
+        classifier alone), for :meth:`~mocapclass.recognition.recognizer.Recognizer.fit`; None where
+        nothing was saved. A file that does not read is a warning (:attr:`warnings`), and None."""
+        from ..recognition.fitting import SavedFit
+
+        if not self.exists():
+            return None
+        with folder_lock(self.directory, exclusive=False):
+            root = self._tree().getroot()
+            attribute = "fitted" if root.get("fitted") is not None else "rocket"
+            name = root.get(attribute)
+            if name is None:
+                return None
+            path = self.directory / name
+            try:
+                if not _FITTED_FILE.match(name) or not name.startswith(attribute):
+                    raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
+                with np.load(path, allow_pickle=False) as arrays:
+                    if attribute == "rocket":
+                        return SavedFit(rocket=Rocket.from_arrays(arrays))
+                    return SavedFit(arrays={key: arrays[key] for key in arrays.files})
+            except Exception as exc:  # a damaged zip raises its own errors: never trusted, measured again
+                self.warnings.append(f"{path}: what the last learn measured does not read ({exc}); ignored "
+                                     "(relearn a class or run 'mocapclass learn' again to measure it)")
+                return None
+
+    def recognizer(self, background: Background | None = None, *, keep: bool = True, **options) -> Recognizer:
+        """A :class:`~mocapclass.recognition.recognizer.Recognizer` fit on the store's classes at its
+        operating point (``options``: the recognizer's, ``parameters`` by default the store's),
+        with the shipped background unless ``background``, from what the last learn saved where
+        that is still this version's fit; a fit measured again is kept in the store (``keep``,
+        where the store can be written), so the next command loads it."""
+        from ..recognition.recognizer import Recognizer
+
+        models = self.load()
+        if not models:
+            raise ValueError(f"{self.xml_path}: no usable classes in the store")
+        saved = self.saved_fit()
+        recognizer = Recognizer(**{"parameters": self.parameters(), **options}).fit(
+            models, shipped_background() if background is None else background, saved)
+        if keep and recognizer.remeasured_ and not options and not self.damaged and os.access(self.directory, os.W_OK):
+            try:
+                self.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays())
+            except OSError:
+                pass  # a store another process holds or one on a read-only disk: measured again next time
+        return recognizer
 
     def flat(self) -> list[StoredClass]:
         out, todo = [], list(reversed(self.classes()))
@@ -541,7 +574,6 @@ class LearnedStore:
         :class:`MocapFormatError`; a damaged data file leaves its class out, named in :attr:`damaged`."""
         models, self.damaged, self.warnings = {}, {}, []
         with folder_lock(self.directory, exclusive=False):
-            self._read_fitted()
             for node in self.flat():
                 if node.data_file is None:
                     continue

@@ -1,0 +1,196 @@
+"""Naming found stretches whole: each segment the windows found takes the class its stretch is
+nearest (:class:`~mocapclass.recognition.stretches.StretchClassifier`, fused with the discriminant),
+the take's moving part judged whole where it is one motion, and moving stretches no window found
+judged too (:func:`name_stretches`)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..body.features import MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, motion_track, moving_span, plain_track
+from ..body.keyposes import KeyPoses
+from ..kernels import filters
+from .discriminant import Discriminant
+from .results import Segment
+from .segments import last_source_frame, runs
+from .segments import segment as make_segment
+from .windows import trimmed_windows
+
+if TYPE_CHECKING:
+    from .recognizer import Recognizer
+
+NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (is_none)
+
+
+def is_none(r: Recognizer, timeline: KeyPoses, first: int, last: int) -> bool:
+    """Whether the discriminant over the classes and the background finds the stretch's windows
+    likelier the background's motion than any class's."""
+    if r.fitted_.none is None:
+        return False
+    lo = max(int(np.searchsorted(timeline.frames, first)) - 1, 0)
+    hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
+    if hi - lo < 2:
+        return False
+    windows = trimmed_windows(timeline, r.parameters_.describe_s, lo, hi)
+    mean = np.exp(r.fitted_.none.log_posteriors(windows)).mean(axis=0)
+    return r.fitted_.none.classes_[int(np.argmax(mean))] == NONE
+
+
+def stretch_posteriors(r: Recognizer, timeline: KeyPoses, first: int, last: int,
+                        discriminant: Discriminant | None = None) -> dict[str, float]:
+    """The top-level discriminant's (or ``discriminant``'s) mean posterior over the windows of the
+    key poses of feature frames ``first..last`` and the one before and after, without still
+    ones at the ends as the samples it was fit on, as logs ({} without a discriminant)."""
+    discriminant = discriminant or r.fitted_.discriminants.get("")
+    lo = max(int(np.searchsorted(timeline.frames, first)) - 1, 0)  # and the key pose before and after
+    hi = int(np.searchsorted(timeline.frames, last, side="right")) + 1
+    if discriminant is None or hi - lo < 2:
+        return {}
+    windows = trimmed_windows(timeline, r.parameters_.describe_s, lo, hi)
+    mean = np.exp(discriminant.log_posteriors(windows)).mean(axis=0)
+    return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
+
+
+def name_stretches(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
+    """Each top-level segment takes the class its stretch is nearest, judged whole
+    (:class:`~mocapclass.recognition.stretches.StretchClassifier`), then the take's moving part judged
+    whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
+    limit anywhere is judged whole over its moving part, and is one segment if that names a
+    class (not when the user set ``min_score``). A segment moving in fewer than
+    :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
+    named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
+    Segments ending at source frame ``decided`` or before are left as the windows found them."""
+    if not r.fitted_.stretches.classes_:
+        return segments
+    top = [s for s in segments if "/" not in s.class_path]
+    if not top:
+        if r.min_score is not None:  # the user's limit said no
+            return segments
+        first, last = moving_span(take.values)
+        whole = judged(r, take, timeline, first, last, matched)
+        return segments if whole is None else [whole] + segments
+    assessed: dict[tuple[int, int], tuple] = {}
+    for segment in top:
+        if segment.end_frame <= decided:
+            continue
+        values = take.values[segment.first_feature:segment.last_feature + 1]
+        if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
+            continue  # standing: nothing to align; the windows' class stays
+        a, b = segment.first_feature, segment.last_feature
+        assessed[a, b] = assess(r, take, a, b)
+        cls, distance = r.fitted_.stretches.likeliest(None, stretch_posteriors(r, timeline, a, b),
+                                                  assessed=assessed[a, b])
+        if cls != segment.class_path:
+            renamed(r, segment, take, cls, matched, distance)
+        else:  # the stretch judged whole names it too: as sure as the surer of the two
+            segment.score = max(segment.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))
+    as_the_whole(r, take, timeline, top, matched, decided, assessed)
+    if r.min_score is None:  # not when the user's limit said no
+        segments = segments + name_gaps(r, take, timeline, top, matched, decided)
+    return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
+
+
+def as_the_whole(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+                  matched: dict[str, np.ndarray], decided: int = -1,
+                  assessed: dict[tuple[int, int], tuple] | None = None) -> None:
+    """A segment named otherwise than the take's moving part judged whole takes the whole's class
+    unless it is clearly its own (its distance to the whole's class more than
+    the parameters' ``merge_ratio`` times the one to its own), when the take is one motion: the
+    whole as near its class as the segments are to theirs (within ``whole_ratio``). A short stretch
+    of a gesture holds less of it than the whole (a bow's straightening up is like a guide's
+    lowering of the arm); a walk, a run and a jump laid end to end are nearer none of the three
+    whole. Standing before or after the motion keeps its class, as in :meth:`_name_stretches`.
+    ``assessed``: the segments' :meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` by
+    feature frames, where known."""
+    if r.parameters_.merge_ratio <= 1.0 or not any(s.end_frame > decided for s in top):
+        return
+    assessed = {} if assessed is None else assessed
+    first, last = moving_span(take.values)
+    names = r.fitted_.stretches.classes_
+
+    def inside(s: Segment) -> bool:  # moving, or standing within the take's moving part (a bow's pause)
+        moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= MOVING_SPEED)
+        overlap = min(s.last_feature, last) - max(s.first_feature, first) + 1
+        return moving >= MIN_MOVING_FRAMES or overlap > (s.last_feature - s.first_feature + 1) / 2
+
+    parts = [s for s in top if s.class_path in names and inside(s)]
+    if not parts:
+        return
+    for s in parts:
+        key = (s.first_feature, s.last_feature)
+        if key not in assessed:
+            assessed[key] = assess(r, take, *key)
+    measured = [assessed[s.first_feature, s.last_feature][1] for s in parts]
+    own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, measured)],
+                     weights=[s.last_feature - s.first_feature + 1 for s in parts])
+    track = motion_track(take, first, last)
+    plain = plain_track(take, first, last) if r.decider_ in ("plain", "rocket") else None
+    if not r.fitted_.stretches.reaches(track, r.parameters_.whole_ratio * own, plain):
+        return  # several motions (below): the whole is far from every class, bounds say, unaligned
+    whole_assessed = r.fitted_.stretches.assess(track, plain)
+    whole, _ = r.fitted_.stretches.likeliest(None, stretch_posteriors(r, timeline, first, last),
+                                         assessed=whole_assessed)
+    if whole_assessed[1][names.index(whole)] > r.parameters_.whole_ratio * own:
+        return  # several motions: the whole is nearer none of them than its parts are to theirs
+    for segment, d in zip(parts, measured):
+        if segment.end_frame <= decided or segment.class_path == whole:
+            continue
+        if d[names.index(whole)] <= r.parameters_.merge_ratio * d[names.index(segment.class_path)]:
+            distances = assessed[segment.first_feature, segment.last_feature][0]
+            renamed(r, segment, take, whole, matched, float(distances[names.index(whole)]))
+
+
+def name_gaps(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+               matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
+    """Segments for the moving stretches between and around the found ones (pauses under
+    ``min_pause_s`` bridged) that last ``gap_s`` or more and, judged whole, are a
+    learned motion (within the floor's limit, not nearer the background): where another
+    performer's motion is too unlike the samples' key poses for a window to reach its limit,
+    but aligned whole it is theirs."""
+    covered = np.zeros(take.frame_count, dtype=bool)
+    for s in top:
+        covered[s.first_feature:s.last_feature + 1] = True
+    moving = filters.uniform((activity(take.values) >= MOVING_SPEED).astype(float),
+                             int(round(r.parameters_.min_pause_s * take.rate_hz))) > 0
+    out = []
+    for _, first, last in runs(np.where(moving & ~covered, 1, -1)):
+        if (last - first + 1) / take.rate_hz < r.parameters_.gap_s or last_source_frame(take, last) <= decided:
+            continue
+        gap = judged(r, take, timeline, first, last, matched)
+        if gap is not None:
+            out.append(gap)
+    return out
+
+
+def assess(r: Recognizer, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None):
+    """:meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` of feature frames ``first..last``
+    (``track``: their motion track, when made already; the plain track only where it is used)."""
+    track = motion_track(take, first, last) if track is None else track
+    plain = plain_track(take, first, last) if r.decider_ in ("plain", "rocket") else None
+    return r.fitted_.stretches.assess(track, plain)
+
+
+def judged(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
+            matched: dict[str, np.ndarray]) -> Segment | None:
+    """A segment over feature frames ``first..last`` judged whole (no window found it), or None
+    when it is no learned motion; scored by the confidence of that judgement."""
+    track = motion_track(take, first, last)
+    cls, _, distance = r.fitted_.stretches.decide(track, stretch_posteriors(r, timeline, first, last),
+                                              assessed=assess(r, take, first, last, track))
+    if cls is None or is_none(r, timeline, first, last):
+        return None
+    found = make_segment(take, cls, first, last, matched)
+    found.score = r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls])
+    return found
+
+
+def renamed(r: Recognizer, segment: Segment, take: TakeFeatures, cls: str, matched: dict[str, np.ndarray],
+             distance: float) -> None:
+    """``segment`` named ``cls`` by its stretch: scored by its windows of that class or the
+    stretch's confidence, whichever is higher."""
+    renamed = make_segment(take, cls, segment.first_feature, segment.last_feature, matched)
+    segment.class_path = cls
+    segment.score = max(renamed.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))

@@ -1,0 +1,97 @@
+"""Segments of a take: runs of frames given to one class turned into segments in the take's own
+frames, still ends unclaimed, each segment's details (speeds, steps), and the thesis's running
+probabilities."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..body.features import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
+from .results import Segment
+
+
+def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
+    """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
+    values = take.values[segment.first_feature:segment.last_feature + 1]
+    details = {"speed_leg_lengths_per_s": float(np.linalg.norm(
+        values[:, columns("root", "velocity_forward", "velocity_left")], axis=1).mean())}
+    for part, speed in zip(BODY_PARTS, part_activity(values).mean(axis=0)):
+        details[f"{part}_speed_leg_lengths_per_s"] = float(speed)
+    if cyclic:
+        swing = values[:, column("left_foot", "forward")] - values[:, column("right_foot", "forward")]
+        signs = np.sign(swing[np.abs(swing) > 0.05])  # feet passing each other, ignoring near-ties
+        details["steps"] = int(np.count_nonzero(np.diff(signs)))
+    return details
+
+
+def moving_frames(take: TakeFeatures, standing_speed: float) -> float:
+    """How many of the take's frames are not standing still (at least one), in source frames."""
+    moving = float(np.mean(activity(take.values) >= standing_speed)) if take.frame_count else 0.0
+    return max(moving * take.source_frame_count, 1.0)
+
+
+def last_source_frame(take: TakeFeatures, last: int) -> int:
+    """The last source frame (inclusive) of a stretch ending at feature frame ``last``."""
+    if last == take.frame_count - 1:
+        return take.first_source_frame + take.source_frame_count - 1
+    return int(take.source_frame(last + 1)) - 1
+
+
+def runs(labels: np.ndarray) -> list[tuple[int, int, int]]:
+    """(label, first, last) of every run of one label >= 0."""
+    edges = np.flatnonzero(np.diff(labels)) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges - 1, [len(labels) - 1]])
+    return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends) if len(labels) and labels[a] >= 0]
+
+
+def trim_still_ends(winner: np.ndarray, motion: np.ndarray, pause: int, still_share: float) -> np.ndarray:
+    """Unclaim still frames at the ends of every run of one class, and still stretches of at least
+    ``pause`` frames inside it: standing before, after or between motions is not part of them (the
+    training samples' still ends were trimmed too, see :func:`~mocapclass.recognition.model.trim_still`). Still is
+    relative to the run itself: below
+    ``still_share`` of its brisk frames' joint speed (a wave moves less than a run, and standing
+    fidgets)."""
+    winner = winner.copy()
+    for label, first, last in runs(winner):
+        run = motion[first:last + 1]
+        still = np.concatenate([[True], run < still_share * np.percentile(run, 90), [True]])
+        edges = np.flatnonzero(np.diff(still.astype(int)))  # alternating: a move starts, a move ends
+        starts, ends = edges[0::2], edges[1::2]
+        keep = np.zeros(len(run), dtype=bool)
+        for a, b in zip(starts, ends):
+            keep[a:b] = True
+        for gap_start, gap_end in zip(ends[:-1], starts[1:]):  # short pauses stay in the motion
+            if gap_end - gap_start < pause:
+                keep[gap_start:gap_end] = True
+        winner[first:last + 1][~keep] = -1
+    return winner
+
+
+def segment(take: TakeFeatures, cls: str, first: int, last: int, matched: dict[str, np.ndarray]) -> Segment:
+    """A segment of ``cls`` over feature frames ``first..last``, scored by its best windows there."""
+    fps = 1.0 / take.source_frame_time_s
+    start_frame, end_frame = int(take.source_frame(first)), last_source_frame(take, last)
+    score = float(matched[cls][first:last + 1].mean()) if cls in matched else 0.0
+    return Segment(cls, start_frame, end_frame, start_frame / fps, (end_frame + 1) / fps, score, first, last)
+
+
+def segments_of(take, winner, names, matched) -> list[Segment]:
+    """Runs of feature frames with the same winning class, as segments in the take's frames."""
+    out = []
+    fps = 1.0 / take.source_frame_time_s
+    for label, first, last in runs(winner):
+        start_frame, end_frame = int(take.source_frame(first)), last_source_frame(take, last)
+        out.append(Segment(names[label], start_frame, end_frame, float(start_frame / fps),
+                           float((end_frame + 1) / fps), float(matched[label, first:last + 1].mean()),
+                           first, last))
+    return out
+
+
+def probabilities(scores, names) -> dict[str, float]:
+    """The thesis's per-class probability: all equal at first, then each window multiplies it by
+    the class's score there, so better-matching classes gain as the take goes on."""
+    length = min(len(scores[n][0]) for n in names)
+    logs = np.log(0.05 + np.stack([scores[n][0][:length] for n in names])).sum(axis=1)  # the product, as logs
+    probability = np.exp(logs - logs.max())
+    return {n: float(p) for n, p in zip(names, probability / probability.sum())}
