@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/bench_baseline.py LABELS.csv [the split options of ``mocapclass evaluate``]
 
-A take is its posture at 30 Hz (:data:`mocapclass.body.features.POSTURE_JOINTS`: twelve joints relative
+A take is its posture at 30 Hz (:data:`mocapclass.body.layout.POSTURE_JOINTS`: twelve joints relative
 to the pelvis in a frame turned with the line between the thighs, the pelvis height and horizontal
 speed, all over the body's height). Its class is the class of the training take nearest by dynamic
 time warping (:func:`mocapclass.recognition.compare.posture_distance`: sqrt of the path's squared Euclidean

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from bench_generalize import HALVES
-from mocapclass.body.features import lane_activity
+from mocapclass.body.layout import lane_activity
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from layering import layered  # noqa: E402
 from mocapclass.store.learned import shipped_background

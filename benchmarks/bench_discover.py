@@ -52,7 +52,7 @@ def floor(data: Path, rows: list[dict], k: int) -> tuple[float, float]:
     from scipy.spatial.distance import squareform
 
     from mocapclass.recognition.compare import posture_distances
-    from mocapclass.body.features import moving_span, plain_track
+    from mocapclass.body.tracks import moving_span, plain_track
     from mocapclass.library.pipeline import read_features
 
     tracks = []

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mocapclass.library.evaluation import read_labels
-from mocapclass.body.features import gait_columns, moving_span
+from mocapclass.body.tracks import gait_columns, moving_span
 from mocapclass.library.pipeline import read_features
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mocapclass.recognition.compare import SIMILARITY_FLOOR, dtw, group_norms, posture_distance, posture_distances, similarity_matrix
-from mocapclass.body.features import FEATURE_COUNT, GROUPS
+from mocapclass.body.layout import FEATURE_COUNT, GROUPS
 
 
 def _reference_dtw(cost):
@@ -49,7 +49,7 @@ def test_similarity_is_the_thesis_formula_per_group():
 
 def test_a_window_must_move_every_body_part_the_reference_moves():
     """Arms waving hard do not make up for legs standing still against a walking reference."""
-    from mocapclass.body.features import group_slices
+    from mocapclass.body.layout import group_slices
     from mocapclass.recognition.compare import match_references
 
     slices = group_slices()

@@ -7,18 +7,15 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
-from mocapclass.recognition import compare
-from mocapclass.kernels import compiled
-from mocapclass.kernels import filters
-from mocapclass.body import keyposes
 from mocapclass.body import kinematics
-from mocapclass.recognition import recognizer as recognize
-from mocapclass.io.formats import bvh
+from mocapclass.kernels import alignment, compiled, filters, scan, signals
+from mocapclass.kernels import kinematics as kinematics_kernels
+from mocapclass.recognition import compare
 
 
 @pytest.fixture(scope="module", autouse=True)
 def loops():
-    for module in (compare, keyposes, kinematics, recognize, bvh):
+    for module in (alignment, signals, kinematics_kernels, scan):
         if getattr(module, "_UNCOMPILED", None):
             compiled._compile(module)
 
@@ -43,24 +40,24 @@ def test_dtw_alignment_and_peaks_twins_are_bitwise_equal():
         lengths = np.array([len(x) for x in samples])
         stops = np.cumsum(lengths)
         cost = compare.squared_distances(a, np.concatenate(samples))
-        assert np.array_equal(compare._block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))),
-                              compare._block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64),
+        assert np.array_equal(alignment.block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a))),
+                              alignment.block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64),
                                                        np.full(len(samples), len(a)), stops - lengths, lengths))
         sims = rng.normal(size=(rng.integers(1, 4), rng.integers(1, 8), rng.integers(1, 30)))
-        score, start = compare._alignment(sims, 2)
-        twin_score, twin_start = compare._aligned_numpy(sims, 2)
+        score, start = alignment.alignment(sims, 2)
+        twin_score, twin_start = alignment.aligned_numpy(sims, 2)
         assert np.array_equal(score, twin_score / sims.shape[1]) and np.array_equal(start, twin_start)
         x = np.round(rng.normal(size=rng.integers(0, 60)), 1)
         if len(x) and rng.random() < 0.3:
             x[rng.integers(len(x))] = np.nan  # a missing value
-        assert np.array_equal(keyposes._prominent_peaks(x, 0.3), keyposes._prominent_peaks_numpy(x, 0.3))
+        assert np.array_equal(signals.prominent_peaks_loop(x, 0.3), signals.prominent_peaks_numpy(x, 0.3))
 
 
 def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_its_twin():
     """On random tracks and on real sample takes' stretches against the shipped store's samples,
     aligned whole and in pieces; and the classifier's ``reaches`` answers as aligning every sample would."""
     from conftest import SAMPLES
-    from mocapclass.body.features import motion_track
+    from mocapclass.body.tracks import motion_track
     from mocapclass.store.learned import LearnedStore
     from mocapclass.library.pipeline import read_features
 
@@ -68,8 +65,8 @@ def test_track_bounds_are_below_the_distances_they_bound_and_their_loop_equals_i
     for _ in range(50):
         bank = compare.SampleBank([rng.normal(size=(rng.integers(1, 30), 4)) for _ in range(rng.integers(1, 5))])
         stretch = rng.normal(size=(rng.integers(1, 90), 4))
-        assert np.array_equal(compare._box_distances(stretch, bank.lows, bank.highs),
-                              compare._box_distances_numpy(stretch, bank.lows, bank.highs))
+        assert np.array_equal(alignment.box_distances(stretch, bank.lows, bank.highs),
+                              alignment.box_distances_numpy(stretch, bank.lows, bank.highs))
         assert np.all(compare.track_bounds(stretch, bank) <= compare.track_distances(stretch, bank))
     store = LearnedStore(SAMPLES.parent.parent / "learned")
     stretches = store.recognizer().fitted_.stretches
@@ -97,29 +94,29 @@ def test_a_short_take_s_recognition_gives_the_same_numbers_both_ways(monkeypatch
     from mocapclass.store.learned import LearnedStore
     from mocapclass.library.pipeline import read_features
 
-    twins = {name: getattr(compare, name) for name in ("_similarities_numpy", "_match_numpy", "_track_distances_numpy")}
+    twins = {name: getattr(alignment, name) for name in ("similarities_numpy", "match_numpy", "track_distances_numpy")}
     seen = {name: [] for name in twins}
     for name, twin in twins.items():
-        monkeypatch.setattr(compare, name, lambda *a, twin=twin, name=name: seen[name].append(a) or twin(*a))
+        monkeypatch.setattr(alignment, name, lambda *a, twin=twin, name=name: seen[name].append(a) or twin(*a))
     monkeypatch.setattr(compiled, "large", lambda size, threshold: size >= threshold)
     store = LearnedStore(SAMPLES.parent.parent / "learned")
     recognizer = store.recognizer()
     for path in sorted(SAMPLES.glob("*.bvh"))[:4]:
         recognizer.recognize(read_features(str(path)))
     assert all(seen.values())
-    for args in seen["_similarities_numpy"]:
-        assert np.array_equal(compare._similarities(*args), twins["_similarities_numpy"](*args))
-    for args in seen["_match_numpy"]:
-        assert all(np.array_equal(x, y) for x, y in zip(compare._match(*args), twins["_match_numpy"](*args)))
-    for stretch, norms, bank, block in seen["_track_distances_numpy"]:
+    for args in seen["similarities_numpy"]:
+        assert np.array_equal(alignment.similarities(*args), twins["similarities_numpy"](*args))
+    for args in seen["match_numpy"]:
+        assert all(np.array_equal(x, y) for x, y in zip(alignment.match(*args), twins["match_numpy"](*args)))
+    for stretch, norms, bank, block in seen["track_distances_numpy"]:
         n, total = len(stretch), bank.columns.shape[1]
-        whole, pieces, sums = np.empty(total), np.empty((compare.SLOTS, total)), np.zeros(len(bank))
+        whole, pieces, sums = np.empty(total), np.empty((alignment.SLOTS, total)), np.zeros(len(bank))
         for first in range(0, n, block):
-            compare._track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms,
+            alignment.track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms,
                                 bank.bounds, whole, pieces, sums)
         cut = n > 2 * bank.lengths
         sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1
-        assert np.array_equal(sums, twins["_track_distances_numpy"](stretch, norms, bank, block))
+        assert np.array_equal(sums, twins["track_distances_numpy"](stretch, norms, bank, block))
 
 
 def test_forward_kinematics_and_the_bvh_scanner_give_the_same_numbers_both_ways(monkeypatch):
@@ -134,9 +131,9 @@ def test_forward_kinematics_and_the_bvh_scanner_give_the_same_numbers_both_ways(
         assert np.array_equal(fast, kinematics.forward_kinematics(scene.skeleton, scene.motion))
         raw = path.read_bytes()
         start = raw.index(b"\n", raw.index(b"Frame Time")) + 1
-        values, ok = bvh._scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1,
-                               bvh._POWERS_OF_TEN)
-        assert ok and np.array_equal(values, bvh._scan_numpy(raw, start))
+        values, ok = scan.scan(np.frombuffer(raw, dtype=np.uint8), start, raw.count(b"\n", start) + 1,
+                               scan.POWERS_OF_TEN)
+        assert ok and np.array_equal(values, scan.scan_numpy(raw, start))
 
 
 def test_window_scores_shared_over_threads_equal_those_in_one(monkeypatch):

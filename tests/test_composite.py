@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ROOT, SAMPLES, run_cli
 from mocapclass.errors import MocapFormatError
-from mocapclass.body.features import lane_of, parse_parts
+from mocapclass.body.layout import lane_of, parse_parts
 from layering import arm_joints, layered
 from mocapclass.store.learned import LearnedStore, shipped_background
 from mocapclass.recognition.model import class_parts

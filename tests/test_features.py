@@ -10,7 +10,8 @@ import pytest
 from conftest import sample
 from mocapclass import MocapFormatError, read_bvh
 from mocapclass.body.canonical import map_joints
-from mocapclass.body.features import FEATURE_COUNT, FEATURE_RATE_HZ, extract_features, group_slices
+from mocapclass.body.layout import FEATURE_COUNT, FEATURE_RATE_HZ, group_slices
+from mocapclass.body.features import extract_features
 from mocapclass.library.pipeline import read_features
 from mocapclass.io.takes import parse_take_spec
 from mocapclass.body.scene import Motion, Scene
@@ -108,7 +109,7 @@ def test_a_one_frame_pose_is_that_pose_held_still():
 
 
 def _gait(name):
-    from mocapclass.body.features import gait_columns, moving_span
+    from mocapclass.body.tracks import gait_columns, moving_span
     take = read_features(str(sample(name)))
     first, last = moving_span(take.values)
     return gait_columns(take, first, last).mean(axis=0)
@@ -127,7 +128,8 @@ def test_gait_columns_tell_a_walk_from_a_run_on_every_rig():
 
 
 def test_a_mirrored_track_swaps_the_sides_and_mirrors_back():
-    from mocapclass.body.features import POSTURE_JOINTS, mirrored_track, motion_track
+    from mocapclass.body.layout import POSTURE_JOINTS
+    from mocapclass.body.tracks import mirrored_track, motion_track
     take = read_features(str(sample("m21_walk.bvh")))
     track = motion_track(take)
     mirrored = mirrored_track(track)

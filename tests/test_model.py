@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.body.features import FEATURE_COUNT, GROUPS, group_slices
+from mocapclass.body.layout import FEATURE_COUNT, GROUPS, group_slices
 from mocapclass.library.pipeline import read_features
 from mocapclass.recognition.model import ClassLearner, combine
 

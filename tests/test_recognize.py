@@ -9,7 +9,7 @@ import pytest
 
 from conftest import SAMPLES, sample_labels
 from mocapclass.store.learned import shipped_background
-from mocapclass.body.features import group_slices
+from mocapclass.body.layout import group_slices
 from mocapclass.library.pipeline import read_features
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.parameters import DEFAULT

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import SAMPLES, sample_labels
-from mocapclass.body.features import moving_span, plain_track
+from mocapclass.body.tracks import moving_span, plain_track
 from mocapclass.store.learned import LearnedStore, shipped_background
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.library.pipeline import read_features

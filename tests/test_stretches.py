@@ -5,7 +5,7 @@ import pytest
 
 from conftest import SAMPLES, sample_labels
 from mocapclass.recognition.compare import posture_distance
-from mocapclass.body.features import mirrored_track, motion_track, moving_span
+from mocapclass.body.tracks import mirrored_track, motion_track, moving_span
 from mocapclass.library.pipeline import read_features
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.parameters import DEFAULT
@@ -98,7 +98,8 @@ def test_leave_one_out_never_counts_a_samples_own_mirror():
     """Synthetic tracks: a sideways class first (not mirrored), then a class of two samples that are
     each their own mirror: each one's nearest other sample is the other one, never itself."""
     from types import SimpleNamespace
-    from mocapclass.body.features import FEATURE_COUNT, TRACK_COUNT
+    from mocapclass.body.layout import FEATURE_COUNT
+    from mocapclass.body.tracks import TRACK_COUNT
     from mocapclass.recognition.stretches import TRACK_VELOCITY
 
     def model(*tracks):
@@ -123,7 +124,8 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
     """Synthetic: two classes with the same tracks, one whose key poses turn left at 0.6 rad/s (a
     walk turning left mirrored is a walk turning right), one that turns both ways in turn."""
     from types import SimpleNamespace
-    from mocapclass.body.features import FEATURE_COUNT, ROOT_FEATURES, TRACK_COUNT, group_slices
+    from mocapclass.body.layout import FEATURE_COUNT, ROOT_FEATURES, group_slices
+    from mocapclass.body.tracks import TRACK_COUNT
     from mocapclass.recognition.stretches import TRACK_VELOCITY
 
     yaw = group_slices()["root"].start + ROOT_FEATURES.index("yaw_rate")
@@ -143,7 +145,7 @@ def test_a_class_that_turns_one_way_is_not_mirrored():
 
 
 def test_a_sample_done_faster_has_fewer_frames_and_faster_travel():
-    from mocapclass.body.features import TRACK_COUNT
+    from mocapclass.body.tracks import TRACK_COUNT
     from mocapclass.recognition.stretches import TRACK_VELOCITY, retimed_track
 
     track = np.zeros((21, TRACK_COUNT))
@@ -160,7 +162,8 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
     """Synthetic: a class of two different still tracks, each also counted slower and faster (a
     still track retimed is itself): each one's nearest other sample is the other one."""
     from types import SimpleNamespace
-    from mocapclass.body.features import FEATURE_COUNT, TRACK_COUNT
+    from mocapclass.body.layout import FEATURE_COUNT
+    from mocapclass.body.tracks import TRACK_COUNT
 
     poses = SimpleNamespace(values=np.zeros((3, FEATURE_COUNT)), times_s=np.arange(3.0))
     tracks = [np.zeros((8, TRACK_COUNT)), np.full((8, TRACK_COUNT), 0.05)]
@@ -176,7 +179,7 @@ def test_leave_one_out_never_counts_a_samples_own_tempo():
 def test_mirrored_features_give_the_mirrored_track():
     """A take's features mirrored (left for right) have the mirror of its motion track, and
     mirrored twice are the take again (a real sample take)."""
-    from mocapclass.body.features import mirrored_features
+    from mocapclass.body.tracks import mirrored_features
     take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
     mirrored = mirrored_features(take)
     first, last = moving_span(take.values)
@@ -204,7 +207,7 @@ def test_left_is_not_right(shared, gesture, least):
     from three other styles' takes mirrored: five more styles' takes come out right-hand as they
     are and left-hand mirrored (measured 9 of 10 for bye, one unknown; 8 of 10 for guide; with
     mirrored sample copies of both classes bye 8 of 10, two right-hand takes named left)."""
-    from mocapclass.body.features import mirrored_features
+    from mocapclass.body.tracks import mirrored_features
     from mocapclass.recognition.recognizer import Recognizer
 
     def take(style):
@@ -250,7 +253,7 @@ def _turning(shared, style: str, rate: float):
     heading turning: a walk in a wide circle)."""
     from dataclasses import replace
 
-    from mocapclass.body.features import column
+    from mocapclass.body.layout import column
     take = read_features(str(shared / "bandai1" / f"dataset-1_walk_{style}_001.bvh"))
     values = take.values.copy()
     values[:, column("root", "yaw_rate")] += rate

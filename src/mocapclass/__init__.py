@@ -30,7 +30,7 @@ __version__ = "0.1.0"
 # command that needs little (``mocapclass --help``) do not pay for the recognizer's modules.
 _WHERE = {
     "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
-    "TakeFeatures": "body.features", "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
+    "TakeFeatures": "body.layout", "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
     "LabelsError": "outputs.labels", "read_labels": "outputs.labels", "LearnedStore": "store.learned", "shipped_background": "store.learned", "Background": "recognition.model",
     "ClassModel": "recognition.model", "Parameters": "parameters", "Scheduler": "library.pipeline", "TakeResult": "recognition.results",
     "read_features": "library.pipeline", "Best": "recognition.results", "Recognition": "recognition.results", "Recognizer": "recognition.recognizer",

@@ -17,7 +17,7 @@ import tempfile
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 
-from .body.features import TakeFeatures
+from .body.layout import TakeFeatures
 from .io.formats import WRITERS, frames_of, write_take
 from .store.learned import LearnedStore, default_store, shipped_background
 from .recognition.model import Background, ClassLearner, ClassModel
@@ -190,7 +190,7 @@ class Classifier:
         return list(write_reports(results, report_path(specs, out), len(specs) > 1))
 
     def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
-        """A :class:`~mocapclass.library.pipeline.TakeResult` per take (folders expanded with ``recursive``),
+        """A :class:`~mocapclass.recognition.results.TakeResult` per take (folders expanded with ``recursive``),
         in order, ``jobs`` worker processes; a take that cannot be read is reported, not raised."""
         specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
         return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton, fps=self.fps)

@@ -125,7 +125,7 @@ def cmd_info(args) -> int:
 
 def cmd_learn(args) -> int:
     from .api import measure_store
-    from .body.features import parse_parts
+    from .body.layout import parse_parts
     from .store.learned import LearnedStore, split_class_path
     from .library.pipeline import learn_class
     if args.labels is not None or args.class_path is None:

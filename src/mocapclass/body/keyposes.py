@@ -6,7 +6,7 @@
 - :class:`ClusterKeyPoses`: consecutive frames form a cluster while they stay within ``delta`` (leg
   lengths, root-mean-square over the joints) of the cluster's key frame; then a new cluster starts.
 
-Both work on :class:`~mocapclass.body.features.TakeFeatures` and give :class:`KeyPoses`. The defaults
+Both work on :class:`~mocapclass.body.layout.TakeFeatures` and give :class:`KeyPoses`. The defaults
 were chosen by measurement on the shared takes (``python benchmarks/tune_keyposes.py``, see
 ``docs/keyposes.md``).
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels import compiled, filters
-from .features import FEATURE_JOINTS, TakeFeatures, column, columns
+from ..kernels import compiled, filters, signals
+from .layout import FEATURE_JOINTS, TakeFeatures, column, columns
 from ..parameters import DEFAULT_DELTA, DEFAULT_TAU
 
 MIN_GAP_S = 0.067  # key poses closer than this (two frames at 30 Hz) are one
@@ -41,63 +41,6 @@ class KeyPoses:
         return len(self.frames)
 
 
-@compiled.njit()
-def _prominent_peaks(x, tau):
-    """:func:`prominent_peaks` in one compiled pass."""
-    n = len(x)
-    out = np.empty(n, dtype=np.int64)
-    count, i = 0, 1
-    while i < n - 1:
-        if x[i - 1] < x[i]:
-            ahead = i + 1
-            while ahead < n - 1 and x[ahead] == x[i]:
-                ahead += 1
-            if x[ahead] < x[i]:
-                peak = (i + ahead - 1) // 2
-                left, j = x[peak], peak
-                while j >= 0 and x[j] <= x[peak]:
-                    left = min(left, x[j])
-                    j -= 1
-                right, j = x[peak], peak
-                while j <= n - 1 and x[j] <= x[peak]:
-                    right = min(right, x[j])
-                    j += 1
-                if x[peak] - max(left, right) >= tau:
-                    out[count] = peak
-                    count += 1
-                i = ahead
-        i += 1
-    return out[:count]
-
-
-PEAK_COMPILED_SAMPLES = 20_000  # signal samples from which the compiled loop finds the peaks (docs/speed.md)
-
-
-def _prominent_peaks_numpy(x: np.ndarray, tau: float) -> np.ndarray:
-    """:func:`_prominent_peaks` with numpy: the runs of equal samples that rise from the one before
-    and fall to the one after (not touching the ends), their middles, and each one's prominence."""
-    n = len(x)
-    if n < 3:
-        return np.zeros(0, dtype=np.int64)
-    starts = np.flatnonzero(np.concatenate([[True], x[1:] != x[:-1]]))  # runs of equal samples
-    ends = np.concatenate([starts[1:], [n]]) - 1
-    inner = (starts >= 1) & (ends <= n - 2)
-    starts, ends = starts[inner], ends[inner]
-    rising = x[starts - 1] < x[starts]
-    falling = x[np.minimum(ends + 1, n - 1)] < x[starts]
-    peaks = ((starts + ends) // 2)[rising & falling]
-    out = []
-    for peak in peaks:
-        height = x[peak]
-        higher = np.flatnonzero(~(x[:peak] <= height))  # a higher sample or a missing one ends the search
-        left = x[(higher[-1] + 1 if len(higher) else 0):peak + 1].min()
-        higher = np.flatnonzero(~(x[peak:] <= height))
-        right = x[peak:(peak + higher[0] if len(higher) else n)].min()
-        if height - max(left, right) >= tau:
-            out.append(peak)
-    return np.array(out, dtype=np.int64)
-
-
 def prominent_peaks(x: np.ndarray, tau: float) -> np.ndarray:
     """The peaks of ``scipy.signal.find_peaks(x, prominence=tau)``, the same way (importing
     scipy.signal costs every process a second): a sample higher than the one before and, after a
@@ -105,7 +48,7 @@ def prominent_peaks(x: np.ndarray, tau: float) -> np.ndarray:
     prominence reaches ``tau``: its height over the higher of the lowest samples either side before
     the signal rises above it again (or ends)."""
     x = np.ascontiguousarray(x, dtype=float)
-    return (_prominent_peaks if compiled.large(len(x), PEAK_COMPILED_SAMPLES) else _prominent_peaks_numpy)(x, tau)
+    return (signals.prominent_peaks_loop if compiled.large(len(x), compiled.PEAK_SAMPLES) else signals.prominent_peaks_numpy)(x, tau)
 
 
 def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:

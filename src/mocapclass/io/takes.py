@@ -78,7 +78,7 @@ def load_take(spec: str | os.PathLike, *, strict: bool = False, skeleton: str | 
     """Read a take given as a motion file, an annotation file, or ``FILE:START-END``.
 
     ``strict`` refuses files that bend their format (else they are read with a
-    :class:`~mocapclass.io.formats.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes;
+    :class:`~mocapclass.errors.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes;
     ``fps`` the frame rate when the file holds none or a wrong one."""
     if not isinstance(spec, (str, os.PathLike)):
         raise TypeError(f"spec: a path or 'FILE:START-END', got {type(spec).__name__}")

@@ -50,6 +50,16 @@ def large(size: int, threshold: int) -> bool:
     return size >= threshold or "numba" in sys.modules
 
 
+# Every size from which a compiled loop runs rather than its numpy twin (measured in docs/speed.md):
+DTW_CELLS = 1_000_000  # cost-matrix cells of the DTWs (kernels.alignment)
+PADDED_CELLS = 8_000_000  # or cells of the twin's blocks padded to the largest (64 MB)
+SIMILARITY_PAIRS = 200_000  # reference x take key poses of the similarities
+ALIGNMENT_CELLS = 2_000_000  # reference key poses x take key poses of the alignments
+BOX_CELLS = 1 << 20  # stretch frames x samples of the box distances (the track distances' bounds)
+COVER_WINDOWS = 2_000  # windows (classes x key poses) covering frames (kernels.signals)
+PEAK_SAMPLES = 20_000  # signal samples of the peak finder (kernels.signals)
+FRAMES_JOINTS = 200_000  # frames x joints of forward kinematics (kernels.kinematics)
+SCAN_BYTES = 4 << 20  # bytes of a BVH file's motion numbers (kernels.scan)
 THREADED_WORK = 1 << 20  # cells (alignment or similarity) from which work is shared out over the cores
 
 

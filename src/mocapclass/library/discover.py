@@ -5,9 +5,9 @@ The stretches come from the catalog (:mod:`~mocapclass.store.catalog`), not from
 a take's key poses outside the learned classes' segments (the whole take with ``everything``),
 ``min_s`` or longer, less its still key poses at either end but one (still: no body part, legs,
 arms or torso, moving at :data:`~mocapclass.recognition.model.STILL_SPEED`,
-:func:`~mocapclass.body.features.keypose_part_motion`). Where none moves so, the run is kept whole:
+:func:`~mocapclass.body.layout.keypose_part_motion`). Where none moves so, the run is kept whole:
 the key poses of a gentle wave are alike, so between them nothing seems to move. A stretch is its key poses' track
-(:func:`~mocapclass.body.features.key_pose_track`, what ``similar`` compares: the posture in the body's
+(:func:`~mocapclass.body.tracks.key_pose_track`, what ``similar`` compares: the posture in the body's
 frame over its height, speed, gait and direction of travel).
 
 Two stretches' distance is their tracks' dynamic time warping aligned whole
@@ -36,7 +36,7 @@ import numpy as np
 
 from ..store.catalog import Catalog
 from ..recognition.compare import posture_distances
-from ..body.features import keypose_part_motion
+from ..body.layout import keypose_part_motion
 from ..recognition.model import STILL_SPEED
 
 MIN_S = 1.0  # stretches shorter than this are left out

@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 from ..errors import MocapFormatError
-from ..body.features import TakeFeatures
+from ..body.layout import TakeFeatures
 from ..store.learned import shipped_background
 from ..recognition.model import ClassLearner
 from .pipeline import Scheduler, on_cluster, one_blas_thread, read_features

@@ -16,7 +16,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 from ..errors import MocapFormatError
-from ..body.features import TakeFeatures, extract_features
+from ..body.layout import TakeFeatures
+from ..body.features import extract_features
 from ..outputs.labels import Label, LabelsError
 from ..recognition.model import ClassLearner, ClassModel
 from ..recognition.recognizer import Recognizer

@@ -4,7 +4,7 @@ catalog's key poses.
 A clip's moving key poses are aligned, whole, with some stretch of each candidate (a take, or a
 segment of one class): subsequence alignment (:func:`~mocapclass.recognition.compare.subsequence_alignment`)
 minimising the mean distance between aligned key poses on the recognizer's motion track at them
-(:func:`~mocapclass.body.features.key_pose_track`: the body's posture in its own frame over its height,
+(:func:`~mocapclass.body.tracks.key_pose_track`: the body's posture in its own frame over its height,
 half of the take's median posture removed, its speed forward and leftward, two measures of gait,
 and the direction of travel), so the rig, the performer's size and build, the style and the facing count little. Most of
 a library is never aligned: a candidate's lower bound (each clip key pose's distance to the box
@@ -21,7 +21,7 @@ import numpy as np
 
 from ..store.catalog import Catalog
 from ..recognition.compare import subsequence_alignment
-from ..body.features import KEY_POSE_TRACK_COUNT, key_pose_track
+from ..body.tracks import KEY_POSE_TRACK_COUNT, key_pose_track
 from ..body.keyposes import make_extractor
 from ..recognition.model import trim_still
 from .pipeline import read_features
@@ -61,7 +61,7 @@ class SimilarResult:
 
 
 def clip_key_poses(clip, **reading) -> np.ndarray:
-    """The track (:func:`~mocapclass.body.features.key_pose_track`) at the moving key poses of a clip (a
+    """The track (:func:`~mocapclass.body.tracks.key_pose_track`) at the moving key poses of a clip (a
     take, ``take.bvh:START-END``, or features)."""
     features = read_features(clip, **reading)
     kp = make_extractor("reversal").extract(features)

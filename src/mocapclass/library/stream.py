@@ -27,7 +27,8 @@ import numpy as np
 
 from ..body.canonical import map_joints
 from ..errors import MocapFormatError
-from ..body.features import FEATURE_RATE_HZ, FeatureStream, activity, extract_features
+from ..body.layout import FEATURE_RATE_HZ, activity
+from ..body.features import FeatureStream, extract_features
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import Recognition, Segment, take_answer
 from ..recognition.windows import Reuse

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from ..body.features import PART_ALIASES
+from ..body.layout import PART_ALIASES
 from ..io.files import ensure_dtd, write_atomic
 from ..recognition.results import Recognition
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import compiled
-from ..body.features import GROUPS, part_activity
+from ..kernels import alignment, compiled
+from ..body.layout import GROUPS, part_activity
 
 _GROUP_MATRIX = np.repeat(np.eye(len(GROUPS)), [size for _, size in GROUPS], axis=0)  # (D, groups) 0/1
 SIMILARITY_FLOOR = 0.25  # |w| below this counts as this: near-zero learned vectors do not make every v 0
@@ -65,74 +65,6 @@ def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2 * a @ b.T, 0.0)
 
 
-@compiled.njit(error_model="numpy", inline="always")
-def _dtw_step(cost, total, first_row):
-    """One row of accumulated DTW cost, in place: ``total`` holds the row before (unless
-    ``first_row``) and becomes this one, for this row's ``cost``."""
-    diagonal = 0.0  # the row before's total at j - 1
-    for j in range(len(cost)):
-        if first_row:
-            best = 0.0 if j == 0 else total[j - 1]
-        elif j == 0:
-            best = total[0]
-        else:
-            best = min(total[j], diagonal, total[j - 1])
-        diagonal = total[j]
-        total[j] = cost[j] + best
-
-
-@compiled.njit(error_model="numpy")
-def _block_dtw(cost, starts, stops, rows):
-    """DTW cost of blocks of one cost matrix: block k is columns starts[k]..stops[k] of its first
-    rows[k] rows; one row of accumulated cost kept."""
-    out = np.empty(len(starts))
-    total = np.empty(cost.shape[1])
-    for k in range(len(starts)):
-        first, width = starts[k], stops[k] - starts[k]
-        for i in range(rows[k]):
-            _dtw_step(cost[i, first:first + width], total[:width], i == 0)
-        out[k] = total[width - 1]
-    return out
-
-
-# From these sizes on, the compiled loops run (docs/speed.md): cost-matrix cells of the DTWs (or
-# PADDED_CELLS of the twin's blocks padded to the largest: 64 MB),
-# reference x take key poses of the similarities, and reference key poses x take key poses of the
-# alignments.
-DTW_COMPILED_CELLS = 1_000_000
-PADDED_CELLS = 8_000_000
-SIMILARITY_COMPILED_PAIRS = 200_000
-ALIGNMENT_COMPILED_CELLS = 2_000_000
-
-
-def _dtw_numpy(cost: np.ndarray) -> np.ndarray:
-    """The accumulated DTW cost of a stack of cost matrices (B, R, C), as :func:`_dtw_step` makes
-    it row by row: the first row and column summed along, every other cell its cost plus the least
-    of the three before it, here an anti-diagonal at a time (each cell the same two operations)."""
-    count, rows, columns = cost.shape
-    total = np.empty_like(cost)
-    total[:, 0, :] = np.cumsum(cost[:, 0, :], axis=1)
-    total[:, :, 0] = np.cumsum(cost[:, :, 0], axis=1)
-    for d in range(2, rows + columns - 1):
-        i = np.arange(max(1, d - columns + 1), min(rows - 1, d - 1) + 1)
-        j = d - i
-        best = np.minimum(np.minimum(total[:, i - 1, j], total[:, i - 1, j - 1]), total[:, i, j - 1])
-        total[:, i, j] = cost[:, i, j] + best
-    return total
-
-
-def _block_dtw_numpy(cost, row_starts, rows, column_starts, columns) -> np.ndarray:
-    """The DTW cost of blocks of one cost matrix, block k its ``rows[k]`` rows from ``row_starts[k]``
-    and ``columns[k]`` columns from ``column_starts[k]`` (what :func:`_block_dtw` and
-    :func:`_track_rows` align), all blocks at once."""
-    if not len(rows):
-        return np.zeros(0)
-    at_row = np.minimum(row_starts[:, None] + np.arange(rows.max()), cost.shape[0] - 1)
-    at_column = np.minimum(column_starts[:, None] + np.arange(columns.max()), cost.shape[1] - 1)
-    total = _dtw_numpy(cost[at_row[:, :, None], at_column[:, None, :]])
-    return total[np.arange(len(rows)), rows - 1, columns - 1]
-
-
 def posture_distance(a: np.ndarray, b: np.ndarray) -> float:
     """How far apart two posture sequences (n, D) and (m, D) are, aligned whole: the square root of
     the dynamic-time-warping cost under squared Euclidean frame distance, over n + m."""
@@ -147,43 +79,12 @@ def posture_distances(a: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
     lengths = np.array([len(x) for x in samples])
     stops = np.cumsum(lengths)
     cost = squared_distances(a, np.concatenate(samples))
-    if compiled.large(cost.size, DTW_COMPILED_CELLS) or len(samples) * len(a) * int(lengths.max()) >= PADDED_CELLS:
-        totals = _block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a)))
+    if compiled.large(cost.size, compiled.DTW_CELLS) or len(samples) * len(a) * int(lengths.max()) >= compiled.PADDED_CELLS:
+        totals = alignment.block_dtw(cost, stops - lengths, stops, np.full(len(samples), len(a)))
     else:
-        totals = _block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64), np.full(len(samples), len(a)),
+        totals = alignment.block_dtw_numpy(cost, np.zeros(len(samples), dtype=np.int64), np.full(len(samples), len(a)),
                                   stops - lengths, lengths)
     return np.sqrt(totals / (len(a) + lengths))
-
-
-TRACK_BLOCK = 1 << 20  # dot products computed at once (8 MB)
-SLOTS = 4  # pieces of one sample that overlap a stretch frame: at most 3 (hop half the length, rounded down)
-
-
-@compiled.njit(error_model="numpy")
-def _track_rows(dots, first, n, stretch_norms, norms, bounds, whole, pieces, sums):
-    """:func:`track_distances` over stretch frames first.. (``dots`` their dot products with every
-    sample frame): each frame's squared distances, then one DTW row of each alignment it is in;
-    the rows so far are kept in ``whole`` and ``pieces`` between calls."""
-    row = np.empty(dots.shape[1])
-    for r in range(dots.shape[0]):
-        i = first + r
-        for j in range(len(row)):
-            row[j] = max(stretch_norms[i] + norms[j] - 2.0 * dots[r, j], 0.0)
-        for s in range(len(bounds) - 1):
-            lo, hi = bounds[s], bounds[s + 1]
-            m = hi - lo
-            if n <= 2 * m:  # aligned whole
-                _dtw_step(row[lo:hi], whole[lo:hi], i == 0)
-                if i == n - 1:
-                    sums[s] = np.sqrt(whole[hi - 1] / (n + m))
-                continue
-            hop = max(m // 2, 1)
-            for p in range(max(0, (i - m) // hop + 1), min(i // hop, (n - m) // hop) + 1):
-                start = p * hop  # the pieces with start <= i < start + m
-                total = pieces[p % SLOTS, lo:hi]
-                _dtw_step(row[lo:hi], total, i == start)
-                if i == start + m - 1:
-                    sums[s] += np.sqrt(total[m - 1] / (2 * m))
 
 
 class SampleBank:
@@ -209,32 +110,7 @@ class SampleBank:
         return SampleBank([self.columns[:, self.bounds[k]:self.bounds[k + 1]].T for k in kept])
 
 
-BOX_COMPILED_CELLS = 1 << 20  # frames x samples from which the box distances' loop runs compiled
 BOUND_SLACK = 1e-9  # what a lower bound gives away for the rounding of the distances it bounds
-
-
-@compiled.njit(error_model="numpy")
-def _box_distances(stretch, lows, highs):
-    """Per sample and stretch frame, the squared distance from the frame to the sample's box
-    (samples, n): no frame of the sample is nearer."""
-    out = np.empty((lows.shape[0], stretch.shape[0]))
-    for s in range(lows.shape[0]):
-        for i in range(stretch.shape[0]):
-            total = 0.0
-            for d in range(stretch.shape[1]):
-                gap = max(lows[s, d] - stretch[i, d], stretch[i, d] - highs[s, d], 0.0)
-                total += gap * gap
-            out[s, i] = total
-    return out
-
-
-def _box_distances_numpy(stretch, lows, highs):
-    """:func:`_box_distances`, its sums over columns in its order."""
-    total = np.zeros((lows.shape[0], stretch.shape[0]))
-    for d in range(stretch.shape[1]):
-        gap = np.maximum(np.maximum(lows[:, d, None] - stretch[None, :, d], stretch[None, :, d] - highs[:, d, None]), 0.0)
-        total = total + gap * gap
-    return total
 
 
 def track_bounds(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
@@ -246,7 +122,7 @@ def track_bounds(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
         return np.zeros(0)
     stretch = np.ascontiguousarray(stretch, dtype=float)
     n = len(stretch)
-    kernel = _box_distances if compiled.large(n * len(bank), BOX_COMPILED_CELLS) else _box_distances_numpy
+    kernel = alignment.box_distances if compiled.large(n * len(bank), compiled.BOX_CELLS) else alignment.box_distances_numpy
     rows = kernel(stretch, bank.lows, bank.highs)
     slack = BOUND_SLACK * ((stretch * stretch).sum(axis=1)[None, :] + bank.most[:, None])
     totals = np.concatenate([np.zeros((len(bank), 1)), np.cumsum(np.maximum(rows - slack, 0.0), axis=1)], axis=1)
@@ -269,104 +145,20 @@ def track_distances(stretch: np.ndarray, bank: SampleBank) -> np.ndarray:
         return np.zeros(0)
     stretch = np.ascontiguousarray(stretch, dtype=float)
     n, total = len(stretch), bank.columns.shape[1]
-    whole, pieces, sums = np.empty(total), np.empty((SLOTS, total)), np.zeros(len(bank))
+    whole, pieces, sums = np.empty(total), np.empty((alignment.SLOTS, total)), np.zeros(len(bank))
     norms = (stretch * stretch).sum(axis=1)
-    block = max(1, TRACK_BLOCK // max(total, 1))  # stretch frames per matrix product
+    block = max(1, alignment.TRACK_BLOCK // max(total, 1))  # stretch frames per matrix product
     at_once = n <= 2 * bank.lengths  # aligned whole, else in pieces
     blocks = np.where(at_once, 1, (n - bank.lengths) // np.maximum(bank.lengths // 2, 1) + 1)
     padded = int(blocks.sum()) * (n if at_once.any() else int(bank.lengths.max())) * int(bank.lengths.max())
-    if not compiled.large(n * total, DTW_COMPILED_CELLS) and padded < PADDED_CELLS:
-        return _track_distances_numpy(stretch, norms, bank, block)
+    if not compiled.large(n * total, compiled.DTW_CELLS) and padded < compiled.PADDED_CELLS:
+        return alignment.track_distances_numpy(stretch, norms, bank, block)
     for first in range(0, n, block):
-        _track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms, bank.bounds,
+        alignment.track_rows(stretch[first:first + block] @ bank.columns, first, n, norms, bank.norms, bank.bounds,
                     whole, pieces, sums)
     cut = n > 2 * bank.lengths
     sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1  # the mean over pieces
     return sums
-
-
-def _track_distances_numpy(stretch: np.ndarray, norms: np.ndarray, bank: SampleBank, block: int) -> np.ndarray:
-    """:func:`track_distances` as :func:`_track_rows` computes it: each row's squared distances, the
-    alignments whole or of each piece, a sample's pieces summed in order."""
-    n = len(stretch)
-    cost = np.concatenate([np.maximum(norms[first:first + block, None] + bank.norms[None, :]
-                                      - 2.0 * (stretch[first:first + block] @ bank.columns), 0.0)
-                           for first in range(0, n, block)])
-    row_starts, rows, column_starts, columns, owner = [], [], [], [], []
-    for s, (lo, m) in enumerate(zip(bank.bounds[:-1], bank.lengths)):
-        if n <= 2 * m:
-            starts = [0]
-        else:
-            hop = max(m // 2, 1)
-            starts = [p * hop for p in range((n - m) // hop + 1)]
-        for start in starts:
-            row_starts.append(start)
-            rows.append(m if n > 2 * m else n)
-            column_starts.append(lo)
-            columns.append(m)
-            owner.append(s)
-    totals = _block_dtw_numpy(cost, *(np.array(x, dtype=np.int64) for x in (row_starts, rows, column_starts, columns)))
-    sums = np.zeros(len(bank))
-    for s, total, r, m in zip(owner, totals, rows, columns):
-        whole = n <= 2 * m
-        part = np.sqrt(total / (n + m)) if whole else np.sqrt(total / (2 * m))
-        sums[s] = part if whole else sums[s] + part
-    cut = n > 2 * bank.lengths
-    sums[cut] /= (n - bank.lengths[cut]) // np.maximum(bank.lengths[cut] // 2, 1) + 1
-    return sums
-
-
-SIMILARITY_CHUNK = 512
-
-
-@compiled.njit(error_model="numpy")
-def _similarities(reference, take_columns, starts, weights, scales):
-    """The loops of :func:`similarity_matrix`: ``take_columns`` is the take transposed (D, N) so that
-    each reference key pose meets all take key poses along contiguous rows."""
-    count, dims = reference.shape
-    columns = take_columns.shape[1]
-    groups = len(weights)
-    take_norms = np.zeros((groups, columns))
-    for g in range(groups):
-        for k in range(starts[g], starts[g + 1]):
-            for n in range(columns):
-                take_norms[g, n] += take_columns[k, n] * take_columns[k, n]
-    out = np.zeros((count, columns))
-    dot = np.empty(SIMILARITY_CHUNK)
-    for first in range(0, columns, SIMILARITY_CHUNK):  # take key poses that stay in cache together
-        width = min(columns, first + SIMILARITY_CHUNK) - first
-        products = dot[:width]
-        for r in range(count):
-            row = out[r, first:first + width]
-            for g in range(groups):
-                norm = 0.0
-                products[:] = 0.0
-                for k in range(starts[g], starts[g + 1]):
-                    value = reference[r, k]
-                    norm += value * value
-                    column = take_columns[k, first:first + width]
-                    for n in range(width):
-                        products[n] += value * column[n]
-                weight, scale, norms = weights[g], scales[r, g], take_norms[g, first:first + width]
-                for n in range(width):
-                    distance = np.sqrt(max(norm + norms[n] - 2.0 * products[n], 0.0))
-                    row[n] += weight * (1.0 - min(distance / scale, 1.0))
-    return out
-
-
-def _similarities_numpy(reference, take_columns, starts, weights, scales):
-    """:func:`_similarities` over all pairs at once, its sums in its order."""
-    out = np.zeros((len(reference), take_columns.shape[1]))
-    for g in range(len(weights)):
-        norm, take_norm, products = 0.0, 0.0, 0.0
-        for k in range(starts[g], starts[g + 1]):
-            value, column = reference[:, k], take_columns[k]
-            take_norm = take_norm + column * column
-            norm = norm + value * value
-            products = products + value[:, None] * column[None, :]
-        distance = np.sqrt(np.maximum(norm[:, None] + take_norm[None, :] - 2.0 * products, 0.0))
-        out += weights[g] * (1.0 - np.minimum(distance / scales[:, g, None], 1.0))
-    return out
 
 
 def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.ndarray) -> np.ndarray:
@@ -379,7 +171,7 @@ def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.n
     weights = importances / importances.sum()
     starts = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
     scales = np.maximum(group_norms(reference), SIMILARITY_FLOOR)
-    kernel = _similarities if compiled.large(len(reference) * len(take), SIMILARITY_COMPILED_PAIRS) else _similarities_numpy
+    kernel = alignment.similarities if compiled.large(len(reference) * len(take), compiled.SIMILARITY_PAIRS) else alignment.similarities_numpy
     out = kernel(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
                         starts, np.asarray(weights, dtype=float), scales)
     return np.minimum(out, 1.0, out=out)  # the weights' sum may round above 1
@@ -397,56 +189,12 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
     """
     stacked = similarities.ndim == 3
     sims = np.ascontiguousarray(similarities if stacked else similarities[None], dtype=float)
-    if compiled.large(sims.size, ALIGNMENT_COMPILED_CELLS):
-        score, start = _alignment(sims, max_advance)
+    if compiled.large(sims.size, compiled.ALIGNMENT_CELLS):
+        score, start = alignment.alignment(sims, max_advance)
     else:
-        score, start = _aligned_numpy(sims, max_advance)
+        score, start = alignment.aligned_numpy(sims, max_advance)
         score = score / sims.shape[1]
     return (score, start) if stacked else (score[0], start[0])
-
-
-def _aligned_numpy(sims: np.ndarray, max_advance: int) -> tuple[np.ndarray, np.ndarray]:
-    """The recurrence of :func:`_alignment` over a stack (R, rows, columns), a row at a time:
-    the summed scores (not yet over the rows) and the start columns, (R, columns) each."""
-    count, rows, columns = sims.shape
-    score = sims[:, 0, :].copy()
-    start = np.broadcast_to(np.arange(columns), (count, columns)).copy()
-    at = np.arange(columns)
-    for i in range(1, rows):
-        best, source = score.copy(), np.broadcast_to(at, (count, columns)).copy()
-        for advance in range(1, min(max_advance, columns - 1) + 1):
-            later = score[:, :-advance] > best[:, advance:]  # a strictly better score further back
-            best[:, advance:] = np.where(later, score[:, :-advance], best[:, advance:])
-            source[:, advance:] = np.where(later, at[:-advance], source[:, advance:])
-        score = best + sims[:, i, :]
-        start = np.take_along_axis(start, source, axis=1)
-    return score, start
-
-
-@compiled.njit(error_model="numpy")
-def _alignment(sims, max_advance):
-    """The recurrence of :func:`subsequence_alignment` over a stack (R, rows, columns): per column,
-    from the row before, the best of staying or advancing up to ``max_advance`` (the least advance
-    on a tie); right to left, so the row before is still there to read."""
-    count, rows, columns = sims.shape
-    scores = np.empty((count, columns))
-    starts = np.empty((count, columns), dtype=np.int64)
-    for r in range(count):
-        score, start = scores[r], starts[r]
-        for j in range(columns):
-            score[j] = sims[r, 0, j]
-            start[j] = j
-        for i in range(1, rows):
-            for j in range(columns - 1, -1, -1):
-                best, from_column = score[j], j
-                for advance in range(1, min(max_advance, j) + 1):
-                    if score[j - advance] > best:
-                        best, from_column = score[j - advance], j - advance
-                score[j] = best + sims[r, i, j]
-                start[j] = start[from_column]
-        for j in range(columns):
-            score[j] /= rows
-    return scores, starts
 
 
 MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
@@ -470,47 +218,6 @@ class ReferenceSet:
         self.spans = np.array([max(times[-1] - times[0], 1e-6) for _, times in references])
         energy = np.stack([part_activity(values).mean(axis=0) for values, _ in references])
         self.needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
-
-
-@compiled.njit(error_model="numpy")
-def _match(similarities, rows, bounds, spans, needed, take_times, take_energy, max_advance):
-    """The loops of :func:`match_references`: per reference in turn, its alignment ending at each
-    take key pose (:func:`_alignment`), the tempo and motion checks, and the best so far."""
-    columns = similarities.shape[1]
-    best = np.zeros(columns)
-    best_start = np.arange(columns)
-    score = np.empty(columns)
-    start = np.empty(columns, dtype=np.int64)
-    for r in range(len(bounds) - 1):
-        first, length = bounds[r], bounds[r + 1] - bounds[r]
-        for j in range(columns):
-            score[j] = similarities[rows[first], j]
-            start[j] = j
-        for i in range(1, length):
-            row = rows[first + i]
-            for j in range(columns - 1, -1, -1):
-                value, from_column = score[j], j
-                for advance in range(1, min(max_advance, j) + 1):
-                    if score[j - advance] > value:
-                        value, from_column = score[j - advance], j - advance
-                score[j] = value + similarities[row, j]
-                start[j] = start[from_column]
-        reference_span = spans[r]
-        for j in range(columns):
-            value = score[j] / length
-            span = take_times[j] - take_times[start[j]]
-            if not (span <= MAX_TEMPO_RATIO * reference_span and span >= reference_span / MAX_TEMPO_RATIO):
-                continue
-            stretch = max(span / reference_span, 1.0)  # slower: as far, not as fast
-            moving = True
-            for p in range(take_energy.shape[1]):
-                energy = (take_energy[j + 1, p] - take_energy[start[j], p]) / (j + 1 - start[j])
-                if not energy * stretch >= needed[r, p]:
-                    moving = False
-                    break
-            if moving and value > best[j]:
-                best[j], best_start[j] = value, start[j]
-    return best, best_start
 
 
 class RememberedColumns:
@@ -571,35 +278,9 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
     else:
         similarities = remembered.similarities(references.distinct, take, importances, keys)
     arguments = (similarities, references.rows, references.bounds, references.spans, references.needed,
-                 np.ascontiguousarray(take_times, dtype=float), take_energy, 2)
-    if compiled.large(len(references.rows) * similarities.shape[1], ALIGNMENT_COMPILED_CELLS):
-        return _match(*arguments)
-    return _match_numpy(*arguments)
+                 np.ascontiguousarray(take_times, dtype=float), take_energy, 2, MAX_TEMPO_RATIO)
+    if compiled.large(len(references.rows) * similarities.shape[1], compiled.ALIGNMENT_CELLS):
+        return alignment.match(*arguments)
+    return alignment.match_numpy(*arguments)
 
 
-def _match_numpy(similarities, rows, bounds, spans, needed, take_times, take_energy, max_advance):
-    """:func:`_match` with numpy: the references of each length aligned together
-    (:func:`_aligned_numpy`), then the checks, and per take key pose the first best reference."""
-    columns = similarities.shape[1]
-    lengths = np.diff(bounds)
-    values, starts = np.zeros((len(lengths), columns)), np.zeros((len(lengths), columns), dtype=np.int64)
-    at = np.arange(columns)
-    for length in np.unique(lengths):
-        group = np.flatnonzero(lengths == length)
-        sims = similarities[rows[bounds[group][:, None] + np.arange(length)]]  # (G, length, columns)
-        score, start = _aligned_numpy(sims, max_advance)
-        value = score / length
-        span = take_times[at] - take_times[start]
-        reference_span = spans[group][:, None]
-        tempo = (span <= MAX_TEMPO_RATIO * reference_span) & (span >= reference_span / MAX_TEMPO_RATIO)
-        stretch = np.maximum(span / reference_span, 1.0)
-        moving = np.ones_like(tempo)
-        for p in range(take_energy.shape[1]):
-            energy = (take_energy[at + 1, p] - take_energy[start, p]) / (at + 1 - start)
-            moving &= energy * stretch >= needed[group, p][:, None]
-        values[group] = np.where(tempo & moving, value, 0.0)
-        starts[group] = start
-    first = np.argmax(values, axis=0)  # the first reference of the highest score
-    best = values[first, at] if len(lengths) else np.zeros(columns)
-    found = best > 0
-    return np.where(found, best, 0.0), np.where(found, starts[first, at] if len(lengths) else at, at)

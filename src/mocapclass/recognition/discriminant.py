@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body.features import FEATURE_COUNT, column, columns
+from ..body.layout import FEATURE_COUNT, column, columns
 
 SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
 CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class

@@ -1,4 +1,4 @@
-"""Lanes of the body (:data:`~mocapclass.body.features.LANES`: the lower body, the arms): where a
+"""Lanes of the body (:data:`~mocapclass.body.layout.LANES`: the lower body, the arms): where a
 store has classes in each, a segment found in one lane is composed with what the other lane's
 classifier finds on its own parts during it (walking while waving is walk and bye over the same
 frames). The lanes' fit (:func:`composing`, :func:`lane_samples`, :func:`lane_discriminant`) and
@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..body.features import FEATURE_COUNT, FEATURE_RATE_HZ, LANES, MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, lane_activity, lane_columns, lane_of, lane_track, motion_track
+from ..body.layout import FEATURE_COUNT, FEATURE_RATE_HZ, LANES, TakeFeatures, lane_activity, lane_columns, lane_of
+from ..body.tracks import MIN_MOVING_FRAMES, MOVING_SPEED, lane_track, motion_track
 from ..body.keyposes import KeyPoses
 from .discriminant import ANATOMY_COLUMNS, Discriminant, descriptor_columns
 from .model import Background, ClassModel, Exemplar
@@ -32,7 +33,7 @@ def parent_of(path: str) -> str:
 
 
 def composing(r: Recognizer) -> list[str]:
-    """The lanes (:data:`~mocapclass.body.features.LANES`) a found segment can be composed with: where
+    """The lanes (:data:`~mocapclass.body.layout.LANES`) a found segment can be composed with: where
     the store's top-level classes have some in each lane, both; else none."""
     held = {lane_of(r.parts_[n]) for n in r.models_ if not parent_of(n)}
     return [lane for lane in LANES if lane in held] if set(LANES) <= held else []
@@ -40,7 +41,7 @@ def composing(r: Recognizer) -> list[str]:
 
 def lane_samples(r: Recognizer, lane: str, background: Background) -> dict[str, ClassModel]:
     """What a lane's classifier is fit on: its classes' models with their samples' tracks as the
-    lane sees them (:func:`~mocapclass.body.features.lane_track`; no plain tracks), and one more
+    lane sees them (:func:`~mocapclass.body.tracks.lane_track`; no plain tracks), and one more
     class, :data:`NONE`, of what is none of them there: the other classes' samples and the
     background's tracks as the lane sees them (a walk's or a run's arm swing is no wave)."""
     models, others = {}, [Exemplar("background", _NO_KEY_POSES, track=lane_track(t, lane)) for t in background.tracks]
@@ -94,7 +95,7 @@ def lane_runs(r: Recognizer, take: TakeFeatures, segments: list[Segment], decide
 def composed(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
               matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
     """Segments of classes on the other lane's parts during the found ones (walking while waving):
-    in each run of top-level segments of classes in one lane (:data:`~mocapclass.body.features.LANES`;
+    in each run of top-level segments of classes in one lane (:data:`~mocapclass.body.layout.LANES`;
     :meth:`_lane_runs`), the other lane's moving frames judged whole by that lane's classifier,
     on those parts alone, and a segment where it names a class (within its limit, nearer it than
     what is none of them: :meth:`_lane_samples`; which one, by :meth:`_lane_discriminant` too).

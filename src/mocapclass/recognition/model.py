@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .compare import dtw, group_distances, group_norms, match_references
-from ..body.features import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, keypose_motion,
-                       motion_track, moving_span, parts_motion, plain_track)
+from ..body.layout import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, keypose_motion, parts_motion)
+from ..body.tracks import motion_track, moving_span, plain_track
 from ..body.keyposes import EXTRACTORS, KeyPoses, make_extractor
 
 MODEL_FORMAT = 4
@@ -42,8 +42,8 @@ class Exemplar:
     source: str
     key_poses: KeyPoses
     score: float = float("nan")  # how well the other samples find it (leave-one-out median); NaN if alone
-    track: np.ndarray | None = None  # its moving part's :func:`~mocapclass.body.features.motion_track`
-    plain: np.ndarray | None = None  # its moving part's :func:`~mocapclass.body.features.plain_track`
+    track: np.ndarray | None = None  # its moving part's :func:`~mocapclass.body.tracks.motion_track`
+    plain: np.ndarray | None = None  # its moving part's :func:`~mocapclass.body.tracks.plain_track`
     rig: str = ""  # its skeleton's :func:`~mocapclass.body.features.rig_of` ("" when not known: an older store)
 
 
@@ -91,9 +91,9 @@ def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def class_parts(model: "ClassModel") -> tuple[str, ...]:
-    """The body parts (:data:`~mocapclass.body.features.PARTS`) a class is about: the user's
+    """The body parts (:data:`~mocapclass.body.layout.PARTS`) a class is about: the user's
     (``learn --parts``), else learned from its samples: the median over them of how far each part
-    moves (:func:`~mocapclass.body.features.parts_motion` over the moving key poses), each part moving
+    moves (:func:`~mocapclass.body.layout.parts_motion` over the moving key poses), each part moving
     at least :data:`PART_SHARE` of the most moving one; the arms of a class whose legs are among
     them only where they move more than the legs (a walk's arm swing follows its steps; a jump's
     arms lead). The legs for a walk (among plain walks, also where some samples' arms gesture;

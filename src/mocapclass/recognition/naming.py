@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..body.features import MIN_MOVING_FRAMES, MOVING_SPEED, TakeFeatures, activity, motion_track, moving_span, plain_track
+from ..body.tracks import MIN_MOVING_FRAMES, MOVING_SPEED, motion_track, moving_span, plain_track
+from ..body.layout import TakeFeatures, activity
 from ..body.keyposes import KeyPoses
 from ..kernels import filters
 from .discriminant import Discriminant

@@ -40,7 +40,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..body.features import TakeFeatures, key_pose_track
+from ..body.layout import TakeFeatures
+from ..body.tracks import key_pose_track
 from ..parameters import DEFAULT, Parameters
 from . import fitting
 from .compare import ReferenceSet

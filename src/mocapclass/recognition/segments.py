@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body.features import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
+from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
 from .results import Segment
 
 

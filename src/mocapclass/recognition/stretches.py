@@ -11,7 +11,7 @@ is within ``limit_factor`` times the ``limit_quantile`` of the training samples'
 leave-one-out nearest same-class distances, and not beyond ``background_margin`` times its
 distance to the nearest piece of the shipped background of other motion (the background competes
 as one more class). Every training sample also counts mirrored (left for right,
-:func:`~mocapclass.body.features.mirrored_track`): a wave learned with one hand is the same class with the
+:func:`~mocapclass.body.tracks.mirrored_track`): a wave learned with one hand is the same class with the
 other; not those of a class that travels to one side (a walk to the left mirrored is a walk to the right).
 And every sample counts done slower and faster (``tempo_factors``). The numbers are the operating
 point's (:class:`~mocapclass.parameters.Parameters`), measured as the comments beside their
@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from .compare import BOUND_SLACK, SampleBank, posture_distances, track_bounds, track_distances
-from ..body.features import POSTURE_COUNT, POSTURE_JOINTS, column, mirrored_track
+from ..body.layout import POSTURE_COUNT, POSTURE_JOINTS, column
+from ..body.tracks import mirrored_track
 from .model import ClassModel
 from ..parameters import DEFAULT, Parameters
 from .rocket import Rocket

@@ -10,9 +10,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..body.features import TakeFeatures, activity
+from ..body.layout import TakeFeatures, activity
 from ..body.keyposes import KeyPoses, make_extractor
-from ..kernels import compiled, filters
+from ..kernels import compiled, filters, signals
 from .compare import RememberedColumns, match_references
 from .discriminant import Discriminant, describe_windows, sample_windows
 from .model import ClassModel, moving_key_poses, trim_still
@@ -27,45 +27,6 @@ def extractor_key(model: ClassModel) -> tuple:
 
 
 DEFAULT_EXTRACTOR = (make_extractor("reversal").name, tuple(sorted(make_extractor("reversal").params.items())))
-
-
-COVER_COMPILED_WINDOWS = 2_000  # windows (classes x key poses) from which the compiled loop covers frames
-
-
-def _cover_numpy(value, start, halfway, limits, frames):
-    """:func:`_cover_loops`, a window at a time."""
-    known = np.zeros(frames, dtype=bool)
-    matched = np.zeros((value.shape[0], frames))
-    for m, k in zip(*np.nonzero(value > 0)):
-        first, stop = halfway[start[m, k]], halfway[k + 1]
-        np.maximum(matched[m, first:stop], value[m, k], out=matched[m, first:stop])
-        if value[m, k] >= limits[m]:
-            known[first:stop] = True
-    return known, matched
-
-
-def _cover(value, start, halfway, limits, frames):
-    return (_cover_loops if compiled.large(value.size, COVER_COMPILED_WINDOWS) else _cover_numpy)(
-        value, start, halfway, limits, frames)
-
-
-@compiled.njit()
-def _cover_loops(value, start, halfway, limits, frames):
-    """The loops of :meth:`Recognizer.is_learned`: window k of class m claims frames
-    halfway[start[m, k]]..halfway[k + 1] - 1 with its score ``value[m, k]``; a frame is known where
-    such a window reaches its class's limit."""
-    known = np.zeros(frames, dtype=np.bool_)
-    matched = np.zeros((value.shape[0], frames))
-    for m in range(value.shape[0]):
-        for k in range(value.shape[1]):
-            if value[m, k] <= 0:
-                continue
-            reached = value[m, k] >= limits[m]
-            for f in range(halfway[start[m, k]], halfway[k + 1]):
-                matched[m, f] = max(matched[m, f], value[m, k])
-                if reached:
-                    known[f] = True
-    return known, matched
 
 
 def trimmed_windows(kp: KeyPoses, describe_s: float, lo: int = 0, hi: int | None = None) -> np.ndarray:
@@ -167,7 +128,7 @@ def is_learned(r: Recognizer, take: TakeFeatures, matches: Matches, members: np.
     each frame."""
     value = matches.end_score[members]
     limits = np.array([r.fitted_.limits[matches.names[c]] for c in members])
-    return _cover(value, matches.end_start[members], matches.halfway, limits, take.frame_count)
+    return signals.cover(value, matches.end_start[members], matches.halfway, limits, take.frame_count)
 
 
 def which_one(r: Recognizer, take: TakeFeatures, matches: Matches, parent: str, known: np.ndarray) -> np.ndarray:

@@ -314,7 +314,7 @@ class Catalog:
 
     def timed_key_poses(self, takes: list[int]) -> dict[int, tuple[np.ndarray, float, np.ndarray]]:
         """Per take id: its key poses' source frames, the take's frame time and its track at them
-        (:func:`~mocapclass.body.features.key_pose_track`)."""
+        (:func:`~mocapclass.body.tracks.key_pose_track`)."""
         out = {}
         for start in range(0, len(takes), 500):  # SQLite's limit on bound parameters
             chunk = takes[start:start + 500]

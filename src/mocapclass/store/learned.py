@@ -60,7 +60,8 @@ import numpy as np
 from lxml import etree
 
 from ..errors import MocapFormatError
-from ..body.features import BONE_PARENT, GROUPS, PLAIN_COUNT, TRACK_COUNT, parse_parts
+from ..body.layout import BONE_PARENT, GROUPS, parse_parts
+from ..body.tracks import PLAIN_COUNT, TRACK_COUNT
 from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
 from ..body.keyposes import KeyPoses
 from ..recognition.model import MODEL_FORMAT, Background, ClassModel, Exemplar, class_parts
