@@ -11,8 +11,10 @@ from lxml import etree
 from conftest import SAMPLES, sample, sample_labels
 from mocapclass import MocapFormatError
 from mocapclass.store import learned as store_module
+from mocapclass.store import motion_file
 from mocapclass.library.pipeline import read_features
-from mocapclass.store.learned import STORE_DTD, LearnedStore, read_model, split_class_path
+from mocapclass.store.learned import STORE_DTD, LearnedStore, split_class_path
+from mocapclass.store.motion_file import read_model
 from mocapclass.recognition.model import ClassLearner
 from mocapclass.library.pipeline import learn_class
 
@@ -176,17 +178,17 @@ def test_a_data_file_reads_back_from_its_binary_copy_only_while_its_text_is_unch
     assert not copy.exists()
     parsed = LearnedStore(store.directory).load()["walk"]  # parsing makes the copy
     assert copy.exists()
-    cached = store_module.load_model(data)
+    cached = motion_file.load_model(data)
     _assert_equal(cached, parsed)
     for a, b in zip(cached.exemplars, parsed.exemplars):
         assert np.array_equal(a.track, b.track) and np.array_equal(a.plain, b.plain) and a.rig == b.rig
     assert fingerprint(cached) == fingerprint(parsed)  # what the saved fit is found by
     copy.write_bytes(b"not a zip")
     warnings = []
-    _assert_equal(store_module.load_model(data, warnings), parsed)
+    _assert_equal(motion_file.load_model(data, warnings), parsed)
     assert len(warnings) == 1 and "does not read" in warnings[0]
     other = store.save("run", models["run"])
-    store_module.load_model(other)
+    motion_file.load_model(other)
     shutil.copy(other.with_name(other.name + ".npz"), copy)  # run's copy beside walk's text
-    _assert_equal(store_module.load_model(data), parsed)
+    _assert_equal(motion_file.load_model(data), parsed)
     assert store.forget("run") == ["run"] and not other.with_name(other.name + ".npz").exists()

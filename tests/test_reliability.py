@@ -29,7 +29,8 @@ from mocapclass.io.takes import read_take
 from mocapclass.errors import MocapFormatError
 from mocapclass.io.formats import read_bvh, read_fbx, write_fbx
 from mocapclass.io.formats.fbx import scene_tree
-from mocapclass.store.learned import FAULT_ENV, LearnedStore, read_model
+from mocapclass.store.learned import FAULT_ENV, LearnedStore
+from mocapclass.store.motion_file import read_model
 from mocapclass.library.pipeline import learn_class
 from mocapclass.body.scene import Motion, Scene
 

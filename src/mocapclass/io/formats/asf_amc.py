@@ -25,7 +25,7 @@ import numpy as np
 
 from ...errors import MocapFormatError
 from ...body.scene import Motion, Scene, Skeleton
-from .bvh import Repairs, decode_text
+from .bvh_hierarchy import Repairs, decode_text
 
 AMC_FRAME_RATE_HZ = 120.0
 _ROTATION_DOFS = ("rx", "ry", "rz")

@@ -30,7 +30,7 @@ import numpy as np
 
 from ...errors import MocapFormatError
 from ...body.scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
-from .bvh import LARGEST_VALUE
+from .bvh_hierarchy import LARGEST_VALUE
 from .fbx6 import as_fbx7, file_version, legacy_as_fbx6
 from .fbx_tree import FbxNode, object_name, read_tree, write_text
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import MocapFormatError
-from .bvh import decode_text
+from .bvh_hierarchy import decode_text
 
 BINARY_MAGIC = b"Kaydara FBX Binary  \x00"
 TEXT_MAGIC = "; FBX "
