@@ -22,8 +22,7 @@ from .io.formats import WRITERS, frames_of, write_take
 from .store.learned import LearnedStore, default_store, shipped_background
 from .recognition.model import Background, ClassLearner, ClassModel
 from .outputs.records import text_lines
-from .outputs.labels import read_labels
-from .library.pipeline import TakeResult, learn_class, learn_labels, read_features, recognize_takes
+from .library.pipeline import TakeResult, learn_class, learn_label_file, read_features, recognize_takes
 from .parameters import DEFAULT, Parameters
 from .recognition.fitting import SavedFit
 from .recognition.recognizer import Recognizer, check_options
@@ -91,8 +90,8 @@ class Classifier:
         --labels`` writes (edited), or an ELAN document (a tier per class; ``take``: the take it
         labels, over the one it names). Raises :class:`~mocapclass.outputs.labels.LabelsError` naming
         every row that cannot be learned from; nothing is learned then."""
-        models, _ = learn_labels(read_labels(path, take), self._learner, strict=self.strict, skeleton=self.skeleton,
-                                 fps=self.fps)
+        models, _, _ = learn_label_file(path, self._learner, take, strict=self.strict, skeleton=self.skeleton,
+                                        fps=self.fps)
         return self.add(models)
 
     def add(self, models: dict[str, ClassModel], saved: SavedFit | None = None) -> "Classifier":

@@ -13,15 +13,16 @@ import multiprocessing
 import os
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..errors import MocapFormatError
 from ..body.layout import TakeFeatures
 from ..body.features import extract_features
-from ..outputs.labels import Label, LabelsError
+from ..outputs.labels import Label, LabelsError, read_labels
 from ..recognition.model import ClassLearner, ClassModel
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import TakeResult
+from ..store.learned import split_class_path
 from ..io.takes import Take, load_take, parse_take_spec, read_take
 
 
@@ -105,6 +106,27 @@ def learn_labels(labels: list[Label], learner: ClassLearner, *, errors: list[str
     if errors:
         raise LabelsError(errors)
     return learner.fit(takes, [label.class_path for label in labels]).models_, takes
+
+
+def learn_label_file(path: str | os.PathLike, learner: ClassLearner, take: str | os.PathLike | None = None, *,
+                     progress=None, **reading) -> tuple[dict[str, ClassModel], list[TakeFeatures], list[Label]]:
+    """Every class a label file names (the CSV ``recognize --labels`` writes, or an ELAN document;
+    ``take``: the take an ELAN document labels), learned by ``learner`` from the frames it gives:
+    the models by class, the stretches' features and their labels (class paths written as a store
+    keeps them). Every row that cannot be read or learned from is raised together as one
+    :class:`~mocapclass.outputs.labels.LabelsError`, in the file's order, and nothing is learned."""
+    try:
+        labels, errors = read_labels(path, take), []
+    except LabelsError as exc:
+        labels, errors = exc.labels, list(exc.lines)
+    named = []
+    for label in labels:
+        try:
+            named.append(replace(label, class_path="/".join(split_class_path(label.class_path))))
+        except ValueError as exc:
+            errors.append(f"{label.where}: {exc}")
+    models, takes = learn_labels(named, learner, errors=errors, progress=progress, **reading)
+    return models, takes, named
 
 
 class _Worker:

@@ -27,6 +27,7 @@ import csv
 import datetime
 import io
 import os
+import re
 import urllib.parse
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,11 +192,19 @@ class Label:
         return first, max(int(round(self.end_s * fps)) - 1, first)  # the end is the frame after the last
 
 
+def _by_line(message: str) -> tuple:
+    """A ``FILE:LINE: ...`` message's place: (file, line), (message, 0) where it names no line."""
+    match = re.match(r"(.*?):(\d+):", message)
+    return (match[1], int(match[2])) if match else (message, 0)
+
+
 class LabelsError(ValueError):
-    """Label rows that cannot be learned from: ``lines``, one a row, each naming it; ``labels``,
-    the rows read well beside them (so that every error of a file is found in one go)."""
+    """Label rows that cannot be learned from: ``lines``, one a row, each naming it, in the order
+    of the file's lines; ``labels``, the rows read well beside them (so that every error of a file
+    is found in one go)."""
 
     def __init__(self, lines: list[str], labels: list[Label] | None = None):
+        lines = sorted(lines, key=_by_line)
         super().__init__("\n".join(lines))
         self.lines, self.labels = lines, labels or []
 

@@ -1,0 +1,128 @@
+"""What the commands share: how they read files and stores, and how they print errors, warnings and figures."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import TYPE_CHECKING
+
+from ..errors import MocapFormatError
+from ..parameters import DEFAULT_STORE, Parameters
+
+if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
+    from ..store.learned import LearnedStore
+    from ..library.pipeline import Scheduler
+
+EXIT_BAD_INPUT = 2
+
+
+def scheduler_of(args) -> Scheduler | None:
+    """The Dask scheduler of --scheduler (with its --tls-* files), or None: local processes."""
+    from ..library.pipeline import Scheduler
+    if not getattr(args, "scheduler", None):
+        return None
+    return Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
+
+
+def reading(args) -> dict:
+    """How the command reads motion files (--strict, --skeleton, --fps), as keyword arguments."""
+    return {"strict": getattr(args, "strict", False), "skeleton": getattr(args, "skeleton", None),
+            "fps": getattr(args, "fps", None)}
+
+
+def positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def print_error(message: str) -> None:
+    print(f"mocapclass: error: {message}", file=sys.stderr)
+
+
+def print_warning(message: str) -> None:
+    print(f"mocapclass: warning: {message}", file=sys.stderr, flush=True)
+
+
+def each_file(files, work) -> int:
+    """Run ``work(path)`` on every file; a bad file is reported and the others still run."""
+    status = 0
+    for path in files:
+        try:
+            work(path)
+        except MocapFormatError as exc:
+            print_error(str(exc))
+            status = EXIT_BAD_INPUT
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            print_error(f"{exc.filename or path}: {exc.strerror or exc}")
+            status = max(status, 1)
+    return status
+
+
+def parts_text(model) -> str:
+    """'legs (learned from its samples)', 'right_arm (--parts)'."""
+    from ..recognition.model import class_parts
+    return f"{','.join(class_parts(model))} ({'--parts' if model.parts else 'learned from its samples'})"
+
+
+def measured(figures: dict[str, tuple[int, int]]) -> str:
+    """'leave-one-out 15 of 17 samples named right (0.882)', or why nothing was measured."""
+    right, counted = sum(r for r, _ in figures.values()), sum(t for _, t in figures.values())
+    if not counted:
+        return "leave-one-out not measured (no class has two samples)"
+    return f"leave-one-out {right} of {counted} samples named right ({right / counted:.3f})"
+
+
+def shown(take: str) -> str:
+    """A take's path as lines show it: relative to here when it is below here."""
+    relative = os.path.relpath(take)
+    return take if relative.startswith("..") else relative
+
+
+def open_store(directory) -> LearnedStore | None:
+    """The store to recognize with: --store, else ./learned, else the shipped default model."""
+    from ..store.learned import LearnedStore, default_store
+    if directory is not None:
+        return LearnedStore(directory)
+    found = default_store()
+    return LearnedStore(found) if found else None
+
+
+def load_models(args) -> tuple[dict, Parameters, object] | None:
+    """The classes to recognize with (--store, else ./learned, else the shipped model), the
+    store's operating point and what its last learn measured (its saved fit); None with the error
+    printed when there are none. Damaged classes are left out with a warning."""
+    store = open_store(args.store)
+    if store is None or not store.exists():
+        print_error(f"no learned classes in {args.store or './' + DEFAULT_STORE} (learn some with 'mocapclass learn')")
+        return None
+    models = store.load()
+    parameters = store.parameters()
+    saved = store.saved_fit()
+    for problem in store.warnings:
+        print_warning(problem)
+    for path, problem in store.damaged.items():
+        print(f"mocapclass: warning: {problem} (class {path} left out; relearn it, see 'mocapclass check')",
+              file=sys.stderr)
+    if not models:
+        print_error(f"{store.xml_path}: holds no usable class with a model")
+        return None
+    return models, parameters, saved
+
+
+def models_and_takes(args) -> tuple[dict, Parameters, object, list[str]] | None:
+    """The classes to recognize with, the store's operating point and the takes named (folders
+    expanded with -r); None with the error printed."""
+    from ..io.takes import collect_takes
+    loaded = load_models(args)
+    if loaded is None:
+        return None
+    try:
+        return *loaded, collect_takes(args.files, args.recursive)
+    except IsADirectoryError as exc:
+        print_error(str(exc))
+        return None

@@ -1,0 +1,211 @@
+"""Commands on a learned store: learn (takes or a label file), classes, forget, check."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import TYPE_CHECKING
+
+from ..errors import MocapFormatError
+from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading
+
+if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
+    pass
+
+def cmd_learn(args) -> int:
+    from ..api import measure_store
+    from ..body.layout import parse_parts
+    from ..store.learned import LearnedStore, split_class_path
+    from ..library.pipeline import learn_class
+    if args.labels is not None or args.class_path is None:
+        return learn_labels_command(args)
+    if not args.files:
+        print_error(f"learn {args.class_path}: no takes given (learn CLASS FILE..., or learn --labels FILE)")
+        return EXIT_BAD_INPUT
+    if args.take or args.cyclic_classes:
+        print_error(f"--{'take' if args.take else 'cyclic-classes'} goes with --labels")
+        return EXIT_BAD_INPUT
+    parts = None
+    if args.parts is not None:
+        try:
+            parts = parse_parts(args.parts)
+        except ValueError as exc:
+            print_error(f"--parts: {exc}")
+            return EXIT_BAD_INPUT
+    try:
+        split_class_path(args.class_path)
+    except ValueError as exc:
+        print_error(str(exc))
+        return EXIT_BAD_INPUT
+    store = LearnedStore(args.store)
+    if not args.no_save and store.exists():
+        store.classes()  # an unusable store stops us before any work
+
+    def progress(done, total, spec):
+        print(f"  [{done}/{total}] {spec}", file=sys.stderr)
+
+    print(f"learning {args.class_path} from {len(args.files)} takes", file=sys.stderr)
+    started = time.perf_counter()
+    try:
+        model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
+                                   delta=args.delta, cyclic=args.cyclic, progress=progress,
+                                   **reading(args))
+    except MocapFormatError as exc:
+        print_error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    except ValueError as exc:  # an option out of range, e.g. --tau with --keyposes cluster
+        print_error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    elapsed = time.perf_counter() - started
+    frames = sum(t.source_frame_count for t in takes) / len(takes)
+    seconds = sum(t.duration_s for t in takes) / len(takes)
+    print(f"{args.class_path}: {len(takes)} takes, mean length {frames:.0f} frames ({seconds:.2f} s), "
+          f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
+          f"(model {model.learning_time_s:.3f} s)")
+    model.parts = parts
+    ranked = ", ".join(f"{g} {w:.2f}" for g, w in model.ranked_importances()[:args.top])
+    print(f"  most important: {ranked}")
+    print(f"  body parts: {parts_text(model)}")
+    if args.no_save:
+        print("  not saved (--no-save)")
+    else:
+        store.save(args.class_path, model)
+        print(f"  saved to {store.xml_path}")
+        recognizer = measure_store(store)
+        if recognizer is not None:
+            print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
+    return 0
+
+
+def learn_labels_command(args) -> int:
+    """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
+    from ..api import measure_store
+    from ..library.pipeline import learn_label_file
+    from ..outputs.labels import LabelsError
+    from ..recognition.model import ClassLearner
+    from ..store.learned import LearnedStore
+    if args.labels is None:
+        print_error("learn: give a class and its takes (learn CLASS FILE...), or a label file (learn --labels FILE)")
+        return EXIT_BAD_INPUT
+    if args.class_path is not None or args.files:
+        print_error("learn --labels: the label file names the classes and takes; give no CLASS or FILE beside it")
+        return EXIT_BAD_INPUT
+    if args.parts is not None:
+        print_error("learn --labels: --parts sets one class's parts; learn that class on its own with it")
+        return EXIT_BAD_INPUT
+    store = LearnedStore(args.store)
+    if not args.no_save and store.exists():
+        store.classes()  # an unusable store stops us before any work
+    cyclic = True if args.cyclic else {c.strip() for c in (args.cyclic_classes or "").split(",") if c.strip()}
+    print(f"learning the classes of {args.labels}", file=sys.stderr)
+    try:
+        learner = ClassLearner(keyposes=args.keyposes, tau=args.tau, delta=args.delta, cyclic=cyclic)
+        models, takes, labels = learn_label_file(args.labels, learner, args.take, progress=lambda done, total, take: print(
+            f"  [{done}/{total}] {take}", file=sys.stderr), **reading(args))
+    except LabelsError as exc:
+        for line in exc.lines:
+            print_error(line)
+        print_error(f"nothing learned ({len(exc.lines)} {'row' if len(exc.lines) == 1 else 'rows'} in error)")
+        return EXIT_BAD_INPUT
+    except FileNotFoundError as exc:
+        print_error(f"{exc.filename or args.labels}: no such file; nothing learned")
+        return EXIT_BAD_INPUT
+    except (MocapFormatError, ValueError) as exc:
+        print_error(f"{exc}; nothing learned")
+        return EXIT_BAD_INPUT
+    unknown = sorted(cyclic - set(models)) if isinstance(cyclic, set) else []
+    if unknown:
+        print_warning(f"--cyclic-classes: {', '.join(unknown)} not in {args.labels}")
+    classes = sorted({label.class_path for label in labels})
+    for cls in classes:
+        count = sum(label.class_path == cls for label in labels)
+        seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)
+        print(f"{cls}: {count} stretch{'es' if count != 1 else ''} ({seconds:.2f} s), {models[cls].length} key poses in the model"
+              + (", cyclic" if models[cls].cyclic else "") + f", body parts {parts_text(models[cls])}")
+    if args.no_save:
+        print("  not saved (--no-save)")
+        return 0
+    store.save_all({cls: models[cls] for cls in classes})
+    print(f"  saved to {store.xml_path}")
+    recognizer = measure_store(store)
+    if recognizer is not None:
+        print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
+    return 0
+
+
+def cmd_classes(args) -> int:
+    from ..store.learned import LearnedStore
+    store = LearnedStore(args.store)
+    if not store.exists():
+        print(f"no classes learned in {store.directory}/", file=sys.stderr)
+        if args.json:
+            print("[]")
+        return 0
+    tree = store.classes()
+
+    def as_dict(node):
+        right, counted = node.leave_one_out or (None, None)
+        return {"class": node.path, "cyclic": node.cyclic, "key_poses": node.length,
+                "parts": list(node.parts) if node.parts else None,
+                "leave_one_out": None if not counted else {"right": right, "samples": counted,
+                                                           "accuracy": right / counted},
+                "children": [as_dict(c) for c in node.children]}
+
+    def show(node, depth):
+        details = [f"{node.length} key poses" if node.length is not None else "no model of its own"]
+        if node.cyclic:
+            details.insert(0, "cyclic")
+        if node.parts:
+            details.append(f"on {','.join(node.parts)}{' (--parts)' if node.parts_by_user else ''}")
+        if node.leave_one_out and node.leave_one_out[1]:
+            right, counted = node.leave_one_out
+            details.append(f"leave-one-out {right}/{counted} samples named right ({right / counted:.2f})")
+        elif node.leave_one_out:
+            details.append("leave-one-out: fewer than two samples")
+        print(f"{'  ' * depth}{node.name}  ({', '.join(details)})")
+        for child in node.children:
+            show(child, depth + 1)
+
+    if args.json:
+        print(json.dumps([as_dict(n) for n in tree]))
+    else:
+        for node in tree:
+            show(node, 0)
+        decider = store.decider()
+        figures = {n.path: n.leave_one_out for n in store.flat() if n.leave_one_out}
+        print(f"{measured(figures)}; stretches named by {decider}" if decider else
+              "leave-one-out not measured (a store written before it was; learn a class to measure it)")
+    return 0
+
+
+def cmd_forget(args) -> int:
+    from ..api import measure_store
+    from ..store.learned import LearnedStore
+    try:
+        removed = LearnedStore(args.store).forget(args.class_path)
+    except ValueError as exc:
+        print_error(str(exc))
+        return EXIT_BAD_INPUT
+    if not removed:
+        print_error(f"no class {args.class_path!r} in {args.store}/")
+        return 1
+    print(f"forgot {', '.join(removed)}")
+    measure_store(LearnedStore(args.store))
+    return 0
+
+
+def cmd_check(args) -> int:
+    from ..store.learned import LearnedStore
+    store = LearnedStore(args.store)
+    if not store.exists():
+        print_error(f"no store at {store.xml_path}")
+        return EXIT_BAD_INPUT
+    classes, unused = store.check()
+    for name, problem in classes:
+        print(f"ok       {name}" if problem is None else f"damaged  {name}: {problem}")
+    for name in unused:
+        print(f"unused   {name} (no class refers to it: left by an interrupted write, safe to delete)")
+    damaged = sum(problem is not None for _, problem in classes)
+    print(f"{store.xml_path}: {len(classes)} classes, {damaged} damaged", file=sys.stderr)
+    return EXIT_BAD_INPUT if damaged else 0

@@ -1,0 +1,64 @@
+"""Commands on motion files: export, convert, info."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import TYPE_CHECKING
+from .common import each_file, print_error, reading
+
+
+if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
+    pass
+
+def cmd_export(args) -> int:
+    from ..io.annotation import annotation_path, export_annotation
+    from ..io.formats import load_scene
+    def work(path):
+        target = annotation_path(path, args.out)
+        if target.exists() and not args.force:
+            print(f"{target}: exists, kept (use --force to overwrite)", file=sys.stderr)
+            return
+        written = export_annotation(load_scene(path, **reading(args)), target, empty=args.empty)
+        print(written)
+
+    return each_file(args.files, work)
+
+
+def cmd_convert(args) -> int:
+    from ..io.formats import convert
+    if os.path.exists(args.target) and not args.force:
+        print_error(f"{args.target}: exists, kept (use --force to overwrite)")
+        return 1
+    status = each_file([args.source], lambda path: convert(path, args.target, **reading(args)))
+    if status == 0:
+        print(args.target)
+    return status
+
+
+def cmd_info(args) -> int:
+    from ..io.annotation import take_info
+    from ..io.takes import read_take
+    rows = []
+
+    def work(path):
+        info = take_info(*read_take(path, **reading(args)))
+        info["frame_rate_from"] = "--fps" if args.fps else "the file"
+        if args.json:
+            rows.append(info)
+            return
+        print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:.4g} fps"
+              f"{' (--fps)' if args.fps else ''}, {info['duration_s']:g} s, "
+              f"{info['joints']} joints, up {info['up_axis']}, canonical {info['canonical_mapped']}/"
+              f"{info['canonical_total']} (core {info['core_mapped']}/{info['core_total']})")
+        if info["missing_core"]:
+            print(f"  missing core joints: {', '.join(info['missing_core'])}")
+        if info["unmapped_joints"] and args.verbose:
+            print(f"  unmapped joints: {', '.join(info['unmapped_joints'])}")
+
+    status = each_file(args.files, work)
+    if args.json:
+        json.dump(rows, sys.stdout, indent=2)
+        print()
+    return status
