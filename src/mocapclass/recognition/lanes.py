@@ -2,12 +2,13 @@
 store has classes in each, a segment found in one lane is composed with what the other lane's
 classifier finds on its own parts during it (walking while waving is walk and bye over the same
 frames). The lanes' fit (:func:`composing`, :func:`lane_samples`, :func:`lane_discriminant`) and
-their use (:func:`composed`)."""
+their use (:func:`composed`).
+
+The functions take the recognizer ``r`` as their first argument (fitting it, or fitted)."""
 
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,8 +22,6 @@ from .results import Segment
 from .segments import segment as make_segment
 from .windows import trimmed_windows
 
-if TYPE_CHECKING:
-    from .recognizer import Recognizer
 
 _NO_KEY_POSES = KeyPoses(np.zeros(0, dtype=int), np.zeros((0, FEATURE_COUNT)), FEATURE_RATE_HZ, 0.0)
 
@@ -32,14 +31,14 @@ def parent_of(path: str) -> str:
     return path.rsplit("/", 1)[0] if "/" in path else ""
 
 
-def composing(r: Recognizer) -> list[str]:
+def composing(r) -> list[str]:
     """The lanes (:data:`~mocapclass.body.layout.LANES`) a found segment can be composed with: where
     the store's top-level classes have some in each lane, both; else none."""
     held = {lane_of(r.parts_[n]) for n in r.models_ if not parent_of(n)}
     return [lane for lane in LANES if lane in held] if set(LANES) <= held else []
 
 
-def lane_samples(r: Recognizer, lane: str, background: Background) -> dict[str, ClassModel]:
+def lane_samples(r, lane: str, background: Background) -> dict[str, ClassModel]:
     """What a lane's classifier is fit on: its classes' models with their samples' tracks as the
     lane sees them (:func:`~mocapclass.body.tracks.lane_track`; no plain tracks), and one more
     class, :data:`NONE`, of what is none of them there: the other classes' samples and the
@@ -59,7 +58,7 @@ def lane_samples(r: Recognizer, lane: str, background: Background) -> dict[str, 
     return models
 
 
-def lane_discriminant(r: Recognizer, lane: str, top_windows: dict[str, list]) -> Discriminant | None:
+def lane_discriminant(r, lane: str, top_windows: dict[str, list]) -> Discriminant | None:
     """What tells a lane's classes apart (None for fewer than two): a discriminant over the
     descriptors of their samples' windows (``top_windows``: those the top-level discriminant was
     fit on), of that lane's feature columns alone (the arms' for a wave, whatever the legs do),
@@ -75,7 +74,7 @@ def lane_discriminant(r: Recognizer, lane: str, top_windows: dict[str, list]) ->
     return Discriminant(ignore=ignored).fit_samples(windows)
 
 
-def lane_runs(r: Recognizer, take: TakeFeatures, segments: list[Segment], decided: int = -1) -> list[tuple[str, int, int]]:
+def lane_runs(r, take: TakeFeatures, segments: list[Segment], decided: int = -1) -> list[tuple[str, int, int]]:
     """(lane, first, last feature frame) of each run of top-level segments of classes in one lane
     that a composition can hold (:meth:`_composed`), with gaps under ``gap_s`` between them
     bridged: a wave that starts in one walk segment and ends in the next is one wave."""
@@ -92,7 +91,7 @@ def lane_runs(r: Recognizer, take: TakeFeatures, segments: list[Segment], decide
     return [tuple(r) for r in runs]
 
 
-def composed(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+def composed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
               matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
     """Segments of classes on the other lane's parts during the found ones (walking while waving):
     in each run of top-level segments of classes in one lane (:data:`~mocapclass.body.layout.LANES`;

@@ -1,11 +1,12 @@
 """Naming found stretches whole: each segment the windows found takes the class its stretch is
 nearest (:class:`~mocapclass.recognition.stretches.StretchClassifier`, fused with the discriminant),
 the take's moving part judged whole where it is one motion, and moving stretches no window found
-judged too (:func:`name_stretches`)."""
+judged too (:func:`name_stretches`).
+
+The functions take the fitted recognizer ``r`` as their first argument."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,13 +20,11 @@ from .segments import last_source_frame, runs
 from .segments import segment as make_segment
 from .windows import trimmed_windows
 
-if TYPE_CHECKING:
-    from .recognizer import Recognizer
 
 NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (is_none)
 
 
-def is_none(r: Recognizer, timeline: KeyPoses, first: int, last: int) -> bool:
+def is_none(r, timeline: KeyPoses, first: int, last: int) -> bool:
     """Whether the discriminant over the classes and the background finds the stretch's windows
     likelier the background's motion than any class's."""
     if r.fitted_.none is None:
@@ -39,7 +38,7 @@ def is_none(r: Recognizer, timeline: KeyPoses, first: int, last: int) -> bool:
     return r.fitted_.none.classes_[int(np.argmax(mean))] == NONE
 
 
-def stretch_posteriors(r: Recognizer, timeline: KeyPoses, first: int, last: int,
+def stretch_posteriors(r, timeline: KeyPoses, first: int, last: int,
                         discriminant: Discriminant | None = None) -> dict[str, float]:
     """The top-level discriminant's (or ``discriminant``'s) mean posterior over the windows of the
     key poses of feature frames ``first..last`` and the one before and after, without still
@@ -54,7 +53,7 @@ def stretch_posteriors(r: Recognizer, timeline: KeyPoses, first: int, last: int,
     return dict(zip(discriminant.classes_, np.log(mean + 1e-12).tolist()))
 
 
-def name_stretches(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
                     matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
     """Each top-level segment takes the class its stretch is nearest, judged whole
     (:class:`~mocapclass.recognition.stretches.StretchClassifier`), then the take's moving part judged
@@ -94,7 +93,7 @@ def name_stretches(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, segmen
     return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
 
 
-def as_the_whole(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                   matched: dict[str, np.ndarray], decided: int = -1,
                   assessed: dict[tuple[int, int], tuple] | None = None) -> None:
     """A segment named otherwise than the take's moving part judged whole takes the whole's class
@@ -144,7 +143,7 @@ def as_the_whole(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: lis
             renamed(r, segment, take, whole, matched, float(distances[names.index(whole)]))
 
 
-def name_gaps(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
+def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
     """Segments for the moving stretches between and around the found ones (pauses under
     ``min_pause_s`` bridged) that last ``gap_s`` or more and, judged whole, are a
@@ -166,7 +165,7 @@ def name_gaps(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, top: list[S
     return out
 
 
-def assess(r: Recognizer, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None):
+def assess(r, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None):
     """:meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` of feature frames ``first..last``
     (``track``: their motion track, when made already; the plain track only where it is used)."""
     track = motion_track(take, first, last) if track is None else track
@@ -174,7 +173,7 @@ def assess(r: Recognizer, take: TakeFeatures, first: int, last: int, track: np.n
     return r.fitted_.stretches.assess(track, plain)
 
 
-def judged(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
+def judged(r, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
             matched: dict[str, np.ndarray]) -> Segment | None:
     """A segment over feature frames ``first..last`` judged whole (no window found it), or None
     when it is no learned motion; scored by the confidence of that judgement."""
@@ -188,7 +187,7 @@ def judged(r: Recognizer, take: TakeFeatures, timeline: KeyPoses, first: int, la
     return found
 
 
-def renamed(r: Recognizer, segment: Segment, take: TakeFeatures, cls: str, matched: dict[str, np.ndarray],
+def renamed(r, segment: Segment, take: TakeFeatures, cls: str, matched: dict[str, np.ndarray],
              distance: float) -> None:
     """``segment`` named ``cls`` by its stretch: scored by its windows of that class or the
     stretch's confidence, whichever is higher."""

@@ -1,12 +1,15 @@
 """Questions 1 to 3 of recognition, over a take's windows of key poses: how well each class
 matches at each key pose (:func:`how_well`), which frames a window reaching its class's limit
 covers (:func:`is_learned`), and which class the discriminant finds most probable there
-(:func:`which_one`)."""
+(:func:`which_one`).
+
+The functions take the recognizer ``r``
+(:class:`~mocapclass.recognition.recognizer.Recognizer`) as their first argument, fitted: its
+``models_``, ``references_``, ``parameters_`` and ``fitted_``."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,8 +21,6 @@ from .discriminant import Discriminant, describe_windows, sample_windows
 from .model import ClassModel, moving_key_poses, trim_still
 from .segments import trim_still_ends
 
-if TYPE_CHECKING:
-    from .recognizer import Recognizer
 
 
 def extractor_key(model: ClassModel) -> tuple:
@@ -76,7 +77,7 @@ class Matches:
     halfway: np.ndarray
 
 
-def key_poses(r: Recognizer, take: TakeFeatures) -> dict[tuple, KeyPoses]:
+def key_poses(r, take: TakeFeatures) -> dict[tuple, KeyPoses]:
     out = {}
     for model in r.models_.values():
         key = extractor_key(model)
@@ -85,7 +86,7 @@ def key_poses(r: Recognizer, take: TakeFeatures) -> dict[tuple, KeyPoses]:
     return out
 
 
-def window_scores(r: Recognizer, take: TakeFeatures, reuse: Reuse | None = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
+def window_scores(r, take: TakeFeatures, reuse: Reuse | None = None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict]:
     """Per class, (score, start key pose) of the best window ending at each key pose of the take."""
     found = key_poses(r, take)
 
@@ -100,7 +101,7 @@ def window_scores(r: Recognizer, take: TakeFeatures, reuse: Reuse | None = None)
     return dict(zip(names, compiled.mapped(scored, names, 0 if reuse is not None else work))), found
 
 
-def how_well(r: Recognizer, take: TakeFeatures, reuse: Reuse | None = None) -> Matches:
+def how_well(r, take: TakeFeatures, reuse: Reuse | None = None) -> Matches:
     """Question 1: how well does each class match here? The best window of each class ending at
     each key pose of the take's timeline, and where it starts."""
     scores, found = window_scores(r, take, reuse)
@@ -122,7 +123,7 @@ def how_well(r: Recognizer, take: TakeFeatures, reuse: Reuse | None = None) -> M
     return Matches(scores, timeline, names, end_score, end_start, halfway)
 
 
-def is_learned(r: Recognizer, take: TakeFeatures, matches: Matches, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def is_learned(r, take: TakeFeatures, matches: Matches, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Question 2: is it a learned motion at all? Frames covered by a window of one of the
     ``members`` classes reaching that class's limit; and per member, its best window score over
     each frame."""
@@ -131,7 +132,7 @@ def is_learned(r: Recognizer, take: TakeFeatures, matches: Matches, members: np.
     return signals.cover(value, matches.end_start[members], matches.halfway, limits, take.frame_count)
 
 
-def which_one(r: Recognizer, take: TakeFeatures, matches: Matches, parent: str, known: np.ndarray) -> np.ndarray:
+def which_one(r, take: TakeFeatures, matches: Matches, parent: str, known: np.ndarray) -> np.ndarray:
     """Question 3: which one? Per frame, the index among ``parent``'s members of the class the
     discriminant finds most probable there, averaged over ``describe_s`` of frames (-1 for
     frames not known); still frames at the ends of each run are left out."""
@@ -147,7 +148,7 @@ def which_one(r: Recognizer, take: TakeFeatures, matches: Matches, parent: str, 
     return trim_still_ends(winner, activity(take.values), int(round(p.min_pause_s * take.rate_hz)), p.still_share)
 
 
-def posteriors(r: Recognizer, discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
+def posteriors(r, discriminant: Discriminant, timeline: KeyPoses) -> np.ndarray:
     """Log posteriors at each key pose (key poses, classes): of the ``describe_s`` window
     ending there or the one starting there, whichever is surer. Near a change of motion one of
     the two holds a single motion; a window across the change mixes two and looks like neither
