@@ -33,7 +33,7 @@ from pathlib import Path
 from bench_baseline import nearest_neighbour
 from mocapclass.library.evaluation import evaluate, read_labels
 from mocapclass.parameters import Parameters
-from mocapclass.recognition.stretches import DECIDERS
+from mocapclass.recognition.deciders import DECIDERS
 
 ROOT = Path(__file__).resolve().parent.parent
 CYCLIC = ("walk", "run", "dash", "walk-back", "walk-left", "walk-right")
@@ -131,7 +131,7 @@ def main(make_protocols=None, description: str | None = None) -> None:
     parser.add_argument("--no-recognizer", action="store_true", help="the floor alone")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
-    parser.add_argument("--decider", choices=DECIDERS,
+    parser.add_argument("--decider", choices=list(DECIDERS),
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a recognition parameter other than its default (mocapclass.parameters), repeatable")

@@ -4,51 +4,33 @@
 >>> walks = mocapclass.learn(["a.bvh", "b.bvh"], "walk", cyclic={"walk"})
 >>> walks.recognize("c.bvh").best          # Best(cls='walk', score=0.83), or None: unknown
 
-The modules follow the data flow; each imports only the ones before it:
-
-- reading: ``formats`` (readers, writers) -> ``scene`` (what they produce) -> ``kinematics`` ->
-  ``canonical`` (shared joint names) -> ``annotation`` (the thesis's XML export) -> ``takes``
-  (a take as the user names it: file, annotation, ``FILE:START-END``, folder) -> ``sources``
-  (frames as they arrive: a TCP stream, a file still being written);
-- computing, on what is handed to it: ``parameters`` (the operating point), ``rocket``
-  (MiniRocket and a ridge classifier, numpy only), ``filters`` and ``compiled`` (numba, loaded
-  where a large input needs it) stand alone; ``features`` -> ``keyposes`` ->
-  ``compare`` -> ``discriminant`` -> ``model`` (learning) -> ``stretches`` -> ``recognize`` (the decision) ->
-  ``stream`` (the same recognizer over the newest window of a stream);
-- around them: ``learned_store`` (models on disk, the shipped background) -> ``outputs`` /
-  ``labels`` (label files written, and read to learn from) / ``timeline`` -> ``pipeline`` (files through the stages, many takes in processes or on a Dask
-  cluster) -> ``catalog`` (a library's SQLite file) -> ``search`` / ``evaluation`` -> ``similar``
-  (search by example) -> ``report`` (the HTML pages) -> ``discover`` (a library's stretches in
-  clusters, to name and learn) -> ``api`` (:class:`Classifier`, workflows) -> ``cli`` (argument
-  parsing only).
+The stages are subpackages, each importing only those below it (docs/architecture.md):
+``kernels`` (compiled loops and their numpy twins) -> ``body`` (scene, kinematics, canonical
+joints, features, key poses) -> ``io`` (formats, annotation files, takes, live sources) ->
+``recognition`` (comparison, class models, deciders, the recognizer, its results) -> ``store``
+(the learned store, the catalog) and ``outputs`` (text, JSON, MPEG-7, labels, timeline, report) ->
+``library`` (many takes: pipeline, evaluation, search, similar, discover, streams) -> ``api``
+(:class:`Classifier`, workflows) -> ``cli``. ``errors`` and ``parameters`` stand beside them all.
 """
 
-import importlib
+from ._faces import face
 
 __version__ = "0.1.0"
 # Each name is imported where it is first used (PEP 562), so that ``import mocapclass`` and a
 # command that needs little (``mocapclass --help``) do not pay for the recognizer's modules.
-_WHERE = {
+__getattr__, __dir__, __all__ = face(__name__, {
     "Classifier": "api", "learn": "api", "MocapFormatError": "errors", "RepairWarning": "errors",
-    "TakeFeatures": "body.layout", "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
-    "LabelsError": "outputs.labels", "read_labels": "outputs.labels", "LearnedStore": "store.learned", "shipped_background": "store.learned", "Background": "recognition.model",
-    "ClassModel": "recognition.model", "Parameters": "parameters", "Scheduler": "library.pipeline", "TakeResult": "recognition.results",
-    "read_features": "library.pipeline", "Best": "recognition.results", "Recognition": "recognition.results", "Recognizer": "recognition.recognizer",
-    "Segment": "recognition.results", "Motion": "body.scene", "Scene": "body.scene", "Skeleton": "body.scene", "Hit": "library.search",
-    "describe": "library.search", "search_library": "library.search", "Match": "library.similar", "StreamEvent": "library.stream",
-    "StreamRecognizer": "library.stream", "Take": "io.takes", "collect_takes": "io.takes", "load_take": "io.takes",
-}
-_RENAMED = {"find_similar": ("library.similar", "similar")}  # the module keeps its name: mocapclass.library.similar
-__all__ = sorted([*_WHERE, *_RENAMED])
-
-
-def __getattr__(name: str):
-    module, attribute = _RENAMED.get(name) or (_WHERE.get(name), name)
-    if module is None:
-        raise AttributeError(f"module 'mocapclass' has no attribute {name!r}")
-    value = globals()[name] = getattr(importlib.import_module(f".{module}", __name__), attribute)
-    return value
-
-
-def __dir__():
-    return sorted([*globals(), *__all__])
+    "Parameters": "parameters",
+    "Motion": "body.scene", "Scene": "body.scene", "Skeleton": "body.scene", "TakeFeatures": "body.layout",
+    "forward_kinematics": "body.kinematics", "map_joints": "body.canonical",
+    "load_scene": "io.formats", "read_bvh": "io.formats", "write_bvh": "io.formats",
+    "export_annotation": "io.annotation", "Take": "io.takes", "collect_takes": "io.takes", "load_take": "io.takes",
+    "Background": "recognition.model", "ClassModel": "recognition.model", "ClassLearner": "recognition.model",
+    "Recognizer": "recognition.recognizer", "Best": "recognition.results", "Recognition": "recognition.results",
+    "Segment": "recognition.results", "TakeResult": "recognition.results",
+    "LearnedStore": "store.learned", "shipped_background": "store.learned",
+    "LabelsError": "outputs.labels", "read_labels": "outputs.labels",
+    "Scheduler": "library.pipeline", "read_features": "library.pipeline", "Hit": "library.search",
+    "describe": "library.search", "search_library": "library.search", "Match": "library.similar",
+    "find_similar": "library.similar:similar", "StreamEvent": "library.stream", "StreamRecognizer": "library.stream",
+})

@@ -22,7 +22,7 @@ from ..store.learned import shipped_background
 from ..recognition.model import ClassLearner
 from .pipeline import Scheduler, on_cluster, one_blas_thread, read_features
 from ..recognition.recognizer import Recognizer
-from ..recognition.stretches import DECIDERS
+from ..recognition.deciders import DECIDERS
 
 UNKNOWN = "unknown"
 

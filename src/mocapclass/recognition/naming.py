@@ -127,7 +127,7 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     own = np.average([d[names.index(s.class_path)] for s, d in zip(parts, measured)],
                      weights=[s.last_feature - s.first_feature + 1 for s in parts])
     track = motion_track(take, first, last)
-    plain = plain_track(take, first, last) if r.decider_ in ("plain", "rocket") else None
+    plain = plain_track(take, first, last) if r.fitted_.stretches.uses_plain() else None
     if not r.fitted_.stretches.reaches(track, r.parameters_.whole_ratio * own, plain):
         return  # several motions (below): the whole is far from every class, bounds say, unaligned
     whole_assessed = r.fitted_.stretches.assess(track, plain)
@@ -169,7 +169,7 @@ def assess(r, take: TakeFeatures, first: int, last: int, track: np.ndarray | Non
     """:meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` of feature frames ``first..last``
     (``track``: their motion track, when made already; the plain track only where it is used)."""
     track = motion_track(take, first, last) if track is None else track
-    plain = plain_track(take, first, last) if r.decider_ in ("plain", "rocket") else None
+    plain = plain_track(take, first, last) if r.fitted_.stretches.uses_plain() else None
     return r.fitted_.stretches.assess(track, plain)
 
 

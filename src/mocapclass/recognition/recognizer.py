@@ -52,7 +52,7 @@ from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
 from .segments import moving_frames, probabilities, segment_details, segments_of
-from .stretches import DECIDERS
+from .deciders import DECIDERS
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -74,7 +74,7 @@ class Recognizer:
         the share of the moving frames the best class must cover (the parameters' by default);
         ``parameters``: the operating point (:class:`~mocapclass.parameters.Parameters`, a store's
         :meth:`~mocapclass.store.learned.LearnedStore.parameters`); ``decider``: how found stretches
-        are named (one of :data:`~mocapclass.recognition.stretches.DECIDERS`; by default the one that
+        are named (one of :data:`~mocapclass.recognition.deciders.DECIDERS`; by default the one that
         names the store's own samples best, left out one at a time, or a rig at a time where they
         come from several: :func:`~mocapclass.recognition.stretches.sample_groups`)."""
         self.min_score = min_score
@@ -139,7 +139,7 @@ class Recognizer:
 
     @property
     def decider_(self) -> str:
-        """How found stretches are named on this store (:data:`~mocapclass.recognition.stretches.DECIDERS`)."""
+        """How found stretches are named on this store (:data:`~mocapclass.recognition.deciders.DECIDERS`)."""
         return self.fitted_.stretches.decider_
 
     @property

@@ -21,6 +21,7 @@ defaults there and in docs/experiments.md say.
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,8 +31,8 @@ from ..body.layout import POSTURE_COUNT, POSTURE_JOINTS, column
 from ..body.tracks import mirrored_track
 from .model import ClassModel
 from ..parameters import DEFAULT, Parameters
+from .deciders import DECIDERS, Evidence, Samples, masked
 from .rocket import Rocket
-from .rocket import fingerprint as rocket_fingerprint
 
 TRACK_VELOCITY = slice(POSTURE_COUNT - 1, POSTURE_COUNT + 1)  # a motion track's forward and leftward speed
 _YAW_RATE = column("root", "yaw_rate")
@@ -114,15 +115,6 @@ def background_pieces(tracks: list[np.ndarray], length: int) -> list[np.ndarray]
     return out
 
 
-# The ways a stretch can be named (one is chosen per store, by how well each names the store's own
-# samples left out one at a time): ``fused``, the motion track's nearest samples (mirrored and
-# retimed copies among them) weighed with the discriminant; ``track``, the same nearest samples
-# alone; ``plain``, the plain nearest neighbour (the floor of benchmarks/bench_baseline.py): the
-# whole posture and the turning rate of the stretch against each sample's, nothing mirrored or
-# retimed; ``rocket``, MiniRocket's features of the same plain track and a ridge classifier over
-# them (:mod:`~mocapclass.recognition.rocket`). Ties go to the first. Whatever names the stretch, its distance
-# to the class named (by its motion track) says whether it is a learned motion and how sure.
-DECIDERS = ("fused", "track", "plain", "rocket")
 # Another decider than the first needs a lead of the parameters' min_lead (2) samples: one sample
 # more is no evidence (on the samples' own store, 17 takes, "track" named 16 left-out samples right
 # against fused's 15 on one fold, and recognized the take left out worse). single_scale 0.35, the
@@ -186,15 +178,16 @@ def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
 
 
 class StretchClassifier:
-    """Names stretches by their nearest training samples and the discriminant, estimator-style."""
+    """Names stretches by their nearest training samples, by the decider the store's samples
+    choose (:mod:`~mocapclass.recognition.deciders`), estimator-style."""
 
     def __init__(self, parameters: Parameters = DEFAULT, *, mirror: bool = True, decider: str | None = None,
                  rocket: bool = True, saved_rocket: Rocket | None = None):
         """``parameters``: the operating point (its fusion weight, limit, background margin,
         laterality, tempos, lead and floors); ``mirror``: count mirrored copies of the samples;
-        ``decider``: one of :data:`DECIDERS`, or None to choose by leave-one-out; ``rocket``: fit
-        (or take the store's) MiniRocket classifier as a candidate; ``saved_rocket``: a store's,
-        used where it is of the same samples."""
+        ``decider``: one of :data:`~mocapclass.recognition.deciders.DECIDERS`, or None to choose by
+        leave-one-out; ``rocket``: fit (or take the store's) MiniRocket classifier as a candidate;
+        ``saved_rocket``: a store's, used where it is of the same samples."""
         if decider is not None and decider not in DECIDERS:
             raise ValueError(f"decider: one of {', '.join(DECIDERS)} or None (chosen by leave-one-out), got {decider!r}")
         self.parameters = parameters
@@ -215,27 +208,44 @@ class StretchClassifier:
         own = []  # leave-one-out: a sample's nearest other sample of its class (not its own mirror or tempo)
         self._left_out_distances, every = [], [track_distances(track, self._bank) for track in originals]
         for i, (name, _, _) in enumerate(kept):
-            distances = self._masked(every[i], self._origin == i, self._names)
+            distances = masked(every[i], self._origin == i, self._names, len(self.classes_))
             self._left_out_distances.append(distances)
             if np.isfinite(distances[self.classes_.index(name)]):
                 own.append(float(distances[self.classes_.index(name)]))
         self.limit_ = p.limit_factor * float(np.quantile(own, p.limit_quantile)) if own else np.inf
         self.scale_ = float(np.median(own)) if own else self._between_scale()
-        self._group_out_distances = self._left_out_distances
+        group_out = self._left_out_distances
         if len(set(self.groups_)) < len(kept):  # samples of several rigs: each rig left out at once
             of_original = np.array([self.groups_[o] for o in self._origin], dtype=object)
-            self._group_out_distances = [self._masked(every[i], of_original == self.groups_[i], self._names)
-                                         for i in range(len(originals))]
-        self._measure_plain(kept)
-        self.rocket_ = self._fit_rocket(kept)
-        self.leave_one_out_ = self._leave_one_out(kept, left_out)
-        self.decider_ = self.decider or self._choose()
+            group_out = [masked(every[i], of_original == self.groups_[i], self._names, len(self.classes_))
+                         for i in range(len(originals))]
+        self._group_out_distances = group_out
+        samples = self.decider_samples_ = self._deciders_samples(kept, group_out, left_out)
+        self.candidates_ = {name: kind(parameters=p).fit(samples) for name, kind in DECIDERS.items()
+                            if kind.applies(samples)}
+        self._choose_decider(samples)
         return self
+
+    def _deciders_samples(self, kept, group_out, left_out) -> Samples:
+        """What the deciders are fit on (:class:`~mocapclass.recognition.deciders.Samples`)."""
+        plain = [e.plain for _, _, e in kept] if kept and all(
+            e.plain is not None and len(e.plain) for _, _, e in kept) else None
+        return Samples(self.classes_, [n for n, _, _ in kept], [k for _, k, _ in kept], self.groups_, plain,
+                       group_out, left_out, self.scale_, self.rocket, self.saved_rocket)
+
+    def _choose_decider(self, samples: Samples) -> None:
+        self.leave_one_out_ = {name: d.left_out_ for name, d in self.candidates_.items()}
+        self.decider_ = self.decider or self._choose()
+        chosen = self.candidates_.get(self.decider_)
+        if chosen is None:  # asked for one its samples cannot measure: it names as its fallback does
+            chosen = DECIDERS[self.decider_](parameters=self.parameters)
+            chosen._fit_common(samples)
+        self.chosen_ = chosen
 
     def _samples(self, models: dict[str, ClassModel], background: list[np.ndarray]) -> list:
         """What a fit starts from, all from the models: the samples with tracks (returned), their
         mirrored copies where the class has no side, every one retimed, the background's pieces,
-        the leave-one-out groups, the plain nearest neighbour's samples."""
+        the leave-one-out groups."""
         self.classes_ = [n for n in models if any(e.track is not None and len(e.track) for e in models[n].exemplars)]
         kept = [(n, k, e) for n in self.classes_ for k, e in enumerate(models[n].exemplars)
                 if e.track is not None and len(e.track)]
@@ -256,45 +266,60 @@ class StretchClassifier:
         self.background_ = background_pieces(background, length)
         groups = sample_groups(models)
         self.groups_ = [groups[n][k] for n, k, _ in kept]
-        self._plain = None  # (bank, class per sample, leave-one-out distances)
-        if kept and all(e.plain is not None and len(e.plain) for _, _, e in kept):
-            self._plain = (SampleBank([e.plain for _, _, e in kept]),
-                           np.array([self.classes_.index(n) for n, _, _ in kept], dtype=int), None)
         return kept
 
     def arrays(self) -> dict[str, np.ndarray]:
         """What a store keeps of the fit, beyond what the models hold (:meth:`restore` reads it back):
-        the limits and the fusion's unit, the leave-one-out counts, the rocket classifier."""
+        the limits and the fusion's unit, the leave-one-out counts, the deciders' own (the rocket
+        classifier)."""
         deciders = list(self.leave_one_out_)
         counts = np.array([[self.leave_one_out_[d].get(n, [0, 0]) for n in self.classes_] for d in deciders],
                           dtype=np.int64).reshape(len(deciders), len(self.classes_), 2)
         out = {"classes": np.array(self.classes_), "limit": np.array(self.limit_), "scale": np.array(self.scale_),
                "deciders": np.array(deciders), "leave_one_out": counts}
-        if self.rocket_ is not None:
-            out.update({f"rocket.{k}": v for k, v in self.rocket_.arrays().items()})
+        for name, decider in self.candidates_.items():
+            out.update({f"{name}.{k}": v for k, v in decider.arrays().items()})
         return out
 
     def restore(self, models: dict[str, ClassModel], background: list[np.ndarray], arrays) -> "StretchClassifier":
         """The classifier :meth:`fit` made of these models and background, from its :meth:`arrays`."""
-        self._samples(models, background)
+        kept = self._samples(models, background)
         if [str(c) for c in arrays["classes"]] != self.classes_:
             raise ValueError("the stretch classifier's classes are not the models'")
         self.limit_, self.scale_ = float(arrays["limit"]), float(arrays["scale"])
-        rocket = {k[len("rocket."):]: v for k, v in arrays.items() if k.startswith("rocket.")}
-        self.rocket_ = Rocket.from_arrays(rocket) if rocket and self.rocket else None
-        self.leave_one_out_ = {str(d): {n: [int(r), int(t)] for n, (r, t) in zip(self.classes_, counts)}
-                               for d, counts in zip(arrays["deciders"], arrays["leave_one_out"])}
-        if not self.rocket_:
-            self.leave_one_out_.pop("rocket", None)
-        self.decider_ = self.decider or self._choose()
+        samples = self._deciders_samples(kept, [], None)
+        self.candidates_ = {}
+        for name, counts in zip(arrays["deciders"], arrays["leave_one_out"]):
+            name = str(name)
+            kind = DECIDERS.get(name)
+            if kind is None:
+                raise ValueError(f"decider {name!r} is not one of this version's")
+            own = {k[len(name) + 1:]: v for k, v in arrays.items() if k.startswith(f"{name}.")}
+            if name == "rocket" and not (own and self.rocket):
+                continue  # a classifier the samples could not measure, or one not asked for
+            by_class = {n: [int(r), int(t)] for n, (r, t) in zip(self.classes_, counts)}
+            self.candidates_[name] = kind(parameters=self.parameters).restore(samples, by_class, own)
+        self._choose_decider(samples)
         return self
+
+    @property
+    def rocket_(self) -> Rocket | None:
+        """The ``rocket`` decider's classifier (None where the samples cannot measure it)."""
+        rocket = self.candidates_.get("rocket")
+        return None if rocket is None else rocket.rocket_
+
+    def uses_plain(self) -> bool:
+        """Whether the chosen decider reads a stretch's plain track (made only then)."""
+        return self.chosen_.uses_plain()
 
     def _choose(self) -> str:
         """The first decider unless another names at least the parameters' ``min_lead`` more of the store's
         samples right, left out one at a time (then the one naming most)."""
+        order = list(DECIDERS)
         right = {d: sum(r for r, _ in counts.values()) for d, counts in self.leave_one_out_.items()}
-        best = max(right, key=lambda d: (right[d], -DECIDERS.index(d)))
-        return best if right[best] >= right[DECIDERS[0]] + self.parameters.min_lead else DECIDERS[0]
+        best = max(right, key=lambda d: (right[d], -order.index(d)))
+        first = right.get(order[0], 0)
+        return best if right[best] >= first + self.parameters.min_lead else order[0]
 
     def _between_scale(self) -> float:
         """The fusion's unit when no class has two samples: ``single_scale`` times the median distance
@@ -304,67 +329,6 @@ class StretchClassifier:
         between = [b for b in between if np.isfinite(b)]
         return self.parameters.single_scale * float(np.median(between)) if between else 1.0
 
-    def _masked(self, distance: np.ndarray, skip: np.ndarray, names: np.ndarray) -> np.ndarray:
-        """Per class, the nearest of its samples not in ``skip``: (classes,)."""
-        out = np.full(len(self.classes_), np.inf)
-        keep = ~skip
-        np.minimum.at(out, names[keep], distance[keep])
-        return out
-
-    def _measure_plain(self, kept) -> None:
-        """The plain nearest neighbour's leave-one-out distances (none when a class has no plain
-        track: an older store)."""
-        if self._plain is None:
-            return
-        bank, names = self._plain[:2]
-        groups = np.array(self.groups_, dtype=object)
-        self._plain = (bank, names, [self._masked(track_distances(e.plain, bank), groups == groups[i], names)
-                                     for i, (_, _, e) in enumerate(kept)])
-
-    def _fit_rocket(self, kept) -> Rocket | None:
-        """The ``rocket`` decider's classifier over the samples' plain tracks (the one a store
-        saved where it is of these samples), where leave-one-out can measure it: two classes or
-        more, one of them with two samples or more; else None."""
-        if not self.rocket or self._plain is None or len(self.classes_) < 2:
-            return None
-        labels = [n for n, _, _ in kept]
-        if all(labels.count(n) < 2 for n in self.classes_):
-            return None
-        tracks = [e.plain for _, _, e in kept]
-        saved = self.saved_rocket
-        if saved is not None and saved.fingerprint_ == rocket_fingerprint(tracks, labels, self.groups_):
-            return saved
-        return Rocket().fit(tracks, labels, self.groups_)
-
-    def _leave_one_out(self, kept, left_out) -> dict[str, dict[str, list[int]]]:
-        """Per decider, per class: [samples named right, samples] when each sample is left out
-        (samples of a class that has no other are not counted: nothing could name them)."""
-        out = {d: {n: [0, 0] for n in self.classes_} for d in DECIDERS if d != "plain" or self._plain is not None}
-        for i, (name, k, _) in enumerate(kept):
-            truth = self.classes_.index(name)
-            distances = self._group_out_distances[i]
-            if not np.isfinite(distances[truth]):
-                continue
-            posteriors = None
-            if left_out is not None and name in left_out and k < len(left_out[name]):
-                posteriors = np.asarray(left_out[name][k])
-            picks = {"track": int(np.argmin(distances)),
-                     "fused": int(np.argmax(self._fused(distances, posteriors)))}
-            if self._plain is not None:
-                picks["plain"] = int(np.argmin(self._plain[2][i]))
-            for decider, pick in picks.items():
-                out[decider][name][0] += int(pick == truth)
-                out[decider][name][1] += 1
-        if self.rocket_ is not None:
-            out["rocket"] = {n: list(self.rocket_.leave_one_out_.get(n, [0, 0])) for n in self.classes_}
-        return out
-
-    def _fused(self, distances: np.ndarray, posteriors: np.ndarray | None) -> np.ndarray:
-        score = -self.parameters.fusion_weight * (distances / self.scale_) ** 2
-        if posteriors is None:
-            return score
-        return score + posteriors
-
     def accuracy(self, decider: str | None = None) -> float:
         """Leave-one-out share of the store's samples the decider (the chosen one) names right (NaN: none counted)."""
         counts = self.leave_one_out_.get(decider or self.decider_, {})
@@ -373,32 +337,23 @@ class StretchClassifier:
 
     def distances(self, track: np.ndarray) -> np.ndarray:
         """Distance of a stretch to each class (its nearest sample): (classes,)."""
-        return self._masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names)
+        return masked(track_distances(track, self._bank), np.zeros(len(self.samples_), dtype=bool), self._names,
+                      len(self.classes_))
 
-    def assess(self, track: np.ndarray, plain: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def assess(self, track: np.ndarray, plain: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, Evidence]:
         """Per class, a stretch's distance to its nearest sample by its motion track, as the chosen
-        decider measures it (the plain track's for ``plain``, else the same), and the ``rocket``
-        classifier's scores (None for the others): three (classes,)."""
+        decider measures it (the plain track's for ``plain``, else the same), and the evidence the
+        decider names it by."""
         distances = self.distances(track)
-        if self._plain_measures(plain):
-            return distances, self._masked(track_distances(plain, self._plain[0]),
-                                           np.zeros(len(self._plain[1]), dtype=bool), self._plain[1]), None
-        if self.decider_ == "rocket" and plain is not None and self.rocket_ is not None:
-            scores = dict(zip(self.rocket_.classes_, self.rocket_.decision(plain)))
-            return distances, distances, np.array([scores.get(n, -np.inf) for n in self.classes_])
-        return distances, distances, None
-
-    def _plain_measures(self, plain: np.ndarray | None) -> bool:
-        """Whether a stretch's distances are measured on its plain track (the plain decider's)."""
-        return self.decider_ == "plain" and plain is not None and self._plain is not None
+        evidence = Evidence(distances, plain)
+        return distances, self.chosen_.measured(evidence), evidence
 
     def reaches(self, track: np.ndarray, limit: float, plain: np.ndarray | None = None) -> bool:
         """Whether the stretch's distance to some class, as :meth:`assess` measures it (its second),
         may be ``limit`` or less: no when each sample's lower bound
         (:func:`~mocapclass.recognition.compare.track_bounds`) is above the limit, or its alignment is; only the
         samples the bounds leave are aligned (a 10-minute take's moving part: 6 of 240)."""
-        bank, stretch = (self._plain[0], plain) if self._plain_measures(plain) else (self._bank, track)
+        bank, stretch = self.chosen_.bank(Evidence(np.zeros(0), plain)) or (self._bank, track)
         near = np.flatnonzero(track_bounds(stretch, bank) <= limit)
         if not near.size:
             return False
@@ -407,21 +362,11 @@ class StretchClassifier:
         return bool(np.any(track_distances(stretch, bank.subset(near)) <= limit * (1.0 + BOUND_SLACK) + noise))
 
     def likeliest(self, track: np.ndarray, log_posteriors: dict[str, float] | None = None,
-                  plain: np.ndarray | None = None, assessed: tuple[np.ndarray, np.ndarray] | None = None
-                  ) -> tuple[str, float]:
+                  plain: np.ndarray | None = None, assessed: tuple | None = None) -> tuple[str, float]:
         """The most likely class of a stretch (by the chosen decider) and its track distance to that
         class; ``assessed``: the stretch's :meth:`assess`, when known."""
-        distances, measured, scores = assessed or self.assess(track, plain)
-        if scores is not None:  # rocket
-            best = int(np.argmax(scores))
-            return self.classes_[best], float(distances[best])
-        if measured is not distances:  # plain
-            best = int(np.argmin(measured))
-            return self.classes_[best], float(distances[best])
-        posteriors = None
-        if log_posteriors and self.decider_ == "fused":
-            posteriors = np.array([log_posteriors.get(n, -np.inf) for n in self.classes_])
-        best = int(np.argmax(self._fused(distances, posteriors)))
+        distances, _, evidence = assessed or self.assess(track, plain)
+        best = int(np.argmax(self.chosen_.decision(replace(evidence, log_posteriors=log_posteriors))))
         return self.classes_[best], float(distances[best])
 
     def confidence(self, distance: float, at_limit: float = 0.0) -> float:
