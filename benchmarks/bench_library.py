@@ -35,7 +35,7 @@ from pathlib import Path
 
 from mocapclass.store.catalog import Catalog
 from mocapclass.store.learned import LearnedStore
-from mocapclass.library.pipeline import Scheduler
+from mocapclass.library.dispatch import Scheduler
 from mocapclass.library.search import catalog_search, describe
 from mocapclass.library.similar import similar
 

@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import ROOT, run_cli
+from mocapclass.io.reading import Reading
 from mocapclass import MocapFormatError
 from mocapclass.io.formats import load_scene, read_amc
 from mocapclass.io.formats.asf_amc import read_asf
@@ -158,8 +159,8 @@ def test_a_subject_whose_name_holds_underscores_finds_its_skeleton(tmp_path):
 def test_fps_sets_the_rate_of_a_take_that_holds_none(tmp_path):
     """AMC holds no rate (read at 120 Hz); --fps 60 makes the same frames last twice as long, on
     every command that reads takes, and info says which rate it used."""
-    assert load_scene(AMC, fps=60).motion.frame_rate_hz == 60
-    assert load_scene(AMC, fps=60).motion.frame_count == load_scene(AMC).motion.frame_count
+    assert load_scene(AMC, Reading(fps=60)).motion.frame_rate_hz == 60
+    assert load_scene(AMC, Reading(fps=60)).motion.frame_count == load_scene(AMC).motion.frame_count
     info = json.loads(run_cli("info", "--json", "--fps", "60", AMC).stdout)[0]
     assert info["frame_rate_hz"] == 60 and info["frame_rate_from"] == "--fps"
     assert info["duration_s"] == pytest.approx(2 * json.loads(run_cli("info", "--json", AMC).stdout)[0]["duration_s"], abs=0.002)

@@ -9,6 +9,7 @@ import pytest
 from bvh import Bvh
 
 from conftest import SAMPLES, run_cli, sample, shared_bvh_files
+from mocapclass.io.reading import Reading
 from mocapclass import MocapFormatError, read_bvh, write_bvh
 from mocapclass.io.formats import RepairWarning, load_scene
 
@@ -269,7 +270,7 @@ def test_malformed_input_names_file_and_line(case, tmp_path):
     path.write_text("\n".join(lines) + "\n")
     strict = ["--strict"] if case in REPAIRED or case == "zero_channels" else []
     with pytest.raises(MocapFormatError) as info:
-        load_scene(path, strict=bool(strict))
+        load_scene(path, Reading(strict=bool(strict)))
     error = info.value
     assert error.path == str(path)
     assert error.line == line_no, str(error)
@@ -371,7 +372,7 @@ def test_a_utf8_byte_order_mark_is_no_repair(tmp_path):
     """Windows tools (C#'s default UTF-8 writer) start files with a byte order mark: read as text, no warning."""
     path = tmp_path / "bom.bvh"
     path.write_bytes(b"\xef\xbb\xbf" + SMALL.read_bytes())
-    scene = load_scene(path, strict=True)
+    scene = load_scene(path, Reading(strict=True))
     assert scene.warnings == [] and np.array_equal(scene.motion.values, read_bvh(SMALL).motion.values)
 
 
@@ -388,6 +389,6 @@ def test_bent_files_are_read_and_the_repair_said(kind, tmp_path):
     rows = original.motion.frame_count - (kind == "cut_short")
     assert np.array_equal(scene.motion.values, original.motion.values[:rows])
     with pytest.raises(MocapFormatError):
-        load_scene(path, strict=True)
+        load_scene(path, Reading(strict=True))
     result = run_cli("info", "--strict", path)
     assert result.returncode == 2 and result.stderr.startswith("mocapclass: error: ") and "Traceback" not in result.stderr

@@ -19,7 +19,7 @@ distributed = pytest.importorskip("distributed", reason="dask.distributed not in
 
 from mocapclass.library.evaluation import evaluate  # noqa: E402
 from mocapclass.store.learned import LearnedStore  # noqa: E402
-from mocapclass.library.pipeline import Scheduler  # noqa: E402
+from mocapclass.library.dispatch import Scheduler  # noqa: E402
 from mocapclass.library.search import describe  # noqa: E402
 
 DEFAULT = LearnedStore(ROOT / "learned")

@@ -30,7 +30,7 @@ __getattr__, __dir__, __all__ = face(__name__, {
     "Segment": "recognition.results", "TakeResult": "recognition.results",
     "LearnedStore": "store.learned", "shipped_background": "store.learned",
     "LabelsError": "outputs.labels", "read_labels": "outputs.labels",
-    "Scheduler": "library.pipeline", "read_features": "library.pipeline", "Hit": "library.search",
+    "Scheduler": "library.dispatch", "read_features": "library.pipeline", "Hit": "library.search",
     "describe": "library.search", "search_library": "library.search", "Match": "library.similar",
     "find_similar": "library.similar:similar", "StreamEvent": "library.stream", "StreamRecognizer": "library.stream",
 })

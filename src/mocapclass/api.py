@@ -5,8 +5,8 @@
 >>> result = walks.recognize("c.bvh")          # a Recognition: .best.cls, .segments, ...
 
 Every option is a keyword argument checked where it enters (a ``ValueError`` or ``TypeError``
-naming it); how files are read (``strict``, ``skeleton``) goes with the classifier into worker
-processes.
+naming it); how files are read (``strict``, ``skeleton``, ``fps``: one
+:class:`~mocapclass.io.reading.Reading`) goes with the classifier into worker processes.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from .recognition.results import Recognition
 from .outputs.report import report_path, take_page, write_reports
 from .body.scene import Skeleton
 from .library.stream import StreamRecognizer
+from .io.reading import AS_THEY_ARE, Reading
 from .io.takes import Take, collect_takes, load_take, parse_take_spec
 
 SHIPPED = "shipped"  # the background shipped with the package
@@ -51,17 +52,12 @@ class Classifier:
         check_options(min_score, best_coverage)
         if not (background is None or background == SHIPPED or isinstance(background, Background)):
             raise TypeError(f"background: {SHIPPED!r}, a Background or None, got {background!r}")
-        if not isinstance(strict, bool):
-            raise TypeError(f"strict: True or False, got {strict!r}")
-        if skeleton is not None and not isinstance(skeleton, (str, os.PathLike)):
-            raise TypeError(f"skeleton: the path of an .asf file, got {type(skeleton).__name__}")
         if not isinstance(parameters, Parameters):
             raise TypeError(f"parameters: a Parameters, got {type(parameters).__name__}")
         self.min_score = min_score
         self.parameters = parameters if best_coverage is None else parameters.with_(best_coverage=float(best_coverage))
         self.background = background
-        if fps is not None and not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
-            raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
+        Reading(strict, skeleton, fps)  # refuses a bad option here
         self.strict = strict
         self.skeleton = skeleton
         self.fps = fps
@@ -69,11 +65,16 @@ class Classifier:
         self._saved: SavedFit | None = None  # what a store's last learn measured on models_
         self._recognizer: Recognizer | None = None
 
+    @property
+    def reading(self) -> Reading:
+        """How this classifier reads files (:class:`~mocapclass.io.reading.Reading`)."""
+        return Reading(self.strict, self.skeleton, self.fps)
+
     # --- learning ------------------------------------------------------------------------------
 
     def read(self, take: str | os.PathLike | Take | TakeFeatures) -> TakeFeatures:
         """A take's features, read as this classifier reads files."""
-        return read_features(take, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
+        return read_features(take, self.reading)
 
     def fit(self, takes: Iterable, labels: str | Iterable[str]) -> "Classifier":
         """Learn one class per label from the takes (``labels`` one per take, or one for all); the
@@ -90,8 +91,7 @@ class Classifier:
         --labels`` writes (edited), or an ELAN document (a tier per class; ``take``: the take it
         labels, over the one it names). Raises :class:`~mocapclass.outputs.labels.LabelsError` naming
         every row that cannot be learned from; nothing is learned then."""
-        models, _, _ = learn_label_file(path, self._learner, take, strict=self.strict, skeleton=self.skeleton,
-                                        fps=self.fps)
+        models, _, _ = learn_label_file(path, self._learner, take, reading=self.reading)
         return self.add(models)
 
     def add(self, models: dict[str, ClassModel], saved: SavedFit | None = None) -> "Classifier":
@@ -151,7 +151,7 @@ class Classifier:
         written and those kept."""
         if not (isinstance(min_s, (int, float)) and min_s >= 0):
             raise ValueError(f"min_s: seconds >= 0, got {min_s!r}")
-        loaded = load_take(take, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
+        loaded = load_take(take, self.reading)
         result = self.recognizer.recognize(read_features(loaded))
         ext = Path(loaded.path).suffix.lower() if Path(loaded.path).suffix.lower() in WRITERS else ".bvh"
         out = Path(out)
@@ -184,15 +184,14 @@ class Classifier:
         with an index for several (default ``./report``), else as ``out`` (default ``TAKE.html``).
         Returns (take, page or None, error or None) per take, the index last as ("", its path, None)."""
         specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
-        results = recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton,
-                                  fps=self.fps, page=take_page)
+        results = recognize_takes(self.recognizer, specs, jobs, reading=self.reading, page=take_page)
         return list(write_reports(results, report_path(specs, out), len(specs) > 1))
 
     def recognize_many(self, takes: Iterable, *, jobs: int = 1, recursive: bool = False) -> Iterator[TakeResult]:
         """A :class:`~mocapclass.recognition.results.TakeResult` per take (folders expanded with ``recursive``),
         in order, ``jobs`` worker processes; a take that cannot be read is reported, not raised."""
         specs = collect_takes([takes] if isinstance(takes, (str, os.PathLike)) else list(takes), recursive)
-        return recognize_takes(self.recognizer, specs, jobs, strict=self.strict, skeleton=self.skeleton, fps=self.fps)
+        return recognize_takes(self.recognizer, specs, jobs, reading=self.reading)
 
 
 def learn(takes: Iterable, labels: str | Iterable[str], **options) -> Classifier:
@@ -228,7 +227,7 @@ def unknown_stretches(results: Iterable[TakeResult], min_s: float = 1.0) -> list
 
 
 def learn_unknown(name: str, stretches: list[str], target: LearnedStore, models: dict[str, ClassModel],
-                  **options) -> ClassModel:
+                  reading: Reading = AS_THEY_ARE) -> ClassModel:
     """Learn the stretches nothing matched as the new class ``name`` into ``target``; a new store
     starts with the classes that were used (``models``), so it recognizes them and the new one."""
     if not stretches:
@@ -236,7 +235,7 @@ def learn_unknown(name: str, stretches: list[str], target: LearnedStore, models:
     if not target.exists():
         for existing, model in models.items():
             target.save(existing, model)
-    model, _ = learn_class(name, stretches, **options)
+    model, _ = learn_class(name, stretches, reading=reading)
     target.save(name, model)
     measure_store(target)
     return model

@@ -12,23 +12,23 @@ from ..parameters import DEFAULT_STORE, Parameters
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     from ..store.learned import LearnedStore
-    from ..library.pipeline import Scheduler
+    from ..library.dispatch import Scheduler
 
 EXIT_BAD_INPUT = 2
 
 
 def scheduler_of(args) -> Scheduler | None:
     """The Dask scheduler of --scheduler (with its --tls-* files), or None: local processes."""
-    from ..library.pipeline import Scheduler
+    from ..library.dispatch import Scheduler
     if not getattr(args, "scheduler", None):
         return None
     return Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
 
 
-def reading(args) -> dict:
-    """How the command reads motion files (--strict, --skeleton, --fps), as keyword arguments."""
-    return {"strict": getattr(args, "strict", False), "skeleton": getattr(args, "skeleton", None),
-            "fps": getattr(args, "fps", None)}
+def reading(args):
+    """How the command reads motion files (--strict, --skeleton, --fps): a Reading."""
+    from ..io.reading import Reading
+    return Reading(getattr(args, "strict", False), getattr(args, "skeleton", None), getattr(args, "fps", None))
 
 
 def positive(text: str) -> float:

@@ -50,7 +50,7 @@ def cmd_learn(args) -> int:
     try:
         model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
                                    delta=args.delta, cyclic=args.cyclic, progress=progress,
-                                   **reading(args))
+                                   reading=reading(args))
     except MocapFormatError as exc:
         print_error(f"{exc}; nothing learned")
         return EXIT_BAD_INPUT
@@ -102,7 +102,7 @@ def learn_labels_command(args) -> int:
     try:
         learner = ClassLearner(keyposes=args.keyposes, tau=args.tau, delta=args.delta, cyclic=cyclic)
         models, takes, labels = learn_label_file(args.labels, learner, args.take, progress=lambda done, total, take: print(
-            f"  [{done}/{total}] {take}", file=sys.stderr), **reading(args))
+            f"  [{done}/{total}] {take}", file=sys.stderr), reading=reading(args))
     except LabelsError as exc:
         for line in exc.lines:
             print_error(line)

@@ -27,7 +27,7 @@ def cmd_describe(args) -> int:
     try:
         summary = describe(args.folders, store, out=args.out, jobs=args.jobs, force=args.force,
                            progress=progress if sys.stderr.isatty() else None, catalog=args.catalog,
-                           mpeg7=not args.no_mpeg7, batch=args.batch, scheduler=scheduler_of(args), **reading(args))
+                           mpeg7=not args.no_mpeg7, batch=args.batch, scheduler=scheduler_of(args), reading=reading(args))
     except (IsADirectoryError, FileNotFoundError, ValueError) as exc:
         print_error(str(exc))
         return EXIT_BAD_INPUT
@@ -80,7 +80,7 @@ def cmd_similar(args) -> int:
     try:
         with Catalog(catalog, create=False) as book:
             found = similar(args.clip, book, k=args.k, cls=args.cls, exclude=clip_path if args.others else None,
-                            **reading(args))
+                            reading=reading(args))
     except ValueError as exc:
         print_error(str(exc))
         return EXIT_BAD_INPUT
@@ -123,7 +123,7 @@ def cmd_discover(args) -> int:
         return EXIT_BAD_INPUT
     print(f"{found.count} clusters ({'given' if found.chosen == 'given' else 'chosen by the eigengap'}), "
           f"{found.alignments} alignments in {time.perf_counter() - started:.1f} s", file=sys.stderr, flush=True)
-    written = write_discovered(found, args.out, args.shown, **reading(args))
+    written = write_discovered(found, args.out, args.shown, reading=reading(args))
     for label in range(found.count):
         members = found.members(label)
         first = found.stretches[members[0]]
@@ -156,7 +156,7 @@ def cmd_evaluate(args) -> int:
                           group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
                           cyclic=set(names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
                           delta=args.delta, jobs=args.jobs, progress=progress, scheduler=scheduler_of(args),
-                          **reading(args))
+                          reading=reading(args))
     except ValueError as exc:
         print_error(str(exc))
         return EXIT_BAD_INPUT

@@ -42,7 +42,7 @@ def cmd_recognize(args) -> int:
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
     for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args),
-                                                   **reading(args)), start=1):
+                                                   reading=reading(args)), start=1):
         spec, result, error = outcome
         if show_progress:
             print(f"\r[{done}/{len(specs)}] {spec[-60:]:60s}", end="", file=sys.stderr, flush=True)
@@ -87,7 +87,7 @@ def cmd_recognize(args) -> int:
             print(f"nothing unknown to learn as {args.learn_unknown}", file=sys.stderr)
         else:
             target = LearnedStore(args.store or DEFAULT_STORE)
-            learn_unknown(args.learn_unknown, stretches, target, models, **reading(args))
+            learn_unknown(args.learn_unknown, stretches, target, models, reading=reading(args))
             print(f"learned {args.learn_unknown} from {len(stretches)} unknown stretches into {target.xml_path}",
                   file=sys.stderr)
     return 1 if failed else 0
@@ -145,7 +145,7 @@ def cmd_report(args) -> int:
         print_error(f"--out {exc}")
         return EXIT_BAD_INPUT
     recognizer = Classifier(min_score=args.min_score, parameters=parameters).add(models, saved).recognizer
-    results = recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args), page=take_page, **reading(args))
+    results = recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args), page=take_page, reading=reading(args))
     failed = 0
     for _, written, error in write_reports(results, out, len(specs) > 1):
         if error is not None:
@@ -162,7 +162,9 @@ def cmd_cut(args) -> int:
     if loaded is None:
         return EXIT_BAD_INPUT
     models, parameters, saved = loaded
-    classifier = Classifier(min_score=args.min_score, parameters=parameters, **reading(args)).add(models, saved)
+    how = reading(args)
+    classifier = Classifier(min_score=args.min_score, parameters=parameters, strict=how.strict, skeleton=how.skeleton,
+                            fps=how.fps).add(models, saved)
     if args.cls is not None and args.cls not in models and not any(n.startswith(args.cls + "/") for n in models):
         print_error(f"--class {args.cls}: not a learned class (learned: {', '.join(sorted(models))})")
         return EXIT_BAD_INPUT

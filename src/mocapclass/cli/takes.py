@@ -20,7 +20,7 @@ def cmd_export(args) -> int:
         if target.exists() and not args.force:
             print(f"{target}: exists, kept (use --force to overwrite)", file=sys.stderr)
             return
-        written = export_annotation(load_scene(path, **reading(args)), target, empty=args.empty)
+        written = export_annotation(load_scene(path, reading(args)), target, empty=args.empty)
         print(written)
 
     return each_file(args.files, work)
@@ -31,7 +31,7 @@ def cmd_convert(args) -> int:
     if os.path.exists(args.target) and not args.force:
         print_error(f"{args.target}: exists, kept (use --force to overwrite)")
         return 1
-    status = each_file([args.source], lambda path: convert(path, args.target, **reading(args)))
+    status = each_file([args.source], lambda path: convert(path, args.target, reading(args)))
     if status == 0:
         print(args.target)
     return status
@@ -43,7 +43,7 @@ def cmd_info(args) -> int:
     rows = []
 
     def work(path):
-        info = take_info(*read_take(path, **reading(args)))
+        info = take_info(*read_take(path, reading(args)))
         info["frame_rate_from"] = "--fps" if args.fps else "the file"
         if args.json:
             rows.append(info)

@@ -1,8 +1,8 @@
 """Takes as the user names them: a motion file, its annotation file, ``FILE:START-END``, or a folder.
 
 The last reading stage: it turns a name into a :class:`Take` (the scene, its joint mapping and the
-frames asked for) and computes nothing. How a file is read is passed down as keyword arguments
-(``strict``, ``skeleton``), never set globally, so worker processes read as the caller asked.
+frames asked for) and computes nothing. How a file is read is passed down as one
+:class:`~mocapclass.io.reading.Reading`, never set globally, so worker processes read as the caller asked.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from .annotation import ANNOTATION_SUFFIX, read_annotation
 from ..body.canonical import JointMapping, map_joints
 from ..errors import MocapFormatError
+from .reading import AS_THEY_ARE, Reading
 from .formats import TAKE_EXTENSIONS, load_scene
 from ..body.scene import Scene
 
@@ -48,18 +49,17 @@ def parse_take_spec(spec: str | os.PathLike) -> tuple[str, tuple[int, int] | Non
     return spec, None
 
 
-def read_take(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
-              fps: float | None = None) -> tuple[Scene, JointMapping]:
+def read_take(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> tuple[Scene, JointMapping]:
     """A take and its joint mapping, from a motion file (automatic mapping) or an annotation file
-    (the user's mapping); ``strict``, ``skeleton`` and ``fps`` as :func:`~mocapclass.io.formats.load_scene`."""
+    (the user's mapping), read as ``reading`` says (:class:`~mocapclass.io.reading.Reading`)."""
     path = os.fspath(path)
     if not path.lower().endswith(ANNOTATION_SUFFIX):
-        scene = load_scene(path, strict=strict, skeleton=skeleton, fps=fps)
+        scene = load_scene(path, reading)
         return scene, map_joints(scene)
     annotation = read_annotation(path)
     if not os.path.exists(annotation.source_path):
         raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
-    scene = load_scene(annotation.source_path, strict=strict, skeleton=skeleton, fps=fps)
+    scene = load_scene(annotation.source_path, reading)
     missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
     if missing:
         raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
@@ -73,18 +73,14 @@ def read_take(path: str | os.PathLike, *, strict: bool = False, skeleton: str | 
     )
 
 
-def load_take(spec: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
-              fps: float | None = None) -> Take:
-    """Read a take given as a motion file, an annotation file, or ``FILE:START-END``.
-
-    ``strict`` refuses files that bend their format (else they are read with a
-    :class:`~mocapclass.errors.RepairWarning`); ``skeleton`` is the ``.asf`` of ``.amc`` takes;
-    ``fps`` the frame rate when the file holds none or a wrong one."""
+def load_take(spec: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Take:
+    """Read a take given as a motion file, an annotation file, or ``FILE:START-END``, as ``reading``
+    says (:class:`~mocapclass.io.reading.Reading`)."""
     if not isinstance(spec, (str, os.PathLike)):
         raise TypeError(f"spec: a path or 'FILE:START-END', got {type(spec).__name__}")
     spec = os.fspath(spec)
     path, frame_range = parse_take_spec(spec)
-    scene, mapping = read_take(path, strict=strict, skeleton=skeleton, fps=fps)
+    scene, mapping = read_take(path, reading)
     return Take(spec, scene, mapping, frame_range)
 
 

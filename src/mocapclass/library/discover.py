@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.reading import AS_THEY_ARE, Reading
 from ..store.catalog import Catalog
 from ..recognition.compare import posture_distances
 from ..body.layout import keypose_part_motion
@@ -222,7 +223,8 @@ def _as_recognition(take, stretch: Stretch, name: str, score: float):
 
 
 def write_discovered(found: Clusters, out: str | os.PathLike, shown: int = SHOWN,
-                     progress: Callable[[str], None] | None = None, **reading) -> list[Path]:
+                     progress: Callable[[str], None] | None = None,
+                     reading: Reading = AS_THEY_ARE) -> list[Path]:
     """Into the folder ``out``: ``clusters.csv`` (:func:`clusters_csv`), for each cluster a page
     listing its members (``cluster-NN.html``) with links to the pages playing its ``shown`` most
     typical (``cluster-NN/NN_<take>.html``: the take's skeleton, the stretch a segment of the
@@ -255,7 +257,7 @@ def write_discovered(found: Clusters, out: str | os.PathLike, shown: int = SHOWN
             if rank < shown:
                 page = out / name / f"{rank + 1:02d}_{Path(s.take).stem}.html"
                 try:
-                    take = load_take(s.take, **reading)
+                    take = load_take(s.take, reading)
                     page.parent.mkdir(exist_ok=True)
                     write_atomic(page, take_page(take, _as_recognition(take, s, name, float(found.typical[i]))).encode())
                     written.append(page)

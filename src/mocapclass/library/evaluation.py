@@ -13,14 +13,15 @@ import csv
 import fnmatch
 import os
 from collections.abc import Collection
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
+from ..io.reading import AS_THEY_ARE, Reading
 from ..errors import MocapFormatError
 from ..body.layout import TakeFeatures
 from ..store.learned import shipped_background
 from ..recognition.model import ClassLearner
-from .pipeline import Scheduler, on_cluster, one_blas_thread, read_features
+from .dispatch import Scheduler, run, shared
+from .pipeline import read_features
 from ..recognition.recognizer import Recognizer
 from ..recognition.deciders import DECIDERS
 
@@ -123,8 +124,7 @@ class Evaluation:
 def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[str] | None = None,
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
-             delta: float | None = None, jobs: int = 1, progress=None, method=None, strict: bool = False,
-             skeleton: str | os.PathLike | None = None, fps: float | None = None,
+             delta: float | None = None, jobs: int = 1, progress=None, method=None, reading: Reading = AS_THEY_ARE,
              scheduler: Scheduler | None = None, recognizer: dict | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
@@ -133,7 +133,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     worker processes run folds side by side (same results, in the same order). ``method``, if given,
     replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
     returns a predicted class (or ``unknown``) per test take, so a baseline runs on the same folds.
-    Takes are read with ``strict``, ``skeleton`` and ``fps`` (:func:`~mocapclass.io.takes.load_take`); with a
+    Takes are read as ``reading`` says (:class:`~mocapclass.io.reading.Reading`); with a
     Dask ``scheduler`` the folds run on its workers (the takes' features sent to each once).
     """
     classes = classes or sorted({r["class"] for r in rows})
@@ -148,7 +148,7 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     features: dict[str, TakeFeatures] = {}
     for k, row in enumerate({r["path"]: r for r in train_pool + test_pool}.values(), start=1):
         try:
-            features[row["path"]] = read_features(row["path"], strict=strict, skeleton=skeleton, fps=fps)
+            features[row["path"]] = read_features(row["path"], reading)
         except MocapFormatError as exc:
             result.skipped.append((row["file"], str(exc)))
         if progress:
@@ -173,29 +173,10 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         if not any(r["class"] in classes for r in train):
             result.skipped += [(r["file"], "no training takes in this fold") for r in test]
     work = [(train, test) for train, test in work if any(r["class"] in classes for r in train)]
-    if scheduler is not None and work:
-        state = (features, learner, classes, method, recognizer or {})
-        for number, (predictions, store) in enumerate(on_cluster(scheduler, _run_fold, work, state=state), start=1):
-            result.predictions += predictions
-            result.stores += [store] if store else []
-            result.folds += 1
-            if progress:
-                progress(f"fold {number}/{len(work)}")
-        return result
-    if jobs > 1 and len(work) > 1:
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_fold_worker,
-                                 initargs=(features, learner, classes, method, recognizer or {}, True)) as pool:
-            outcomes = pool.map(_run_fold, work)
-            for number, (predictions, store) in enumerate(outcomes, start=1):
-                result.predictions += predictions
-                result.stores += [store] if store else []
-                result.folds += 1
-                if progress:
-                    progress(f"fold {number}/{len(work)}")
-        return result
-    _init_fold_worker(features, learner, classes, method, recognizer or {})
-    for number, fold in enumerate(work, start=1):
-        predictions, store = _run_fold(fold)
+    state = {"features": features, "learner": learner, "classes": classes, "method": method,
+             "options": recognizer or {}}
+    outcomes = run(_run_fold, work, state=state, jobs=jobs, scheduler=scheduler)
+    for number, (predictions, store) in enumerate(outcomes, start=1):
         result.predictions += predictions
         result.stores += [store] if store else []
         result.folds += 1
@@ -204,22 +185,12 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     return result
 
 
-_fold_state: tuple | None = None
-
-
-def _init_fold_worker(features, learner, classes, method, options, one_thread: bool = False) -> None:
-    global _fold_state
-    _fold_state = (features, learner, classes, method, options)
-    if one_thread:
-        one_blas_thread()
-
-
-def _run_fold(fold, state: tuple | None = None) -> tuple[list[tuple[dict, str]], dict | None]:
+def _run_fold(fold) -> tuple[list[tuple[dict, str]], dict | None]:
     """Learn on a fold's training takes, recognize its test takes: (row, predicted class) each, and
     what leave-one-out measured on the fold's store (None with a ``method``)."""
-    if state is not None:  # on a cluster's worker
-        one_blas_thread()
-    features, learner, classes, method, options = state or _fold_state
+    work = shared()
+    features, learner, classes, method, options = (work[k] for k in ("features", "learner", "classes", "method",
+                                                                      "options"))
     train, test = fold
     learned = [r for r in train if r["class"] in classes]
     if method is not None:

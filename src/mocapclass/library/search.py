@@ -22,7 +22,9 @@ from ..errors import MocapFormatError
 from ..io.files import read_valid_xml
 from ..store.learned import LearnedStore
 from ..outputs.records import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
-from .pipeline import Scheduler, recognize_takes
+from .dispatch import Scheduler
+from .pipeline import recognize_takes
+from ..io.reading import AS_THEY_ARE, Reading
 from ..io.takes import collect_takes
 
 NS = {"m": MPEG7_NAMESPACE}
@@ -47,8 +49,7 @@ def _source_state(spec: str) -> tuple[str, int, float]:
 
 
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
-             force: bool = False, progress=None, strict: bool = False, skeleton: str | os.PathLike | None = None,
-             fps: float | None = None,
+             force: bool = False, progress=None, reading: Reading = AS_THEY_ARE,
              catalog: str | os.PathLike | None = None, mpeg7: bool = True, batch: int = 50,
              scheduler: Scheduler | None = None) -> dict:
     """Describe every take under ``folders``: an MPEG-7 file beside each take (or mirrored under
@@ -87,7 +88,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
         removed = book.forget(gone) if gone else 0
         recognizer = store.recognizer() if todo else None
         described, failed, pending = 0, [], []
-        results = recognize_takes(recognizer, list(todo), jobs, strict=strict, skeleton=skeleton, fps=fps,
+        results = recognize_takes(recognizer, list(todo), jobs, reading=reading,
                                   scheduler=scheduler, ordered=False) if todo else []
         for done, (spec, result, error) in enumerate(results, start=1):
             if error is None:

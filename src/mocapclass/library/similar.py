@@ -21,6 +21,7 @@ import numpy as np
 
 from ..store.catalog import Catalog
 from ..recognition.compare import subsequence_alignment
+from ..io.reading import AS_THEY_ARE, Reading
 from ..body.tracks import KEY_POSE_TRACK_COUNT, key_pose_track
 from ..body.keyposes import make_extractor
 from ..recognition.model import trim_still
@@ -60,10 +61,10 @@ class SimilarResult:
         return 1.0 - self.aligned / self.candidates if self.candidates else 0.0
 
 
-def clip_key_poses(clip, **reading) -> np.ndarray:
+def clip_key_poses(clip, reading: Reading = AS_THEY_ARE) -> np.ndarray:
     """The track (:func:`~mocapclass.body.tracks.key_pose_track`) at the moving key poses of a clip (a
     take, ``take.bvh:START-END``, or features)."""
-    features = read_features(clip, **reading)
+    features = read_features(clip, reading)
     kp = make_extractor("reversal").extract(features)
     if len(kp) == 0:
         return np.zeros((0, KEY_POSE_TRACK_COUNT))
@@ -128,7 +129,8 @@ def _candidates(catalog: Catalog, cls: str | None):
 
 
 def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | None = None,
-            exclude: str | os.PathLike | None = None, among: set[str] | None = None, **reading) -> SimilarResult:
+            exclude: str | os.PathLike | None = None, among: set[str] | None = None,
+            reading: Reading = AS_THEY_ARE) -> SimilarResult:
     """The ``k`` stretches of the catalog's takes most like ``clip`` (nearest first), at most one a
     take (or a segment, with ``cls``: only inside segments of that class or classes nested in it);
     ``exclude``: a take to leave out (the clip's own); ``among``: only these takes (absolute
@@ -138,8 +140,8 @@ def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | 
         raise ValueError(f"k: a whole number >= 1, got {k!r}")
     if not isinstance(catalog, Catalog):
         with Catalog(catalog, create=False) as opened:
-            return similar(clip, opened, k, cls, exclude, among, **reading)
-    query = clip_key_poses(clip, **reading)
+            return similar(clip, opened, k, cls, exclude, among, reading)
+    query = clip_key_poses(clip, reading)
     candidates = _candidates(catalog, cls)
     if exclude is not None:
         candidates = [c for c in candidates if c[1] != os.path.abspath(exclude)]

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 from ...errors import MocapFormatError, RepairWarning
 from ...body.scene import Scene
+from ..reading import AS_THEY_ARE, Reading
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
 from .fbx import read_fbx, write_fbx
@@ -19,15 +20,12 @@ READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_as
 TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc")  # what a folder scan picks up (an .asf is a skeleton, not a take)
 
 
-def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str | os.PathLike | None = None,
-               fps: float | None = None) -> Scene:
-    """Read any supported motion file, choosing the reader by extension.
+def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene:
+    """Read any supported motion file, choosing the reader by extension, as ``reading`` says
+    (:class:`~mocapclass.io.reading.Reading`).
 
     What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
-    (one per repair); ``strict`` refuses such files instead. ``skeleton`` is the ``.asf`` of an
-    ``.amc`` take (default: found beside it, :func:`~mocapclass.io.formats.asf_amc.find_skeleton`).
-    ``fps`` is the take's frame rate when the file holds none or a wrong one (AMC holds none and is
-    read at 120 Hz).
+    (one per repair); ``reading.strict`` refuses such files instead.
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -35,13 +33,12 @@ def load_scene(path: str | os.PathLike, *, strict: bool = False, skeleton: str |
     if reader is None:
         known = ", ".join(sorted(READERS))
         raise MocapFormatError(path, None, f"unsupported file type {ext or '(none)'!r} (supported: {known})")
-    scene = reader(path, strict=strict, skeleton=skeleton) if reader is read_amc else reader(path, strict=strict)
+    strict = reading.strict
+    scene = reader(path, strict=strict, skeleton=reading.skeleton) if reader is read_amc else reader(path, strict=strict)
     for repair in scene.warnings:
         warnings.warn(RepairWarning(repair), stacklevel=2)
-    if fps is not None:
-        if not (isinstance(fps, (int, float)) and 0 < fps <= 10000):
-            raise ValueError(f"fps: a frame rate in (0, 10000], got {fps!r}")
-        scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / fps))
+    if reading.fps is not None:
+        scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / reading.fps))
     return scene
 
 
@@ -75,11 +72,10 @@ def write_take(scene: Scene, target: str | os.PathLike) -> None:
         WRITERS[os.path.splitext(target)[1].lower()](scene, temporary)
 
 
-def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: bool = False,
-            skeleton: str | os.PathLike | None = None, fps: float | None = None) -> None:
+def convert(source: str | os.PathLike, target: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> None:
     """Write the take ``source`` as ``target``, formats by extension (BVH, FBX; FBX is written as
     ASCII). FBX to FBX keeps the whole node tree; otherwise the skeleton and motion are converted
-    (``source`` read as :func:`load_scene` would, with ``strict``, ``skeleton`` and ``fps``).
+    (``source`` read as :func:`load_scene` would, as ``reading`` says).
     The target appears complete or not at all (written beside it, then renamed)."""
     source, target = os.fspath(source), os.fspath(target)
     with _replacing(target) as temporary:
@@ -87,7 +83,7 @@ def convert(source: str | os.PathLike, target: str | os.PathLike, *, strict: boo
             tree, version = read_tree(source)
             write_text(tree, temporary, version)
         else:
-            WRITERS[os.path.splitext(target)[1].lower()](load_scene(source, strict=strict, skeleton=skeleton, fps=fps),
+            WRITERS[os.path.splitext(target)[1].lower()](load_scene(source, reading),
                                                          temporary)
 
 

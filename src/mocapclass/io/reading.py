@@ -1,0 +1,34 @@
+"""How motion files are read, one object every stage hands on: refuse files that bend their format
+or read them with a warning, the Acclaim skeleton of ``.amc`` takes, and a frame rate where the
+file holds none or a wrong one."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Reading:
+    """``strict``: refuse files that bend their format (else they are read with a
+    :class:`~mocapclass.errors.RepairWarning`); ``skeleton``: the ``.asf`` of ``.amc`` takes
+    (default: found beside each, :func:`~mocapclass.io.formats.asf_amc.find_skeleton`); ``fps``: the
+    takes' frame rate where the file holds none or a wrong one (AMC holds none: read at 120 Hz)."""
+
+    strict: bool = False
+    skeleton: str | None = None
+    fps: float | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.strict, bool):
+            raise TypeError(f"strict: True or False, got {self.strict!r}")
+        if self.skeleton is not None:
+            if not isinstance(self.skeleton, (str, os.PathLike)):
+                raise TypeError(f"skeleton: the path of an .asf file, got {type(self.skeleton).__name__}")
+            object.__setattr__(self, "skeleton", os.fspath(self.skeleton))
+        if self.fps is not None and not (isinstance(self.fps, (int, float)) and not isinstance(self.fps, bool)
+                                         and 0 < self.fps <= 10000):
+            raise ValueError(f"fps: a frame rate in (0, 10000], got {self.fps!r}")
+
+
+AS_THEY_ARE = Reading()  # the default: files read with a warning for each repair, their own rates
