@@ -21,6 +21,7 @@ of each query's library, and one graph of the whole catalog as discover makes it
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import csv
 import os
 import statistics
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-import mocapclass.body.features as features
+import mocapclass.body.tracks as tracks_module
 from mocapclass.recognition.compare import SampleBank, posture_distances, track_distances
 from mocapclass.library.pipeline import read_features
 
@@ -81,10 +82,11 @@ def main() -> None:
         print(f"{name:36s} Bandai {a[0]:.3f} ({a[1]:.3f} / {a[2]:.3f})  walk/run/jump {b[0]:.3f} ({b[1]:.3f} / "
               f"{b[2]:.3f})  across rigs {c[0]:.3f} ({c[1]:.3f} / {c[2]:.3f})", flush=True)
 
-    kept = features.TRACK_POSTURE_SHARE
+    representation = tracks_module.R
+    kept = representation.track_posture_share
     for share in (kept, 0.25, 0.0):
-        features.TRACK_POSTURE_SHARE = share
-        tracks = [features.motion_track(takes[p], *features.moving_span(takes[p].values)) for p in paths]
+        tracks_module.R = replace(representation, track_posture_share=share)
+        tracks = [tracks_module.motion_track(takes[p], *tracks_module.moving_span(takes[p].values)) for p in paths]
         spread = np.concatenate(tracks).std(axis=0)
         for scaling in ("as the recognizer", "standardized^0.5") if share == kept else ("as the recognizer",):
             weights = np.ones(len(spread)) if scaling == "as the recognizer" else 1.0 / np.maximum(spread, 1e-3) ** 0.5
@@ -100,7 +102,7 @@ def main() -> None:
             if share == kept and scaling == "as the recognizer":
                 pieces = np.array([track_distances(t, SampleBank(scaled)) for t in scaled])
                 show(f"pieces (both ways), {tag}", (pieces + pieces.T) / 2)
-    features.TRACK_POSTURE_SHARE = kept
+    tracks_module.R = representation
 
 
 def _ranked(distance: np.ndarray, query: int, among: list[int], alpha: float | None, k: int) -> list[int]:

@@ -1,6 +1,6 @@
 <?xml version='1.0' encoding='UTF-8'?>
 <!DOCTYPE learned_data SYSTEM "learned_data.dtd">
-<learned_data format="4" decider="fused" fitted="fitted-228963a24b.npz">
+<learned_data format="4" decider="fused" fitted="fitted-8f71d76e44.npz">
   <parameters>
     <parameter name="thesis_limit" value="0.5" unit="score"/>
     <parameter name="limit_margin" value="0.05" unit="score"/>
@@ -10,7 +10,7 @@
     <parameter name="moving_lead" value="0.5" unit="share"/>
     <parameter name="still_share" value="0.4" unit="share"/>
     <parameter name="min_pause_s" value="0.5" unit="s"/>
-    <parameter name="standing_speed" value="0.1" unit="body heights/s"/>
+    <parameter name="standing_speed" value="0.1" unit="leg lengths/s"/>
     <parameter name="min_segment_s" value="0.3" unit="s"/>
     <parameter name="gap_s" value="1.0" unit="s"/>
     <parameter name="whole_ratio" value="1.35" unit="ratio"/>

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapclass.recognition.compare import SIMILARITY_FLOOR, dtw, group_norms, posture_distance, posture_distances, similarity_matrix
+from mocapclass.parameters import REPRESENTATION
+from mocapclass.recognition.compare import dtw, group_norms, posture_distance, posture_distances, similarity_matrix
 from mocapclass.body.layout import FEATURE_COUNT, GROUPS
 
 
@@ -42,7 +43,7 @@ def test_similarity_is_the_thesis_formula_per_group():
     new = learned.copy()
     new[:GROUPS[0][1]] += 0.1  # only the first group differs
     norms = group_norms(learned)
-    expected = 1 - min(0.1 * np.sqrt(GROUPS[0][1]) / max(norms[0], SIMILARITY_FLOOR), 1)
+    expected = 1 - min(0.1 * np.sqrt(GROUPS[0][1]) / max(norms[0], REPRESENTATION.similarity_floor), 1)
     weights[0] = 3
     assert np.isclose(similarity(learned, new, weights), (3 * expected + len(GROUPS) - 1) / (len(GROUPS) + 2))
 
@@ -112,7 +113,7 @@ def test_similarity_matrix_is_the_formula_for_every_pair():
             for g in range(len(GROUPS)):
                 w, v = reference[r, bounds[g]:bounds[g + 1]], take[n, bounds[g]:bounds[g + 1]]
                 expected[r, n] += weights[g] / weights.sum() * (
-                    1 - min(np.linalg.norm(w - v) / max(np.linalg.norm(w), SIMILARITY_FLOOR), 1))
+                    1 - min(np.linalg.norm(w - v) / max(np.linalg.norm(w), REPRESENTATION.similarity_floor), 1))
     np.testing.assert_allclose(similarity_matrix(reference, take, weights), expected, rtol=1e-9, atol=1e-12)
 
 

@@ -1,5 +1,14 @@
-"""The recognition's operating point: every constant a recognition decides by, in one object with
-its unit and what it means.
+"""Every tuned constant, each with its unit and what it means, in two objects:
+
+- :class:`Parameters`, the recognition's operating point: what a recognition decides by, passed to
+  the recognizer, kept in a store and varied per run (``--set NAME=VALUE``);
+- :class:`Representation`, what a take's features, tracks and key poses are and how a class is
+  learned from them, compared and discovered: fixed (a store's models were learned with them),
+  one object :data:`REPRESENTATION` that every stage reads, its values hashed into a recognizer's
+  fit (:func:`~mocapclass.recognition.fitting.fit_key`).
+
+Speeds are in leg lengths per second throughout (the features' unit,
+:mod:`~mocapclass.body.layout`), distances of tracks in body heights.
 
 :class:`Parameters` is passed to :class:`~mocapclass.recognition.recognizer.Recognizer` (and through it to
 :class:`~mocapclass.recognition.stretches.StretchClassifier`), kept in a store by ``learn`` (the values its
@@ -40,7 +49,7 @@ class Parameters:
     moving_lead: float = _p(0.5, "share", "a window this much more often moving than the other describes the key pose")
     still_share: float = _p(0.4, "share", "a run's end frames moving less than this share of its brisk (90th percentile) frames are still")
     min_pause_s: float = _p(0.5, "s", "standing this long inside a run of one class separates two motions")
-    standing_speed: float = _p(0.1, "body heights/s", "mean joint speed below which a frame is standing still")
+    standing_speed: float = _p(0.1, "leg lengths/s", "a frame whose mean joint speed reaches this counts among the take's moving frames (the best class's coverage)")
     # segments and the take's answer
     min_segment_s: float = _p(0.3, "s", "shorter segments are a window's edge, not a motion: left unknown")
     gap_s: float = _p(1.0, "s", "a moving stretch no window found, at least this long, is judged whole")
@@ -104,3 +113,65 @@ class Parameters:
 
 
 DEFAULT = Parameters()
+
+
+@dataclass(frozen=True)
+class Representation:
+    """What takes are turned into and how classes are learned, compared and discovered (see the
+    module): frozen, one instance :data:`REPRESENTATION`; measured as the comments beside their
+    first use say (docs/experiments.md)."""
+
+    # moving and still (one name per meaning)
+    moving_speed: float = _p(0.3, "leg lengths/s", "a frame (mean joint speed) or key pose (its motion) this fast moves; slower stands")
+    min_moving_frames: int = _p(10, "frames", "a stretch with fewer moving frames is standing with a fidget")
+    still_part_speed: float = _p(0.2, "leg lengths/s", "a body part a reference moves slower than this it hardly moves: a match need not move it")
+    # features (body.features)
+    smoothing_s: float = _p(0.05, "s", "Gaussian smoothing of positions before differentiating: removes capture jitter")
+    ground_percentile: float = _p(2.0, "percent", "of the lowest foot's height: the ground")
+    min_key_pose_gap_s: float = _p(0.067, "s", "key poses closer than this (two frames at 30 Hz) are one")
+    # motion tracks (body.tracks)
+    track_rate_hz: float = _p(10.0, "Hz", "a stretch is aligned whole at this rate (30 Hz measured the same, 9x the cost)")
+    track_velocity_weight: float = _p(0.45, "body heights", "what one leg length per second of travel counts as")
+    track_posture_share: float = _p(0.5, "share", "of a stretch's median posture kept (a style's held posture), the rest each frame's change from it")
+    gait_window_s: float = _p(1.0, "s", "about one stride: the span the gait columns are measured over")
+    flight_height: float = _p(0.03, "leg lengths", "above the local ground both feet must be for a frame in the air")
+    track_gait_weights: tuple[float, ...] = _p((0.3, 1.0), "body heights", "what the gait columns' full range counts as")
+    plain_yaw_weight: float = _p(0.3, "body heights", "what one radian per second of turning counts as in the plain track")
+    direction_weight: float = _p(0.6, "body heights", "what the direction of travel counts as in search by example")
+    direction_full_speed: float = _p(0.5, "leg lengths/s", "the direction of travel counts in full from this speed, less below")
+    # class models (recognition.model)
+    agreement_floor: float = _p(0.05, "leg lengths", "a feature group that barely moves still counts where the samples agree on it")
+    bone_reference: float = _p(0.25, "leg lengths", "joints on bones shorter than this get proportionally less weight")
+    min_piece_key_poses: int = _p(3, "key poses", "a stretch with fewer holds no swing to compare")
+    cyclic_unit_s: float = _p(1.0, "s", "a cyclic class is matched in stretches of its samples this long (a gait cycle or two)")
+    part_share: float = _p(0.5, "share", "a body part is a class's when it moves at least this share of its most moving part (the arms of a legs class only where they move more than the legs: arms swing with a gait)")
+    # comparing key poses (recognition.compare)
+    similarity_floor: float = _p(0.25, "feature units", "a learned vector's norm below this counts as this (near-zero ones make no v 0)")
+    max_advance: int = _p(2, "key poses", "an alignment may advance this far between consecutive key poses of a reference")
+    max_tempo_ratio: float = _p(3.0, "ratio", "a matched stretch lasts between 1/this and this times its reference")
+    min_energy_ratio: float = _p(0.5, "ratio", "every body part moves at least this share of the reference's motion in it")
+    # the discriminant (recognition.discriminant)
+    shrinkage: float = _p(0.5, "share", "of the pooled covariance replaced by its diagonal")
+    confident_posterior: float = _p(0.9, "probability", "a training window this surely another class's is not its sample's class")
+    travel_speed: float = _p(0.5, "leg lengths/s", "slower, the direction of travel counts for less")
+    # search by example (library.similar)
+    clip_tempo_ratio: float = _p(2.0, "ratio", "a match holds at least 1/this of the clip's key poses (or the whole candidate)")
+    # discovering a library's motions (library.discover)
+    discover_min_s: float = _p(1.0, "s", "stretches shorter than this are left out")
+    discover_candidates: int = _p(50, "stretches", "alignments a stretch gets: with its nearest by summary")
+    discover_neighbours: int = _p(5, "stretches", "a stretch's edges in the graph: to its nearest by alignment")
+    discover_most_clusters: int = _p(30, "clusters", "the eigengap looks for at most this many")
+    # a stream's windows (library.stream)
+    stream_window_s: float = _p(12.0, "s", "the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span")
+    stream_hop_s: float = _p(0.5, "s", "recognized again after this much new capture (0.25: half the throughput, latency the same)")
+    stream_settle_s: float = _p(4.0, "s", "what is newer may still change: the decision looks about 2 s either way, smoothed over 2 s")
+    stream_first_s: float = _p(1.0, "s", "no recognition before this much capture (the joints' up axis is found from it)")
+    stream_unknown_s: float = _p(1.0, "s", "an unclaimed moving stretch this long, settled, is reported once as unknown motion")
+
+    def items(self) -> list[tuple[str, object, str, str]]:
+        """(name, value, unit, meaning) of every constant."""
+        return [(f.name, getattr(self, f.name), f.metadata["unit"], f.metadata["doc"]) for f in fields(self)]
+
+
+REPRESENTATION = Representation()
+

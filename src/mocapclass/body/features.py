@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..kernels import filters
 from .canonical import JointMapping
 from ..errors import MocapFormatError
@@ -33,7 +34,6 @@ from .layout import (ANCHOR, BONE_PARENT, FEATURE_COUNT, FEATURE_JOINTS, FEATURE
 from .scene import Motion, Scene, Skeleton
 
 
-SMOOTHING_S = 0.05  # Gaussian smoothing of positions before differentiating: removes capture jitter
 
 
 def _source_positions(frame_time_s: float, rate_hz: float, start: int, stop: int) -> np.ndarray:
@@ -86,7 +86,7 @@ def _check_mapping(mapping: JointMapping, source: str) -> None:
 
 
 def _smoothed(world: np.ndarray, rate_hz: float) -> np.ndarray:
-    return filters.gaussian(world, SMOOTHING_S * rate_hz)
+    return filters.gaussian(world, R.smoothing_s * rate_hz)
 
 
 def _joints(world: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
@@ -116,7 +116,6 @@ def _calibration_measures(at: dict[str, np.ndarray], up: np.ndarray) -> dict[str
     return out
 
 
-GROUND_PERCENTILE = 2.0  # of the lowest foot's height: the ground
 
 
 @dataclass(frozen=True)
@@ -140,7 +139,7 @@ class Calibration:
         up = _up_vector(up_axis)
         measures = _calibration_measures(at, up)
         return cls.of(up, lambda name: float(np.median(measures[name])),
-                      float(np.percentile(measures["lowest_foot"], GROUND_PERCENTILE)), source)
+                      float(np.percentile(measures["lowest_foot"], R.ground_percentile)), source)
 
     @classmethod
     def of(cls, up: np.ndarray, median, ground: float, source: str) -> "Calibration":
@@ -181,7 +180,7 @@ class _RunningMeasures:
 
     def calibration(self, up: np.ndarray, source: str) -> Calibration:
         return Calibration.of(up, lambda name: self.quantile(name, 0.5),
-                              self.quantile("lowest_foot", GROUND_PERCENTILE / 100), source)
+                              self.quantile("lowest_foot", R.ground_percentile / 100), source)
 
 
 MEASURE_BIN = 2e-4  # leg lengths: the resolution of a stream's calibration measures
@@ -301,7 +300,7 @@ class FeatureStream:
         self._joint_indices = [indices[c] for c in self._names]
         self._keep = int(np.ceil(keep_s * rate_hz)) + 1
         self._calibrate = int(np.ceil(calibrate_s * rate_hz))
-        self._radius = int(4.0 * SMOOTHING_S * rate_hz + 0.5)  # gaussian_filter1d's reach (truncate 4)
+        self._radius = int(4.0 * R.smoothing_s * rate_hz + 0.5)  # gaussian_filter1d's reach (truncate 4)
         size = 2 * self._keep + 4 * self._radius + 8
         self._world = np.zeros((size, len(self._names), 3))
         self._values = np.zeros((size, FEATURE_COUNT))

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..kernels import compiled, filters, signals
 from .layout import FEATURE_JOINTS, TakeFeatures, column, columns
 from ..parameters import DEFAULT_DELTA, DEFAULT_TAU
 
-MIN_GAP_S = 0.067  # key poses closer than this (two frames at 30 Hz) are one
 
 
 @dataclass
@@ -52,9 +52,9 @@ def prominent_peaks(x: np.ndarray, tau: float) -> np.ndarray:
 
 
 def _merge_close(frames: np.ndarray, last: int, rate_hz: float) -> np.ndarray:
-    """Sorted unique frames, always the first and last, none closer than MIN_GAP_S to the one before."""
+    """Sorted unique frames, always the first and last, none closer than R.min_key_pose_gap_s to the one before."""
     frames = np.unique(np.concatenate([[0], frames, [last]]).astype(int))
-    gap = max(1, int(round(MIN_GAP_S * rate_hz)))
+    gap = max(1, int(round(R.min_key_pose_gap_s * rate_hz)))
     kept = [frames[0]]
     for f in frames[1:]:
         if f - kept[-1] >= gap:

@@ -9,49 +9,40 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from .layout import (ANGLE_FEATURES, ARM_JOINTS, FEATURE_JOINTS, POSTURE_COUNT, POSTURE_JOINTS, ROOT_FEATURES,
                      TakeFeatures, activity, column, columns, group_slices)
 
 from ..kernels import filters
 
 
-TRACK_RATE_HZ = 10.0  # a stretch is aligned whole at this rate (30 Hz measured the same, 9x the cost)
-TRACK_VELOCITY_WEIGHT = 0.45  # body heights that one leg length per second of travel counts as
-# A style holds the body its own way (a proud chest back, a tired stoop) through the whole motion:
-# of a stretch's median posture only this share is kept, the rest of each frame is its change from it.
-TRACK_POSTURE_SHARE = 0.5
-GAIT_WINDOW_S = 1.0  # about one stride: the span the gait columns are measured over
-FLIGHT_HEIGHT = 0.03  # leg lengths above the local ground both feet must be for a frame in the air
-TRACK_GAIT_WEIGHTS = (0.3, 1.0)  # body heights that the gait columns' full range counts as
-TRACK_COUNT = POSTURE_COUNT + 1 + len(TRACK_GAIT_WEIGHTS)
+TRACK_COUNT = POSTURE_COUNT + 1 + len(R.track_gait_weights)
 
 
-MOVING_SPEED = 0.3  # mean joint speed (leg lengths per second) of a frame that is not standing
-MIN_MOVING_FRAMES = 10  # fewer moving frames than this are standing with a fidget
 
 
 def moving_span(values: np.ndarray, margin: int = 3) -> tuple[int, int]:
     """First and last frame (inclusive) of the moving part of frames (n, FEATURE_COUNT), with
     ``margin`` frames of the standing before and after; the whole when fewer than
-    :data:`MIN_MOVING_FRAMES` move."""
-    moving = np.flatnonzero(activity(values) >= MOVING_SPEED)
-    if len(moving) < MIN_MOVING_FRAMES:
+    ``R.min_moving_frames`` move."""
+    moving = np.flatnonzero(activity(values) >= R.moving_speed)
+    if len(moving) < R.min_moving_frames:
         return 0, len(values) - 1
     return max(int(moving[0]) - margin, 0), min(int(moving[-1]) + margin, len(values) - 1)
 
 
 def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
     """Two measures of gait that physics makes the same for every body and style, at each feature
-    frame ``first..last`` over the :data:`GAIT_WINDOW_S` around it: (frames, 2).
+    frame ``first..last`` over the ``R.gait_window_s`` around it: (frames, 2).
 
     - pendulum against spring: the correlation of the pelvis's rise and fall with the feet's spread
       (both with their moving average removed). A walk vaults over the stance leg, highest with the
       feet together (near -1); a run lands on it like a spring, lowest there (near +1). Times the
       pelvis speed up to one leg length per second, so standing counts as neither;
-    - flight: the share of frames with both feet :data:`FLIGHT_HEIGHT` above the lowest foot of
+    - flight: the share of frames with both feet ``R.flight_height`` above the lowest foot of
       that window (a walk always has one foot down; a run, a dash, a jump leave the ground)."""
     last = take.frame_count - 1 if last is None else last
-    span = max(3, int(round(GAIT_WINDOW_S * take.rate_hz)) | 1)
+    span = max(3, int(round(R.gait_window_s * take.rate_hz)) | 1)
     lo, hi = max(0, first - span), min(take.frame_count, last + 1 + span)
     values = take.values[lo:hi]
     root = {name: column("root", name) for name in ROOT_FEATURES}
@@ -63,19 +54,19 @@ def gait_columns(take: TakeFeatures, first: int = 0, last: int | None = None) ->
     correlation = smooth(rise * spread) / np.sqrt(smooth(rise * rise) * smooth(spread * spread) + 1e-12)
     speed = np.hypot(values[:, root["velocity_forward"]], values[:, root["velocity_left"]])
     lowest = np.minimum(values[:, root["left_foot_height"]], values[:, root["right_foot_height"]])
-    flight = smooth((lowest - filters.minimum(lowest, span) > FLIGHT_HEIGHT).astype(float))
+    flight = smooth((lowest - filters.minimum(lowest, span) > R.flight_height).astype(float))
     out = np.column_stack([correlation * np.clip(smooth(speed), 0.0, 1.0), flight])
     return out[first - lo:last + 1 - lo]
 
 
 def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
     """What a stretch of feature frames ``first..last`` (inclusive) is aligned whole by, at
-    :data:`TRACK_RATE_HZ`: the posture (without the speed; its median over the stretch kept at
-    :data:`TRACK_POSTURE_SHARE`), the pelvis velocity forward and left relative to facing, signed,
+    ``R.track_rate_hz``: the posture (without the speed; its median over the stretch kept at
+    ``R.track_posture_share``), the pelvis velocity forward and left relative to facing, signed,
     so walking back or sideways is not walking on, and the :func:`gait_columns`:
     (frames, TRACK_COUNT)."""
     last = take.frame_count - 1 if last is None else last
-    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / TRACK_RATE_HZ))))
+    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / R.track_rate_hz))))
     return _track_at(take, frames, np.median(take.posture[frames, :-1], axis=0),
                      gait_columns(take, first, last)[frames - first])
 
@@ -83,48 +74,45 @@ def motion_track(take: TakeFeatures, first: int = 0, last: int | None = None) ->
 def _track_at(take: TakeFeatures, frames: np.ndarray, median_posture: np.ndarray, gait: np.ndarray) -> np.ndarray:
     """The track's columns at feature frames ``frames``: posture less its share of
     ``median_posture``, velocity, and the frames' ``gait`` columns, weighted."""
-    posture = take.posture[frames, :-1] - (1.0 - TRACK_POSTURE_SHARE) * median_posture
+    posture = take.posture[frames, :-1] - (1.0 - R.track_posture_share) * median_posture
     velocity = take.values[np.ix_(frames, columns("root", "velocity_forward", "velocity_left"))]
-    return np.column_stack([posture, TRACK_VELOCITY_WEIGHT * velocity, gait * np.array(TRACK_GAIT_WEIGHTS)])
+    return np.column_stack([posture, R.track_velocity_weight * velocity, gait * np.array(R.track_gait_weights)])
 
 
 # The plain nearest neighbour's channels (benchmarks/bench_baseline.py's floor), kept as one of the
 # candidates that name a stretch (:mod:`~mocapclass.recognition.stretches`): the whole posture, its median not
 # removed, and the signed turning rate, so that which way the body turns is in them (a walk turning
-# left is not one turning right). PLAIN_YAW_WEIGHT: body heights one radian per second counts as.
-PLAIN_YAW_WEIGHT = 0.3
+# left is not one turning right). R.plain_yaw_weight: body heights one radian per second counts as.
 PLAIN_COUNT = POSTURE_COUNT + 1
 
 
 def plain_track(take: TakeFeatures, first: int = 0, last: int | None = None) -> np.ndarray:
     """The posture (:data:`POSTURE_JOINTS`, pelvis height and horizontal speed) and the signed yaw
-    rate over feature frames ``first..last`` at :data:`TRACK_RATE_HZ`: (frames, PLAIN_COUNT)."""
+    rate over feature frames ``first..last`` at ``R.track_rate_hz``: (frames, PLAIN_COUNT)."""
     last = take.frame_count - 1 if last is None else last
-    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / TRACK_RATE_HZ))))
+    frames = np.arange(first, last + 1, max(1, int(round(take.rate_hz / R.track_rate_hz))))
     yaw = take.values[frames, column("root", "yaw_rate")]
-    return np.column_stack([take.posture[frames], PLAIN_YAW_WEIGHT * yaw])
+    return np.column_stack([take.posture[frames], R.plain_yaw_weight * yaw])
 
 
 # Search by example also weighs the direction of travel relative to facing, whatever the speed (a
 # style walks fast or slow, but to the left is to the left): body heights the direction counts as
 # (chosen among 0.3, 0.6, 1.0 on half of the shared labelled takes), in full once moving faster
-# than DIRECTION_FULL_SPEED leg lengths per second and less below.
-DIRECTION_WEIGHT = 0.6
-DIRECTION_FULL_SPEED = 0.5
+# than R.direction_full_speed leg lengths per second and less below.
 KEY_POSE_TRACK_COUNT = TRACK_COUNT + 2
 
 
 def key_pose_track(take: TakeFeatures, frames: np.ndarray) -> np.ndarray:
     """The :func:`motion_track`'s columns at feature frames ``frames`` (a take's key poses), the
     share of the median posture that is removed taken over the take's moving part, and the
-    direction of travel (:data:`DIRECTION_WEIGHT`): what search by example compares takes by,
+    direction of travel (``R.direction_weight``): what search by example compares takes by,
     (len(frames), KEY_POSE_TRACK_COUNT)."""
     frames = np.asarray(frames, dtype=int)
     first, last = moving_span(take.values)
     track = _track_at(take, frames, np.median(take.posture[first:last + 1, :-1], axis=0), gait_columns(take)[frames])
     velocity = take.values[np.ix_(frames, columns("root", "velocity_forward", "velocity_left"))]
-    speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), DIRECTION_FULL_SPEED)
-    return np.column_stack([track, DIRECTION_WEIGHT * velocity / speed])
+    speed = np.maximum(np.linalg.norm(velocity, axis=1, keepdims=True), R.direction_full_speed)
+    return np.column_stack([track, R.direction_weight * velocity / speed])
 
 
 def _posture_columns(joints) -> list[int]:

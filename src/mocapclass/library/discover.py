@@ -4,7 +4,7 @@ for a person to name and learn (``learn --labels``).
 The stretches come from the catalog (:mod:`~mocapclass.store.catalog`), not from the takes: each run of
 a take's key poses outside the learned classes' segments (the whole take with ``everything``),
 ``min_s`` or longer, less its still key poses at either end but one (still: no body part, legs,
-arms or torso, moving at :data:`~mocapclass.recognition.model.STILL_SPEED`,
+arms or torso, moving at ``R.moving_speed``,
 :func:`~mocapclass.body.layout.keypose_part_motion`). Where none moves so, the run is kept whole:
 the key poses of a gentle wave are alike, so between them nothing seems to move. A stretch is its key poses' track
 (:func:`~mocapclass.body.tracks.key_pose_track`, what ``similar`` compares: the posture in the body's
@@ -12,13 +12,13 @@ frame over its height, speed, gait and direction of travel).
 
 Two stretches' distance is their tracks' dynamic time warping aligned whole
 (:func:`~mocapclass.recognition.compare.posture_distances`). A library is never aligned pair by pair: each
-stretch only with its :data:`CANDIDATES` nearest by a summary (each track column's mean and
-spread), so N stretches cost N x CANDIDATES alignments and one N x N product of summaries. The
+stretch only with its ``R.discover_candidates`` nearest by a summary (each track column's mean and
+spread), so N stretches cost N x R.discover_candidates alignments and one N x N product of summaries. The
 clusters are scikit-learn's spectral clustering of the graph joining each stretch to its
-:data:`NEIGHBOURS` nearest by alignment, weighted exp(-d^2 / (s_i s_j)) with s the distance to a
-stretch's :data:`NEIGHBOURS`-th nearest (local scaling: dense groups and sparse ones alike).
+``R.discover_neighbours`` nearest by alignment, weighted exp(-d^2 / (s_i s_j)) with s the distance to a
+stretch's ``R.discover_neighbours``-th nearest (local scaling: dense groups and sparse ones alike).
 Without ``k``, the number of clusters is the one after which the eigenvalues of the graph's
-normalized Laplacian rise most (the eigengap), from 2 to :data:`MOST_CLUSTERS`.
+normalized Laplacian rise most (the eigengap), from 2 to ``R.discover_most_clusters``.
 """
 
 from __future__ import annotations
@@ -34,16 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..io.reading import AS_THEY_ARE, Reading
 from ..store.catalog import Catalog
 from ..recognition.compare import posture_distances
 from ..body.layout import keypose_part_motion
-from ..recognition.model import STILL_SPEED
 
-MIN_S = 1.0  # stretches shorter than this are left out
-CANDIDATES = 50  # alignments a stretch gets: with its nearest by summary
-NEIGHBOURS = 5  # a stretch's edges in the graph: to its nearest by alignment
-MOST_CLUSTERS = 30  # the eigengap looks for at most this many clusters
 PREFIX = "cluster-"
 SHOWN = 4  # members of a cluster whose takes its page plays
 
@@ -89,7 +85,7 @@ class Clusters:
 
 
 def library_stretches(catalog: Catalog, under: list[str] | None = None, everything: bool = False,
-                      min_s: float = MIN_S) -> list[Stretch]:
+                      min_s: float = R.discover_min_s) -> list[Stretch]:
     """The moving stretches of the catalog's takes under ``under`` (all of them with
     ``everything``, else those outside the learned classes' segments), in path order."""
     claimed = {} if everything else catalog.segment_frames(under)
@@ -99,7 +95,7 @@ def library_stretches(catalog: Catalog, under: list[str] | None = None, everythi
         free = np.ones(len(times), dtype=bool)
         for first, last in claimed.get(path, []):
             free &= ~((source >= first) & (source <= last))
-        moves = keypose_part_motion(poses.values, times).max(axis=1) >= STILL_SPEED
+        moves = keypose_part_motion(poses.values, times).max(axis=1) >= R.moving_speed
         for run in np.split(np.arange(len(times)), np.flatnonzero(np.diff(free.astype(int))) + 1):
             if not free[run[0]]:
                 continue
@@ -114,7 +110,7 @@ def _summaries(stretches: list[Stretch]) -> np.ndarray:
     return np.array([np.concatenate([s.track.mean(axis=0), s.track.std(axis=0)]) for s in stretches])
 
 
-def nearest(stretches: list[Stretch], candidates: int = CANDIDATES,
+def nearest(stretches: list[Stretch], candidates: int = R.discover_candidates,
             progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each stretch's nearest others by alignment, among its ``candidates`` nearest by summary:
     indices and distances (n, candidates), nearest first."""
@@ -137,7 +133,7 @@ def nearest(stretches: list[Stretch], candidates: int = CANDIDATES,
     return np.take_along_axis(index, order, axis=1), np.take_along_axis(distance, order, axis=1)
 
 
-def affinity(index: np.ndarray, distance: np.ndarray, neighbours: int = NEIGHBOURS):
+def affinity(index: np.ndarray, distance: np.ndarray, neighbours: int = R.discover_neighbours):
     """The graph (sparse, symmetric) joining each stretch to its ``neighbours`` nearest, weighted
     exp(-d^2 / (s_i s_j))."""
     from scipy import sparse
@@ -151,7 +147,7 @@ def affinity(index: np.ndarray, distance: np.ndarray, neighbours: int = NEIGHBOU
     return graph.maximum(graph.T)
 
 
-def eigengap(graph, most: int = MOST_CLUSTERS) -> int:
+def eigengap(graph, most: int = R.discover_most_clusters) -> int:
     """The number of clusters after which the normalized Laplacian's eigenvalues rise most (2 to ``most``)."""
     from scipy.sparse.csgraph import laplacian
 
@@ -166,8 +162,8 @@ def eigengap(graph, most: int = MOST_CLUSTERS) -> int:
     return int(np.argmax(np.diff(values)[1:most])) + 2  # the rise after k eigenvalues, k = 2..most
 
 
-def cluster(stretches: list[Stretch], k: int | None = None, candidates: int = CANDIDATES,
-            neighbours: int = NEIGHBOURS, progress: Callable[[int, int], None] | None = None) -> Clusters:
+def cluster(stretches: list[Stretch], k: int | None = None, candidates: int = R.discover_candidates,
+            neighbours: int = R.discover_neighbours, progress: Callable[[int, int], None] | None = None) -> Clusters:
     """The stretches in ``k`` clusters of like motion (chosen by the eigengap when None)."""
     from sklearn.cluster import SpectralClustering
 

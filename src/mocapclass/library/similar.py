@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..store.catalog import Catalog
 from ..recognition.compare import subsequence_alignment
 from ..io.reading import AS_THEY_ARE, Reading
@@ -29,9 +30,6 @@ from .pipeline import read_features
 from .search import class_matches
 
 CHUNK = 256  # candidates aligned at once, in lower-bound order
-MAX_ADVANCE = 2  # as recognition: a stretch from half to any times as fast as the clip...
-MAX_TEMPO_RATIO = 2.0  # ...but of at least half the clip's key poses (not the clip on one pose), or
-# the whole candidate where it has fewer (a 2.7 s take for a 6.5 s clip)
 
 
 @dataclass
@@ -85,8 +83,8 @@ def _box_bound(query: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarr
 
 def _align(query: np.ndarray, candidates: list[np.ndarray]) -> list[tuple[float, int, int]]:
     """(mean distance, first key pose, last key pose) of the best stretch of each candidate, all
-    candidates side by side in one alignment, :data:`MAX_ADVANCE` impassable columns between them."""
-    gap = MAX_ADVANCE
+    candidates side by side in one alignment, ``R.max_advance`` impassable columns between them."""
+    gap = R.max_advance
     lengths = np.array([len(c) for c in candidates])
     offsets = np.concatenate([[0], np.cumsum(lengths + gap)])[:-1]
     columns = np.concatenate([np.vstack([c, np.zeros((gap, c.shape[1]))]) for c in candidates])
@@ -95,8 +93,8 @@ def _align(query: np.ndarray, candidates: list[np.ndarray]) -> list[tuple[float,
     for offset, length in zip(offsets, lengths):
         blocked[offset:offset + length] = False
     distance[:, blocked] = np.inf
-    score, start = subsequence_alignment(-distance, MAX_ADVANCE)
-    shortest = np.concatenate([np.full(n + gap, min(len(query) / MAX_TEMPO_RATIO, n)) for n in lengths])
+    score, start = subsequence_alignment(-distance, R.max_advance)
+    shortest = np.concatenate([np.full(n + gap, min(len(query) / R.clip_tempo_ratio, n)) for n in lengths])
     held = np.where(np.arange(len(columns)) - start + 1 >= shortest - 1e-9, score, -np.inf)
     out = []
     for offset, length in zip(offsets, lengths):

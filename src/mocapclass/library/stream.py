@@ -1,9 +1,9 @@
 """Recognition while the frames arrive: a capture stream or a file still being written.
 
-:class:`StreamRecognizer` keeps the last :data:`WINDOW_S` seconds of frames and, every
-:data:`HOP_S` of new capture, recognizes that window with the same
+:class:`StreamRecognizer` keeps the last ``R.stream_window_s`` seconds of frames and, every
+``R.stream_hop_s`` of new capture, recognizes that window with the same
 :class:`~mocapclass.recognition.recognizer.Recognizer` as a finished file (one path, no second recognizer).
-A frame's class is decided by the recognition in which it has just become :data:`SETTLE_S` old
+A frame's class is decided by the recognition in which it has just become ``R.stream_settle_s`` old
 (it has that much capture after it and the rest of the window before it, as the offline decision
 looks about 2 s either way); segments are the runs of decided frames. What is newer is
 provisional: a class seen there first is announced as ``started`` (withdrawn if the decided
@@ -15,7 +15,7 @@ is not done again: each frame's features are computed once
 frames so far), the similarities of key poses already seen are kept
 (:class:`~mocapclass.recognition.windows.Reuse`), and segments already decided are not named again.
 
-When the whole stream still fits in the window at its end (a take shorter than :data:`WINDOW_S`),
+When the whole stream still fits in the window at its end (a take shorter than ``R.stream_window_s``),
 the final segments are the offline recognition of it, exactly.
 """
 
@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..body.canonical import map_joints
 from ..errors import MocapFormatError
 from ..body.layout import FEATURE_RATE_HZ, activity
@@ -34,11 +35,6 @@ from ..recognition.results import Recognition, Segment, take_answer
 from ..recognition.windows import Reuse
 from ..body.scene import Motion, Scene, Skeleton
 
-WINDOW_S = 12.0  # the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span
-HOP_S = 0.5  # recognized again after this much new capture (0.25: half the throughput, latency the same)
-SETTLE_S = 4.0  # what is newer may still change: the decision looks about 2 s either way, smoothed over 2 s
-FIRST_S = 1.0  # no recognition before this much capture (the joints' up axis is found from it)
-UNKNOWN_S = 1.0  # an unclaimed moving stretch this long, settled, is reported once as unknown motion
 
 
 @dataclass(frozen=True)
@@ -73,7 +69,7 @@ class StreamRecognizer:
     :meth:`close` ends the stream and :meth:`result` gives its segments as ``recognize`` would."""
 
     def __init__(self, recognizer: Recognizer, skeleton: Skeleton, frame_time_s: float, *, source: str = "stream",
-                 window_s: float = WINDOW_S, hop_s: float = HOP_S, settle_s: float = SETTLE_S):
+                 window_s: float = R.stream_window_s, hop_s: float = R.stream_hop_s, settle_s: float = R.stream_settle_s):
         if not isinstance(recognizer, Recognizer):
             raise TypeError(f"recognizer: a Recognizer (a Classifier's .recognizer), got {type(recognizer).__name__}")
         if not isinstance(skeleton, Skeleton):
@@ -92,7 +88,7 @@ class StreamRecognizer:
         self._window_features = int(round(window_s * FEATURE_RATE_HZ))
         self._hop = max(int(round(hop_s * fps)), 1)
         self._settle = int(round(settle_s * fps))
-        self._first_frames = max(int(round(FIRST_S * fps)), 2)
+        self._first_frames = max(int(round(R.stream_first_s * fps)), 2)
         self._buffer = np.zeros((2 * self._window, skeleton.channel_count))  # pushed a hop at most at a time
         self._size = 0
         self._first = 0  # the stream's frame number of _values[0]
@@ -237,11 +233,11 @@ class StreamRecognizer:
 
     def _unclaimed(self, moving: np.ndarray, before: int, now: int) -> list[StreamEvent]:
         """An unknown event for moving frames since the last segment, up to ``before``, lasting
-        :data:`UNKNOWN_S` (once per stretch between segments)."""
+        ``R.stream_unknown_s`` (once per stretch between segments)."""
         if self._unknown_reported:
             return []
         unclaimed = moving[(moving > self._last_end) & (moving < before)]
-        if not len(unclaimed) or (unclaimed[-1] - unclaimed[0]) * self.frame_time_s < UNKNOWN_S:
+        if not len(unclaimed) or (unclaimed[-1] - unclaimed[0]) * self.frame_time_s < R.stream_unknown_s:
             return []
         self._unknown_reported = True
         first = int(unclaimed[0])

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..kernels import alignment, compiled
 from ..body.layout import GROUPS, part_activity
 
 _GROUP_MATRIX = np.repeat(np.eye(len(GROUPS)), [size for _, size in GROUPS], axis=0)  # (D, groups) 0/1
-SIMILARITY_FLOOR = 0.25  # |w| below this counts as this: near-zero learned vectors do not make every v 0
 
 
 def group_norms(values: np.ndarray) -> np.ndarray:
@@ -170,7 +170,7 @@ def similarity_matrix(reference: np.ndarray, take: np.ndarray, importances: np.n
     """
     weights = importances / importances.sum()
     starts = np.concatenate([[0], np.cumsum([size for _, size in GROUPS])])
-    scales = np.maximum(group_norms(reference), SIMILARITY_FLOOR)
+    scales = np.maximum(group_norms(reference), R.similarity_floor)
     kernel = alignment.similarities if compiled.large(len(reference) * len(take), compiled.SIMILARITY_PAIRS) else alignment.similarities_numpy
     out = kernel(np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(take.T, dtype=float),
                         starts, np.asarray(weights, dtype=float), scales)
@@ -197,9 +197,6 @@ def subsequence_alignment(similarities: np.ndarray, max_advance: int = 2) -> tup
     return (score, start) if stacked else (score[0], start[0])
 
 
-MAX_TEMPO_RATIO = 3.0  # a matched stretch lasts between 1/3 and 3 times its reference
-MIN_ENERGY_RATIO = 0.5  # and every body part (legs, arms, torso) moves at least half as much as in it,
-STILL_PART_SPEED = 0.2  # unless the reference hardly moves it (a wave's legs): then it need not move
 
 
 class ReferenceSet:
@@ -217,7 +214,7 @@ class ReferenceSet:
         self.bounds = np.concatenate([[0], np.cumsum([len(values) for values, _ in references])]).astype(np.int64)
         self.spans = np.array([max(times[-1] - times[0], 1e-6) for _, times in references])
         energy = np.stack([part_activity(values).mean(axis=0) for values, _ in references])
-        self.needed = np.where(energy >= STILL_PART_SPEED, MIN_ENERGY_RATIO * energy, 0.0)
+        self.needed = np.where(energy >= R.still_part_speed, R.min_energy_ratio * energy, 0.0)
 
 
 class RememberedColumns:
@@ -257,8 +254,8 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
     whole reference ending at each take key pose.
 
     Returns (score, start) per take key pose; a stretch whose duration is off by more than
-    :data:`MAX_TEMPO_RATIO` from its reference's, or in which a body part moves less than
-    :data:`MIN_ENERGY_RATIO` of the reference's (if it moves there at :data:`STILL_PART_SPEED` or
+    ``R.max_tempo_ratio`` from its reference's, or in which a body part moves less than
+    ``R.min_energy_ratio`` of the reference's (if it moves there at ``R.still_part_speed`` or
     more), does not count (score 0). Gentle motion varies most between performers: the arms of
     Bandai-Namco's sad wave move at 0.03 leg lengths per second, its normal one's at 0.15. A
     stretch slower than its reference is held to moving as far, not as fast: CMU 131_02 walks at
@@ -278,7 +275,7 @@ def match_references(references: ReferenceSet | list[tuple[np.ndarray, np.ndarra
     else:
         similarities = remembered.similarities(references.distinct, take, importances, keys)
     arguments = (similarities, references.rows, references.bounds, references.spans, references.needed,
-                 np.ascontiguousarray(take_times, dtype=float), take_energy, 2, MAX_TEMPO_RATIO)
+                 np.ascontiguousarray(take_times, dtype=float), take_energy, R.max_advance, R.max_tempo_ratio)
     if compiled.large(len(references.rows) * similarities.shape[1], compiled.ALIGNMENT_CELLS):
         return alignment.match(*arguments)
     return alignment.match_numpy(*arguments)

@@ -15,13 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..body.layout import FEATURE_COUNT, column, columns
 
-SHRINKAGE = 0.5  # share of the pooled covariance replaced by its diagonal
-CONFIDENT = 0.9  # a training window this surely another class's is not taken as its sample's class
 
 
-TRAVEL_SPEED = 0.5  # leg lengths per second: slower, the direction of travel counts for less
 
 COORDINATION = 5  # columns with_coordination adds
 _FOOT = columns("root", "left_foot_height", "right_foot_height")
@@ -36,12 +34,12 @@ def with_coordination(values: np.ndarray) -> np.ndarray:
     heights and of the knee angles (large when the legs alternate, as in walking and running,
     small when they move together, as in a two-foot jump), and the direction of travel relative to
     facing (forward and left parts of the pelvis velocity divided by its speed, or by
-    :data:`TRAVEL_SPEED` when slower). Performers walk at their own speeds, but forward, back or
+    ``R.travel_speed`` when slower). Performers walk at their own speeds, but forward, back or
     sideways whatever their style: with it, a walk learned from one style was taken for a side step
     less often (whole-take discriminant on the tuning half: 1 style 0.682 -> 0.758).
     """
     feet, knees, travel = values[:, _FOOT], values[:, _KNEE], values[:, _TRAVEL]
-    direction = travel / np.maximum(np.linalg.norm(travel, axis=1), TRAVEL_SPEED)[:, None]
+    direction = travel / np.maximum(np.linalg.norm(travel, axis=1), R.travel_speed)[:, None]
     return np.column_stack([values, feet.min(axis=1), np.abs(feet[:, 0] - feet[:, 1]),
                             np.abs(knees[:, 0] - knees[:, 1]), direction])
 
@@ -106,7 +104,7 @@ ANATOMY_COLUMNS = tuple(c for side in ("left", "right") for c in columns(f"{side
 class Discriminant:
     """Linear discriminant over classes, fit on descriptors of their samples, estimator-style."""
 
-    def __init__(self, shrinkage: float = SHRINKAGE, ignore: tuple[int, ...] = ()):
+    def __init__(self, shrinkage: float = R.shrinkage, ignore: tuple[int, ...] = ()):
         self.shrinkage = shrinkage
         self.ignore = ignore  # descriptor columns left out
 
@@ -138,7 +136,7 @@ class Discriminant:
         array per sample). A long take holds more than its label says (CMU 01_01's walking turns
         between its jumps): where a class has two samples or more, the windows of a sample that the
         discriminant fit without that sample gives to another class with probability above
-        :data:`CONFIDENT` are left out of its class (at least its own most probable window stays).
+        ``R.confident_posterior`` are left out of its class (at least its own most probable window stays).
         The fits without one sample subtract its windows' moments from its class's (standardised
         as in the fit on all), so each costs one small solve."""
         self.fit({n: np.concatenate(ws) for n, ws in samples.items()})
@@ -158,7 +156,7 @@ class Discriminant:
                 weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
                 posterior = np.exp(_log_softmax(standard[name][k] @ weights + offsets))
                 mine = posterior[:, c]
-                keep = ~((posterior.max(axis=1) > CONFIDENT) & (mine < 1 - CONFIDENT))
+                keep = ~((posterior.max(axis=1) > R.confident_posterior) & (mine < 1 - R.confident_posterior))
                 kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
         self._kept = kept
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})

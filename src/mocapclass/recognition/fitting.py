@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import __version__
 from ..body.keyposes import KeyPoses
-from ..parameters import DEFAULT, Parameters
+from ..parameters import DEFAULT, REPRESENTATION, Parameters
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant
 from .lanes import composing, lane_discriminant, lane_samples, parent_of
@@ -30,8 +30,9 @@ FIT_FORMAT = 1  # the layout of Fitted.arrays; raise it when fitting changes wha
 def fit_key(models: Mapping[str, ClassModel], background: Background, min_score: float | None,
             parameters: Parameters) -> str:
     """What a fit is found by: the package version, :data:`FIT_FORMAT`, the models, the background,
-    ``min_score`` and the operating point, hashed."""
-    return fingerprint(("mocapclass", __version__, FIT_FORMAT), dict(models), background, min_score, parameters)
+    ``min_score``, the operating point and the representation's constants, hashed."""
+    return fingerprint(("mocapclass", __version__, FIT_FORMAT), dict(models), background, min_score, parameters,
+                       REPRESENTATION)
 
 
 def class_limit(model: ClassModel, parameters: Parameters = DEFAULT) -> float:

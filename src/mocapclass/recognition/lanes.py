@@ -12,8 +12,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from ..body.layout import FEATURE_COUNT, FEATURE_RATE_HZ, LANES, TakeFeatures, lane_activity, lane_columns, lane_of
-from ..body.tracks import MIN_MOVING_FRAMES, MOVING_SPEED, lane_track, motion_track
+from ..body.tracks import lane_track, motion_track
 from ..body.keyposes import KeyPoses
 from .discriminant import ANATOMY_COLUMNS, Discriminant, descriptor_columns
 from .model import Background, ClassModel, Exemplar
@@ -102,8 +103,8 @@ def composed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
     out = []
     for lane, a, b in lane_runs(r, take, segments, decided):
         other = next(x for x in r.fitted_.lanes if x != lane)
-        moving = np.flatnonzero(lane_activity(take.values[a:b + 1], other) >= MOVING_SPEED)
-        if len(moving) < MIN_MOVING_FRAMES:
+        moving = np.flatnonzero(lane_activity(take.values[a:b + 1], other) >= R.moving_speed)
+        if len(moving) < R.min_moving_frames:
             continue
         first, last = a + int(moving[0]), a + int(moving[-1])
         classifier, view = r.fitted_.lanes[other], lane_track(motion_track(take, first, last), other)

@@ -20,20 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..parameters import REPRESENTATION as R
 from .compare import dtw, group_distances, group_norms, match_references
 from ..body.layout import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, keypose_motion, parts_motion)
 from ..body.tracks import motion_track, moving_span, plain_track
 from ..body.keyposes import EXTRACTORS, KeyPoses, make_extractor
 
 MODEL_FORMAT = 4
-AGREEMENT_FLOOR = 0.05  # leg lengths: a group that barely moves still counts when samples agree on it
-BONE_REFERENCE = 0.25  # leg lengths: joints on bones shorter than this get proportionally less weight
-STILL_SPEED = 0.3  # leg lengths per second: key poses this still at a sample's start or end are trimmed
-MIN_PIECE_KEY_POSES = 3  # a stretch with fewer key poses holds no swing to compare
-UNIT_S = 1.0  # a cyclic class is matched in stretches of its samples this long (a gait cycle or two)
-PART_SHARE = 0.5  # a body part is a class's when it moves at least this share of its most moving part...
-# ...but arms swing with a gait: where the legs are a class's, the arms are too only if they move more
-
 
 @dataclass
 class Exemplar:
@@ -77,8 +70,8 @@ class ClassModel:
 
 
 def moving_key_poses(values: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Which key poses (n,) move at :data:`STILL_SPEED` or faster (the others stand still)."""
-    return keypose_motion(values, times) >= STILL_SPEED
+    """Which key poses (n,) move at ``R.moving_speed`` or faster (the others stand still)."""
+    return keypose_motion(values, times) >= R.moving_speed
 
 
 def trim_still(values: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -94,7 +87,7 @@ def class_parts(model: "ClassModel") -> tuple[str, ...]:
     """The body parts (:data:`~mocapclass.body.layout.PARTS`) a class is about: the user's
     (``learn --parts``), else learned from its samples: the median over them of how far each part
     moves (:func:`~mocapclass.body.layout.parts_motion` over the moving key poses), each part moving
-    at least :data:`PART_SHARE` of the most moving one; the arms of a class whose legs are among
+    at least ``R.part_share`` of the most moving one; the arms of a class whose legs are among
     them only where they move more than the legs (a walk's arm swing follows its steps; a jump's
     arms lead). The legs for a walk (among plain walks, also where some samples' arms gesture;
     not where all of theirs do), one arm for a wave."""
@@ -107,25 +100,25 @@ def class_parts(model: "ClassModel") -> tuple[str, ...]:
     most = max(motion.values())
     if most <= 0:
         return PARTS
-    chosen = [p for p in PARTS if motion[p] >= PART_SHARE * most]
+    chosen = [p for p in PARTS if motion[p] >= R.part_share * most]
     if "legs" in chosen:
         chosen = [p for p in chosen if not p.endswith("_arm") or motion[p] > motion["legs"]]
     return tuple(chosen)
 
 
 def pieces(values: np.ndarray, times: np.ndarray, cyclic: bool) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The references a sample gives: its moving part, cut into UNIT_S stretches for a cyclic class."""
+    """The references a sample gives: its moving part, cut into R.cyclic_unit_s stretches for a cyclic class."""
     values, times = trim_still(values, times)
-    if not cyclic or times[-1] - times[0] <= UNIT_S * 1.5:
+    if not cyclic or times[-1] - times[0] <= R.cyclic_unit_s * 1.5:
         return [(values, times)]
     out, last_start = [], -np.inf
     for k in range(len(times)):
-        if times[k] - last_start < UNIT_S / 2:
+        if times[k] - last_start < R.cyclic_unit_s / 2:
             continue
-        end = int(np.searchsorted(times, times[k] + UNIT_S))
+        end = int(np.searchsorted(times, times[k] + R.cyclic_unit_s))
         if end >= len(times):
             break
-        if end - k < MIN_PIECE_KEY_POSES - 1:  # a long gap (a still pose before the first step): no swing
+        if end - k < R.min_piece_key_poses - 1:  # a long gap (a still pose before the first step): no swing
             continue
         out.append((values[k:end + 1], times[k:end + 1]))
         last_start = times[k]
@@ -208,9 +201,9 @@ def fit_class(name: str, samples: list[tuple], *, extractor: str,
 
     disagreement = group_norms(aligned - model).mean(axis=(0, 1))
     movement = group_norms(model - model.mean(axis=0)).mean(axis=0)
-    agreement = (movement + AGREEMENT_FLOOR) / (movement + AGREEMENT_FLOOR + disagreement)
+    agreement = (movement + R.agreement_floor) / (movement + R.agreement_floor + disagreement)
     bones = {joint: float(np.mean([b[joint] for _, _, b, *_ in samples])) for joint in BONE_PARENT}
-    bone_factor = np.array([min(1.0, bones[g] / BONE_REFERENCE) if g in bones else 1.0 for g, _ in GROUPS])
+    bone_factor = np.array([min(1.0, bones[g] / R.bone_reference) if g in bones else 1.0 for g, _ in GROUPS])
     importances = agreement * bone_factor
     importances /= importances.max()
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body.tracks import MIN_MOVING_FRAMES, MOVING_SPEED, motion_track, moving_span, plain_track
+from ..parameters import REPRESENTATION as R
+from ..body.tracks import motion_track, moving_span, plain_track
 from ..body.layout import TakeFeatures, activity
 from ..body.keyposes import KeyPoses
 from ..kernels import filters
@@ -60,7 +61,7 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
     whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
     limit anywhere is judged whole over its moving part, and is one segment if that names a
     class (not when the user set ``min_score``). A segment moving in fewer than
-    :data:`MIN_MOVING_FRAMES` frames keeps its class (CMU 131_01's standing after the walk was
+    :data:`R.min_moving_frames` frames keeps its class (CMU 131_01's standing after the walk was
     named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
     Segments ending at source frame ``decided`` or before are left as the windows found them."""
     if not r.fitted_.stretches.classes_:
@@ -77,7 +78,7 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
         if segment.end_frame <= decided:
             continue
         values = take.values[segment.first_feature:segment.last_feature + 1]
-        if np.count_nonzero(activity(values) >= MOVING_SPEED) < MIN_MOVING_FRAMES:
+        if np.count_nonzero(activity(values) >= R.moving_speed) < R.min_moving_frames:
             continue  # standing: nothing to align; the windows' class stays
         a, b = segment.first_feature, segment.last_feature
         assessed[a, b] = assess(r, take, a, b)
@@ -112,9 +113,9 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     names = r.fitted_.stretches.classes_
 
     def inside(s: Segment) -> bool:  # moving, or standing within the take's moving part (a bow's pause)
-        moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= MOVING_SPEED)
+        moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= R.moving_speed)
         overlap = min(s.last_feature, last) - max(s.first_feature, first) + 1
-        return moving >= MIN_MOVING_FRAMES or overlap > (s.last_feature - s.first_feature + 1) / 2
+        return moving >= R.min_moving_frames or overlap > (s.last_feature - s.first_feature + 1) / 2
 
     parts = [s for s in top if s.class_path in names and inside(s)]
     if not parts:
@@ -153,7 +154,7 @@ def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     covered = np.zeros(take.frame_count, dtype=bool)
     for s in top:
         covered[s.first_feature:s.last_feature + 1] = True
-    moving = filters.uniform((activity(take.values) >= MOVING_SPEED).astype(float),
+    moving = filters.uniform((activity(take.values) >= R.moving_speed).astype(float),
                              int(round(r.parameters_.min_pause_s * take.rate_hz))) > 0
     out = []
     for _, first, last in runs(np.where(moving & ~covered, 1, -1)):
