@@ -19,7 +19,7 @@ WALKS = [SAMPLES / "m21_walk.bvh", SAMPLES / "m21_female-walk.bvh"]
 
 def _readme_library_code() -> list[str]:
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("\n## Library"):]
+    section = text[text.index("\n## Python API"):]
     section = section[:section.index("\n## ", 1)]
     return re.findall(r"```python\n(.*?)```", section, re.S)
 
