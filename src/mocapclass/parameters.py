@@ -35,6 +35,10 @@ def _p(default, unit: str, doc: str):
     return field(default=default, metadata={"unit": unit, "doc": doc})
 
 
+def _items(constants) -> list[tuple[str, object, str, str]]:
+    return [(f.name, getattr(constants, f.name), f.metadata["unit"], f.metadata["doc"]) for f in fields(constants)]
+
+
 @dataclass(frozen=True)
 class Parameters:
     """The operating point of a recognition (frozen: :meth:`with_` makes a changed copy)."""
@@ -80,7 +84,7 @@ class Parameters:
 
     def items(self) -> list[tuple[str, object, str, str]]:
         """(name, value, unit, meaning) of every parameter."""
-        return [(f.name, getattr(self, f.name), f.metadata["unit"], f.metadata["doc"]) for f in fields(self)]
+        return _items(self)
 
     def as_strings(self) -> dict[str, str]:
         """Each value as text (a tuple's items separated by spaces), as a store keeps them."""
@@ -170,7 +174,7 @@ class Representation:
 
     def items(self) -> list[tuple[str, object, str, str]]:
         """(name, value, unit, meaning) of every constant."""
-        return [(f.name, getattr(self, f.name), f.metadata["unit"], f.metadata["doc"]) for f in fields(self)]
+        return _items(self)
 
 
 REPRESENTATION = Representation()

@@ -5,16 +5,8 @@ A take is resampled by time to :data:`FEATURE_RATE_HZ`; forward kinematics on th
 gives world positions, which are expressed relative to the pelvis (midpoint of the thighs) in a frame
 that turns with the body's heading, and divided by the leg length. This removes actor size, units,
 facing direction and rest-pose conventions, so a CMU take (120 fps, 31 joints) and a Bandai-Namco
-take (30 fps, 22 joints, bones along +X) of the same motion give close features.
-
-Features come in groups, one per canonical joint plus ``root`` and ``angles``; importances and
-similarities work per group (the thesis's per-joint comparison):
-
-- ``root``: pelvis velocity (forward, left, up) in leg lengths per second, pelvis height above the
-  ground, yaw rate (rad/s), left and right foot heights above the ground;
-- each joint of :data:`FEATURE_JOINTS`: position (forward, left, up) relative to its anchor (see
-  :data:`ANCHOR`) in units of its body part, and its velocity in that frame, per second;
-- ``angles``: knee and elbow angles in radians (pi = straight).
+take (30 fps, 22 joints, bones along +X) of the same motion give close features. The columns and
+their groups are :mod:`~mocapclass.body.layout`'s.
 """
 
 from __future__ import annotations

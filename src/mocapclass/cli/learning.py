@@ -14,7 +14,6 @@ if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --h
     pass
 
 def cmd_learn(args) -> int:
-    from ..api import measure_store
     from ..body.layout import parse_parts
     from ..store.learned import LearnedStore, split_class_path
     from ..library.pipeline import learn_class
@@ -67,20 +66,25 @@ def cmd_learn(args) -> int:
     ranked = ", ".join(f"{g} {w:.2f}" for g, w in model.ranked_importances()[:args.top])
     print(f"  most important: {ranked}")
     print(f"  body parts: {parts_text(model)}")
-    if args.no_save:
+    return saved(store, {args.class_path: model}, args.no_save)
+
+
+def saved(store, models: dict, no_save: bool) -> int:
+    """Save ``models`` into the store together (unless ``no_save``), measure it, and say so."""
+    from ..api import measure_store
+    if no_save:
         print("  not saved (--no-save)")
-    else:
-        store.save(args.class_path, model)
-        print(f"  saved to {store.xml_path}")
-        recognizer = measure_store(store)
-        if recognizer is not None:
-            print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
+        return 0
+    store.save_all(models)
+    print(f"  saved to {store.xml_path}")
+    recognizer = measure_store(store)
+    if recognizer is not None:
+        print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
     return 0
 
 
 def learn_labels_command(args) -> int:
     """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
-    from ..api import measure_store
     from ..library.pipeline import learn_label_file
     from ..outputs.labels import LabelsError
     from ..recognition.model import ClassLearner
@@ -123,15 +127,7 @@ def learn_labels_command(args) -> int:
         seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)
         print(f"{cls}: {count} stretch{'es' if count != 1 else ''} ({seconds:.2f} s), {models[cls].length} key poses in the model"
               + (", cyclic" if models[cls].cyclic else "") + f", body parts {parts_text(models[cls])}")
-    if args.no_save:
-        print("  not saved (--no-save)")
-        return 0
-    store.save_all({cls: models[cls] for cls in classes})
-    print(f"  saved to {store.xml_path}")
-    recognizer = measure_store(store)
-    if recognizer is not None:
-        print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
-    return 0
+    return saved(store, {cls: models[cls] for cls in classes}, args.no_save)
 
 
 def cmd_classes(args) -> int:
