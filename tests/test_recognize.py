@@ -156,3 +156,24 @@ def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
             walk[s.start_frame:s.end_frame + 1] = True
         assert walk[first:last + 1].mean() >= share, test
         assert walk[first:last + 1].sum() >= 0.8 * walk.sum(), test  # where it walks (and slows to a stop)
+
+
+def test_a_recognizer_is_an_estimator_its_options_stored_its_fit_returned():
+    """``__init__`` only stores its options; ``fit`` returns the recognizer with its fitted state
+    ending in ``_``; a clone from ``get_params`` fit on the same models answers the same on a real
+    take; nothing fitted is shared through the module (a second fit on other models changes
+    nothing of the first)."""
+    from mocapclass.store.learned import LearnedStore
+    store = LearnedStore(SAMPLES.parent.parent / "learned")
+    models = store.load()
+    unfit = Recognizer(min_score=None, parameters=store.parameters())
+    assert not [k for k in vars(unfit) if k.endswith("_")]
+    fitted = unfit.fit(models, shipped_background(), store.saved_fit())
+    assert fitted is unfit and fitted.fitted_.limits and set(fitted.models_) == set(models)
+    take = read_features(str(SAMPLES / "xia_neutral_01_000.bvh"))
+    before = [(s.cls, s.start_frame, s.end_frame, s.score) for s in fitted.recognize(take).segments]
+    clone = Recognizer(**fitted.get_params()).fit(models, shipped_background())
+    assert [(s.cls, s.start_frame, s.end_frame, s.score) for s in clone.recognize(take).segments] == before
+    other = Recognizer().fit({"walk": models["walk"], "run": models["run"]}, shipped_background())
+    assert set(other.limits_) == {"walk", "run"} and set(fitted.limits_) == set(models)
+    assert [(s.cls, s.start_frame, s.end_frame, s.score) for s in fitted.recognize(take).segments] == before
