@@ -45,6 +45,7 @@ from ..body.tracks import key_pose_track
 from ..parameters import DEFAULT, Parameters
 from . import fitting
 from .compare import ReferenceSet
+from .deciders import DECIDERS
 from .fitting import Fitted, SavedFit, fit_key
 from .lanes import composed as composed_segments
 from .lanes import parent_of
@@ -52,7 +53,6 @@ from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
 from .segments import moving_frames, probabilities, segment_details, segments_of
-from .deciders import DECIDERS
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
