@@ -195,6 +195,8 @@ def test_a_fit_saved_by_another_version_is_refused_and_remade(tmp_path, monkeypa
     assert not before.remeasured_
     old_name = store.xml_path.read_text().split('fitted="')[1].split('"')[0]
     monkeypatch.setattr(fitting, "__version__", "99.0.0")
+    other = store.recognizer(min_score=0.6)  # not the fit learn measures: used, not kept
+    assert other.remeasured_ and old_name in store.xml_path.read_text()
     upgraded = store.recognizer()
     assert upgraded.remeasured_ and upgraded.fitted_.key != before.fitted_.key
     assert _segments(upgraded.recognize(take)) == _segments(before.recognize(take))

@@ -92,9 +92,9 @@ def open_store(directory) -> LearnedStore | None:
     return LearnedStore(found) if found else None
 
 
-def load_models(args) -> tuple[dict, Parameters, object] | None:
-    """The classes to recognize with (--store, else ./learned, else the shipped model), the
-    store's operating point and what its last learn measured (its saved fit); None with the error
+def load_models(args) -> tuple[LearnedStore, dict, Parameters, object] | None:
+    """The store to recognize with (--store, else ./learned, else the shipped model), its classes,
+    its operating point and what its last learn measured (its saved fit); None with the error
     printed when there are none. Damaged classes are left out with a warning."""
     store = open_store(args.store)
     if store is None or not store.exists():
@@ -111,10 +111,10 @@ def load_models(args) -> tuple[dict, Parameters, object] | None:
     if not models:
         print_error(f"{store.xml_path}: holds no usable class with a model")
         return None
-    return models, parameters, saved
+    return store, models, parameters, saved
 
 
-def models_and_takes(args) -> tuple[dict, Parameters, object, list[str]] | None:
+def models_and_takes(args) -> tuple[LearnedStore, dict, Parameters, object, list[str]] | None:
     """The classes to recognize with, the store's operating point and the takes named (folders
     expanded with -r); None with the error printed."""
     from ..io.takes import collect_takes

@@ -19,7 +19,6 @@ def cmd_recognize(args) -> int:
     from ..outputs.labels import check_labels_path, write_labels
     from ..store.learned import LearnedStore
     from ..outputs.records import error_line, json_line, text_lines, write_mpeg7
-    from ..api import Classifier
     from ..library.pipeline import recognize_takes
     from ..outputs.timeline import write_timeline
     if args.follow:
@@ -27,7 +26,7 @@ def cmd_recognize(args) -> int:
     loaded = models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters, saved, specs = loaded
+    store, models, parameters, saved, specs = loaded
     if args.plot and args.plot.lower().endswith(".svg") and len(specs) > 1:
         print_error(f"--plot {args.plot}: one picture for {len(specs)} takes; give a folder instead")
         return EXIT_BAD_INPUT
@@ -38,7 +37,7 @@ def cmd_recognize(args) -> int:
             print_error(f"--labels {exc}")
             return EXIT_BAD_INPUT
     labelled = []
-    recognizer = Classifier(min_score=args.min_score, parameters=parameters).add(models, saved).recognizer
+    recognizer = store.recognizer(models=models, saved=saved, min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
     failed, results = 0, []
     for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args),
@@ -99,7 +98,7 @@ def stream_store(args) -> Classifier | None:
     loaded = load_models(args)
     if loaded is None:
         return None
-    models, parameters, saved = loaded
+    _, models, parameters, saved = loaded
     return Classifier(min_score=args.min_score, parameters=parameters).add(models, saved)
 
 
@@ -132,19 +131,18 @@ def run_stream(stream, frames, args, rows) -> int:
 
 
 def cmd_report(args) -> int:
-    from ..api import Classifier
     from ..library.pipeline import recognize_takes
     from ..outputs.report import report_path, take_page, write_reports
     loaded = models_and_takes(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters, saved, specs = loaded
+    store, models, parameters, saved, specs = loaded
     try:
         out = report_path(specs, args.out)
     except ValueError as exc:
         print_error(f"--out {exc}")
         return EXIT_BAD_INPUT
-    recognizer = Classifier(min_score=args.min_score, parameters=parameters).add(models, saved).recognizer
+    recognizer = store.recognizer(models=models, saved=saved, min_score=args.min_score)
     results = recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args), page=take_page, reading=reading(args))
     failed = 0
     for _, written, error in write_reports(results, out, len(specs) > 1):
@@ -161,7 +159,7 @@ def cmd_cut(args) -> int:
     loaded = load_models(args)
     if loaded is None:
         return EXIT_BAD_INPUT
-    models, parameters, saved = loaded
+    _, models, parameters, saved = loaded
     how = reading(args)
     classifier = Classifier(min_score=args.min_score, parameters=parameters, strict=how.strict, skeleton=how.skeleton,
                             fps=how.fps).add(models, saved)

@@ -242,21 +242,26 @@ class LearnedStore:
                                      "(relearn a class or run 'mocapclass learn' again to measure it)")
                 return None
 
-    def recognizer(self, background: Background | None = None, *, keep: bool = True, **options) -> Recognizer:
-        """A :class:`~mocapclass.recognition.recognizer.Recognizer` fit on the store's classes at its
-        operating point (``options``: the recognizer's, ``parameters`` by default the store's),
-        with the shipped background unless ``background``, from what the last learn saved where
-        that is still this version's fit; a fit measured again is kept in the store (``keep``,
-        where the store can be written), so the next command loads it."""
+    def recognizer(self, background: Background | None = None, *, models: dict[str, ClassModel] | None = None,
+                   saved: SavedFit | None = None, keep: bool = True, **options) -> Recognizer:
+        """A :class:`~mocapclass.recognition.recognizer.Recognizer` fit on the store's classes
+        (``models``: as :meth:`load` gave them, read here by default) at its operating point
+        (``options``: the recognizer's, ``parameters`` by default the store's), with the shipped
+        background unless ``background``, from what the last learn saved (``saved``, read here by
+        default) where that is still this version's fit. Where it was not, and the fit is the one
+        ``learn`` measures (the store's own options and background), the fit measured again is kept
+        in the store (``keep``, where the store can be written), so the next command loads it."""
         from ..recognition.recognizer import Recognizer
 
-        models = self.load()
+        models = self.load() if models is None else models
         if not models:
             raise ValueError(f"{self.xml_path}: no usable classes in the store")
-        saved = self.saved_fit()
-        recognizer = Recognizer(**{"parameters": self.parameters(), **options}).fit(
+        saved = self.saved_fit() if saved is None else saved
+        parameters = self.parameters()
+        recognizer = Recognizer(**{"parameters": parameters, **options}).fit(
             models, shipped_background() if background is None else background, saved)
-        if keep and recognizer.remeasured_ and not options and not self.damaged and os.access(self.directory, os.W_OK):
+        own = background is None and recognizer.get_params() == Recognizer(parameters=parameters).get_params()
+        if keep and own and recognizer.remeasured_ and not self.damaged and os.access(self.directory, os.W_OK):
             try:
                 self.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays())
             except OSError:
