@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import os
+import sys
 import tempfile
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
@@ -91,7 +92,8 @@ class Classifier:
         --labels`` writes (edited), or an ELAN document (a tier per class; ``take``: the take it
         labels, over the one it names). Raises :class:`~mocapclass.outputs.labels.LabelsError` naming
         every row that cannot be learned from; nothing is learned then."""
-        models, _, _ = learn_label_file(path, self._learner, take, reading=self.reading)
+        models, _, _ = learn_label_file(path, self._learner, take, reading=self.reading,
+                                        cyclic_before={n for n, m in self.models_.items() if m.cyclic})
         return self.add(models)
 
     def add(self, models: dict[str, ClassModel], saved: SavedFit | None = None) -> "Classifier":
@@ -246,8 +248,10 @@ DEMO_HELD_OUT = ("xia_neutral_01_000.bvh", "dataset-1_run_active_001.bvh", "snu_
 
 
 def find_samples(samples: str | os.PathLike | None = None) -> Path | None:
-    """The bundled sample takes: ``samples``, else ./data/samples, else beside the source checkout."""
-    candidates = [Path(samples)] if samples else [Path("data/samples"), Path(__file__).resolve().parents[2] / "data" / "samples"]
+    """The bundled sample takes: ``samples``, else ./data/samples, else those installed with the
+    package (``<prefix>/share/mocapclass/samples``), else beside the source checkout."""
+    candidates = [Path(samples)] if samples else [Path("data/samples"), Path(sys.prefix) / "share" / "mocapclass" / "samples",
+                                                  Path(__file__).resolve().parents[2] / "data" / "samples"]
     return next((p for p in candidates if (p / "labels.csv").exists()), None)
 
 

@@ -99,14 +99,15 @@ def learn_labels_command(args) -> int:
         print_error("learn --labels: --parts sets one class's parts; learn that class on its own with it")
         return EXIT_BAD_INPUT
     store = LearnedStore(args.store)
-    if not args.no_save and store.exists():
-        store.classes()  # an unusable store stops us before any work
+    before = set()
+    if store.exists():
+        before = {node.path for node in store.flat() if node.cyclic}  # an unusable store stops us before any work
     cyclic = True if args.cyclic else {c.strip() for c in (args.cyclic_classes or "").split(",") if c.strip()}
     print(f"learning the classes of {args.labels}", file=sys.stderr)
     try:
         learner = ClassLearner(keyposes=args.keyposes, tau=args.tau, delta=args.delta, cyclic=cyclic)
         models, takes, labels = learn_label_file(args.labels, learner, args.take, progress=lambda done, total, take: print(
-            f"  [{done}/{total}] {take}", file=sys.stderr), reading=reading(args))
+            f"  [{done}/{total}] {take}", file=sys.stderr), reading=reading(args), cyclic_before=before)
     except LabelsError as exc:
         for line in exc.lines:
             print_error(line)
@@ -122,6 +123,17 @@ def learn_labels_command(args) -> int:
     if unknown:
         print_warning(f"--cyclic-classes: {', '.join(unknown)} not in {args.labels}")
     classes = sorted({label.class_path for label in labels})
+    said = {label.class_path: label.cyclic for label in labels if label.cyclic is not None}
+
+    def why(cls):  # where a class's cyclic flag came from
+        if args.cyclic or cls in cyclic:
+            return "--cyclic" if args.cyclic else "--cyclic-classes"
+        return "the file's cyclic column" if said.get(cls) else "as the store had it"
+
+    looped = [cls for cls in classes if models[cls].cyclic]
+    print(f"cyclic: {', '.join(f'{c} ({why(c)})' for c in looped)}" if looped else
+          "cyclic: none (--cyclic-classes A,B or a cyclic column marks classes that repeat, as walk and run)",
+          file=sys.stderr)
     for cls in classes:
         count = sum(label.class_path == cls for label in labels)
         seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)

@@ -41,7 +41,7 @@ def cmd_describe(args) -> int:
 
 
 def cmd_search(args) -> int:
-    from ..library.search import find_descriptions, search_library, xpath
+    from ..library.search import find_descriptions, library_classes, search_library, unknown_classes, xpath
     from lxml import etree
     if args.xpath:
         try:
@@ -61,6 +61,19 @@ def cmd_search(args) -> int:
         return EXIT_BAD_INPUT
     for message in errors:
         print_error(message)
+    if not found and not errors:
+        known = library_classes(args.paths, args.catalog)
+        unknown = unknown_classes(args.query, known)
+        for name, near in unknown:
+            hint = f"; did you mean {' or '.join(near)}?" if near else ""
+            print(f"mocapclass: no take holds class {name!r}{hint} (the library's classes: "
+                  f"{', '.join(known) or 'none'})", file=sys.stderr)
+        if not unknown:
+            limits = [f"{flag} {value:g}" for flag, value in (("--min-duration", args.min_duration),
+                      ("--max-duration", args.max_duration), ("--min-score", args.min_score)) if value is not None]
+            together = " overlapping" if "+" in args.query.strip("+") else ""
+            print(f"mocapclass: no{together} segments of {args.query} in the library"
+                  + (f" with {', '.join(limits)}" if limits else ""), file=sys.stderr)
     for hit in found:
         print(json.dumps(hit.as_dict()) if args.json else f"{shown(hit.take)}  {hit.class_path}  "
               f"{hit.first_frame}-{hit.last_frame}  {hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")

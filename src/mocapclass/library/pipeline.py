@@ -9,7 +9,7 @@ whatever the start method of its processes.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from dataclasses import replace
 
 from ..errors import MocapFormatError
@@ -107,12 +107,14 @@ def learn_labels(labels: list[Label], learner: ClassLearner, *, errors: list[str
 
 
 def learn_label_file(path: str | os.PathLike, learner: ClassLearner, take: str | os.PathLike | None = None, *,
-                     progress=None, reading: Reading = AS_THEY_ARE
+                     progress=None, reading: Reading = AS_THEY_ARE, cyclic_before: Collection[str] = ()
                      ) -> tuple[dict[str, ClassModel], list[TakeFeatures], list[Label]]:
     """Every class a label file names (the CSV ``recognize --labels`` writes, or an ELAN document;
     ``take``: the take an ELAN document labels), learned by ``learner`` from the frames it gives:
     the models by class, the stretches' features and their labels (class paths written as a store
-    keeps them). Every row that cannot be read or learned from is raised together as one
+    keeps them). A class is cyclic where ``learner`` says so, where the file's ``cyclic`` column
+    says so, or where it was before (``cyclic_before``: a store's cyclic classes) and the file does
+    not say otherwise. Every row that cannot be read or learned from is raised together as one
     :class:`~mocapclass.outputs.labels.LabelsError`, in the file's order, and nothing is learned."""
     try:
         labels, errors = read_labels(path, take), []
@@ -124,6 +126,11 @@ def learn_label_file(path: str | os.PathLike, learner: ClassLearner, take: str |
             named.append(replace(label, class_path="/".join(split_class_path(label.class_path))))
         except ValueError as exc:
             errors.append(f"{label.where}: {exc}")
+    if learner.cyclic is not True:
+        said = {label.class_path: label.cyclic for label in named if label.cyclic is not None}
+        asked = set() if learner.cyclic is False else set(learner.cyclic)
+        cyclic = asked | {c for c, yes in said.items() if yes} | (set(cyclic_before) - set(said))
+        learner = ClassLearner(keyposes=learner.keyposes, tau=learner.tau, delta=learner.delta, cyclic=cyclic)
     models, takes = learn_labels(named, learner, errors=errors, progress=progress, reading=reading)
     return models, takes, named
 

@@ -10,6 +10,7 @@ finds stretches where segments of both overlap; :func:`xpath` passes an XPath to
 
 from __future__ import annotations
 
+import difflib
 import os
 import re
 from dataclasses import asdict, dataclass
@@ -288,6 +289,36 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
         except MocapFormatError as exc:
             errors.append(str(exc))
     return search(query, hits, min_duration, max_duration, min_score)[:limit], errors
+
+
+def library_classes(paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None) -> list[str]:
+    """The class paths a described library's segments name: its catalog's (``catalog``, default
+    ``<first path>/.mocapclass/catalog.sqlite``), else its descriptions' under ``paths``."""
+    paths = [os.fspath(p) for p in paths]
+    chosen = catalog or default_catalog(paths)
+    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+        with Catalog(chosen, create=False) as book:
+            return sorted(set(book.class_paths()))
+    names = set()
+    for path in find_descriptions(paths):
+        try:
+            names |= {hit.class_path for hit in read_description(path)}
+        except MocapFormatError:
+            continue
+    return sorted(names)
+
+
+def unknown_classes(query: str, known: list[str]) -> list[tuple[str, list[str]]]:
+    """Each class of ``query`` that no class path of ``known`` matches (:func:`class_matches`), with
+    the known names nearest it: those differing only in case first, then the close spellings."""
+    lower = {n.lower(): n for n in sorted({part for path in known for part in path.split("/")} | set(known))}
+    out = []
+    for part in (p.strip() for p in query.split("+") if p.strip()):
+        if any(class_matches(path, part) for path in known):
+            continue
+        near = [lower[m] for m in difflib.get_close_matches(part.lower(), list(lower), n=3, cutoff=0.6)]
+        out.append((part, near))
+    return out
 
 
 def xpath(expression: str, descriptions: list[Path]) -> list[tuple[Path, object]]:

@@ -183,6 +183,7 @@ class Label:
     last: int | None = None
     start_s: float | None = None
     end_s: float | None = None
+    cyclic: bool | None = None  # what the file says of its class (a CSV's optional cyclic column), None: nothing
 
     def frames(self, fps: float) -> tuple[int, int]:
         """First and last frame (inclusive) at the take's rate ``fps``."""
@@ -246,6 +247,7 @@ def _read_csv(path: Path) -> list[Label]:
     if missing:
         raise LabelsError([f"{path}:1: no column {', '.join(missing)} (the header needs {', '.join(needed)})"])
     at = {h: header.index(h) for h in needed}
+    cyclic_at = header.index("cyclic") if "cyclic" in header else None
     out, errors = [], []
     for line, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
@@ -265,10 +267,17 @@ def _read_csv(path: Path) -> list[Label]:
         if first < 0 or last < first:
             errors.append(f"{where}: frames {first}-{last} (first from 0, last not before it)")
             continue
-        out.append(Label(_resolved(take, path), cls, where, first, last))
+        said = row[cyclic_at].strip().lower() if cyclic_at is not None and cyclic_at < len(row) else ""
+        if said not in _CYCLIC:
+            errors.append(f"{where}: cyclic {said!r} is not yes or no (true, false, 1, 0, or empty)")
+            continue
+        out.append(Label(_resolved(take, path), cls, where, first, last, cyclic=_CYCLIC[said]))
     if errors:
         raise LabelsError(errors, out)
     return out
+
+
+_CYCLIC = {"": None, "yes": True, "true": True, "1": True, "y": True, "no": False, "false": False, "0": False, "n": False}
 
 
 def _read_eaf(path: Path, take: str | None) -> list[Label]:
