@@ -106,7 +106,7 @@ def test_learn_classes_forget(tmp_path):
     summary = result.stdout.splitlines()
     assert summary[0].startswith("walk: 6 takes, mean length ")
     assert " key poses in the model, learned in " in summary[0]
-    assert summary[1].startswith("  most important: ") and "foot" in summary[1]
+    assert summary[1].startswith("  most important on its parts: ") and "foot" in summary[1]
     assert "[6/6]" in result.stderr  # progress
     jumps = [f"{f}:0-60" for f in _sample_files("jump")[:3]]
     assert run_cli("learn", "jump/takeoff", "--store", store, *jumps).returncode == 0

@@ -90,3 +90,62 @@ def test_the_demo_runs_in_an_empty_folder_and_the_package_ships_its_takes(tmp_pa
     labels = list(csv.DictReader(open(SAMPLES / "labels.csv", newline="")))
     assert {"samples/labels.csv", "learned/learned_data.xml"} <= shared
     assert {f"samples/{r['file']}" for r in labels if "/" not in r["file"]} <= shared
+
+
+def _write_rows(path, rows, delimiter=","):
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, delimiter=delimiter)
+        writer.writerows(rows)
+
+
+def test_learn_labels_warns_of_fragments_and_names_the_rows(tmp_path):
+    """A 10-frame stretch of walk among whole walks is learned, with a warning naming its row."""
+    header = ["take", "class", "start_frame_from_0", "end_frame_from_0_inclusive"]
+    rows = [header] + [[str(SAMPLES / f), "walk", "0", "120"] for f in WALKS] + [[str(SAMPLES / WALKS[0]), "walk", "20", "29"]]
+    labels = tmp_path / "labels.csv"
+    _write_rows(labels, rows)
+    done = run_cli("learn", "--labels", labels, "--store", tmp_path / "store", "--cyclic-classes", "walk")
+    assert done.returncode == 0, done.stderr
+    warned = [line for line in done.stderr.splitlines() if "learned as a sample all the same" in line]
+    assert len(warned) == 1 and warned[0].startswith(f"mocapclass: warning: {labels}:5: walk over 10 frames")
+
+
+def test_label_file_messages_say_what_to_fix(tmp_path):
+    """Wrong columns name the ones found; a semicolon-separated CSV (a spreadsheet in another locale)
+    is read; forget of a misspelt class suggests the near one and lists the store's classes."""
+    wrong = tmp_path / "wrong.csv"
+    _write_rows(wrong, [["file", "label", "from", "to"], [str(SAMPLES / WALKS[0]), "walk", "0", "100"]])
+    done = run_cli("learn", "--labels", wrong, "--store", tmp_path / "store")
+    assert done.returncode == 2 and "it has file, label, from, to" in done.stderr
+    semicolons = tmp_path / "semicolons.csv"
+    _write_rows(semicolons, [["take", "class", "start_frame_from_0", "end_frame_from_0_inclusive"]]
+                + [[str(SAMPLES / f), "walk", "0", "120"] for f in WALKS[:2]], delimiter=";")
+    store = tmp_path / "store"
+    done = run_cli("learn", "--labels", semicolons, "--store", store)
+    assert done.returncode == 0, done.stderr
+    forget = run_cli("forget", "wlak", "--store", store)
+    assert forget.returncode == 1 and "did you mean walk?" in forget.stderr and "(its classes: walk)" in forget.stderr
+
+
+def test_learn_ranks_the_joints_of_the_class_s_own_parts(tmp_path):
+    """A right-hand wave's most important joints are on its right arm, and learn says what the
+    weights mean (real Bandai-Namco byes)."""
+    byes = sorted((SAMPLES / "gestures").glob("dataset-1_bye_*.bvh"))
+    done = run_cli("learn", "bye", *byes, "--no-save")
+    assert done.returncode == 0, done.stderr
+    line = next(x for x in done.stdout.splitlines() if "most important" in x)
+    ranked = line.split(":", 1)[1].split("(")[0]
+    assert "body parts: right_arm" in done.stdout
+    assert [j.strip().split()[0] for j in ranked.split(",")] and all(
+        j.strip().startswith("right_") for j in ranked.split(",")), line
+    assert "how alike its samples move it" in line
+
+
+def test_a_cut_short_fbx_says_so_as_a_cut_short_bvh_does(tmp_path):
+    """A real binary FBX take cut in half: the one-line error says the file is cut short."""
+    (source,) = (SAMPLES / "fbx").glob("*.fbx")
+    half = tmp_path / "half.fbx"
+    half.write_bytes(source.read_bytes()[:source.stat().st_size // 2])
+    done = run_cli("info", half)
+    assert done.returncode == 2 and f"mocapclass: error: {half}: byte " in done.stderr
+    assert "the file is cut short" in done.stderr and "Traceback" not in done.stderr

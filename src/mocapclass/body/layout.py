@@ -127,6 +127,12 @@ _SIDE_PART_JOINTS = {
        for side in ("left", "right")}}
 
 
+def joints_of(parts: tuple[str, ...]) -> list[str]:
+    """The feature joints on ``parts`` (:data:`PARTS`), in :data:`FEATURE_JOINTS` order."""
+    kept = {int(k) for p in parts for k in _SIDE_PART_JOINTS[p]}
+    return [j for k, j in enumerate(FEATURE_JOINTS) if k in kept]
+
+
 def parse_parts(text: str) -> tuple[str, ...]:
     """``legs,arms`` -> the :data:`PARTS` named (``arms`` is both), in :data:`PARTS` order; a
     ValueError naming what is not a part."""

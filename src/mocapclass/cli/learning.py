@@ -63,8 +63,10 @@ def cmd_learn(args) -> int:
           f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
           f"(model {model.learning_time_s:.3f} s)")
     model.parts = parts
-    ranked = ", ".join(f"{g} {w:.2f}" for g, w in model.ranked_importances()[:args.top])
-    print(f"  most important: {ranked}")
+    from ..recognition.model import class_parts
+    on = class_parts(model)
+    ranked = ", ".join(f"{g} {w:.2f}" for g, w in (model.ranked_importances(on) or model.ranked_importances())[:args.top])
+    print(f"  most important on its parts: {ranked} (a joint's weight: how alike its samples move it, 1 the most)")
     print(f"  body parts: {parts_text(model)}")
     return saved(store, {args.class_path: model}, args.no_save)
 
@@ -85,7 +87,7 @@ def saved(store, models: dict, no_save: bool) -> int:
 
 def learn_labels_command(args) -> int:
     """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
-    from ..library.pipeline import learn_label_file
+    from ..library.pipeline import fragments, learn_label_file
     from ..outputs.labels import LabelsError
     from ..recognition.model import ClassLearner
     from ..store.learned import LearnedStore
@@ -119,6 +121,8 @@ def learn_labels_command(args) -> int:
     except (MocapFormatError, ValueError) as exc:
         print_error(f"{exc}; nothing learned")
         return EXIT_BAD_INPUT
+    for line in fragments(labels, takes, models):
+        print_warning(line)
     unknown = sorted(cyclic - set(models)) if isinstance(cyclic, set) else []
     if unknown:
         print_warning(f"--cyclic-classes: {', '.join(unknown)} not in {args.labels}")
@@ -196,7 +200,12 @@ def cmd_forget(args) -> int:
         print_error(str(exc))
         return EXIT_BAD_INPUT
     if not removed:
-        print_error(f"no class {args.class_path!r} in {args.store}/")
+        import difflib
+        store = LearnedStore(args.store)
+        known = [node.path for node in store.flat()] if store.exists() else []
+        near = difflib.get_close_matches(args.class_path, known, n=3, cutoff=0.6)
+        print_error(f"no class {args.class_path!r} in {args.store}/" + (f"; did you mean {' or '.join(near)}?" if near else "")
+                    + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)"))
         return 1
     print(f"forgot {', '.join(removed)}")
     measure_store(LearnedStore(args.store))

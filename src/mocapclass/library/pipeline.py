@@ -12,7 +12,10 @@ import os
 from collections.abc import Collection, Iterator
 from dataclasses import replace
 
+import numpy as np
+
 from ..errors import MocapFormatError
+from ..parameters import REPRESENTATION as R
 from .dispatch import Scheduler, run, shared
 from ..body.layout import TakeFeatures
 from ..body.features import extract_features
@@ -133,6 +136,25 @@ def learn_label_file(path: str | os.PathLike, learner: ClassLearner, take: str |
         learner = ClassLearner(keyposes=learner.keyposes, tau=learner.tau, delta=learner.delta, cyclic=cyclic)
     models, takes = learn_labels(named, learner, errors=errors, progress=progress, reading=reading)
     return models, takes, named
+
+
+def fragments(labels: list[Label], takes: list[TakeFeatures], models: dict[str, ClassModel]) -> list[str]:
+    """The labelled stretches too short to be a sample of their class, each a ``FILE:LINE`` line: under
+    half the median length of the class's stretches in the file, or, for a cyclic class, under a
+    cycle (``R.cyclic_unit_s``). They are learned all the same; a person deletes or widens them."""
+    by_class: dict[str, list[float]] = {}
+    for label, take in zip(labels, takes):
+        by_class.setdefault(label.class_path, []).append(take.duration_s)
+    out = []
+    for label, take in zip(labels, takes):
+        median = float(np.median(by_class[label.class_path]))
+        least = max(median / 2, R.cyclic_unit_s if models[label.class_path].cyclic else 0.0)
+        if take.duration_s < least:
+            why = (f"under a cycle ({R.cyclic_unit_s:g} s) of a cyclic class" if least > median / 2 else
+                   f"under half the class's median stretch ({median:.2f} s)")
+            out.append(f"{label.where}: {label.class_path} over {take.source_frame_count} frames ({take.duration_s:.2f} s) "
+                       f"is {why}: learned as a sample all the same (widen the row or delete it)")
+    return out
 
 
 def _recognize_one(spec: str) -> TakeResult:

@@ -238,14 +238,20 @@ def read_labels(path: str | os.PathLike, take: str | os.PathLike | None = None) 
 
 def _read_csv(path: Path) -> list[Label]:
     with open(path, newline="", encoding="utf-8-sig") as f:  # a spreadsheet may lead with a byte-order mark
-        rows = list(csv.reader(f))
+        text = f.read()
+    first = text.split("\n", 1)[0]
+    # a spreadsheet set to another locale separates with ";" (or a tab): the header line says which
+    delimiter = max(",;\t", key=first.count) if any(d in first for d in ",;\t") else ","
+    rows = list(csv.reader(io.StringIO(text), delimiter=delimiter))
     if not rows:
         raise LabelsError([f"{path}: empty (expected the header {','.join(CSV_HEADER[:4])},...)"])
     header = [h.strip().lower() for h in rows[0]]
     needed = CSV_HEADER[:4]
     missing = [h for h in needed if h not in header]
     if missing:
-        raise LabelsError([f"{path}:1: no column {', '.join(missing)} (the header needs {', '.join(needed)})"])
+        found = ", ".join(h for h in header if h) or "none"
+        raise LabelsError([f"{path}:1: no column {', '.join(missing)} (the header needs {', '.join(needed)}; "
+                           f"it has {found})"])
     at = {h: header.index(h) for h in needed}
     cyclic_at = header.index("cyclic") if "cyclic" in header else None
     out, errors = [], []

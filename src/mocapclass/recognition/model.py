@@ -22,7 +22,8 @@ import numpy as np
 
 from ..parameters import REPRESENTATION as R
 from .compare import dtw, group_distances, group_norms, match_references
-from ..body.layout import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, keypose_motion, parts_motion)
+from ..body.layout import (BONE_PARENT, FEATURE_COUNT, GROUPS, PARTS, TakeFeatures, columns, joints_of, keypose_motion,
+                           parts_motion)
 from ..body.tracks import motion_track, moving_span, plain_track
 from ..body.keyposes import EXTRACTORS, KeyPoses, make_extractor
 
@@ -65,8 +66,14 @@ class ClassModel:
         return (f"ClassModel(name={self.name!r}, key_poses={self.length}, exemplars={len(self.exemplars)}, "
                 f"cyclic={self.cyclic}, extractor={self.extractor!r})")
 
-    def ranked_importances(self) -> list[tuple[str, float]]:
-        return sorted(zip((g for g, _ in GROUPS), self.importances.tolist()), key=lambda p: -p[1])
+    def ranked_importances(self, parts: tuple[str, ...] | None = None) -> list[tuple[str, float]]:
+        """The feature groups by weight (how alike the class's samples move them: 1 the most),
+        highest first; with ``parts``, only the joints on those body parts."""
+        ranked = sorted(zip((g for g, _ in GROUPS), self.importances.tolist()), key=lambda p: -p[1])
+        if parts is None:
+            return ranked
+        kept = set(joints_of(parts))
+        return [(g, w) for g, w in ranked if g in kept]
 
 
 def moving_key_poses(values: np.ndarray, times: np.ndarray) -> np.ndarray:

@@ -124,6 +124,9 @@ class _BinaryReader:
                 continue
             start = pos + header.size
             values_end = start + name_length + size
+            if end > len(data) and start + name_length <= values_end <= end:
+                raise self.error(pos, f"bad node record: it ends at byte {end}, past the file's end at byte "
+                                      f"{len(data)}: the file is cut short (or damaged)")
             if not start + name_length <= values_end <= end <= limit:
                 raise self.error(pos, f"bad node record: end offset {end}, values {size} bytes "
                                       f"(the enclosing record ends at byte {limit})")
