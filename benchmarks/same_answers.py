@@ -49,13 +49,18 @@ def answers(data: Path, jobs: int) -> list[str]:
 
 
 def _as_reference(line: str, reference: str) -> str:
-    """``line`` without the segments' ``parts`` where the reference's segments have none (written
-    before classes had body parts): the answers compared, not the new key."""
-    if '"parts": ' not in line or '"parts": ' in reference:
+    """``line`` without the keys the reference has none of (the segments' ``parts``, written before
+    classes had body parts; the record's ``store``, before recognize named it): the answers
+    compared, not the new keys."""
+    new_parts = '"parts": ' in line and '"parts": ' not in reference
+    new_store = '"store": ' in line and '"store": ' not in reference
+    if not (new_parts or new_store):
         return line
     tag, _, text = line.partition(" ")
     record = json.loads(text)
-    for segment in record.get("segments") or []:
+    if new_store:
+        record.pop("store", None)
+    for segment in (record.get("segments") or []) if new_parts else []:
         segment.pop("parts", None)
     return f"{tag} {json.dumps(record, separators=(', ', ': '))}"
 

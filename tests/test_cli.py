@@ -209,7 +209,7 @@ def test_json_for_every_shared_take(shared, tmp_path):
     takes = list(shared.rglob("*.bvh")) + list(shared.rglob("*.fbx"))
     assert len(records) == len(takes)
     for record in records:
-        assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames"}, record
+        assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames", "store"}, record
         assert record["frames"] > 0 and record["unknown_frames"] <= record["frames"]
         for segment in record["segments"]:
             assert set(segment) == {"class", "start_frame", "end_frame", "start_s", "end_s", "score", "parts"}

@@ -149,3 +149,31 @@ def test_a_cut_short_fbx_says_so_as_a_cut_short_bvh_does(tmp_path):
     done = run_cli("info", half)
     assert done.returncode == 2 and f"mocapclass: error: {half}: byte " in done.stderr
     assert "the file is cut short" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_forgotten_store_is_said_and_does_not_replace_another_store_s_descriptions(tmp_path):
+    """recognize says on stderr where it fell back to the shipped model (no ./learned there) and
+    names its store in --json; describe refuses a catalog made with a store of other classes unless
+    --force, so a forgotten --store leaves the descriptions as they were."""
+    import json
+    take = SAMPLES / "m21_walk.bvh"
+    shipped = run_cli("recognize", "--json", take, cwd=tmp_path)
+    assert shipped.returncode == 0 and "the walk/run/jump model shipped with mocapclass" in shipped.stderr
+    record = json.loads(shipped.stdout)
+    assert record["store"] and record["best"]["class"] == "walk"
+    store = tmp_path / "mystore"
+    byes = sorted((SAMPLES / "gestures").glob("dataset-1_bye_*.bvh"))
+    assert run_cli("learn", "bye", *byes, "--store", store).returncode == 0
+    library = tmp_path / "library"
+    library.mkdir()
+    shutil.copy(SAMPLES / "gestures" / "dataset-1_bye_angry_001.bvh", library)
+    assert run_cli("describe", library, "--store", store).returncode == 0
+    project = tmp_path / "project"
+    shutil.copytree(store, project / "learned")
+    here = run_cli("recognize", "--json", take, cwd=project)  # ./learned, the documented default
+    assert "shipped" not in here.stderr and json.loads(here.stdout)["store"] == "learned"
+    forgotten = run_cli("describe", library, cwd=tmp_path)
+    assert forgotten.returncode == 2 and "described with another store (its takes hold bye" in forgotten.stderr
+    assert "bye" in run_cli("search", "bye", library).stdout  # the descriptions are as they were
+    forced = run_cli("describe", library, "--force", cwd=tmp_path)
+    assert forced.returncode == 0, forced.stderr

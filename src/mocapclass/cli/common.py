@@ -84,12 +84,20 @@ def shown(take: str) -> str:
 
 
 def open_store(directory) -> LearnedStore | None:
-    """The store to recognize with: --store, else ./learned, else the shipped default model."""
+    """The store to recognize with: --store, else ./learned, else the shipped default model, said on
+    stderr when it is used (a forgotten --store must not change an answer silently)."""
+    from ..parameters import DEFAULT_STORE
     from ..store.learned import LearnedStore, default_store
     if directory is not None:
         return LearnedStore(directory)
     found = default_store()
-    return LearnedStore(found) if found else None
+    if found is None:
+        return None
+    store = LearnedStore(found)
+    if os.path.abspath(store.directory) != os.path.abspath(DEFAULT_STORE):
+        print(f"mocapclass: store: {store.directory} (the walk/run/jump model shipped with mocapclass: no "
+              f"./{DEFAULT_STORE} here; give --store DIR for your own)", file=sys.stderr, flush=True)
+    return store
 
 
 def load_models(args) -> tuple[LearnedStore, dict, Parameters, object] | None:

@@ -54,7 +54,7 @@ def cmd_recognize(args) -> int:
                 print(error_line(spec, error), flush=True)
             continue
         if args.json:
-            print(json_line(result), flush=True)
+            print(json_line(result, str(store.directory)), flush=True)
         else:
             if show_progress:
                 print("\r" + " " * 70 + "\r", end="", file=sys.stderr)

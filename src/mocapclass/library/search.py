@@ -57,7 +57,9 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
     ``out`` for a library one cannot write into; none when not ``mpeg7``) and a row in the SQLite
     catalog (``catalog``, default ``<first folder>/.mocapclass/catalog.sqlite``), ``batch`` takes a
     transaction. A take already described since it and the store last changed is skipped; takes
-    gone from the folders leave the catalog. With a Dask ``scheduler`` its workers recognize the
+    gone from the folders leave the catalog. A catalog whose takes hold classes ``store`` has not
+    learned was described with another store: refused (a ValueError naming those classes) unless
+    ``force``, which describes every take again. With a Dask ``scheduler`` its workers recognize the
     takes (read by path) and only this process writes. Returns counts and the takes that failed."""
     missing = [f for f in folders if not os.path.exists(f)]
     if missing:
@@ -69,6 +71,12 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
     fingerprint = store_fingerprint(store.directory)
     with Catalog(catalog or default_catalog(folders)) as book:
         recorded = book.states()
+        if recorded and not force:
+            lost = sorted(set(book.class_paths()) - {node.path for node in store.flat()})
+            if lost:
+                raise ValueError(f"{book.path}: described with another store (its takes hold {', '.join(lost)}, "
+                                 f"which {store.directory} has not learned); give that store with --store, or "
+                                 f"--force to describe every take again with {store.directory}")
         todo, fresh, seen = {}, 0, set()  # take spec -> (its description file or None, its state)
         for folder in folders:
             for spec in collect_takes([folder], recursive=True):

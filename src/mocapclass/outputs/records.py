@@ -67,8 +67,13 @@ def json_record(result: Recognition) -> dict:
     }
 
 
-def json_line(result: Recognition) -> str:
-    return json.dumps(json_record(result), separators=(", ", ": "))
+def json_line(result: Recognition, store: str | None = None) -> str:
+    """:func:`json_record` as one line; ``store``: the learned store it was recognized with, as the
+    record's last key."""
+    record = json_record(result)
+    if store is not None:
+        record["store"] = store
+    return json.dumps(record, separators=(", ", ": "))
 
 
 def error_line(path: str, message: str) -> str:
