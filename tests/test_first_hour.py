@@ -177,3 +177,12 @@ def test_a_forgotten_store_is_said_and_does_not_replace_another_store_s_descript
     assert "bye" in run_cli("search", "bye", library).stdout  # the descriptions are as they were
     forced = run_cli("describe", library, "--force", cwd=tmp_path)
     assert forced.returncode == 0, forced.stderr
+
+
+def test_counts_take_the_number_of_their_noun(tmp_path):
+    """One take is "1 take" (learned from a real walk), one step "1 step"."""
+    done = run_cli("learn", "walk", "--cyclic", SAMPLES / WALKS[0], "--store", tmp_path / "store")
+    assert done.returncode == 0 and "walk: 1 take, mean length" in done.stdout
+    assert "learning walk from 1 take\n" in done.stderr
+    from mocapclass.outputs.records import counted
+    assert [counted(n, "step") for n in (0, 1, 2)] == ["0 steps", "1 step", "2 steps"]

@@ -44,7 +44,8 @@ def cmd_learn(args) -> int:
     def progress(done, total, spec):
         print(f"  [{done}/{total}] {spec}", file=sys.stderr)
 
-    print(f"learning {args.class_path} from {len(args.files)} takes", file=sys.stderr)
+    from ..outputs.records import counted
+    print(f"learning {args.class_path} from {counted(len(args.files), 'take')}", file=sys.stderr)
     started = time.perf_counter()
     try:
         model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
@@ -59,7 +60,7 @@ def cmd_learn(args) -> int:
     elapsed = time.perf_counter() - started
     frames = sum(t.source_frame_count for t in takes) / len(takes)
     seconds = sum(t.duration_s for t in takes) / len(takes)
-    print(f"{args.class_path}: {len(takes)} takes, mean length {frames:.0f} frames ({seconds:.2f} s), "
+    print(f"{args.class_path}: {counted(len(takes), 'take')}, mean length {frames:.0f} frames ({seconds:.2f} s), "
           f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
           f"(model {model.learning_time_s:.3f} s)")
     model.parts = parts

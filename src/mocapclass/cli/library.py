@@ -35,7 +35,8 @@ def cmd_describe(args) -> int:
         print(f"mocapclass: warning: {problem} (class {path} left out)", file=sys.stderr)
     for spec, error in summary["failed"]:
         print_error(error)
-    print(f"described {summary['described']} takes, {summary['up_to_date']} already up to date, "
+    from ..outputs.records import counted
+    print(f"described {counted(summary['described'], 'take')}, {summary['up_to_date']} already up to date, "
           f"{len(summary['failed'])} failed" + (f", {summary['removed']} gone from the catalog" if summary["removed"] else ""))
     return 1 if summary["failed"] else 0
 

@@ -18,6 +18,11 @@ MPEG7_DTD = "mpeg7_motion.dtd"
 MPEG7_SUFFIX = ".mpeg7.xml"  # a take's description: <take name>.mpeg7.xml
 
 
+def counted(count: int, word: str, plural: str | None = None) -> str:
+    """``1 step``, ``2 steps``: a count and its noun in the number it takes."""
+    return f"{count} {word if count == 1 else plural or word + 's'}"
+
+
 def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
     """``take: walk (score 0.83) ...`` then ``  walk from: 8 to: 56  (0.27-1.87 s)  score 0.83``."""
     if result.best:
@@ -33,7 +38,7 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
     layered = composed(result)
     for s in result.segments:
         indent = "  " * (1 + s.class_path.count("/"))
-        steps = f", {s.details['steps']} steps" if "steps" in s.details else ""
+        steps = f", {counted(s.details['steps'], 'step')}" if "steps" in s.details else ""
         parts = f", on {'+'.join(s.parts)}" if layered and s.parts and "/" not in s.class_path else ""
         lines.append(f"{indent}{s.class_path} from: {s.start_frame} to: {s.end_frame}  "
                      f"({s.start_s:.2f}-{s.end_s:.2f} s)  score {s.score:.2f}{steps}{parts}")
