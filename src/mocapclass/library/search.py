@@ -270,6 +270,15 @@ def catalog_search(query: str, catalog: Catalog, under: list[str] | None = None,
     return found[:limit] if limit is not None else found
 
 
+def _library_catalog(paths: list[str], catalog: str | os.PathLike | None) -> Path | None:
+    """The catalog a search over ``paths`` reads (``catalog``, default ``<first path>/.mocapclass/
+    catalog.sqlite``) where there is one and no description file is named; else None."""
+    chosen = catalog or default_catalog(paths)
+    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+        return Path(chosen)
+    return None
+
+
 def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None,
                    min_duration: float | None = None, max_duration: float | None = None,
                    min_score: float | None = None, limit: int | None = None) -> tuple[list[Hit], list[str]]:
@@ -284,8 +293,8 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
     missing = [p for p in paths if not os.path.exists(p)]
     if missing:
         raise FileNotFoundError(f"{missing[0]}: no such file or folder")
-    chosen = catalog or default_catalog(paths)
-    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+    chosen = _library_catalog(paths, catalog)
+    if chosen is not None:
         with Catalog(chosen, create=False) as book:
             return catalog_search(query, book, paths, min_duration, max_duration, min_score, limit), []
     if catalog is not None:
@@ -303,8 +312,8 @@ def library_classes(paths: list[str | os.PathLike], catalog: str | os.PathLike |
     """The class paths a described library's segments name: its catalog's (``catalog``, default
     ``<first path>/.mocapclass/catalog.sqlite``), else its descriptions' under ``paths``."""
     paths = [os.fspath(p) for p in paths]
-    chosen = catalog or default_catalog(paths)
-    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+    chosen = _library_catalog(paths, catalog)
+    if chosen is not None:
         with Catalog(chosen, create=False) as book:
             return sorted(set(book.class_paths()))
     names = set()

@@ -34,11 +34,14 @@ from .rocket import fingerprint as rocket_fingerprint
 @dataclass
 class Evidence:
     """What a stretch shows a decider: its track distance to each class (its nearest sample),
-    its plain track (None where not made) and the discriminant's log posteriors by class."""
+    its plain track (None where not made) and the discriminant's log posteriors by class;
+    ``measured``, (the decider, its :meth:`Decider.measured`) once a decider measured it, so a
+    stretch assessed and then named is aligned once."""
 
     distances: np.ndarray
     plain: np.ndarray | None = None
     log_posteriors: dict[str, float] | None = None
+    measured: tuple | None = None
 
 
 @dataclass
@@ -207,8 +210,10 @@ class PlainDecider(Decider):
     def measured(self, evidence):
         if not self._measures(evidence):
             return evidence.distances
-        return masked(track_distances(evidence.plain, self.bank_), np.zeros(len(self.names_), dtype=bool),
-                      self.names_, len(self.classes_))
+        if evidence.measured is None or evidence.measured[0] is not self:
+            evidence.measured = (self, masked(track_distances(evidence.plain, self.bank_),
+                                              np.zeros(len(self.names_), dtype=bool), self.names_, len(self.classes_)))
+        return evidence.measured[1]
 
     def decision(self, evidence):
         if not self._measures(evidence):
