@@ -83,19 +83,45 @@ def test_fbx_twin_of_a_bvh_take_agrees_with_it(shared):
     assert error < 0.02  # measured 0.0007 of the height
 
 
-@pytest.mark.parametrize("name", ["xia_neutral_01_000.bvh", "dataset-1_run_masculinity_001.bvh",
-                                  "snu_wd2_long_broad_jump.bvh"])
-def test_bvh_to_fbx_keeps_every_joint_and_end_site_in_place(name, tmp_path):
-    scene = read_bvh(sample(name))
-    write_fbx(scene, tmp_path / "take.fbx")
-    back = read_fbx(tmp_path / "take.fbx")
-    assert back.motion.frame_count == scene.motion.frame_count
-    assert abs(back.motion.frame_time_s - scene.motion.frame_time_s) < 1e-12
-    before, after = forward_kinematics(scene.skeleton, scene.motion), forward_kinematics(back.skeleton, back.motion)
-    order = [back.skeleton.index(n) for n in scene.skeleton.names]
-    order += [back.skeleton.index(scene.skeleton.names[p] + "_end") for p in scene.skeleton.end_site_parents]
-    size = np.ptp(before.reshape(-1, 3), axis=0).max()
-    assert np.abs(after[:, order] - before).max() < 1e-9 * size
+RIGS = ("dataset-1_walk_normal_001.bvh", "cmu_01_01_forward_jumps_turn_around_frames160-319.bvh", "m21_walk.bvh",
+        "xia_neutral_01_000.bvh", "snu_wd2_long_broad_jump.bvh", "fbx/cmu_09_11.fbx")  # one take of each rig
+
+
+def _hierarchy(scene):
+    k = scene.skeleton
+    return k.names, k.parents.tolist(), k.channels, k.end_site_parents.tolist(), scene.motion.frame_count
+
+
+@pytest.mark.parametrize("name", RIGS)
+def test_round_trip_through_fbx_keeps_the_hierarchy_on_every_rig(name, tmp_path):
+    """BVH -> FBX -> BVH through ``convert``: the same joints, channels and End Sites, offsets and
+    motion within the files' rounding (an FBX take is first written as BVH, then round-tripped)."""
+    source = sample(name)
+    if source.suffix == ".fbx":
+        assert run_cli("convert", source, tmp_path / "first.bvh").returncode == 0
+        source = tmp_path / "first.bvh"
+    for command in (("convert", source, tmp_path / "take.fbx"), ("convert", tmp_path / "take.fbx", tmp_path / "back.bvh")):
+        out = run_cli(*command)
+        assert out.returncode == 0, out.stderr
+    before, after = read_bvh(source), read_bvh(tmp_path / "back.bvh")
+    assert _hierarchy(after) == _hierarchy(before)
+    written = (tmp_path / "back.bvh").read_text()
+    assert written.count("End Site") == source.read_text().count("End Site") == len(before.skeleton.end_site_parents)
+    assert abs(after.motion.frame_time_s - before.motion.frame_time_s) < 1e-12
+    size = np.ptp(forward_kinematics(before.skeleton, before.motion).reshape(-1, 3), axis=0).max()
+    fixed = [not any(c.endswith("position") for c in layout) for layout in before.skeleton.channels]
+    assert np.allclose(after.skeleton.offsets[fixed], before.skeleton.offsets[fixed], rtol=0, atol=1e-5 * size)
+    assert np.allclose(after.skeleton.end_site_offsets, before.skeleton.end_site_offsets, rtol=0, atol=1e-5 * size)
+    assert np.abs(after.motion.values - before.motion.values).max() < 1e-5  # the file's angles, not others
+    moved = forward_kinematics(after.skeleton, after.motion) - forward_kinematics(before.skeleton, before.motion)
+    assert np.abs(moved).max() < 1e-5 * size  # BVH keeps 6 decimals
+
+
+def test_other_tools_end_leaves_stay_joints(shared):
+    """Leaf bones named *_end that this writer did not mark (Blender's, a converter's) are read as
+    joints, as before: the rigs map with them."""
+    scene = read_fbx(shared / "fbx" / "cmu_01_01.fbx")
+    assert scene.skeleton.joint_count == 39 and len(scene.skeleton.end_site_parents) == 0
 
 
 def test_convert_cli_between_bvh_and_fbx(tmp_path):
@@ -285,8 +311,9 @@ def test_fbx5_models_and_takes_read_as_the_6x_export_of_the_same_scene():
     old = [read_fbx(corpus / f"ufbx_max2009_cube_anim_5800_{kind}.fbx") for kind in ("ascii", "binary")]
     new = read_fbx(corpus / "ufbx_max2009_cube_anim_6100_binary.fbx")
     assert np.allclose(old[0].motion.values, old[1].motion.values, atol=1e-9)
-    (ox, oy, oz, orz, orx, ory), (nx, ny, nz, nrz, nrx, nry) = old[0].motion.values.T, new.motion.values.T
-    assert old[0].motion.frame_count == new.motion.frame_count == 61 and np.ptp(ox) > 100  # it moves
-    assert np.allclose(ox * 2.54, nx) and np.allclose(orz, nry)  # Max's turn about Z is the export's about Y
+    before, after = ({c: v for c, v in zip(scene.skeleton.channels[0], scene.motion.values.T)} for scene in (old[0], new))
+    assert old[0].motion.frame_count == new.motion.frame_count == 61 and np.ptp(before["Xposition"]) > 100  # it moves
+    assert np.allclose(before["Xposition"] * 2.54, after["Xposition"])
+    assert np.allclose(before["Zrotation"], after["Yrotation"])  # Max's turn about Z is the export's about Y
     bones = read_fbx(corpus / "ufbx_max7_skin_5000_binary.fbx")
     assert bones.skeleton.names[1:] == ["Bone01", "Bone02", "Bone03", "Bone04"] and bones.motion.frame_count > 1

@@ -14,8 +14,11 @@ animation stack's first layer (object-property connections), sampled at the file
 (``GlobalSettings`` ``TimeMode``/``CustomFrameRate``; ``KeyTime`` in ticks of 1/46186158000 s; linear
 between keys, constant keys held; cubic keys are taken as linear, which is exact for captures baked
 at every frame). World transforms are then turned into the BVH-like scene model: every joint
-rotates (``Z X Y`` channels), the root also translates, a joint whose bone length changes over the
-take gets position channels. Positions are in centimetres (``UnitScaleFactor``) with +Y up
+rotates, its channels in its ``RotationOrder`` (the file's own angles where nothing stands between
+them and the joint's rotation, else angles of the rotation, continuous over the take); the root,
+a joint with translation curves and one whose bone length changes get position channels; a leaf
+this writer marked (the user property ``mocapclass|EndSite``) is an End Site. A BVH written as FBX
+and read back has the same joints, channels, End Sites and values. Positions are in centimetres (``UnitScaleFactor``) with +Y up
 (``UpAxis``/``FrontAxis``/``CoordAxis`` and their signs).
 
 Writing (:func:`write_fbx`): one ``LimbNode`` per joint with its offset as ``Lcl Translation`` and
@@ -41,8 +44,8 @@ TIME_MODES = {1: 120.0, 2: 100.0, 3: 60.0, 4: 50.0, 5: 48.0, 6: 30.0, 7: 30.0, 8
               9: 30000 / 1001, 10: 25.0, 11: 24.0, 12: 1000.0, 13: 24000 / 1001, 15: 96.0, 16: 72.0,
               17: 60000 / 1001, 18: 120000 / 1001, 19: 240.0}
 ROTATION_ORDERS = ("XYZ", "XZY", "YZX", "YXZ", "ZXY", "ZYX")  # RotationOrder enum; X.. = X first
+END_SITE = "mocapclass|EndSite"  # a user property on the leaf Models this writer makes of End Sites
 MAX_FRAMES = 10_000_000  # and at most 4 per key plus 3600: a short file cannot ask for gigabytes
-OUR_ORDER = "ZXY"  # rotation channels written into the scene (intrinsic, as in BVH)
 
 
 def _properties(node: FbxNode | None) -> dict[str, list]:
@@ -279,7 +282,14 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
     basis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
     rotations = basis @ rotations @ basis.T
     names = [object_name(by_id[i].values[1])[1] or f"joint{i}" for i in order]
-    return _scene(path, names, np.array(parents), positions, rotations, rate)
+    has_children = np.zeros(len(order), dtype=bool)
+    has_children[[p for p in parents if p >= 0]] = True
+    # a leaf with no curves that says it is an End Site (this writer's) is one; every other node,
+    # Blender's and Mixamo's *_end leaf bones too, is a joint (their rigs are mapped with them)
+    end_sites = [k for k, i in enumerate(order) if parents[k] >= 0 and not has_children[k]
+                 and i not in animated and _number(_properties(by_id[i]).get(END_SITE, []), 0.0) == 1]
+    layouts = [_channel_layout(by_id[i], animated.get(i, {}), ticks) for i in order]
+    return _scene(path, names, np.array(parents), positions, rotations, rate, layouts, end_sites)
 
 
 def _first_layer_curve_nodes(by_id, children) -> set[int] | None:
@@ -304,24 +314,30 @@ def _time_span(by_id, children, settings, key_times) -> tuple[int, int]:
     return (_integer(start, 0), _integer(stop, 0)) if start and stop else (0, 0)
 
 
+def _sampled(props: dict, animated: dict, name: str, default, ticks: np.ndarray) -> np.ndarray:
+    """A node's property ``name`` (3 values) at ``ticks``: its curves where it has them, else its value."""
+    out = np.tile(_vector(props.get(name, []), default), (len(ticks), 1))
+    for axis, curve in animated.get(name, {}).items():
+        if axis in "XYZ" and len(axis) == 1:
+            out[:, "XYZ".index(axis)] = curve.sample(ticks)
+    return out
+
+
+def _rotation_order(props: dict) -> str:
+    order = _integer(props.get("RotationOrder", []), 0)
+    return ROTATION_ORDERS[order] if 0 <= order < 6 else "XYZ"
+
+
 def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.ndarray:
     props = _properties(node)
-    frames = len(ticks)
 
     def value(name, default):
-        rest = _vector(props.get(name, []), default)
-        out = np.tile(rest, (frames, 1))
-        for axis, curve in animated.get(name, {}).items():
-            if axis in "XYZ" and len(axis) == 1:
-                out[:, "XYZ".index(axis)] = curve.sample(ticks)
-        return out
+        return _sampled(props, animated, name, default, ticks)
 
     def static(name, default):
         return _vector(props.get(name, []), default)
 
-    order = _integer(props.get("RotationOrder", []), 0)
-    order = ROTATION_ORDERS[order] if 0 <= order < 6 else "XYZ"
-    rotation = _euler_matrices(value("Lcl Rotation", (0, 0, 0)), order)
+    rotation = _euler_matrices(value("Lcl Rotation", (0, 0, 0)), _rotation_order(props))
     pre = _euler_matrices(static("PreRotation", (0, 0, 0))[None], "XYZ")[0]
     post = _euler_matrices(static("PostRotation", (0, 0, 0))[None], "XYZ")[0]
     r_pivot, s_pivot = static("RotationPivot", (0, 0, 0)), static("ScalingPivot", (0, 0, 0))
@@ -333,37 +349,80 @@ def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.nd
     return m @ _translation(-s_pivot)
 
 
-def _zxy_angles(r: np.ndarray) -> np.ndarray:
-    """Angles (degrees, columns Z X Y) of rotation matrices (F, 3, 3) = Rz @ Rx @ Ry."""
-    x = np.arctan2(r[:, 2, 1], np.hypot(r[:, 0, 1], r[:, 1, 1]))
-    z = np.arctan2(-r[:, 0, 1], r[:, 1, 1])
-    y = np.arctan2(-r[:, 2, 0], r[:, 2, 2])
-    return np.degrees(np.column_stack([z, x, y]))
+def _channel_layout(node: FbxNode, animated: dict, ticks: np.ndarray) -> tuple[tuple[str, ...], bool, np.ndarray]:
+    """A joint's rotation channels in BVH order (its ``RotationOrder`` read backwards: FBX ``XYZ``,
+    X applied first, is BVH ``Zrotation Yrotation Xrotation``), whether its translation is animated,
+    and its ``Lcl Rotation`` angles at ``ticks`` in those channels' order (F, 3)."""
+    props = _properties(node)
+    fbx_order = _rotation_order(props)
+    angles = _sampled(props, animated, "Lcl Rotation", (0, 0, 0), ticks)
+    return (tuple(f"{a}rotation" for a in reversed(fbx_order)), "Lcl Translation" in animated,
+            angles[:, ["XYZ".index(a) for a in reversed(fbx_order)]])
 
 
-def _scene(path, names, parents, positions, rotations, rate) -> Scene:
-    """The BVH-like scene from world positions (F, J, 3) and rotations (F, J, 3, 3)."""
-    frames, joints = positions.shape[:2]
-    offsets = np.zeros((joints, 3))
+def _angles(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
+    """Angles (degrees, F x 3) of rotation matrices (F, 3, 3) in the intrinsic order of ``channels``
+    (``Zrotation Xrotation Yrotation``: R = Rz @ Rx @ Ry), continuous over the take: of a rotation's
+    two angle triples each frame takes the one nearer the frame before (a turn past 90 degrees
+    about the middle axis stays a turn about it) and angles are unwrapped past 180."""
+    i, j, k = ("XYZ".index(c[0]) for c in channels)
+    s = 1.0 if (j - i) % 3 == 1 else -1.0  # an even (XYZ, YZX, ZXY) or odd order
+    middle = np.arctan2(s * r[:, i, k], np.hypot(r[:, j, k], r[:, k, k]))
+    first = np.arctan2(-s * r[:, j, k], r[:, k, k])
+    last = np.arctan2(-s * r[:, i, j], r[:, i, i])
+    one = np.degrees(np.column_stack([first, middle, last]))
+    other = one * [1, -1, 1] + [180, 180, 180]  # the same rotation
+    if len(one) > 1:
+        def apart(a, b):
+            return np.abs((a - b + 180.0) % 360.0 - 180.0).sum(axis=1)
+        switch = apart(other[1:], one[:-1]) < apart(one[1:], one[:-1])
+        flipped = np.concatenate([[False], np.cumsum(switch) % 2 == 1])
+        one[flipped] = other[flipped]
+    return np.unwrap(one, period=360.0, axis=0)
+
+
+def _scene(path, names, parents, positions, rotations, rate, layouts, end_sites) -> Scene:
+    """The BVH-like scene from world positions (F, J, 3) and rotations (F, J, 3, 3): each joint's
+    rotation channels and animated translation as ``layouts`` says, the joints ``end_sites`` (leaves)
+    as End Sites of their parents."""
+    frames, nodes = positions.shape[:2]
+    ends = set(end_sites)
+    index = np.cumsum([k not in ends for k in range(nodes)]) - 1  # node -> joint
+    joints = [k for k in range(nodes) if k not in ends]
+    offsets = np.zeros((len(joints), 3))
     channels, columns = [], []
-    local_rotations = np.empty_like(rotations)
-    for j, p in enumerate(parents):
+    end_parents, end_offsets = [], []
+
+    def local_position(k):
+        p = parents[k]
         if p < 0:
-            local_rotations[:, j] = rotations[:, j]
-            local = positions[:, j]
-        else:
-            local_rotations[:, j] = np.swapaxes(rotations[:, p], 1, 2) @ rotations[:, j]
-            local = np.einsum("fba,fb->fa", rotations[:, p], positions[:, j] - positions[:, p])
+            return positions[:, k]
+        return np.einsum("fba,fb->fa", rotations[:, p], positions[:, k] - positions[:, p])
+
+    for k in end_sites:
+        end_parents.append(int(index[parents[k]]))
+        end_offsets.append(local_position(k)[0] if frames else np.zeros(3))
+    for j, k in enumerate(joints):
+        p = parents[k]
+        local_rotation = rotations[:, k] if p < 0 else np.swapaxes(rotations[:, p], 1, 2) @ rotations[:, k]
+        local = local_position(k)
         offsets[j] = local[0]
         size = max(float(np.abs(local).max()), 1e-9)
-        moves = p < 0 or float(np.abs(local - local[0]).max()) > 1e-4 * size
-        layout = (POSITION_CHANNELS if moves else ()) + tuple(f"{a}rotation" for a in OUR_ORDER)
-        channels.append(layout)
+        rotation_layout, translated, angles = layouts[k]
+        moves = p < 0 or translated or float(np.abs(local - local[0]).max()) > 1e-4 * size
+        channels.append((POSITION_CHANNELS if moves else ()) + rotation_layout)
         if moves:
             columns.append(local)
-        columns.append(_zxy_angles(local_rotations[:, j]))
+        # the file's own angles where they are the local rotation (no pre-rotation, pivot or axis
+        # change in between), else angles of the rotation itself
+        axes = "".join(c[0] for c in rotation_layout)
+        exact = np.allclose(_euler_matrices(angles[:, np.argsort(["XYZ".index(a) for a in axes])], axes[::-1]),
+                            local_rotation, rtol=0, atol=1e-9) if frames else True
+        columns.append(angles if exact else _angles(local_rotation, rotation_layout))
     values = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
-    skeleton = Skeleton(names, parents, offsets, channels)
+    skeleton = Skeleton([names[k] for k in joints], np.array([index[parents[k]] if parents[k] >= 0 else -1
+                                                              for k in joints]), offsets, channels,
+                        np.array(end_parents, dtype=int), np.array(end_offsets).reshape(-1, 3))
     return Scene(skeleton, Motion(1.0 / rate, values), path)
 
 
@@ -430,7 +489,8 @@ def scene_tree(scene: Scene) -> FbxNode:
                 connections.children.append(FbxNode("C", ["OP", curve_id, node_id, f"d|{channel[0]}"]))
     for parent, offset in zip(skeleton.end_site_parents, skeleton.end_site_offsets):
         model_id = next(ids)
-        props = [_p("Lcl Translation", "Lcl Translation", "", "A+", *map(float, offset))]
+        props = [_p("Lcl Translation", "Lcl Translation", "", "A+", *map(float, offset)),
+                 _p(END_SITE, "bool", "", "U", 1)]
         objects.children.append(FbxNode("Model", [model_id, f"Model::{skeleton.names[parent]}_end", "LimbNode"],
                                         [FbxNode("Version", [232]), FbxNode("Properties70", [], props)]))
         connections.children.append(FbxNode("C", ["OO", model_id, joint_ids[parent]]))
