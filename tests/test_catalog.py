@@ -203,9 +203,11 @@ def test_similar_cli_class_filter_and_lines(described):
     lines = out.stdout.splitlines()
     assert len(lines) == 3 and "stretches aligned" in out.stderr
     for line in lines:
-        take, frames, seconds, unit, distance = line.split()
+        take, frames, seconds, unit, length, length_unit, distance = line.split()
         first, last = map(int, frames.split("-"))
         assert last >= first and unit == "s" and float(distance) >= 0 and "xia_angry_13_000" not in take
+        start, end = map(float, seconds.split("-"))
+        assert length == f"({end - start:.2f}" and length_unit == "s)"
     records = [json.loads(line) for line in run_cli("similar", described / "xia_angry_13_000.bvh", "-k", "3", "--class",
                                                     "run", "--json").stdout.splitlines()]
     with sqlite3.connect(default_catalog([described])) as db:

@@ -186,3 +186,24 @@ def test_counts_take_the_number_of_their_noun(tmp_path):
     assert "learning walk from 1 take\n" in done.stderr
     from mocapclass.outputs.records import counted
     assert [counted(n, "step") for n in (0, 1, 2)] == ["0 steps", "1 step", "2 steps"]
+
+
+def test_similar_matches_span_a_share_of_the_clip_and_say_their_length(tmp_path):
+    """A 6.5 s walk against the samples and gestures: no one-frame matches (before: a bye take's
+    frames 22-22, a run's 71-71); each says its length, and the summary how long a match must be."""
+    import json
+    library = tmp_path / "library"
+    library.mkdir()
+    for path in [*SAMPLES.glob("*.bvh"), *(SAMPLES / "gestures").glob("*.bvh")]:
+        shutil.copy(path, library)
+    assert run_cli("describe", "--no-mpeg7", library).returncode == 0
+    clip = library / "dataset-1_walk_normal_001.bvh"
+    out = run_cli("similar", clip, "--others", "-k", "40", "--json")
+    assert out.returncode == 0, out.stderr
+    matches = [json.loads(line) for line in out.stdout.splitlines()]
+    assert len(matches) == 22 and min(m["end_s"] - m["start_s"] for m in matches) >= 1.0
+    assert all(abs(m["duration_s"] - (m["end_s"] - m["start_s"])) < 1e-3 for m in matches)
+    assert "a match spans at least 29 of a take's (or all of a shorter one's)" in out.stderr
+    text = run_cli("similar", clip, "--others", "-k", "1").stdout
+    assert text.split()[2:5] == [f"{matches[0]['start_s']:.2f}-{matches[0]['end_s']:.2f}", "s",
+                                 f"({matches[0]['duration_s']:.2f}"]

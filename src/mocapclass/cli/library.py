@@ -85,6 +85,7 @@ def cmd_similar(args) -> int:
     from ..store.catalog import Catalog, find_catalog
     from ..library.similar import similar
     from ..io.takes import parse_take_spec
+    from ..outputs.records import counted
     clip_path = parse_take_spec(args.clip)[0]
     catalog = args.catalog or find_catalog(clip_path, ".")
     if catalog is None or not os.path.exists(catalog):
@@ -100,10 +101,13 @@ def cmd_similar(args) -> int:
         return EXIT_BAD_INPUT
     for match in found.matches:
         print(json.dumps(match.as_dict()) if args.json else f"{shown(match.take)}  {match.first_frame}-"
-              f"{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s  {match.distance:.3f}")
+              f"{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s ({match.duration_s:.2f} s)  "
+              f"{match.distance:.3f}")
     sys.stdout.flush()  # the matches before the summary, also where both go to one file
-    print(f"{found.aligned} of {found.candidates} stretches aligned, {found.pruned_share:.0%} pruned by the "
-          "lower bound", file=sys.stderr)
+    print(f"the clip's {counted(found.clip_key_poses, 'moving key pose')}: a match spans at least "
+          f"{found.least_key_poses} of a take's (or all of a shorter one's); {found.aligned} of "
+          f"{counted(found.candidates, 'stretch', 'stretches')} aligned, {found.pruned_share:.0%} pruned by the lower bound",
+          file=sys.stderr)
     return 0 if found.matches else 1
 
 

@@ -43,9 +43,14 @@ class Match:
     end_s: float
     distance: float
 
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
     def as_dict(self) -> dict:
         return {"take": self.take, "first_frame": self.first_frame, "last_frame": self.last_frame,
-                "start_s": round(self.start_s, 4), "end_s": round(self.end_s, 4), "distance": round(self.distance, 4)}
+                "start_s": round(self.start_s, 4), "end_s": round(self.end_s, 4),
+                "duration_s": round(self.duration_s, 4), "distance": round(self.distance, 4)}
 
 
 @dataclass
@@ -53,6 +58,8 @@ class SimilarResult:
     matches: list[Match]
     candidates: int  # stretches of the library that could match
     aligned: int  # of which were aligned; the others were pruned by their lower bound
+    clip_key_poses: int = 0  # the clip's moving key poses
+    least_key_poses: int = 0  # a match spans at least this many key poses (or its whole candidate)
 
     @property
     def pruned_share(self) -> float:
@@ -83,8 +90,13 @@ def _box_bound(query: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarr
 
 def _align(query: np.ndarray, candidates: list[np.ndarray]) -> list[tuple[float, int, int]]:
     """(mean distance, first key pose, last key pose) of the best stretch of each candidate, all
-    candidates side by side in one alignment, ``R.max_advance`` impassable columns between them."""
-    gap = R.max_advance
+    candidates side by side, ``R.max_advance`` impassable columns between them. A stretch spans at
+    least 1/``R.clip_tempo_ratio`` as many key poses as the clip (or the whole candidate where it
+    is shorter): the best alignment that long; where the best alignment ending at each key pose is
+    shorter (the clip's poses heaped on a few of the candidate's), the best with at most that
+    ratio of clip key poses on each of the candidate's (:func:`_paced_alignment`), or the whole
+    candidate aligned."""
+    gap, rows = R.max_advance, len(query)
     lengths = np.array([len(c) for c in candidates])
     offsets = np.concatenate([[0], np.cumsum(lengths + gap)])[:-1]
     columns = np.concatenate([np.vstack([c, np.zeros((gap, c.shape[1]))]) for c in candidates])
@@ -94,18 +106,52 @@ def _align(query: np.ndarray, candidates: list[np.ndarray]) -> list[tuple[float,
         blocked[offset:offset + length] = False
     distance[:, blocked] = np.inf
     score, start = subsequence_alignment(-distance, R.max_advance)
-    shortest = np.concatenate([np.full(n + gap, min(len(query) / R.clip_tempo_ratio, n)) for n in lengths])
-    held = np.where(np.arange(len(columns)) - start + 1 >= shortest - 1e-9, score, -np.inf)
-    out = []
-    for offset, length in zip(offsets, lengths):
-        if length == 0:
-            out.append((np.inf, 0, 0))
-            continue
-        end = offset + int(np.argmax(held[offset:offset + length]))
-        if not np.isfinite(held[end]):  # no stretch long enough ends anywhere: its best, however short
-            end = offset + int(np.argmax(score[offset:offset + length]))
-        out.append((float(-score[end]), int(start[end] - offset), int(end - offset)))
-    return out
+    shortest = np.concatenate([np.full(n + gap, min(rows / R.clip_tempo_ratio, n)) for n in lengths])
+    score = np.where(np.arange(len(columns)) - start + 1 >= shortest - 1e-9, score, -np.inf)
+    ends = [offset + int(np.argmax(score[offset:offset + length])) if length else -1
+            for offset, length in zip(offsets, lengths)]
+    unheld = np.array([length > 0 and not np.isfinite(score[end]) for end, length in zip(ends, lengths)], dtype=bool)
+    per_column = max(1, int(R.clip_tempo_ratio))
+    paced = unheld & (lengths * per_column >= rows)
+    if paced.any():
+        total, paced_start = _paced_alignment(distance, per_column)
+        for c in np.flatnonzero(paced):
+            end = offsets[c] + int(np.argmin(total[offsets[c]:offsets[c] + lengths[c]]))
+            score[end], start[end], ends[c] = -total[end] / rows, paced_start[end], end
+    whole = unheld & ~paced
+    if whole.any():
+        firsts = distance.copy()
+        firsts[0] = np.inf
+        firsts[0, offsets[whole]] = distance[0, offsets[whole]]  # from the candidate's first key pose
+        whole_score, whole_start = subsequence_alignment(-firsts, R.max_advance)
+        for c in np.flatnonzero(whole):
+            end = ends[c] = offsets[c] + lengths[c] - 1
+            score[end], start[end] = whole_score[end], whole_start[end]
+    return [(np.inf, 0, 0) if length == 0 else (float(-score[end]), int(start[end] - offset), int(end - offset))
+            for offset, length, end in zip(offsets, lengths, ends)]
+
+
+def _paced_alignment(distance: np.ndarray, per_column: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per column j, the least summed distance of aligning every row (clip key pose) in order to
+    columns ending at j, each row on the column of the row before or up to ``R.max_advance``
+    further, at most ``per_column`` rows on one column; and the column where it starts."""
+    rows, count = distance.shape
+    columns = np.arange(count)
+    total = np.full((per_column, count), np.inf)  # by how many rows sit on the column so far
+    start = np.tile(columns, (per_column, 1))
+    total[0] = distance[0]
+    for i in range(1, rows):
+        pick = np.argmin(total, axis=0)
+        best, best_start = total[pick, columns], start[pick, columns]
+        advanced, advanced_start = np.full(count, np.inf), columns.copy()
+        for step in range(1, R.max_advance + 1):
+            better = best[:-step] < advanced[step:]
+            advanced[step:] = np.where(better, best[:-step], advanced[step:])
+            advanced_start[step:] = np.where(better, best_start[:-step], advanced_start[step:])
+        total[1:], start[1:] = total[:-1] + distance[i], start[:-1]
+        total[0], start[0] = advanced + distance[i], advanced_start
+    pick = np.argmin(total, axis=0)
+    return total[pick, columns], start[pick, columns]
 
 
 def _candidates(catalog: Catalog, cls: str | None):
@@ -145,8 +191,9 @@ def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | 
         candidates = [c for c in candidates if c[1] != os.path.abspath(exclude)]
     if among is not None:
         candidates = [c for c in candidates if c[1] in among]
+    least = int(np.ceil(len(query) / R.clip_tempo_ratio - 1e-9))
     if not candidates or len(query) == 0:
-        return SimilarResult([], len(candidates), 0)
+        return SimilarResult([], len(candidates), 0, len(query), least)
     bound = _box_bound(query, np.array([c[3] for c in candidates]), np.array([c[4] for c in candidates]))
     order = np.argsort(bound, kind="stable")
     best: list[tuple[float, int, int, int]] = []  # (distance, candidate, first key pose, last key pose)
@@ -173,4 +220,4 @@ def similar(clip, catalog: Catalog | str | os.PathLike, k: int = 10, cls: str | 
         frames, frame_time, _ = timing[candidates[i][0]]
         matches.append(Match(candidates[i][1], int(frames[first]), int(frames[last]), float(frames[first] * frame_time),
                              float((frames[last] + 1) * frame_time), distance))
-    return SimilarResult(matches, len(candidates), aligned)
+    return SimilarResult(matches, len(candidates), aligned, len(query), least)
