@@ -65,6 +65,27 @@ def _as_reference(line: str, reference: str) -> str:
     return f"{tag} {json.dumps(record, separators=(', ', ': '))}"
 
 
+def _untimed(line: str) -> str:
+    """An answer line without its rate and seconds: what was recognized, not how it is timed."""
+    tag, _, text = line.partition(" ")
+    record = json.loads(text)
+    for key in ("fps", "duration_s"):
+        record.pop(key, None)
+    for segment in record.get("segments") or []:
+        segment.pop("start_s", None)
+        segment.pop("end_s", None)
+    return f"{tag} {json.dumps(record)}"
+
+
+def _time_change(a: str, b: str) -> float:
+    """The largest change of a duration or a segment's seconds between two answer lines."""
+    ra, rb = (json.loads(line.partition(" ")[2]) for line in (a, b))
+    changes = [abs(ra.get("duration_s", 0) - rb.get("duration_s", 0))]
+    for sa, sb in zip(ra.get("segments") or [], rb.get("segments") or []):
+        changes += [abs(sa[k] - sb[k]) for k in ("start_s", "end_s")]
+    return max(changes)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
@@ -77,12 +98,16 @@ def main() -> None:
     print(f"{len(lines)} answers written to {args.out}")
     if args.compare:
         reference = args.compare.read_text().splitlines()
-        differ = [(a, b) for a, b in zip(reference, lines) if a != _as_reference(b, a)]
+        changed = [(a, _as_reference(b, a)) for a, b in zip(reference, lines) if a != _as_reference(b, a)]
+        differ = [(a, b) for a, b in changed if _untimed(a) != _untimed(b)]
         for a, b in differ:
             print(f"- {a[:300]}\n+ {b[:300]}")
         if len(reference) != len(lines):
             print(f"{len(reference)} reference lines, {len(lines)} now")
-        print(f"{len(differ)} of {len(lines)} answers differ")
+        retimed = [_time_change(a, b) for a, b in changed if _untimed(a) == _untimed(b)]
+        print(f"{len(differ)} of {len(lines)} answers differ" + (
+            f"; {len(retimed)} more only in their seconds (reported at the rate the file states since issue 44: "
+            f"30 fps for Frame Time 0.0333333; at most {max(retimed):.6f} s)" if retimed else ""))
         sys.exit(1 if differ or len(reference) != len(lines) else 0)
 
 

@@ -113,7 +113,7 @@ def test_strict_reaches_worker_processes_started_by_spawn(tmp_path):
               "from mocapclass.cli import main\nsys.exit(main(sys.argv[1:]))\n")
     args = ["recognize", "--json", "-j", "2", "--store", str(ROOT / "learned"), str(bent), str(SAMPLES / "m21_walk.bvh")]
     strict = subprocess.run([sys.executable, "-c", script, *args, "--strict"], capture_output=True, text=True)
-    assert strict.returncode == 1, strict.stderr
+    assert strict.returncode == 2, strict.stderr
     lines = [json.loads(line) for line in strict.stdout.splitlines()]
     assert "in the header but" in lines[0].get("error", "") and lines[1]["best"]["class"] == "walk"
     tolerant = subprocess.run([sys.executable, "-c", script, *args], capture_output=True, text=True)

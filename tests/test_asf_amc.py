@@ -161,9 +161,9 @@ def test_fps_sets_the_rate_of_a_take_that_holds_none(tmp_path):
     every command that reads takes, and info says which rate it used."""
     assert load_scene(AMC, Reading(fps=60)).motion.frame_rate_hz == 60
     assert load_scene(AMC, Reading(fps=60)).motion.frame_count == load_scene(AMC).motion.frame_count
-    info = json.loads(run_cli("info", "--json", "--fps", "60", AMC).stdout)[0]
+    info = json.loads(run_cli("info", "--json", "--fps", "60", AMC).stdout)
     assert info["frame_rate_hz"] == 60 and info["frame_rate_from"] == "--fps"
-    assert info["duration_s"] == pytest.approx(2 * json.loads(run_cli("info", "--json", AMC).stdout)[0]["duration_s"], abs=0.002)
+    assert info["duration_s"] == pytest.approx(2 * json.loads(run_cli("info", "--json", AMC).stdout)["duration_s"], abs=0.002)
     assert "60 fps (--fps)" in run_cli("info", "--fps", "60", AMC).stdout
     out = tmp_path / "take.bvh"
     assert run_cli("convert", "--fps", "60", AMC, out).returncode == 0

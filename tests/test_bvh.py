@@ -306,7 +306,7 @@ def test_repairable_input_is_read_with_one_warning(case, tmp_path):
     result = run_cli("info", path)
     assert result.returncode == 0
     assert result.stderr.strip() == f"mocapclass: warning: {scene.warnings[0]}"
-    assert json.loads(run_cli("info", "--json", path).stdout)[0]["repairs"] == scene.warnings
+    assert json.loads(run_cli("info", "--json", path).stdout)["repairs"] == scene.warnings
 
 
 def test_zero_channels_is_a_fixed_joint_unless_its_values_are_there(tmp_path):

@@ -65,7 +65,7 @@ def test_info_text_and_json():
     assert text.returncode == 0
     assert text.stdout.strip() == (f"{take}: 195 frames, 30 fps, 6.5 s, 22 joints, up +Y, "
                                    f"canonical 21/21 (core 15/15)")
-    rows = json.loads(run_cli("info", "--json", take, sample("xia_angry_13_000.bvh")).stdout)
+    rows = [json.loads(line) for line in run_cli("info", "--json", take, sample("xia_angry_13_000.bvh")).stdout.splitlines()]
     assert [r["joints"] for r in rows] == [22, 31]
     assert rows[1]["frame_rate_hz"] == pytest.approx(120, abs=0.01)
     assert rows[1]["frames"] == 140 and rows[1]["up_axis"] == "+Y"
@@ -120,7 +120,7 @@ def test_learn_classes_forget(tmp_path):
     assert run_cli("forget", "jump", "--store", store).stdout.strip() == "forgot jump, jump/takeoff"
     assert [c["class"] for c in json.loads(run_cli("classes", "--store", store, "--json").stdout)] == ["walk", "run"]
     gone = run_cli("forget", "jump", "--store", store)
-    assert gone.returncode == 1 and "no class 'jump'" in gone.stderr
+    assert gone.returncode == 2 and "no class 'jump'" in gone.stderr
 
 
 def test_learn_no_save_and_bad_input_leave_the_store_alone(tmp_path):
@@ -150,7 +150,7 @@ def test_recognize_text_json_and_exit_codes(tmp_path):
     assert text.stdout.splitlines()[1].startswith("  walk from: 0 to: ")
     lines = run_cli("recognize", "--json", "--store", ROOT / "learned", take, sample("xia_angry_13_000.bvh"),
                     tmp_path / "missing.bvh")
-    assert lines.returncode == 1  # one take failed, the others were processed
+    assert lines.returncode == 2  # one take failed, the others were processed
     records = [json.loads(line) for line in lines.stdout.splitlines()]
     assert [r["file"] for r in records] == [str(take), str(sample("xia_angry_13_000.bvh")), str(tmp_path / "missing.bvh")]
     assert records[0]["best"]["class"] == "walk" and "error" in records[2]
@@ -230,7 +230,7 @@ def test_thresholds_must_be_positive():
 ])
 def test_an_output_that_cannot_be_written_is_one_error_line(command):
     result = run_cli(*command)
-    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.strip().splitlines()[-1].startswith("mocapclass: error: /dev/null/")
 
 

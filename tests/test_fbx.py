@@ -14,7 +14,7 @@ from mocapclass.store.learned import shipped_background
 from mocapclass.body.canonical import map_joints
 from mocapclass.errors import MocapFormatError
 from mocapclass.library.pipeline import read_features
-from mocapclass.io.formats import convert, load_scene, read_bvh, read_fbx, write_fbx
+from mocapclass.io.formats import convert, load_scene, read_bvh, read_fbx
 from mocapclass.io.formats.fbx import scene_tree
 from mocapclass.io.formats.fbx_tree import read_tree, write_text
 from mocapclass.body.kinematics import forward_kinematics
@@ -131,7 +131,7 @@ def test_convert_cli_between_bvh_and_fbx(tmp_path):
     b = forward_kinematics(*(lambda s: (s.skeleton, s.motion))(read_bvh(tmp_path / "run.bvh")))
     assert np.abs(a - b).max() < 1e-3  # BVH keeps 6 decimals
     again = run_cli("convert", SAMPLE_FBX, tmp_path / "run.bvh")
-    assert again.returncode == 1 and "exists" in again.stderr
+    assert again.returncode == 2 and "exists" in again.stderr
     assert run_cli("convert", tmp_path / "run.bvh", tmp_path / "run.fbx").returncode == 0
     assert load_scene(tmp_path / "run.fbx").motion.frame_count == 166
 

@@ -124,7 +124,7 @@ def test_label_file_messages_say_what_to_fix(tmp_path):
     done = run_cli("learn", "--labels", semicolons, "--store", store)
     assert done.returncode == 0, done.stderr
     forget = run_cli("forget", "wlak", "--store", store)
-    assert forget.returncode == 1 and "did you mean walk?" in forget.stderr and "(its classes: walk)" in forget.stderr
+    assert forget.returncode == 2 and "did you mean walk?" in forget.stderr and "(its classes: walk)" in forget.stderr
 
 
 def test_learn_ranks_the_joints_of_the_class_s_own_parts(tmp_path):

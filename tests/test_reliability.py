@@ -172,7 +172,7 @@ def test_cli_reports_each_bad_file_in_one_line_and_goes_on(corpus, tmp_path):
     records = [json.loads(line) for line in out.stdout.splitlines()]
     assert len(records) == len(takes)  # one line per take, good or bad
     errors = [r for r in records if "error" in r]
-    assert errors and out.returncode == 1
+    assert errors and out.returncode == 2
     said = out.stderr.strip().splitlines()
     assert len([line for line in said if line.startswith("mocapclass: error: ")]) == len(errors)
     assert all(line.startswith(("mocapclass: error: ", "mocapclass: warning: ")) for line in said)

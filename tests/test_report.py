@@ -142,7 +142,7 @@ def test_a_take_that_cannot_be_read_is_listed_with_its_error_and_nothing_leaves_
     broken.write_text("HIERARCHY\nROOT x\n")
     out = tmp_path / "out"
     made = run_cli("report", broken, WALK, "--out", out)
-    assert made.returncode == 1 and "broken.bvh" in made.stderr and "Traceback" not in made.stderr
+    assert made.returncode == 2 and "broken.bvh" in made.stderr and "Traceback" not in made.stderr
     assert sorted(p.name for p in out.iterdir()) == ["index.html", "xia_neutral_01_000.html"]
     index = (out / "index.html").read_text()
     assert "broken.bvh" in index and 'class="failed"' in index

@@ -159,4 +159,4 @@ def test_plot_of_several_takes_needs_a_folder(tmp_path):
     refused = run_cli("recognize", *two, "--plot", tmp_path / "x.svg")
     assert refused.returncode == 2 and "give a folder" in refused.stderr
     assert run_cli("recognize", *two, "--plot", tmp_path / "plots").returncode == 0
-    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["m21_walk.bvh.svg", "xia_angry_13_000.bvh.svg"]
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["m21_walk.svg", "xia_angry_13_000.svg"]

@@ -53,6 +53,25 @@ class Skeleton:
         return depth
 
 
+def stated_rate(frame_time_s: float) -> float:
+    """The frame rate a frame time states: the rate with the fewest decimals whose frame time
+    rounds to the digits the time was written with (read from the float's shortest form, which is
+    the file's text): ``Frame Time: 0.0333333`` states 30 fps, ``0.008333`` 120, ``0.0333667`` 29.97;
+    a time with no such rate states its own. What outputs report; the analysis keeps the file's time."""
+    text = repr(float(frame_time_s)).lower()
+    mantissa, _, exponent = text.partition("e")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    half = 0.5 * 10.0 ** (int(exponent or 0) - decimals)
+    if not 0 < half < frame_time_s:
+        return 1.0 / frame_time_s
+    low, high = 1.0 / (frame_time_s + half), 1.0 / (frame_time_s - half)
+    for places in range(7):
+        rate = round(1.0 / frame_time_s, places)
+        if low <= rate <= high:
+            return rate
+    return 1.0 / frame_time_s
+
+
 @dataclass
 class Motion:
     """Channel values, one row per frame, columns in the skeleton's channel order."""

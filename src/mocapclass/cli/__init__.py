@@ -8,7 +8,6 @@ import warnings
 
 from ..errors import MocapFormatError, RepairWarning
 from .common import EXIT_BAD_INPUT, print_error
-from .learning import cmd_learn
 from .parser import build_parser
 
 __all__ = ["build_parser", "main"]
@@ -27,8 +26,10 @@ _python_showwarning = warnings.showwarning
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, rest = parser.parse_known_args(argv)
-    if rest and getattr(args, "run", None) is cmd_learn and not any(r.startswith("-") for r in rest):
-        args.files += rest  # learn CLASS --cyclic FILE...: argparse stops at an optional CLASS's files
+    trailing = getattr(args, "trailing", None)  # the command's list of files or folders
+    if rest and trailing and not any(r.startswith("-") for r in rest):
+        # learn CLASS --cyclic FILE..., search walk --json DIR: argparse stops at a list after an option
+        setattr(args, trailing, (getattr(args, trailing) or []) + rest)
     elif rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     warnings.showwarning = show_repair
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except OSError as exc:  # e.g. an output folder that cannot be written
         print_error(f"{str(exc.filename) + ': ' if exc.filename else ''}{exc.strerror or exc}")
-        return 1
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print_error("interrupted")
         return 130

@@ -14,7 +14,8 @@ if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --h
     from ..store.learned import LearnedStore
     from ..library.dispatch import Scheduler
 
-EXIT_BAD_INPUT = 2
+EXIT_NOTHING_FOUND = 1  # done, and nothing matched (search, similar, cut), as grep's 1
+EXIT_BAD_INPUT = 2  # any error: a file, a store, a catalog, an argument, an output (README: Exit status)
 
 
 def scheduler_of(args) -> Scheduler | None:
@@ -59,7 +60,7 @@ def each_file(files, work) -> int:
             raise
         except OSError as exc:
             print_error(f"{exc.filename or path}: {exc.strerror or exc}")
-            status = max(status, 1)
+            status = EXIT_BAD_INPUT
     return status
 
 

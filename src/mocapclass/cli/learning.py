@@ -8,6 +8,7 @@ import time
 from typing import TYPE_CHECKING
 
 from ..errors import MocapFormatError
+from ..parameters import DEFAULT_STORE
 from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
@@ -147,14 +148,17 @@ def learn_labels_command(args) -> int:
     return saved(store, {cls: models[cls] for cls in classes}, args.no_save)
 
 
+def no_store(directory) -> str:
+    return (f"no store at {directory}/ (a class learned with 'mocapclass learn CLASS FILE... --store {directory}' "
+            "makes one)")
+
+
 def cmd_classes(args) -> int:
-    from ..store.learned import LearnedStore
-    store = LearnedStore(args.store)
-    if not store.exists():
-        print(f"no classes learned in {store.directory}/", file=sys.stderr)
-        if args.json:
-            print("[]")
-        return 0
+    from .common import open_store
+    store = open_store(args.store)  # the store recognize would use, said where it is the shipped one
+    if store is None or not store.exists():
+        print_error(no_store(args.store or DEFAULT_STORE))
+        return EXIT_BAD_INPUT
     tree = store.classes()
 
     def as_dict(node):
@@ -195,6 +199,9 @@ def cmd_classes(args) -> int:
 def cmd_forget(args) -> int:
     from ..api import measure_store
     from ..store.learned import LearnedStore
+    if not LearnedStore(args.store).exists():
+        print_error(no_store(args.store))
+        return EXIT_BAD_INPUT
     try:
         removed = LearnedStore(args.store).forget(args.class_path)
     except ValueError as exc:
@@ -203,11 +210,11 @@ def cmd_forget(args) -> int:
     if not removed:
         import difflib
         store = LearnedStore(args.store)
-        known = [node.path for node in store.flat()] if store.exists() else []
+        known = [node.path for node in store.flat()]
         near = difflib.get_close_matches(args.class_path, known, n=3, cutoff=0.6)
         print_error(f"no class {args.class_path!r} in {args.store}/" + (f"; did you mean {' or '.join(near)}?" if near else "")
                     + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)"))
-        return 1
+        return EXIT_BAD_INPUT
     print(f"forgot {', '.join(removed)}")
     measure_store(LearnedStore(args.store))
     return 0
@@ -217,7 +224,7 @@ def cmd_check(args) -> int:
     from ..store.learned import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
-        print_error(f"no store at {store.xml_path}")
+        print_error(no_store(args.store))
         return EXIT_BAD_INPUT
     classes, unused = store.check()
     for name, problem in classes:

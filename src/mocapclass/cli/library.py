@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..parameters import DEFAULT_STORE
-from .common import EXIT_BAD_INPUT, open_store, print_error, reading, scheduler_of, shown
+from .common import EXIT_BAD_INPUT, EXIT_NOTHING_FOUND, open_store, print_error, reading, scheduler_of, shown
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     pass
@@ -38,12 +38,13 @@ def cmd_describe(args) -> int:
     from ..outputs.records import counted
     print(f"described {counted(summary['described'], 'take')}, {summary['up_to_date']} already up to date, "
           f"{len(summary['failed'])} failed" + (f", {summary['removed']} gone from the catalog" if summary["removed"] else ""))
-    return 1 if summary["failed"] else 0
+    return EXIT_BAD_INPUT if summary["failed"] else 0
 
 
 def cmd_search(args) -> int:
     from ..library.search import find_descriptions, library_classes, search_library, unknown_classes, xpath
     from lxml import etree
+    args.paths = args.paths or ["."]  # here, the library a catalog at or above it describes
     if args.xpath:
         try:
             found = xpath(args.xpath, find_descriptions(args.paths))
@@ -53,7 +54,7 @@ def cmd_search(args) -> int:
         for path, item in found:
             text = item.get("id") or etree.QName(item).localname if hasattr(item, "tag") else str(item)
             print(json.dumps({"description": str(path), "result": text}) if args.json else f"{path}  {text}")
-        return 0 if found else 1
+        return 0 if found else EXIT_NOTHING_FOUND
     try:
         found, errors = search_library(args.query, args.paths, args.catalog, args.min_duration, args.max_duration,
                                        args.min_score, args.limit)
@@ -76,9 +77,9 @@ def cmd_search(args) -> int:
             print(f"mocapclass: no{together} segments of {args.query} in the library"
                   + (f" with {', '.join(limits)}" if limits else ""), file=sys.stderr)
     for hit in found:
-        print(json.dumps(hit.as_dict()) if args.json else f"{shown(hit.take)}  {hit.class_path}  "
+        print(json.dumps({**hit.as_dict(), "take": shown(hit.take), "description": shown(hit.description)}) if args.json else f"{shown(hit.take)}  {hit.class_path}  "
               f"{hit.first_frame}-{hit.last_frame}  {hit.start_s:.2f}-{hit.end_s:.2f} s  {hit.score:.2f}")
-    return EXIT_BAD_INPUT if errors else (0 if found else 1)
+    return EXIT_BAD_INPUT if errors else (0 if found else EXIT_NOTHING_FOUND)
 
 
 def cmd_similar(args) -> int:
@@ -100,7 +101,7 @@ def cmd_similar(args) -> int:
         print_error(str(exc))
         return EXIT_BAD_INPUT
     for match in found.matches:
-        print(json.dumps(match.as_dict()) if args.json else f"{shown(match.take)}  {match.first_frame}-"
+        print(json.dumps({**match.as_dict(), "take": shown(match.take)}) if args.json else f"{shown(match.take)}  {match.first_frame}-"
               f"{match.last_frame}  {match.start_s:.2f}-{match.end_s:.2f} s ({match.duration_s:.2f} s)  "
               f"{match.distance:.3f}")
     sys.stdout.flush()  # the matches before the summary, also where both go to one file
@@ -108,12 +109,13 @@ def cmd_similar(args) -> int:
           f"{found.least_key_poses} of a take's (or all of a shorter one's); {found.aligned} of "
           f"{counted(found.candidates, 'stretch', 'stretches')} aligned, {found.pruned_share:.0%} pruned by the lower bound",
           file=sys.stderr)
-    return 0 if found.matches else 1
+    return 0 if found.matches else EXIT_NOTHING_FOUND
 
 
 def cmd_discover(args) -> int:
     from ..store.catalog import Catalog, find_catalog
     from ..library.discover import cluster, library_stretches, write_discovered
+    from ..outputs.records import counted
     missing = [f for f in args.folders if not os.path.isdir(f)]
     if missing:
         print_error(f"{missing[0]}: not a folder")
@@ -131,7 +133,7 @@ def cmd_discover(args) -> int:
     with Catalog(catalog, create=False) as book:
         stretches = library_stretches(book, [os.path.abspath(f) for f in args.folders], args.all, args.min_s)
     takes = len({s.take for s in stretches})
-    print(f"{len(stretches)} moving stretches of {takes} takes{'' if args.all else ' outside the learned classes'}"
+    print(f"{counted(len(stretches), 'moving stretch', 'moving stretches')} of {counted(takes, 'take')}{'' if args.all else ' outside the learned classes'}"
           f" ({args.min_s:g} s or longer)", file=sys.stderr, flush=True)
     try:
         found = cluster(stretches, args.clusters, progress=lambda done, total: print(
@@ -150,7 +152,7 @@ def cmd_discover(args) -> int:
                               f"{found.name(label)}.html"), "most_typical": {"take": first.take, "first_frame":
                               first.first_frame, "last_frame": first.last_frame}}), flush=True)
         else:
-            print(f"{found.name(label)}  {len(members)} stretches  e.g. {shown(first.take)} "
+            print(f"{found.name(label)}  {counted(len(members), 'stretch', 'stretches')}  e.g. {shown(first.take)} "
                   f"{first.first_frame}-{first.last_frame}", flush=True)
     print(f"wrote {len(written)} files into {args.out}/: rename the clusters in {Path(args.out) / 'clusters.csv'}, "
           f"then 'mocapclass learn --labels' it", file=sys.stderr)

@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--delta", type=positive,
                    help=f"cluster: pose distance in leg lengths (default {DEFAULT_DELTA})")
     p.add_argument("--top", type=int, default=6, metavar="N", help="how many important joints to print")
-    p.set_defaults(run=cmd_learn)
+    p.set_defaults(run=cmd_learn, trailing="files")
 
     p = sub.add_parser("recognize", help="find the learned classes in takes, with frame ranges")
     p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, folders (-r)")
@@ -152,7 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
                                       "exit 1 when nothing matches")
     p.add_argument("query", metavar="QUERY", help="a class (walk finds walk/step_left too), or walk+wave "
                                                   "for stretches where both overlap")
-    p.add_argument("paths", nargs="+", metavar="DIR", help="folders (searched with subfolders) or description files")
+    p.add_argument("paths", nargs="*", metavar="DIR",
+                   help="folders (searched with subfolders) or description files (default: here)")
     p.add_argument("--min-duration", type=float, metavar="S", help="segments of at least S seconds")
     p.add_argument("--max-duration", type=float, metavar="S", help="segments of at most S seconds")
     p.add_argument("--min-score", type=float, metavar="S", help="segments scoring at least S")
@@ -160,9 +161,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--xpath", metavar="EXPR", help="instead of QUERY's classes, this XPath (m: is the MPEG-7 "
                                                    "namespace) on every description")
     p.add_argument("--json", action="store_true", help="one JSON object per hit per line")
-    p.add_argument("--catalog", metavar="PATH", help="search this catalog (default: <first folder>/.mocapclass/"
-                                                     "catalog.sqlite when there is one, else the MPEG-7 files)")
-    p.set_defaults(run=cmd_search)
+    p.add_argument("--catalog", metavar="PATH", help="search this catalog (default: the nearest .mocapclass/"
+                                                     "catalog.sqlite at or above the first folder, else the "
+                                                     "MPEG-7 files)")
+    p.set_defaults(run=cmd_search, trailing="paths")
 
     p = sub.add_parser("similar", help="the stretches of a described library most like a clip, nearest first: "
                                        "take, frames, seconds, distance")
@@ -210,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_evaluate)
 
     p = sub.add_parser("classes", help="list the learned classes, nested as in the store")
-    store_option(p)
+    p.add_argument("--store", metavar="DIR", help="the learned store (default: as for recognize: ./learned, else "
+                                                  "the shipped model)")
     p.add_argument("--json", action="store_true", help="print the tree as JSON")
     p.set_defaults(run=cmd_classes)
 

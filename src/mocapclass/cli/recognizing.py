@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..parameters import DEFAULT_STORE
-from .common import EXIT_BAD_INPUT, each_file, load_models, models_and_takes, print_error, print_warning, reading, scheduler_of
+from .common import EXIT_BAD_INPUT, EXIT_NOTHING_FOUND, each_file, load_models, models_and_takes, print_error, print_warning, reading, scheduler_of
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     from ..api import Classifier
@@ -18,7 +18,7 @@ def cmd_recognize(args) -> int:
     from ..api import learn_unknown, unknown_stretches
     from ..outputs.labels import check_labels_path, write_labels
     from ..store.learned import LearnedStore
-    from ..outputs.records import error_line, json_line, text_lines, write_mpeg7
+    from ..outputs.records import error_line, json_line, take_file_name, text_lines, write_mpeg7
     from ..library.pipeline import recognize_takes
     from ..outputs.timeline import write_timeline
     if args.follow:
@@ -39,7 +39,7 @@ def cmd_recognize(args) -> int:
     labelled = []
     recognizer = store.recognizer(models=models, saved=saved, min_score=args.min_score)
     show_progress = sys.stderr.isatty() and len(specs) > 1
-    failed, results = 0, []
+    failed, results, plotted = 0, [], set()
     for done, outcome in enumerate(recognize_takes(recognizer, specs, args.jobs, scheduler=scheduler_of(args),
                                                    reading=reading(args)), start=1):
         spec, result, error = outcome
@@ -63,7 +63,7 @@ def cmd_recognize(args) -> int:
             write_mpeg7(result, args.mpeg7)
         if args.plot:
             plot = Path(args.plot) if args.plot.lower().endswith(".svg") else \
-                Path(args.plot) / (Path(result.source).name + ".svg")
+                Path(args.plot) / take_file_name(result.source, ".svg", plotted)  # TAKE.svg, as report's TAKE.html
             write_timeline(result, plot)
         if args.learn_unknown:
             results.append(outcome)
@@ -89,7 +89,7 @@ def cmd_recognize(args) -> int:
             learn_unknown(args.learn_unknown, stretches, target, models, reading=reading(args))
             print(f"learned {args.learn_unknown} from {len(stretches)} unknown stretches into {target.xml_path}",
                   file=sys.stderr)
-    return 1 if failed else 0
+    return EXIT_BAD_INPUT if failed else 0
 
 
 def stream_store(args) -> Classifier | None:
@@ -151,7 +151,7 @@ def cmd_report(args) -> int:
             print_error(error)
         else:
             print(written, flush=True)
-    return 1 if failed else 0
+    return EXIT_BAD_INPUT if failed else 0
 
 
 def cmd_cut(args) -> int:
@@ -180,7 +180,7 @@ def cmd_cut(args) -> int:
             print(f"{path}: no segment{' of ' + args.cls if args.cls else ''} to cut", file=sys.stderr)
 
     status = each_file(args.files, work)
-    return status or (0 if clips else 1)
+    return status or (0 if clips else EXIT_NOTHING_FOUND)
 
 
 def cmd_listen(args) -> int:

@@ -6,7 +6,7 @@ import json
 import os
 import sys
 from typing import TYPE_CHECKING
-from .common import each_file, print_error, reading
+from .common import EXIT_BAD_INPUT, each_file, print_error, reading
 
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
@@ -30,7 +30,7 @@ def cmd_convert(args) -> int:
     from ..io.formats import convert
     if os.path.exists(args.target) and not args.force:
         print_error(f"{args.target}: exists, kept (use --force to overwrite)")
-        return 1
+        return EXIT_BAD_INPUT
     status = each_file([args.source], lambda path: convert(path, args.target, reading(args)))
     if status == 0:
         print(args.target)
@@ -40,13 +40,12 @@ def cmd_convert(args) -> int:
 def cmd_info(args) -> int:
     from ..io.annotation import take_info
     from ..io.takes import read_take
-    rows = []
 
     def work(path):
         info = take_info(*read_take(path, reading(args)))
         info["frame_rate_from"] = "--fps" if args.fps else "the file"
-        if args.json:
-            rows.append(info)
+        if args.json:  # one object a file a line, as every --json
+            print(json.dumps(info), flush=True)
             return
         print(f"{path}: {info['frames']} frames, {info['frame_rate_hz']:.4g} fps"
               f"{' (--fps)' if args.fps else ''}, {info['duration_s']:g} s, "
@@ -57,8 +56,4 @@ def cmd_info(args) -> int:
         if info["unmapped_joints"] and args.verbose:
             print(f"  unmapped joints: {', '.join(info['unmapped_joints'])}")
 
-    status = each_file(args.files, work)
-    if args.json:
-        json.dump(rows, sys.stdout, indent=2)
-        print()
-    return status
+    return each_file(args.files, work)

@@ -17,7 +17,7 @@ from lxml import etree
 from ..body.canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints
 from ..errors import MocapFormatError
 from .files import ensure_dtd, read_valid_xml, write_atomic
-from ..body.scene import Scene
+from ..body.scene import Scene, stated_rate
 
 DTD_NAME = "motion_annotation.dtd"
 ANNOTATION_SUFFIX = ".xml"
@@ -117,8 +117,8 @@ def take_info(scene: Scene, mapping: JointMapping) -> dict:
     return {
         "file": scene.source_path,
         "frames": motion.frame_count,
-        "frame_rate_hz": round(motion.frame_rate_hz, 3),
-        "duration_s": round(motion.duration_s, 3),
+        "frame_rate_hz": round(stated_rate(motion.frame_time_s), 6),  # as the file states it: 30, not 30.00003
+        "duration_s": round(motion.frame_count / stated_rate(motion.frame_time_s), 6),
         "joints": scene.skeleton.joint_count,
         "end_sites": len(scene.skeleton.end_site_parents),
         "up_axis": mapping.up_axis,

@@ -39,6 +39,7 @@ from ..io.reading import AS_THEY_ARE, Reading
 from ..store.catalog import Catalog
 from ..recognition.compare import posture_distances
 from ..body.layout import keypose_part_motion
+from ..body.scene import stated_rate
 
 PREFIX = "cluster-"
 SHOWN = 4  # members of a cluster whose takes its page plays
@@ -211,7 +212,7 @@ def _as_recognition(take, stretch: Stretch, name: str, score: float):
     from ..recognition.results import Best, Recognition, Segment
 
     motion = take.scene.motion
-    fps = 1.0 / motion.frame_time_s
+    fps = stated_rate(motion.frame_time_s)
     segment = Segment(name, stretch.first_frame, stretch.last_frame, stretch.first_frame / fps,
                       (stretch.last_frame + 1) / fps, score, 0, 0)
     return Recognition(stretch.take, motion.frame_count, fps, motion.frame_count / fps, [segment], Best(name, score),
@@ -228,6 +229,7 @@ def write_discovered(found: Clusters, out: str | os.PathLike, shown: int = SHOWN
     all. ``reading``: how the takes are read, as :func:`~mocapclass.io.takes.load_take`."""
     from ..errors import MocapFormatError
     from ..io.files import write_atomic
+    from ..outputs.records import counted
     from ..outputs.report import listing_page, take_page
     from ..io.takes import load_take
 
@@ -263,7 +265,7 @@ def write_discovered(found: Clusters, out: str | os.PathLike, shown: int = SHOWN
             rows.append(f"<tr><td>{shown_as}</td><td>{s.first_frame}-{s.last_frame}</td>"
                         f"<td>{s.start_s:.2f}-{s.end_s:.2f} s</td><td>{found.typical[i]:.2f}</td></tr>")
         target = out / f"{name}.html"
-        write_atomic(target, listing_page(f"{name}: {len(members)} stretches", ["take", "frames", "seconds", "typical"],
+        write_atomic(target, listing_page(f"{name}: {counted(len(members), 'stretch', 'stretches')}", ["take", "frames", "seconds", "typical"],
                                           rows, "members").encode())
         written.append(target)
         first = found.stretches[members[0]]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from ..store.catalog import Catalog, default_catalog, store_fingerprint
+from ..store.catalog import Catalog, default_catalog, find_catalog, store_fingerprint
 from ..errors import MocapFormatError
 from ..io.files import read_valid_xml
 from ..store.learned import LearnedStore
@@ -90,7 +90,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
                 if not force and not stale_mpeg7 and not stale_row:
                     fresh += 1
                     continue
-                todo[spec] = (target if mpeg7 else None, (take, size, mtime))
+                todo[spec] = (Path(os.path.abspath(target)) if mpeg7 else None, (take, size, mtime))  # the catalog's paths: absolute
         under = [os.path.abspath(f) for f in folders]
         gone = [p for p in recorded if p not in seen and any(p == u or p.startswith(u.rstrip(os.sep) + os.sep)
                                                               for u in under)]
@@ -271,10 +271,11 @@ def catalog_search(query: str, catalog: Catalog, under: list[str] | None = None,
 
 
 def _library_catalog(paths: list[str], catalog: str | os.PathLike | None) -> Path | None:
-    """The catalog a search over ``paths`` reads (``catalog``, default ``<first path>/.mocapclass/
-    catalog.sqlite``) where there is one and no description file is named; else None."""
-    chosen = catalog or default_catalog(paths)
-    if not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
+    """The catalog a search over ``paths`` reads (``catalog``, default the nearest catalog at or
+    above the first path, as ``similar`` and ``discover`` find theirs) where there is one and no
+    description file is named; else None."""
+    chosen = catalog or find_catalog(paths[0])
+    if chosen is not None and not any(p.endswith(MPEG7_SUFFIX) for p in paths) and os.path.exists(chosen):
         return Path(chosen)
     return None
 
@@ -282,11 +283,11 @@ def _library_catalog(paths: list[str], catalog: str | os.PathLike | None) -> Pat
 def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None,
                    min_duration: float | None = None, max_duration: float | None = None,
                    min_score: float | None = None, limit: int | None = None) -> tuple[list[Hit], list[str]]:
-    """:func:`search` over a described library: its catalog (``catalog``, default
-    ``<first path>/.mocapclass/catalog.sqlite``) when there is one, restricted to the takes under
-    ``paths``; else the MPEG-7 descriptions under ``paths``. Returns the first ``limit`` hits (all
-    by default) and the one-line errors of descriptions that could not be read (the others are
-    still searched)."""
+    """:func:`search` over a described library: its catalog (``catalog``, default the nearest at or
+    above the first path) when there is one, restricted to the takes under ``paths``; else the
+    MPEG-7 descriptions under ``paths`` (FileNotFoundError where there are none: not described).
+    Returns the first ``limit`` hits (all by default) and the one-line errors of descriptions that
+    could not be read (the others are still searched)."""
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
         raise ValueError(f"limit: a whole number of hits, at least 1 (got {limit!r})")
     paths = [os.fspath(p) for p in paths]
@@ -300,7 +301,11 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
     if catalog is not None:
         raise FileNotFoundError(f"{catalog}: no catalog there (run 'mocapclass describe --catalog {catalog}')")
     hits, errors = [], []
-    for path in find_descriptions(paths):
+    descriptions = find_descriptions(paths)
+    if not descriptions:
+        raise FileNotFoundError(f"{paths[0]}: no catalog at or above it and no descriptions in it (describe the "
+                                "library first: 'mocapclass describe DIR')")
+    for path in descriptions:
         try:
             hits += read_description(path)
         except MocapFormatError as exc:
@@ -309,8 +314,8 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
 
 
 def library_classes(paths: list[str | os.PathLike], catalog: str | os.PathLike | None = None) -> list[str]:
-    """The class paths a described library's segments name: its catalog's (``catalog``, default
-    ``<first path>/.mocapclass/catalog.sqlite``), else its descriptions' under ``paths``."""
+    """The class paths a described library's segments name: its catalog's (``catalog``, default the
+    nearest at or above the first path), else its descriptions' under ``paths``."""
     paths = [os.fspath(p) for p in paths]
     chosen = _library_catalog(paths, catalog)
     if chosen is not None:

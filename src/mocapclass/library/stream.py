@@ -33,7 +33,7 @@ from ..body.features import FeatureStream, extract_features
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import Recognition, Segment, take_answer
 from ..recognition.windows import Reuse
-from ..body.scene import Motion, Scene, Skeleton
+from ..body.scene import Motion, Scene, Skeleton, stated_rate
 
 
 
@@ -251,8 +251,9 @@ class StreamRecognizer:
         self._announced = None
         if (end - start + 1) / fps < self.recognizer.parameters_.min_segment_s:  # a sliver left where windows disagreed
             return []
-        self._done.append(Segment(cls, start, end, start / fps, (end + 1) / fps, score, -1, -1))
-        return [StreamEvent("ended", end, (end + 1) / fps, now, cls=cls, score=score, start_frame=start)]
+        stated = stated_rate(self.frame_time_s)  # seconds as the source states its rate
+        self._done.append(Segment(cls, start, end, start / stated, (end + 1) / stated, score, -1, -1))
+        return [StreamEvent("ended", end, (end + 1) / stated, now, cls=cls, score=score, start_frame=start)]
 
     # --- the end ---------------------------------------------------------------------------------
     def close(self) -> list[StreamEvent]:
@@ -274,7 +275,7 @@ class StreamRecognizer:
         """The stream's segments as ``recognize`` gives them for a file (after :meth:`close`: all)."""
         if self._whole is not None:
             return self._whole
-        fps = 1.0 / self.frame_time_s
+        fps = stated_rate(self.frame_time_s)
         segments = list(self._done)
         covered = np.zeros(self._count, dtype=bool)
         for s in segments:

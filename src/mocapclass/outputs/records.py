@@ -18,6 +18,16 @@ MPEG7_DTD = "mpeg7_motion.dtd"
 MPEG7_SUFFIX = ".mpeg7.xml"  # a take's description: <take name>.mpeg7.xml
 
 
+def take_file_name(take: str, suffix: str, names: set[str]) -> str:
+    """The file a take's page or picture gets in a folder: ``TAKE`` + ``suffix`` (``walk.bvh`` ->
+    ``walk.html``, ``walk.svg``), numbered where another take of that name took it; added to ``names``."""
+    name = Path(take).stem + suffix
+    while name in names:  # takes of one name in several folders
+        name = f"{Path(name).stem}_{len(names)}{suffix}"
+    names.add(name)
+    return name
+
+
 def counted(count: int, word: str, plural: str | None = None) -> str:
     """``1 step``, ``2 steps``: a count and its noun in the number it takes."""
     return f"{count} {word if count == 1 else plural or word + 's'}"
@@ -34,7 +44,7 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
         closest = max(result.class_scores, key=result.class_scores.get)
         head = (f"{result.source}: unknown (closest {closest} {result.class_scores[closest]:.2f}, "
                 f"limit {result.limits[closest]:.2f})")
-    lines = [f"{head}, {result.frames} frames, {result.duration_s:.2f} s, {result.unknown_frames} frames unknown"]
+    lines = [f"{head}, {result.frames} frames, {result.duration_s:.2f} s, {counted(result.unknown_frames, 'frame')} unknown"]
     layered = composed(result)
     for s in result.segments:
         indent = "  " * (1 + s.class_path.count("/"))

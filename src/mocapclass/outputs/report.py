@@ -26,7 +26,7 @@ from lxml import etree
 
 from ..io.files import packaged_text, write_atomic
 from ..body.kinematics import forward_kinematics
-from .records import json_record
+from .records import counted, json_record, take_file_name
 from ..recognition.results import Recognition, TakeResult
 from ..body.scene import Motion
 from ..io.takes import Take, parse_take_spec
@@ -94,7 +94,7 @@ def take_page(take: Take, result: Recognition) -> str:
     return packaged_text("outputs/report_page.html").format(
         title=html.escape(data["take"]), summary=html.escape(
             f"{result.frames} frames, {data['fps']:.6g} fps, {result.duration_s:.2f} s; best: {best}; "
-            f"{len(result.segments)} segments, {result.unknown_frames} frames unknown"),
+            f"{counted(len(result.segments), 'segment')}, {counted(result.unknown_frames, 'frame')} unknown"),
         style=packaged_text("outputs/report.css"), timeline=svg, data=_script_json(data),
         player=packaged_text("outputs/report_player.js"))
 
@@ -114,7 +114,7 @@ def index_page(rows: list[tuple[str, str | None, Recognition | None, str | None]
         share = result.unknown_frames / max(result.frames, 1)
         lines.append(f'<tr><td><a href="{html.escape(page)}">{name}</a></td><td>{best}</td>'
                      f'<td>{segments or "none"}</td><td>{share:.0%}</td></tr>')
-    return listing_page(f"{len(rows)} takes", ["take", "best class", "segments (frames)", "unknown"], lines)
+    return listing_page(counted(len(rows), "take"), ["take", "best class", "segments (frames)", "unknown"], lines)
 
 
 def listing_page(title: str, columns: list[str], rows: list[str], table: str = "takes") -> str:
@@ -145,10 +145,7 @@ def write_reports(results: Iterable[TakeResult], out: Path, several: bool) -> It
             rows.append((outcome.spec, None, None, outcome.error))
             yield outcome.spec, None, outcome.error
             continue
-        name = Path(parse_take_spec(outcome.spec)[0]).stem + ".html"
-        while name in names:  # takes of one name in several folders
-            name = f"{Path(name).stem}_{len(names)}.html"
-        names.add(name)
+        name = take_file_name(parse_take_spec(outcome.spec)[0], ".html", names)
         target = out / name if several else out
         write_atomic(target, outcome.page.encode("utf-8"))
         rows.append((outcome.spec, name, outcome.recognition, None))

@@ -311,7 +311,7 @@
     document.body.appendChild(link);
     link.click();
     link.remove();
-    say("saved " + link.download + " (" + data.segments.length + " segments)");
+    say("saved " + link.download + " (" + data.segments.length + (data.segments.length === 1 ? " segment)" : " segments)"));
   }
   document.getElementById("mark-start").addEventListener("click", function () { markAt("from"); });
   document.getElementById("mark-end").addEventListener("click", function () { markAt("to"); });

@@ -37,10 +37,12 @@ operating point's (:class:`~mocapclass.parameters.Parameters`)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
 from ..body.layout import TakeFeatures
+from ..body.scene import stated_rate
 from ..body.tracks import key_pose_track
 from ..parameters import DEFAULT, Parameters
 from . import fitting
@@ -199,7 +201,12 @@ class Recognizer:
         (:func:`~mocapclass.recognition.results.take_answer`); ``composed``: segments on other parts
         during those (:func:`~mocapclass.recognition.lanes.composed`), among the segments and in the
         coverage, but not the take's best (a walk with a wave is a walk first)."""
-        fps = 1.0 / take.source_frame_time_s
+        fps = stated_rate(take.source_frame_time_s)  # what the answer reports; the analysis kept the file's time
+
+        def timed(s: Segment) -> Segment:
+            return replace(s, start_s=s.start_frame / fps, end_s=(s.end_frame + 1) / fps)
+
+        segments, composed = [timed(s) for s in segments], [timed(s) for s in composed]
         total_frames = take.source_frame_count
         covered = np.zeros(total_frames, dtype=bool)
         for s in segments:
