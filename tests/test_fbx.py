@@ -15,7 +15,7 @@ from mocapclass.body.canonical import map_joints
 from mocapclass.errors import MocapFormatError
 from mocapclass.library.pipeline import read_features
 from mocapclass.io.formats import convert, load_scene, read_bvh, read_fbx
-from mocapclass.io.formats.fbx import scene_tree
+from mocapclass.io.formats.fbx_write import scene_tree
 from mocapclass.io.formats.fbx_tree import read_tree, write_text
 from mocapclass.body.kinematics import forward_kinematics
 from mocapclass.recognition.model import ClassLearner

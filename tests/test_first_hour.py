@@ -4,10 +4,16 @@ sample takes, as a user runs it."""
 from __future__ import annotations
 
 import csv
+import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import zipfile
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
 
 from conftest import ROOT, SAMPLES, run_cli
 
@@ -73,23 +79,62 @@ def test_learn_labels_keeps_a_class_cyclic_and_reads_a_cyclic_column(tmp_path):
     assert bad.returncode == 2 and f"{marked}:2: cyclic 'sometimes' is not yes or no" in bad.stderr
 
 
-def test_the_demo_runs_in_an_empty_folder_and_the_package_ships_its_takes(tmp_path):
-    """``mocapclass demo`` from an empty folder learns and recognizes; a wheel of the project holds
-    the sample takes it uses and the default model (installed under ``<prefix>/share/mocapclass``)."""
-    empty = tmp_path / "empty"
-    empty.mkdir()
-    demo = run_cli("demo", cwd=empty)
-    assert demo.returncode == 0, demo.stderr
-    assert "jump (score" in demo.stdout and list(empty.iterdir()) == []
-    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", tmp_path / "wheel", ROOT],
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A fresh install of the project's wheel: its own environment (the dependencies are this one's,
+    reached through a .pth file; this checkout is not), with the ``mocapclass`` script pip made."""
+    work = tmp_path_factory.mktemp("install")
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", work / "wheel", ROOT],
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr[-2000:]
-    (wheel,) = (tmp_path / "wheel").glob("mocapclass-*.whl")
-    names = set(zipfile.ZipFile(wheel).namelist())
+    (wheel,) = (work / "wheel").glob("mocapclass-*.whl")
+    env = work / "env"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", env], check=True)
+    python = env / "bin" / "python"
+    site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    ours = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    (Path(site) / "dependencies.pth").write_text("\n".join(sorted(ours)) + "\n")  # not their .pth files: not this checkout
+    done = subprocess.run([sys.executable, "-m", "pip", "--python", python, "install", "-q", "--no-deps", wheel],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    where = subprocess.run([python, "-c", "import mocapclass; print(mocapclass.__file__)"], capture_output=True,
+                           text=True, check=True).stdout
+    assert str(ROOT) not in where  # the installed copy, not the checkout
+    return SimpleNamespace(wheel=wheel, bin=env / "bin")
+
+
+def _run_installed(installed, line: str, cwd) -> subprocess.CompletedProcess:
+    environment = {**os.environ, "PATH": f"{installed.bin}{os.pathsep}{os.environ['PATH']}"}
+    environment.pop("PYTHONPATH", None)
+    return subprocess.run(line, shell=True, cwd=cwd, env=environment, capture_output=True, text=True)
+
+
+def test_the_demo_runs_in_an_empty_folder_and_the_package_ships_its_takes(installed, tmp_path):
+    """``mocapclass demo`` from an empty folder with a fresh install learns and recognizes; the
+    wheel holds the sample takes it uses and the default model (``<prefix>/share/mocapclass``)."""
+    demo = _run_installed(installed, "mocapclass demo", tmp_path)
+    assert demo.returncode == 0, demo.stderr
+    assert "jump (score" in demo.stdout and list(tmp_path.iterdir()) == []
+    names = set(zipfile.ZipFile(installed.wheel).namelist())
     shared = {n.split("/share/mocapclass/", 1)[1] for n in names if "/share/mocapclass/" in n}
     labels = list(csv.DictReader(open(SAMPLES / "labels.csv", newline="")))
     assert {"samples/labels.csv", "learned/learned_data.xml"} <= shared
     assert {f"samples/{r['file']}" for r in labels if "/" not in r["file"]} <= shared
+
+
+def test_the_readme_s_first_steps_run_as_written_from_a_fresh_install(installed, tmp_path):
+    """Each line of the README's First steps, in an empty folder, exits 0; what they make is there."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("<!-- first steps -->", 1)[1].split("<!-- end of first steps -->", 1)[0]
+    lines = [line for line in block.strip().strip("`").strip().splitlines() if line.strip()]
+    assert len(lines) >= 10 and all(line.startswith("mocapclass ") for line in lines)
+    for line in lines:
+        out = _run_installed(installed, line, tmp_path)
+        assert out.returncode == 0, (line, out.stdout[-1000:], out.stderr[-1000:])
+        assert "Traceback" not in out.stderr
+    assert {"takes", "learned", "walk.html", "clips", "walk.fbx"} <= {p.name for p in tmp_path.iterdir()}
+    assert (tmp_path / "takes" / ".mocapclass" / "catalog.sqlite").exists()
 
 
 def _write_rows(path, rows, delimiter=","):

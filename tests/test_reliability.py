@@ -28,7 +28,7 @@ from mocapclass.io.annotation import export_annotation
 from mocapclass.io.takes import read_take
 from mocapclass.errors import MocapFormatError
 from mocapclass.io.formats import read_bvh, read_fbx, write_fbx
-from mocapclass.io.formats.fbx import scene_tree
+from mocapclass.io.formats.fbx_write import scene_tree
 from mocapclass.store.learned import FAULT_ENV, LearnedStore
 from mocapclass.store.motion_file import read_model
 from mocapclass.library.pipeline import learn_class

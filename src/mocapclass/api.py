@@ -12,7 +12,9 @@ naming it); how files are read (``strict``, ``skeleton``, ``fps``: one
 from __future__ import annotations
 
 import csv
+import errno
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Collection, Iterable, Iterator
@@ -253,6 +255,21 @@ def find_samples(samples: str | os.PathLike | None = None) -> Path | None:
     candidates = [Path(samples)] if samples else [Path("data/samples"), Path(sys.prefix) / "share" / "mocapclass" / "samples",
                                                   Path(__file__).resolve().parents[2] / "data" / "samples"]
     return next((p for p in candidates if (p / "labels.csv").exists()), None)
+
+
+def copy_samples(samples: Path, folder: str | os.PathLike) -> list[Path]:
+    """Copy the sample takes ``labels.csv`` lists at the top of ``samples`` (with it and their
+    ATTRIBUTION.md) into ``folder``: the files written. Nothing is overwritten (FileExistsError,
+    before anything is copied)."""
+    with open(samples / "labels.csv", newline="", encoding="utf-8") as f:
+        takes = [r["file"] for r in csv.DictReader(f) if "/" not in r["file"]]
+    names = ["labels.csv", "ATTRIBUTION.md", *takes]
+    target = Path(folder)
+    existing = [target / n for n in names if (target / n).exists()]
+    if existing:
+        raise FileExistsError(errno.EEXIST, "exists", str(existing[0]))
+    target.mkdir(parents=True, exist_ok=True)
+    return [Path(shutil.copy2(samples / n, target / n)) for n in names]
 
 
 def demo(samples: Path, say=print) -> None:

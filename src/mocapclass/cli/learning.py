@@ -113,9 +113,12 @@ def learn_labels_command(args) -> int:
         models, takes, labels = learn_label_file(args.labels, learner, args.take, progress=lambda done, total, take: print(
             f"  [{done}/{total}] {take}", file=sys.stderr), reading=reading(args), cyclic_before=before)
     except LabelsError as exc:
-        for line in exc.lines:
+        if len(exc.lines) == 1:
+            print_error(f"{exc.lines[0]}; nothing learned")
+            return EXIT_BAD_INPUT
+        for line in exc.lines:  # every row in error, each naming its line, then what came of it
             print_error(line)
-        print_error(f"nothing learned ({len(exc.lines)} {'row' if len(exc.lines) == 1 else 'rows'} in error)")
+        print_error(f"nothing learned ({len(exc.lines)} rows in error)")
         return EXIT_BAD_INPUT
     except FileNotFoundError as exc:
         print_error(f"{exc.filename or args.labels}: no such file; nothing learned")

@@ -193,7 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_discover)
 
     p = sub.add_parser("demo", help="learn walk/run/jump from the samples and recognize held-out sample takes")
-    p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples)")
+    p.add_argument("--samples", metavar="DIR", help="the sample folder (default: ./data/samples, else those "
+                                                    "installed with mocapclass)")
+    p.add_argument("--copy-samples", metavar="DIR", help="instead, copy the sample takes (with labels.csv and "
+                                                         "their attribution) into DIR, to try every command on")
     p.set_defaults(run=cmd_demo)
 
     p = sub.add_parser("evaluate", help="measure accuracy: learn from labelled takes, recognize held-out ones")

@@ -218,5 +218,14 @@ def cmd_demo(args) -> int:
     if samples is None:
         print_error("sample takes not found: run from the project folder or give --samples DIR")
         return EXIT_BAD_INPUT
+    if args.copy_samples:
+        from ..api import copy_samples
+        try:
+            copied = copy_samples(samples, args.copy_samples)
+        except FileExistsError as exc:
+            print_error(f"{exc.filename}: exists, kept (copy the samples into another folder)")
+            return EXIT_BAD_INPUT
+        print(f"copied {len(copied) - 2} sample takes, labels.csv and ATTRIBUTION.md into {args.copy_samples}")
+        return 0
     demo(samples)
     return 0

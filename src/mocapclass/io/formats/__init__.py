@@ -13,7 +13,8 @@ from ...body.scene import Scene
 from ..reading import AS_THEY_ARE, Reading
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
-from .fbx import read_fbx, write_fbx
+from .fbx import read_fbx
+from .fbx_write import write_fbx
 from .fbx_tree import read_tree, write_text
 
 READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take}
