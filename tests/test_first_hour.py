@@ -252,3 +252,34 @@ def test_similar_matches_span_a_share_of_the_clip_and_say_their_length(tmp_path)
     text = run_cli("similar", clip, "--others", "-k", "1").stdout
     assert text.split()[2:5] == [f"{matches[0]['start_s']:.2f}-{matches[0]['end_s']:.2f}", "s",
                                  f"({matches[0]['duration_s']:.2f}"]
+
+
+def test_one_convention_for_rates_json_lines_paths_and_names(tmp_path):
+    """A Bandai take (Frame Time 0.0333333): info, recognize --json and the labels CSV give 30 fps and
+    6.5 s; info --json is one object a line; --plot DIR writes TAKE.svg as report writes TAKE.html,
+    whose header counts "1 segment"; search run inside a described library finds its catalog, and
+    its --json paths are its text lines' paths."""
+    import json
+    take = SAMPLES / "dataset-1_walk_normal_001.bvh"
+    assert "Frame Time:\t0.0333333\n" in take.read_text()[:4000]
+    info = run_cli("info", "--json", take, SAMPLES / "m21_walk.bvh")
+    rows = [json.loads(line) for line in info.stdout.splitlines()]
+    assert [(r["frame_rate_hz"], r["duration_s"]) for r in rows] == [(30.0, 6.5), (60.0, 2.7)]
+    shipped = ["--store", ROOT / "learned"]
+    done = run_cli("recognize", "--json", take, "--labels", tmp_path / "walk.csv", "--plot", tmp_path / "plots", *shipped)
+    record = json.loads(done.stdout)
+    assert (record["fps"], record["duration_s"], record["segments"][-1]["end_s"]) == (30.0, 6.5, 6.5)
+    (row,) = csv.DictReader(open(tmp_path / "walk.csv", newline=""))
+    assert (row["fps"], row["end_s"]) == ("30", "6.500000")
+    assert [p.name for p in (tmp_path / "plots").iterdir()] == ["dataset-1_walk_normal_001.svg"]
+    assert run_cli("report", take, *shipped, cwd=tmp_path).returncode == 0
+    assert "1 segment, 0 frames unknown" in (tmp_path / "dataset-1_walk_normal_001.html").read_text()
+    library = tmp_path / "library"
+    (library / "walks").mkdir(parents=True)
+    shutil.copy(take, library / "walks")
+    shutil.copy(SAMPLES / "snu_wd2_long_broad_jump.bvh", library)
+    assert run_cli("describe", "--no-mpeg7", library, *shipped).returncode == 0
+    text = run_cli("search", "walk", cwd=library / "walks")  # the catalog is a folder up
+    lines = run_cli("search", "walk", "--json", cwd=library / "walks").stdout.splitlines()
+    assert text.returncode == 0 and [json.loads(line)["take"] for line in lines] == [
+        line.split()[0] for line in text.stdout.splitlines()] == ["dataset-1_walk_normal_001.bvh"]

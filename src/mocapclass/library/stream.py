@@ -224,12 +224,12 @@ class StreamRecognizer:
 
     def _announce(self, cls: str, frame: int, now: int) -> list[StreamEvent]:
         self._announced = cls
-        return [StreamEvent("started", frame, frame * self.frame_time_s, now, cls=cls)]
+        return [StreamEvent("started", frame, frame / stated_rate(self.frame_time_s), now, cls=cls)]
 
     def _withdraw(self, frame: int, now: int) -> list[StreamEvent]:
         """The class announced, if any, taken back (its frames were not decided to be it)."""
         cls, self._announced = self._announced, None
-        return [] if cls is None else [StreamEvent("withdrawn", frame, frame * self.frame_time_s, now, cls=cls)]
+        return [] if cls is None else [StreamEvent("withdrawn", frame, frame / stated_rate(self.frame_time_s), now, cls=cls)]
 
     def _unclaimed(self, moving: np.ndarray, before: int, now: int) -> list[StreamEvent]:
         """An unknown event for moving frames since the last segment, up to ``before``, lasting
@@ -241,7 +241,7 @@ class StreamRecognizer:
             return []
         self._unknown_reported = True
         first = int(unclaimed[0])
-        return [StreamEvent("unknown", first, first * self.frame_time_s, now)]
+        return [StreamEvent("unknown", first, first / stated_rate(self.frame_time_s), now)]
 
     def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
         """A segment decided: kept (unless a sliver), ended."""
