@@ -8,7 +8,8 @@ samples the default model was learned from is recognized with the model in ./lea
 (gestures, kicks, punches, dances, ...; not the variants of locomotion, which are neither: dash,
 side and back steps, hops; not the shipped background's takes), which should come out unknown.
 Printed: the share whose best class is the labelled one, the share of the others unknown, the
-confusion, the lowest score of a reported segment, and with ``--list`` one line per take. The plain
+confusion, the share of the takes' frames inside a segment (of the other motions: what is claimed
+that is not there), the lowest score of a reported segment, and with ``--list`` one line per take. The plain
 baseline (benchmarks/bench_baseline.py) learned from the same 18 samples is printed beside it.
 """
 
@@ -47,11 +48,13 @@ def main() -> None:
     lowest = float("inf")
     for title, subset, truth in (("walk/run/jump", rows, lambda r: r["class"]), ("other motions", others, lambda r: UNKNOWN)):
         takes = [read_features(r["path"]) for r in subset]
-        ours = []
+        ours, inside, frames = [], 0, 0
         for row, take in zip(subset, takes):
             result = recognizer.recognize(take)
             ours.append(result.best.cls if result.best else UNKNOWN)
             lowest = min([lowest] + [s.score for s in result.segments])
+            inside += result.frames - result.unknown_frames
+            frames += result.frames
         base = nearest_neighbour(sample_takes, [r["class"] for r in samples], takes, list(CLASSES))
         if args.list:
             for row, mine, theirs in zip(subset, ours, base):
@@ -60,6 +63,7 @@ def main() -> None:
             right = sum(truth(r) == p for r, p in zip(subset, predicted))
             confusion = collections.Counter(f"{r['class']}->{p}" for r, p in zip(subset, predicted) if truth(r) != p)
             print(f"{title}, {name}: {right}/{len(subset)} = {right / len(subset):.3f} right; wrong: {dict(confusion)}")
+        print(f"{title}: {inside / frames:.3f} of the takes' frames inside a segment")
     print(f"lowest score of a reported segment: {lowest:.3f}")
 
 

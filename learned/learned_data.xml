@@ -1,6 +1,6 @@
 <?xml version='1.0' encoding='UTF-8'?>
 <!DOCTYPE learned_data SYSTEM "learned_data.dtd">
-<learned_data format="4" decider="fused" fitted="fitted-8f71d76e44.npz">
+<learned_data format="4" decider="fused" fitted="fitted-35522e85ef.npz">
   <parameters>
     <parameter name="thesis_limit" value="0.5" unit="score"/>
     <parameter name="limit_margin" value="0.05" unit="score"/>
@@ -16,6 +16,7 @@
     <parameter name="whole_ratio" value="1.35" unit="ratio"/>
     <parameter name="merge_ratio" value="1.2" unit="ratio"/>
     <parameter name="best_coverage" value="0.4" unit="share"/>
+    <parameter name="stepping_rate" value="0.5" unit="steps/s"/>
     <parameter name="fusion_weight" value="10.0" unit="weight"/>
     <parameter name="limit_factor" value="2.0" unit="ratio"/>
     <parameter name="limit_quantile" value="0.95" unit="share"/>

@@ -60,6 +60,7 @@ class Parameters:
     whole_ratio: float = _p(1.35, "ratio", "the take is one motion when its moving part judged whole is this near its class as the segments are to theirs")
     merge_ratio: float = _p(1.2, "ratio", "a segment keeps a class other than the whole take's only this much nearer it")
     best_coverage: float = _p(0.4, "share", "the best class must cover this share of the take's moving frames, else unknown")
+    stepping_rate: float = _p(0.5, "steps/s", "a cyclic class whose samples step this often (median) keeps only segments with a step")
     # naming a stretch whole (stretches.StretchClassifier)
     fusion_weight: float = _p(10.0, "weight", "the fused decider's weight of the squared track distance against the log posterior")
     limit_factor: float = _p(2.0, "ratio", "a stretch is a learned motion within this times the samples' leave-one-out distance quantile")

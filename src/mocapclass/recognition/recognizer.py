@@ -54,7 +54,7 @@ from .lanes import parent_of
 from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
-from .segments import moving_frames, probabilities, segment_details, segments_of
+from .segments import moving_frames, probabilities, segment_details, segments_of, stepping
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -119,6 +119,7 @@ class Recognizer:
         self.references_ = {name: ReferenceSet(references(m) or [(m.key_poses, m.times_s)])
                             for name, m in models.items()}
         self.parts_ = {name: class_parts(m) for name, m in models.items()}
+        self.stepping_ = {name for name, m in models.items() if m.cyclic and stepping(m.exemplars, p.stepping_rate)}
         key = fit_key(self.models_, background, self.min_score, self.parameters_)
         self.fitted_: Fitted | None = None
         if saved is not None and saved.key == key:
@@ -193,6 +194,11 @@ class Recognizer:
             segment.parts = self.parts_[segment.class_path]
             if segment.end_frame > decided:
                 segment.details = segment_details(take, segment, self.models_[segment.class_path].cyclic)
+
+        def stepless(s: Segment) -> bool:  # a gait's segment where the feet never pass each other
+            return s.class_path in self.stepping_ and s.details.get("steps", 1) == 0
+
+        segments, composed = [s for s in segments if not stepless(s)], [s for s in composed if not stepless(s)]
         return self._result(take, matches, segments, track, composed)
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,

@@ -10,6 +10,23 @@ from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, p
 from .results import Segment
 
 
+def steps_in(values: np.ndarray) -> int:
+    """How many times the feet pass each other (forward) over these feature rows (or a sample's
+    key poses): the steps of a gait, near-ties ignored."""
+    swing = values[:, column("left_foot", "forward")] - values[:, column("right_foot", "forward")]
+    signs = np.sign(swing[np.abs(swing) > 0.05])
+    return int(np.count_nonzero(np.diff(signs)))
+
+
+def stepping(exemplars, rate: float) -> bool:
+    """Whether a class's samples step (median steps a second, counted at their key poses, at least
+    ``rate``): walks and runs, side and back steps do (1-2.8 a second on the shared takes), waves,
+    bows and jumps not (0); a segment of such a class with no step is none of it (a bow's sway)."""
+    rates = [steps_in(e.key_poses.values) / max(float(e.key_poses.times_s[-1] - e.key_poses.times_s[0]), 1e-6)
+             for e in exemplars if len(e.key_poses.times_s) >= 2]
+    return bool(rates) and float(np.median(rates)) >= rate
+
+
 def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
     """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
     values = take.values[segment.first_feature:segment.last_feature + 1]
@@ -18,9 +35,7 @@ def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[
     for part, speed in zip(BODY_PARTS, part_activity(values).mean(axis=0)):
         details[f"{part}_speed_leg_lengths_per_s"] = float(speed)
     if cyclic:
-        swing = values[:, column("left_foot", "forward")] - values[:, column("right_foot", "forward")]
-        signs = np.sign(swing[np.abs(swing) > 0.05])  # feet passing each other, ignoring near-ties
-        details["steps"] = int(np.count_nonzero(np.diff(signs)))
+        details["steps"] = steps_in(values)
     return details
 
 
