@@ -34,7 +34,7 @@ def fitted():
 
 
 def test_the_registry_names_each_decider_by_its_own_name():
-    assert list(DECIDERS) == ["fused", "track", "plain", "rocket", "combined"]
+    assert list(DECIDERS) == ["fused", "track", "plain", "rocket"]
     assert all(issubclass(kind, Decider) and kind.name == name for name, kind in DECIDERS.items())
 
 

@@ -51,3 +51,30 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     # at or above its class's limit, but where the windows chose a class on a standing stretch
     # (nothing to align): measured 1 of 358 (a 0.6 s run on a punch take, 0.27 against 0.30)
     assert under <= len(scores) // 100
+
+
+def test_a_gait_needs_a_step_so_a_sway_is_no_walk(shared):
+    """With the shipped model, Bandai-Namco bows, a guide and a wave whose stretches windows take for
+    walk or run, the feet never passing each other, come out with no best class (with the step rule
+    off, through a stepping_rate no class reaches, they come out walk or run); walks and runs whose
+    feet pass keep their segments and class."""
+    from mocapclass.library.pipeline import read_features
+    from mocapclass.parameters import DEFAULT
+    from mocapclass.recognition.recognizer import Recognizer
+    from mocapclass.store.learned import shipped_background
+    store = LearnedStore(ROOT / "learned")
+    models, background = store.load(), shipped_background()
+    stepping, off = Recognizer().fit(models, background), Recognizer(parameters=DEFAULT.with_(stepping_rate=1e9)).fit(models, background)
+    assert stepping.stepping_ == {"walk", "run"} and off.stepping_ == set()
+    for name in ("bow_proud_001", "bow_angry_001", "guide_happy_001", "byebye_childish_001"):
+        take = read_features(str(shared / "bandai1" / f"dataset-1_{name}.bvh"))
+        before, now = off.recognize(take), stepping.recognize(take)
+        assert before.best is not None and before.best.cls in ("walk", "run"), name
+        assert any(s.class_path in ("walk", "run") and s.steps == 0 for s in before.segments), name
+        assert now.best is None and not any(s.class_path in ("walk", "run") for s in now.segments), name
+    for name, cls in (("walk_sad_002", "walk"), ("walk_old_001", "walk"), ("run_angry_001", "run"), ("run_old_001", "run")):
+        take = read_features(str(shared / "bandai1" / f"dataset-1_{name}.bvh"))
+        now = stepping.recognize(take)
+        assert now.best is not None and now.best.cls == cls, name
+        assert [(s.class_path, s.start_frame) for s in now.segments] == [
+            (s.class_path, s.start_frame) for s in off.recognize(take).segments]

@@ -24,7 +24,7 @@ from .rocket import Rocket
 from .stretches import StretchClassifier, sample_groups
 from .windows import DEFAULT_EXTRACTOR, extractor_key, trimmed_windows
 
-FIT_FORMAT = 2  # the layout of Fitted.arrays; raise it when fitting changes what it measures
+FIT_FORMAT = 1  # the layout of Fitted.arrays; raise it when fitting changes what it measures
 
 
 def fit_key(models: Mapping[str, ClassModel], background: Background, min_score: float | None,

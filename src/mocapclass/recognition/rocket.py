@@ -214,17 +214,14 @@ class Rocket:
         coef = (scaled - mean).T @ dual  # (features, classes)
         self.weights_ = (coef / self.scale_[:, None]).astype(np.float32)
         self.intercept_ = mean_target - mean @ coef
-        self.leave_one_out_, self.left_out_ = self._leave_one_out(gram, targets, labels,
-                                                                  groups or list(range(len(labels))))
+        self.leave_one_out_ = self._leave_one_out(gram, targets, labels, groups or list(range(len(labels))))
         return self
 
-    def _leave_one_out(self, gram, targets, labels, groups) -> tuple[dict[str, list[int]], np.ndarray]:
+    def _leave_one_out(self, gram, targets, labels, groups) -> dict[str, list[int]]:
         """Per class, [samples named right, samples] when each group is left out and the ridge
         refitted on the rest (the kernels and the features' spread stay those of every sample);
-        samples of a class with no other sample left are not counted. Also each sample's scores
-        so left out (samples, classes; NaN where not counted)."""
+        samples of a class with no other sample left are not counted."""
         out = {c: [0, 0] for c in self.classes_}
-        scores = np.full((len(labels), len(self.classes_)), np.nan)
         groups = np.array(groups, dtype=object)
         labels = np.array(labels)
         for group in dict.fromkeys(groups.tolist()):
@@ -237,12 +234,11 @@ class Rocket:
             dual, mean_target, _ = _ridge(sub, targets[rest], weights)
             decision = _centred(sub, weights, gram[np.ix_(out_, rest)]) @ dual + mean_target
             decision[:, [c not in known for c in self.classes_]] = -np.inf
-            for i, label, row in zip(np.flatnonzero(out_), labels[out_], decision):
+            for label, row in zip(labels[out_], decision):
                 if label in known:
                     out[label][0] += int(self.classes_[int(np.argmax(row))] == label)
                     out[label][1] += 1
-                    scores[i] = row
-        return out, scores
+        return out
 
     def decision(self, track: np.ndarray) -> np.ndarray:
         """The classifier's score of each class (:attr:`classes_`) for one plain track: (classes,)."""
@@ -256,8 +252,7 @@ class Rocket:
         return {"classes": np.array(self.classes_), "fingerprint": np.array(self.fingerprint_),
                 "channel_counts": k.channel_counts, "channels": k.channels, "dilations": k.dilations,
                 "bias_counts": k.bias_counts, "biases": k.biases, "weights": self.weights_,
-                "intercept": self.intercept_, "alpha": np.array(self.alpha_), "leave_one_out": counts,
-                "left_out": self.left_out_}
+                "intercept": self.intercept_, "alpha": np.array(self.alpha_), "leave_one_out": counts}
 
     @classmethod
     def from_arrays(cls, arrays) -> "Rocket":
@@ -270,7 +265,6 @@ class Rocket:
         rocket.intercept_ = np.asarray(arrays["intercept"], dtype=np.float64)
         rocket.alpha_ = float(arrays["alpha"])
         rocket.leave_one_out_ = {c: [int(r), int(t)] for c, (r, t) in zip(rocket.classes_, arrays["leave_one_out"])}
-        rocket.left_out_ = np.asarray(arrays["left_out"], dtype=float) if "left_out" in arrays else None
         if rocket.weights_.shape != (int(len(TAPS) * rocket.kernels_.bias_counts.sum()), len(rocket.classes_)):
             raise ValueError("the classifier's weights do not fit its kernels")
         return rocket

@@ -221,11 +221,8 @@ class StretchClassifier:
                          for i in range(len(originals))]
         self._group_out_distances = group_out
         samples = self.decider_samples_ = self._deciders_samples(kept, group_out, left_out)
-        self.candidates_ = {}
-        for name, kind in DECIDERS.items():
-            samples.members = dict(self.candidates_)  # what a combination weighs: those fit before it
-            if kind.applies(samples):
-                self.candidates_[name] = kind(parameters=p).fit(samples)
+        self.candidates_ = {name: kind(parameters=p).fit(samples) for name, kind in DECIDERS.items()
+                            if kind.applies(samples)}
         self._choose_decider(samples)
         return self
 
@@ -301,7 +298,6 @@ class StretchClassifier:
             if name == "rocket" and not (own and self.rocket):
                 continue  # a classifier the samples could not measure, or one not asked for
             by_class = {n: [int(r), int(t)] for n, (r, t) in zip(self.classes_, counts)}
-            samples.members = dict(self.candidates_)
             self.candidates_[name] = kind(parameters=self.parameters).restore(samples, by_class, own)
         self._choose_decider(samples)
         return self
