@@ -277,10 +277,12 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     tree = json.loads(run_cli("classes", "--store", store, "--json").stdout)
     for node in tree:
         right, counted = measured[node["class"]]
-        assert node["leave_one_out"] == {"right": right, "samples": counted, "accuracy": right / counted}
+        assert node["leave_one_out"] == {"right": right, "samples": counted, "accuracy": right / counted,
+                                         "left_out": "rig"}  # the shipped samples come from six rigs
     listing = run_cli("classes", "--store", store).stdout.splitlines()
     assert listing[0].startswith("walk  (cyclic, ") and f"leave-one-out {measured['walk'][0]}/6 samples" in listing[0]
-    assert listing[-1].startswith("leave-one-out ") and listing[-1].endswith("stretches named by fused")
+    assert listing[-1].startswith("leave-one-out (each rig's samples left out at once) ")
+    assert listing[-1].endswith("stretches named by fused")
     take = SAMPLES / "xia_neutral_01_000.bvh"
     answer = run_cli("recognize", take, "--store", store, "--json").stdout
 
@@ -293,6 +295,6 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     assert run_cli("recognize", take, "--store", store, "--json").stdout == answer
     learned = run_cli("learn", "hop", "--store", store, *_sample_files("jump")[:2])
     assert learned.returncode == 0, learned.stderr
-    assert "store: leave-one-out " in learned.stdout
+    assert "store: leave-one-out (each sample left out alone: " in learned.stdout  # its samples' rigs not kept
     assert 'format="4"' in (store / "learned_data.xml").read_text()
     assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"]["samples"] == 6

@@ -283,3 +283,22 @@ def test_one_convention_for_rates_json_lines_paths_and_names(tmp_path):
     lines = run_cli("search", "walk", "--json", cwd=library / "walks").stdout.splitlines()
     assert text.returncode == 0 and [json.loads(line)["take"] for line in lines] == [
         line.split()[0] for line in text.stdout.splitlines()] == ["dataset-1_walk_normal_001.bvh"]
+
+
+def test_the_store_s_figures_say_what_leave_one_out_left_out(tmp_path):
+    """Walks of one performer and rig (Bandai's normal and angry walks; no performer or style the
+    file names split between two classes): leave-one-out leaves each take alone, and learn and
+    classes say that it does not measure another performer; samples of several rigs are left out
+    a rig at a time (issue 45: the store says which kind its figures are)."""
+    import json
+    store = tmp_path / "one"
+    takes = [SAMPLES / "dataset-1_walk_normal_001.bvh", SAMPLES / "gestures" / "dataset-1_walk_angry_001.bvh"]
+    done = run_cli("learn", "walk", "--cyclic", *takes, "--store", store)
+    assert done.returncode == 0, done.stderr
+    assert "each sample left out alone" in done.stdout and "does not measure another performer's takes" in done.stdout
+    listing = run_cli("classes", "--store", store)
+    assert "each sample left out alone" in listing.stdout.splitlines()[-1]
+    rigs = tmp_path / "rigs"
+    assert run_cli("learn", "walk", "--cyclic", *(SAMPLES / w for w in WALKS), "--store", rigs).returncode == 0
+    (node,) = json.loads(run_cli("classes", "--store", rigs, "--json").stdout)
+    assert node["leave_one_out"]["left_out"] == "rig"

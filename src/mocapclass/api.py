@@ -216,7 +216,8 @@ def measure_store(store: LearnedStore, parameters: Parameters | None = None) -> 
         return None
     parameters = store.parameters() if parameters is None else parameters
     recognizer = Recognizer(parameters=parameters).fit(models, shipped_background())
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(), parameters)
+    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(), parameters,
+                        recognizer.left_out())
     return recognizer
 
 

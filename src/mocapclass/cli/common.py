@@ -70,12 +70,16 @@ def parts_text(model) -> str:
     return f"{','.join(class_parts(model))} ({'--parts' if model.parts else 'learned from its samples'})"
 
 
-def measured(figures: dict[str, tuple[int, int]]) -> str:
-    """'leave-one-out 15 of 17 samples named right (0.882)', or why nothing was measured."""
+def measured(figures: dict[str, tuple[int, int]], left_out: str | None = None) -> str:
+    """'leave-one-out (each rig's samples left out at once) 15 of 17 samples named right (0.882)',
+    or why nothing was measured; ``left_out``: what it left out at once (a key of
+    :data:`~mocapclass.recognition.stretches.LEFT_OUT`; None: not said)."""
     right, counted = sum(r for r, _ in figures.values()), sum(t for _, t in figures.values())
     if not counted:
         return "leave-one-out not measured (no class has two samples)"
-    return f"leave-one-out {right} of {counted} samples named right ({right / counted:.3f})"
+    from ..recognition.stretches import LEFT_OUT
+    kind = f" ({LEFT_OUT[left_out]})" if left_out in LEFT_OUT else ""
+    return f"leave-one-out{kind} {right} of {counted} samples named right ({right / counted:.3f})"
 
 
 def shown(take: str) -> str:

@@ -83,7 +83,7 @@ def saved(store, models: dict, no_save: bool) -> int:
     print(f"  saved to {store.xml_path}")
     recognizer = measure_store(store)
     if recognizer is not None:
-        print(f"  store: {measured(recognizer.leave_one_out())}, named by {recognizer.decider_}")
+        print(f"  store: {measured(recognizer.leave_one_out(), recognizer.left_out())}, named by {recognizer.decider_}")
     return 0
 
 
@@ -163,13 +163,14 @@ def cmd_classes(args) -> int:
         print_error(no_store(args.store or DEFAULT_STORE))
         return EXIT_BAD_INPUT
     tree = store.classes()
+    left_out = store.left_out()
 
     def as_dict(node):
         right, counted = node.leave_one_out or (None, None)
         return {"class": node.path, "cyclic": node.cyclic, "key_poses": node.length,
                 "parts": list(node.parts) if node.parts else None,
                 "leave_one_out": None if not counted else {"right": right, "samples": counted,
-                                                           "accuracy": right / counted},
+                                                           "accuracy": right / counted, "left_out": left_out},
                 "children": [as_dict(c) for c in node.children]}
 
     def show(node, depth):
@@ -194,7 +195,7 @@ def cmd_classes(args) -> int:
             show(node, 0)
         decider = store.decider()
         figures = {n.path: n.leave_one_out for n in store.flat() if n.leave_one_out}
-        print(f"{measured(figures)}; stretches named by {decider}" if decider else
+        print(f"{measured(figures, store.left_out())}; stretches named by {decider}" if decider else
               "leave-one-out not measured (a store written before it was; learn a class to measure it)")
     return 0
 

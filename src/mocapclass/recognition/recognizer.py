@@ -158,6 +158,11 @@ class Recognizer:
         counts = self.fitted_.stretches.leave_one_out_.get(decider or self.decider_, {})
         return {name: (int(r), int(t)) for name, (r, t) in counts.items()}
 
+    def left_out(self) -> str:
+        """What :meth:`leave_one_out` left out at once: ``rig``, ``performer`` (or style, as the
+        file names tell them) or ``take`` (:data:`~mocapclass.recognition.stretches.LEFT_OUT`)."""
+        return self.fitted_.stretches.left_out_kind_
+
     def recognize(self, take: TakeFeatures, *, track: bool = True, decided: int | None = None,
                   reuse: Reuse | None = None) -> Recognition:
         """The classes found in a take, with frame ranges: the three questions, per level of

@@ -157,24 +157,37 @@ def file_groups(sources: list[str], labels: list[str]) -> list[str] | None:
     return best
 
 
-def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
-    """What leave-one-out leaves out at once, per class and exemplar: where the samples come from
-    several rigs (skeletons), every sample of the left-out one's rig, so that the choice measures
-    how each decider carries across rigs; else where the file names tell performers or styles
-    apart (:func:`file_groups`), every sample of the left-out one's, so that it measures how each
-    carries to another performer (a sample left alone has the same performer's other classes
-    beside it, which draws a style-sensitive decider to them); else each sample alone."""
+# What leave-one-out left out at once (:func:`grouping`), as the store's figures say it.
+LEFT_OUT = {"rig": "each rig's samples left out at once",
+            "performer": "each performer's or style's samples left out at once (as the file names tell them)",
+            "take": "each sample left out alone: one performer and rig as far as the store can tell, so this "
+                    "does not measure another performer's takes"}
+
+
+def grouping(models: dict[str, ClassModel]) -> tuple[str, dict[str, list]]:
+    """What leave-one-out leaves out at once, per class and exemplar, and its kind (a key of
+    :data:`LEFT_OUT`): where the samples come from several rigs (skeletons), every sample of the
+    left-out one's rig, so that the choice measures how each decider carries across rigs; else
+    where the file names tell performers or styles apart (:func:`file_groups`), every sample of the
+    left-out one's, so that it measures how each carries to another performer (a sample left alone
+    has the same performer's other classes beside it, which draws a style-sensitive decider to
+    them); else each sample alone."""
     exemplars = [(n, k, e) for n, m in models.items() for k, e in enumerate(m.exemplars)]
     rigs = {e.rig for _, _, e in exemplars}
     if len(rigs) >= 2 and "" not in rigs:
-        return {n: [e.rig for e in m.exemplars] for n, m in models.items()}
+        return "rig", {n: [e.rig for e in m.exemplars] for n, m in models.items()}
     performers = file_groups([e.source for _, _, e in exemplars], [n for n, _, _ in exemplars])
     if performers is not None:
         out: dict[str, list] = {n: [] for n in models}
         for (n, _, _), group in zip(exemplars, performers):
             out[n].append(f"performer {group}")
-        return out
-    return {n: [f"{n}#{k}" for k in range(len(m.exemplars))] for n, m in models.items()}
+        return "performer", out
+    return "take", {n: [f"{n}#{k}" for k in range(len(m.exemplars))] for n, m in models.items()}
+
+
+def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
+    """The groups of :func:`grouping`."""
+    return grouping(models)[1]
 
 
 class StretchClassifier:
@@ -264,7 +277,7 @@ class StretchClassifier:
         self._bank = SampleBank([sample for _, sample in self.samples_])
         length = int(np.median([len(t) for _, t in self.samples_])) if self.samples_ else 1
         self.background_ = background_pieces(background, length)
-        groups = sample_groups(models)
+        self.left_out_kind_, groups = grouping(models)
         self.groups_ = [groups[n][k] for n, k, _ in kept]
         return kept
 

@@ -162,10 +162,17 @@ class LearnedStore:
         not measured, a store of format 1)."""
         return self._tree().getroot().get("decider") if self.exists() else None
 
+    def left_out(self) -> str | None:
+        """What the store's leave-one-out left out at once (``rig``, ``performer``, ``take``; None:
+        not said, a store measured before it was)."""
+        return self._tree().getroot().get("left_out") if self.exists() else None
+
     def save_measures(self, decider: str, figures: dict[str, tuple[int, int]],
-                      fitted: dict[str, np.ndarray] | None = None, parameters: Parameters | None = None) -> None:
+                      fitted: dict[str, np.ndarray] | None = None, parameters: Parameters | None = None,
+                      left_out: str | None = None) -> None:
         """Keep what leave-one-out over the store's samples measured: the decider chosen and, per
-        class path, (samples named right, counted); other classes' figures are removed. And what
+        class path, (samples named right, counted), and what it left out at once (``left_out``:
+        ``rig``, ``performer``, ``take``; None keeps the store's); other classes' figures are removed. And what
         the recognizer measured on the models (``fitted``: its
         :meth:`~mocapclass.recognition.fitting.Fitted.arrays`; None removes the old), and the operating
         point it was all measured with (``parameters``; None keeps the store's)."""
@@ -174,6 +181,8 @@ class LearnedStore:
             root = tree.getroot()
             root.set("format", STORE_FORMAT)
             root.set("decider", decider)
+            if left_out is not None:
+                root.set("left_out", left_out)
             if parameters is not None:
                 for old_point in root.findall("parameters"):
                     root.remove(old_point)
@@ -263,7 +272,8 @@ class LearnedStore:
         own = background is None and recognizer.get_params() == Recognizer(parameters=parameters).get_params()
         if keep and own and recognizer.remeasured_ and not self.damaged and os.access(self.directory, os.W_OK):
             try:
-                self.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays())
+                self.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(),
+                                   left_out=recognizer.left_out())
             except OSError:
                 pass  # a store another process holds or one on a read-only disk: measured again next time
         return recognizer
