@@ -53,6 +53,27 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     assert under <= len(scores) // 100
 
 
+def test_a_bow_is_no_leap_where_the_feet_stay_down(shared):
+    """The shipped jump and run classes leave the ground in every sample (walk does not): Bandai
+    bows that windows take for jumps, the feet never both in the air, come out with no best class
+    (with the rule off, through a class set that flies nowhere, jump); real jumps keep theirs."""
+    from mocapclass.library.pipeline import read_features
+    from mocapclass.recognition.recognizer import Recognizer
+    from mocapclass.store.learned import shipped_background
+    models, background = LearnedStore(ROOT / "learned").load(), shipped_background()
+    flying = Recognizer().fit(models, background)
+    assert flying.flying_ == {"run", "jump"}
+    off = Recognizer().fit(models, background)
+    off.flying_ = set()  # the rule off: no class counted as leaving the ground
+    for name in ("bow_active_001", "bow_musical_001"):
+        take = read_features(str(shared / "bandai1" / f"dataset-1_{name}.bvh"))
+        assert off.recognize(take).best.cls == "jump", name
+        assert flying.recognize(take).best is None, name
+    for name in ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "cmu/m21_jump.bvh", "extra/snu_wd2_Physics_Jump00.bvh"):
+        now = flying.recognize(read_features(str(shared / name)))
+        assert now.best is not None and now.best.cls == "jump", name
+
+
 def test_a_gait_needs_a_step_so_a_sway_is_no_walk(shared):
     """With the shipped model, Bandai-Namco bows, a guide and a wave whose stretches windows take for
     walk or run, the feet never passing each other, come out with no best class (with the step rule
@@ -66,6 +87,7 @@ def test_a_gait_needs_a_step_so_a_sway_is_no_walk(shared):
     models, background = store.load(), shipped_background()
     stepping, off = Recognizer().fit(models, background), Recognizer(parameters=DEFAULT.with_(stepping_rate=1e9)).fit(models, background)
     assert stepping.stepping_ == {"walk", "run"} and off.stepping_ == set()
+    stepping.flying_ = off.flying_ = set()  # the step rule alone (a run's other rule: it leaves the ground)
     for name in ("bow_proud_001", "bow_angry_001", "guide_happy_001", "byebye_childish_001"):
         take = read_features(str(shared / "bandai1" / f"dataset-1_{name}.bvh"))
         before, now = off.recognize(take), stepping.recognize(take)

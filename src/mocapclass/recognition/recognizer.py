@@ -54,7 +54,7 @@ from .lanes import parent_of
 from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
-from .segments import moving_frames, probabilities, segment_details, segments_of, stepping
+from .segments import airborne, flying, moving_frames, probabilities, segment_details, segments_of, stepping
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -120,6 +120,7 @@ class Recognizer:
                             for name, m in models.items()}
         self.parts_ = {name: class_parts(m) for name, m in models.items()}
         self.stepping_ = {name for name, m in models.items() if m.cyclic and stepping(m.exemplars, p.stepping_rate)}
+        self.flying_ = {name for name, m in models.items() if flying(m.exemplars)}
         key = fit_key(self.models_, background, self.min_score, self.parameters_)
         self.fitted_: Fitted | None = None
         if saved is not None and saved.key == key:
@@ -200,8 +201,11 @@ class Recognizer:
             if segment.end_frame > decided:
                 segment.details = segment_details(take, segment, self.models_[segment.class_path].cyclic)
 
-        def stepless(s: Segment) -> bool:  # a gait's segment where the feet never pass each other
-            return s.class_path in self.stepping_ and s.details.get("steps", 1) == 0
+        def stepless(s: Segment) -> bool:  # a gait's segment where the feet never pass each other,
+            if s.end_frame <= decided:  # (decided before: as it was)
+                return False  # or a leap's, a run's where they never leave the ground
+            return ((s.class_path in self.stepping_ and s.details.get("steps", 1) == 0)
+                    or (s.class_path in self.flying_ and not airborne(take, s)))
 
         segments, composed = [s for s in segments if not stepless(s)], [s for s in composed if not stepless(s)]
         return self._result(take, matches, segments, track, composed)

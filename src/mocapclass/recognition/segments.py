@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
+from ..body.tracks import gait_columns
 from .results import Segment
 
 
@@ -25,6 +26,19 @@ def stepping(exemplars, rate: float) -> bool:
     rates = [steps_in(e.key_poses.values) / max(float(e.key_poses.times_s[-1] - e.key_poses.times_s[0]), 1e-6)
              for e in exemplars if len(e.key_poses.times_s) >= 2]
     return bool(rates) and float(np.median(rates)) >= rate
+
+
+def flying(exemplars) -> bool:
+    """Whether every sample of a class leaves the ground: both feet in the air at some frame, the
+    motion track's flight column (:func:`~mocapclass.body.tracks.gait_columns`) above 0 (the
+    shared runs and jumps do; a walk's samples, a wave's, a bow's do not all)."""
+    tracks = [e.track for e in exemplars if e.track is not None and len(e.track)]
+    return len(tracks) == len(exemplars) > 0 and all(float(t[:, -1].max()) > 0 for t in tracks)
+
+
+def airborne(take: TakeFeatures, segment: Segment) -> bool:
+    """Whether both feet leave the ground somewhere in the segment (:func:`flying`'s measure)."""
+    return float(gait_columns(take, segment.first_feature, segment.last_feature)[:, 1].max()) > 0
 
 
 def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
