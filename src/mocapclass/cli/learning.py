@@ -203,24 +203,24 @@ def cmd_classes(args) -> int:
 def cmd_forget(args) -> int:
     from ..api import measure_store
     from ..store.learned import LearnedStore
-    if not LearnedStore(args.store).exists():
+    store = LearnedStore(args.store)
+    if not store.exists():
         print_error(no_store(args.store))
         return EXIT_BAD_INPUT
     try:
-        removed = LearnedStore(args.store).forget(args.class_path)
+        removed = store.forget(args.class_path)
     except ValueError as exc:
         print_error(str(exc))
         return EXIT_BAD_INPUT
     if not removed:
         import difflib
-        store = LearnedStore(args.store)
         known = [node.path for node in store.flat()]
         near = difflib.get_close_matches(args.class_path, known, n=3, cutoff=0.6)
         print_error(f"no class {args.class_path!r} in {args.store}/" + (f"; did you mean {' or '.join(near)}?" if near else "")
                     + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)"))
         return EXIT_BAD_INPUT
     print(f"forgot {', '.join(removed)}")
-    measure_store(LearnedStore(args.store))
+    measure_store(store)
     return 0
 
 

@@ -114,11 +114,12 @@ def read_annotation(path: str | os.PathLike) -> Annotation:
 def take_info(scene: Scene, mapping: JointMapping) -> dict:
     """What ``mocapclass info`` reports about a take: size, timing, up axis, mapping coverage, repairs."""
     motion = scene.motion
+    fps = stated_rate(motion.frame_time_s)  # as the file states it: 30, not 30.00003
     return {
         "file": scene.source_path,
         "frames": motion.frame_count,
-        "frame_rate_hz": round(stated_rate(motion.frame_time_s), 6),  # as the file states it: 30, not 30.00003
-        "duration_s": round(motion.frame_count / stated_rate(motion.frame_time_s), 6),
+        "frame_rate_hz": round(fps, 6),
+        "duration_s": round(motion.frame_count / fps, 6),
         "joints": scene.skeleton.joint_count,
         "end_sites": len(scene.skeleton.end_site_parents),
         "up_axis": mapping.up_axis,

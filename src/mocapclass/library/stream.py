@@ -82,6 +82,7 @@ class StreamRecognizer:
         if not settle_s + hop_s < window_s:
             raise ValueError(f"window_s ({window_s}) must be longer than settle_s + hop_s ({settle_s + hop_s})")
         self.recognizer, self.skeleton, self.frame_time_s, self.source = recognizer, skeleton, float(frame_time_s), source
+        self._stated_fps = stated_rate(self.frame_time_s)  # what events' seconds are reported at
         fps = 1.0 / self.frame_time_s
         self.window_s = float(window_s)
         self._window = max(int(round(window_s * fps)), 2)
@@ -224,12 +225,12 @@ class StreamRecognizer:
 
     def _announce(self, cls: str, frame: int, now: int) -> list[StreamEvent]:
         self._announced = cls
-        return [StreamEvent("started", frame, frame / stated_rate(self.frame_time_s), now, cls=cls)]
+        return [StreamEvent("started", frame, frame / self._stated_fps, now, cls=cls)]
 
     def _withdraw(self, frame: int, now: int) -> list[StreamEvent]:
         """The class announced, if any, taken back (its frames were not decided to be it)."""
         cls, self._announced = self._announced, None
-        return [] if cls is None else [StreamEvent("withdrawn", frame, frame / stated_rate(self.frame_time_s), now, cls=cls)]
+        return [] if cls is None else [StreamEvent("withdrawn", frame, frame / self._stated_fps, now, cls=cls)]
 
     def _unclaimed(self, moving: np.ndarray, before: int, now: int) -> list[StreamEvent]:
         """An unknown event for moving frames since the last segment, up to ``before``, lasting
@@ -241,7 +242,7 @@ class StreamRecognizer:
             return []
         self._unknown_reported = True
         first = int(unclaimed[0])
-        return [StreamEvent("unknown", first, first / stated_rate(self.frame_time_s), now)]
+        return [StreamEvent("unknown", first, first / self._stated_fps, now)]
 
     def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
         """A segment decided: kept (unless a sliver), ended."""
@@ -251,7 +252,7 @@ class StreamRecognizer:
         self._announced = None
         if (end - start + 1) / fps < self.recognizer.parameters_.min_segment_s:  # a sliver left where windows disagreed
             return []
-        stated = stated_rate(self.frame_time_s)  # seconds as the source states its rate
+        stated = self._stated_fps
         self._done.append(Segment(cls, start, end, start / stated, (end + 1) / stated, score, -1, -1))
         return [StreamEvent("ended", end, (end + 1) / stated, now, cls=cls, score=score, start_frame=start)]
 
@@ -275,7 +276,7 @@ class StreamRecognizer:
         """The stream's segments as ``recognize`` gives them for a file (after :meth:`close`: all)."""
         if self._whole is not None:
             return self._whole
-        fps = stated_rate(self.frame_time_s)
+        fps = self._stated_fps
         segments = list(self._done)
         covered = np.zeros(self._count, dtype=bool)
         for s in segments:

@@ -201,13 +201,15 @@ class Recognizer:
             if segment.end_frame > decided:
                 segment.details = segment_details(take, segment, self.models_[segment.class_path].cyclic)
 
-        def stepless(s: Segment) -> bool:  # a gait's segment where the feet never pass each other,
-            if s.end_frame <= decided:  # (decided before: as it was)
-                return False  # or a leap's, a run's where they never leave the ground
+        def not_there(s: Segment) -> bool:
+            """A gait's segment where the feet never pass each other, or a leap's (a run's) where they
+            never both leave the ground; a segment decided before (a stream's) stays as it was."""
+            if s.end_frame <= decided:
+                return False
             return ((s.class_path in self.stepping_ and s.details.get("steps", 1) == 0)
                     or (s.class_path in self.flying_ and not airborne(take, s)))
 
-        segments, composed = [s for s in segments if not stepless(s)], [s for s in composed if not stepless(s)]
+        segments, composed = [s for s in segments if not not_there(s)], [s for s in composed if not not_there(s)]
         return self._result(take, matches, segments, track, composed)
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,

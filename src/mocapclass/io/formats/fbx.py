@@ -348,15 +348,12 @@ def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.nd
     return m @ _translation(-s_pivot)
 
 
-def _channel_layout(node: FbxNode, animated: dict, ticks: np.ndarray) -> tuple[tuple[str, ...], bool, np.ndarray]:
-    """A joint's rotation channels in BVH order (its ``RotationOrder`` read backwards: FBX ``XYZ``,
-    X applied first, is BVH ``Zrotation Yrotation Xrotation``), whether its translation is animated,
-    and its ``Lcl Rotation`` angles at ``ticks`` in those channels' order (F, 3)."""
+def _channel_layout(node: FbxNode, animated: dict, ticks: np.ndarray) -> tuple[str, bool, np.ndarray]:
+    """A joint's ``RotationOrder`` (``XYZ``: X applied first, BVH's ``Zrotation Yrotation
+    Xrotation``), whether its translation is animated, and its ``Lcl Rotation`` angles at
+    ``ticks`` (F, 3: X, Y, Z)."""
     props = _properties(node)
-    fbx_order = _rotation_order(props)
-    angles = _sampled(props, animated, "Lcl Rotation", (0, 0, 0), ticks)
-    return (tuple(f"{a}rotation" for a in reversed(fbx_order)), "Lcl Translation" in animated,
-            angles[:, ["XYZ".index(a) for a in reversed(fbx_order)]])
+    return _rotation_order(props), "Lcl Translation" in animated, _sampled(props, animated, "Lcl Rotation", (0, 0, 0), ticks)
 
 
 def _angles(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
@@ -382,7 +379,7 @@ def _angles(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
 
 def _scene(path, names, parents, positions, rotations, rate, layouts, end_sites) -> Scene:
     """The BVH-like scene from world positions (F, J, 3) and rotations (F, J, 3, 3): each joint's
-    rotation channels and animated translation as ``layouts`` says, the joints ``end_sites`` (leaves)
+    rotation channels and animated translation as ``layouts`` (:func:`_channel_layout`) says, the joints ``end_sites`` (leaves)
     as End Sites of their parents."""
     frames, nodes = positions.shape[:2]
     ends = set(end_sites)
@@ -407,17 +404,17 @@ def _scene(path, names, parents, positions, rotations, rate, layouts, end_sites)
         local = local_position(k)
         offsets[j] = local[0]
         size = max(float(np.abs(local).max()), 1e-9)
-        rotation_layout, translated, angles = layouts[k]
+        fbx_order, translated, angles = layouts[k]
+        rotation_layout = tuple(f"{a}rotation" for a in reversed(fbx_order))  # the same rotation, BVH's way
         moves = p < 0 or translated or float(np.abs(local - local[0]).max()) > 1e-4 * size
         channels.append((POSITION_CHANNELS if moves else ()) + rotation_layout)
         if moves:
             columns.append(local)
         # the file's own angles where they are the local rotation (no pre-rotation, pivot or axis
         # change in between), else angles of the rotation itself
-        axes = "".join(c[0] for c in rotation_layout)
-        exact = np.allclose(_euler_matrices(angles[:, np.argsort(["XYZ".index(a) for a in axes])], axes[::-1]),
-                            local_rotation, rtol=0, atol=1e-9) if frames else True
-        columns.append(angles if exact else _angles(local_rotation, rotation_layout))
+        exact = not frames or np.allclose(_euler_matrices(angles, fbx_order), local_rotation, rtol=0, atol=1e-9)
+        columns.append(angles[:, ["XYZ".index(a) for a in reversed(fbx_order)]] if exact
+                       else _angles(local_rotation, rotation_layout))
     values = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
     skeleton = Skeleton([names[k] for k in joints], np.array([index[parents[k]] if parents[k] >= 0 else -1
                                                               for k in joints]), offsets, channels,
