@@ -177,3 +177,24 @@ def test_a_recognizer_is_an_estimator_its_options_stored_its_fit_returned():
     other = Recognizer().fit({"walk": models["walk"], "run": models["run"]}, shipped_background())
     assert set(other.limits_) == {"walk", "run"} and set(fitted.limits_) == set(models)
     assert [(s.cls, s.start_frame, s.end_frame, s.score) for s in fitted.recognize(take).segments] == before
+
+
+def test_a_take_that_is_one_motion_is_named_whole(shared):
+    """woody2's Physics_Jump01 (another performer and rig: jumps with pauses and steps between) is
+    one motion, jumps; learned from Xia's actor's walks, runs and jump, the windows find three
+    short jumps covering a fifth of its moving frames, under the 40% a best class needs by
+    coverage; the take's moving part judged whole names it jump, as a whole-take classifier does."""
+    from mocapclass.library.pipeline import read_features
+    from mocapclass.recognition.model import ClassLearner
+    from mocapclass.recognition.recognizer import Recognizer
+    from mocapclass.store.learned import shipped_background
+    import csv
+    with open(shared / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["class"] in ("walk", "run", "jump")
+                and r["file"].startswith("cmu/xia_")]
+    models = ClassLearner(cyclic={"walk", "run"}).fit(
+        [read_features(str(shared / r["file"])) for r in rows], [r["class"] for r in rows]).models_
+    recognizer = Recognizer().fit(models, shipped_background())
+    result = recognizer.recognize(read_features(str(shared / "extra" / "snu_wd2_Physics_Jump01.bvh")))
+    assert result.coverage["jump"] < recognizer.parameters_.best_coverage
+    assert result.best is not None and result.best.cls == "jump"

@@ -55,7 +55,7 @@ def stretch_posteriors(r, timeline: KeyPoses, first: int, last: int,
 
 
 def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
-                    matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
+                    matched: dict[str, np.ndarray], decided: int = -1) -> tuple[list[Segment], str | None]:
     """Each top-level segment takes the class its stretch is nearest, judged whole
     (:class:`~mocapclass.recognition.stretches.StretchClassifier`), then the take's moving part judged
     whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
@@ -63,16 +63,19 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
     class (not when the user set ``min_score``). A segment moving in fewer than
     :data:`R.min_moving_frames` frames keeps its class (CMU 131_01's standing after the walk was
     named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
-    Segments ending at source frame ``decided`` or before are left as the windows found them."""
+    Segments ending at source frame ``decided`` or before are left as the windows found them.
+    Returns the segments and the class of the take's moving part judged whole where the take is
+    one learned motion (:func:`as_the_whole`; None otherwise, and with ``min_score``): the take's
+    best class wherever its segments have it."""
     if not r.fitted_.stretches.classes_:
-        return segments
+        return segments, None
     top = [s for s in segments if "/" not in s.class_path]
     if not top:
         if r.min_score is not None:  # the user's limit said no
-            return segments
+            return segments, None
         first, last = moving_span(take.values)
         whole = judged(r, take, timeline, first, last, matched)
-        return segments if whole is None else [whole] + segments
+        return (segments, None) if whole is None else ([whole] + segments, whole.class_path)
     assessed: dict[tuple[int, int], tuple] = {}
     for segment in top:
         if segment.end_frame <= decided:
@@ -88,15 +91,15 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
             renamed(r, segment, take, cls, matched, distance)
         else:  # the stretch judged whole names it too: as sure as the surer of the two
             segment.score = max(segment.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))
-    as_the_whole(r, take, timeline, top, matched, decided, assessed)
+    whole = as_the_whole(r, take, timeline, top, matched, decided, assessed)
     if r.min_score is None:  # not when the user's limit said no
         segments = segments + name_gaps(r, take, timeline, top, matched, decided)
-    return sorted(segments, key=lambda s: (s.start_frame, s.class_path))
+    return sorted(segments, key=lambda s: (s.start_frame, s.class_path)), whole if r.min_score is None else None
 
 
 def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                   matched: dict[str, np.ndarray], decided: int = -1,
-                  assessed: dict[tuple[int, int], tuple] | None = None) -> None:
+                  assessed: dict[tuple[int, int], tuple] | None = None) -> str | None:
     """A segment named otherwise than the take's moving part judged whole takes the whole's class
     unless it is clearly its own (its distance to the whole's class more than
     the parameters' ``merge_ratio`` times the one to its own), when the take is one motion: the
@@ -105,9 +108,11 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     lowering of the arm); a walk, a run and a jump laid end to end are nearer none of the three
     whole. Standing before or after the motion keeps its class, as in :meth:`_name_stretches`.
     ``assessed``: the segments' :meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` by
-    feature frames, where known."""
+    feature frames, where known. Returns the whole's class where the take is one motion and the
+    whole a learned one (within the limit, not nearer the background:
+    :meth:`~mocapclass.recognition.stretches.StretchClassifier.is_known`, :func:`is_none`), else None."""
     if r.parameters_.merge_ratio <= 1.0 or not any(s.end_frame > decided for s in top):
-        return
+        return None
     assessed = {} if assessed is None else assessed
     first, last = moving_span(take.values)
     names = r.fitted_.stretches.classes_
@@ -119,7 +124,7 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
 
     parts = [s for s in top if s.class_path in names and inside(s)]
     if not parts:
-        return
+        return None
     for s in parts:
         key = (s.first_feature, s.last_feature)
         if key not in assessed:
@@ -130,18 +135,21 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     track = motion_track(take, first, last)
     plain = plain_track(take, first, last) if r.fitted_.stretches.uses_plain() else None
     if not r.fitted_.stretches.reaches(track, r.parameters_.whole_ratio * own, plain):
-        return  # several motions (below): the whole is far from every class, bounds say, unaligned
+        return None  # several motions (below): the whole is far from every class, bounds say, unaligned
     whole_assessed = r.fitted_.stretches.assess(track, plain)
     whole, _ = r.fitted_.stretches.likeliest(None, stretch_posteriors(r, timeline, first, last),
                                          assessed=whole_assessed)
     if whole_assessed[1][names.index(whole)] > r.parameters_.whole_ratio * own:
-        return  # several motions: the whole is nearer none of them than its parts are to theirs
+        return None  # several motions: the whole is nearer none of them than its parts are to theirs
     for segment, d in zip(parts, measured):
         if segment.end_frame <= decided or segment.class_path == whole:
             continue
         if d[names.index(whole)] <= r.parameters_.merge_ratio * d[names.index(segment.class_path)]:
             distances = assessed[segment.first_feature, segment.last_feature][0]
             renamed(r, segment, take, whole, matched, float(distances[names.index(whole)]))
+    known = (r.fitted_.stretches.is_known(track, float(whole_assessed[0][names.index(whole)]))
+             and not is_none(r, timeline, first, last))
+    return whole if known else None
 
 
 def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],

@@ -28,8 +28,9 @@ Runs of frames given to one class become segments, without the still frames at t
 is then named whole (:class:`~mocapclass.recognition.stretches.StretchClassifier`: its motion track aligned
 with the training samples', fused with the discriminant), and moving stretches no window found,
 ``gap_s`` or longer, become segments where, judged whole, they are a learned motion. The
-take's best class is the one covering most frames, if it covers ``best_coverage`` of the moving
-ones. Where the store has classes on the lower body and classes on the arms (their parts,
+take's best class is its moving part's judged whole, where the take is one learned motion and a
+segment has that class, else the one covering most frames, if it covers ``best_coverage`` of the
+moving ones. Where the store has classes on the lower body and classes on the arms (their parts,
 :func:`~mocapclass.recognition.model.class_parts`), the found segments are composed with the other lane's
 (:func:`~mocapclass.recognition.lanes.composed`: walking while waving is walk and bye over the same frames). The numbers are the
 operating point's (:class:`~mocapclass.parameters.Parameters`)."""
@@ -194,7 +195,7 @@ class Recognizer:
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
-        segments = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
+        segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
         for segment in segments + composed:
             segment.parts = self.parts_[segment.class_path]
@@ -210,10 +211,10 @@ class Recognizer:
                     or (s.class_path in self.flying_ and not airborne(take, s)))
 
         segments, composed = [s for s in segments if not not_there(s)], [s for s in composed if not not_there(s)]
-        return self._result(take, matches, segments, track, composed)
+        return self._result(take, matches, segments, track, composed, whole)
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,
-                composed: list[Segment] = ()) -> Recognition:
+                composed: list[Segment] = (), whole: str | None = None) -> Recognition:
         """The take's recognition: its segments, the frames none covers, and its best class
         (:func:`~mocapclass.recognition.results.take_answer`); ``composed``: segments on other parts
         during those (:func:`~mocapclass.recognition.lanes.composed`), among the segments and in the
@@ -230,7 +231,7 @@ class Recognizer:
             if "/" not in s.class_path:
                 covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
         best, coverage = take_answer(segments + list(composed), moving_frames(take, self.parameters_.standing_speed),
-                                     self.parameters_.best_coverage)
+                                     self.parameters_.best_coverage, whole)
         scores, names, count = matches.scores, matches.names, len(matches.timeline)
         return Recognition(
             source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps,

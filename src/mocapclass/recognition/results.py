@@ -90,13 +90,16 @@ class TakeResult:
         return iter((self.spec, self.recognition, self.error))
 
 
-def take_answer(segments: list[Segment], moving: float, best_coverage: float
+def take_answer(segments: list[Segment], moving: float, best_coverage: float, whole: str | None = None
                 ) -> tuple[Best | None, dict[str, float]]:
     """The take's best class and each class's coverage, the one rule for a file and a stream: the
     top-level class covering most frames (segments composed on other parts left out: a walk with a
     wave is a walk first), if it covers ``best_coverage`` of the ``moving`` frames, scored by its
     segments' scores weighted by length; coverage is each top-level class's share of the moving
-    frames, composed segments counted too."""
+    frames, composed segments counted too. ``whole``: the class of the take's moving part judged
+    whole where the take is one learned motion: the best wherever a segment has it, however little
+    it covers (a take of jumps with pauses and steps between is a take of jumps, as a whole-take
+    classifier names it)."""
     own = [s for s in segments if "/" not in s.class_path and not s.composed]
     frames_by_class: dict[str, int] = {}
     for s in own:
@@ -107,8 +110,8 @@ def take_answer(segments: list[Segment], moving: float, best_coverage: float
             coverage[s.class_path] = min(coverage.get(s.class_path, 0.0) + s.frames / moving, 1.0)
     best = None
     if frames_by_class:
-        top = max(frames_by_class, key=frames_by_class.get)
-        if frames_by_class[top] >= best_coverage * moving:
+        top = whole if whole in frames_by_class else max(frames_by_class, key=frames_by_class.get)
+        if top == whole or frames_by_class[top] >= best_coverage * moving:
             weights = [(s.score, s.frames) for s in own if s.class_path == top]
             best = Best(top, float(sum(a * b for a, b in weights) / sum(b for _, b in weights)))
     return best, coverage
