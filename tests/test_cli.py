@@ -281,8 +281,16 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
                                          "left_out": "rig"}  # the shipped samples come from six rigs
     listing = run_cli("classes", "--store", store).stdout.splitlines()
     assert listing[0].startswith("walk  (cyclic, ") and f"leave-one-out {measured['walk'][0]}/6 samples" in listing[0]
-    assert listing[-1].startswith("leave-one-out (each rig's samples left out at once) ")
-    assert listing[-1].endswith("stretches named by fused")
+    assert listing[-2].startswith("leave-one-out (each rig's samples left out at once) ")
+    assert listing[-2].endswith("stretches named by fused")
+    # how far the scores were the chance of being right on the same samples left out
+    counted = sum(t for _, t in measured.values())
+    assert listing[-1].startswith("scores: Brier ") and f" over {counted} samples left out; " in listing[-1]
+    figures = [node["reliability"] for node in tree if node["reliability"]]
+    assert sum(f["samples"] for f in figures) == counted  # each sample counted under the class it was named
+    assert sum(f["right"] for f in figures) == sum(r for r, _ in measured.values())
+    for figure in figures:
+        assert sum(b["samples"] for b in figure["bands"]) == figure["samples"] and 0 <= figure["brier"] <= 1
     take = SAMPLES / "xia_neutral_01_000.bvh"
     answer = run_cli("recognize", take, "--store", store, "--json").stdout
 

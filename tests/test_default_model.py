@@ -33,9 +33,10 @@ def test_shipped_model_matches_a_fresh_build(tmp_path):
 
 def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     """Every shared take recognized with the shipped model: each segment's score is the confidence
-    of the decision that named it (its windows', or the stretch judged whole's, the surer), never 0
-    (a stretch named whole used to report 0.00 when no window of its class matched there), and at
-    or above its class's limit; the take's best score is its segments'."""
+    of the decision that named it (its windows', or the stretch judged whole's, the surer, with the
+    share of the deciders that agree), never 0 (a stretch named whole used to report 0.00 when no
+    window of its class matched there), and at or above its class's limit; the take's best score
+    is its segments'."""
     from conftest import shared_bvh_files
     from mocapclass.library.pipeline import read_features
     recognizer = LearnedStore(ROOT / "learned").recognizer()

@@ -144,7 +144,7 @@ def _stream_features(scene, chunks, **options):
     from mocapclass.body.features import FeatureStream
 
     stream = FeatureStream(scene.skeleton, map_joints(scene), scene.motion.frame_time_s, **options)
-    values, frames = scene.motion.values, len(scene.motion.values)
+    values = scene.motion.values
     for part in np.array_split(values, chunks):
         stream.push(part)
     return stream

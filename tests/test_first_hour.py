@@ -297,7 +297,8 @@ def test_the_store_s_figures_say_what_leave_one_out_left_out(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "each sample left out alone" in done.stdout and "does not measure another performer's takes" in done.stdout
     listing = run_cli("classes", "--store", store)
-    assert "each sample left out alone" in listing.stdout.splitlines()[-1]
+    assert "each sample left out alone" in listing.stdout.splitlines()[-2]
+    assert listing.stdout.splitlines()[-1].startswith("scores: Brier ")
     rigs = tmp_path / "rigs"
     assert run_cli("learn", "walk", "--cyclic", *(SAMPLES / w for w in WALKS), "--store", rigs).returncode == 0
     (node,) = json.loads(run_cli("classes", "--store", rigs, "--json").stdout)

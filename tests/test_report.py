@@ -194,7 +194,7 @@ def test_corrections_on_the_page_are_saved_as_the_labels_csv_learn_reads(browser
     assert script("return window.mocapclassReport.segments()")[1][0] == "jump"
     rename.send_keys(Keys.CONTROL, "a")
     rename.send_keys("leap", Keys.TAB)
-    browser.find_element("css selector", f"#segments tr[data-segment='0'] button.delete").click()  # the run
+    browser.find_element("css selector", "#segments tr[data-segment='0'] button.delete").click()  # the run
     body = browser.find_element("css selector", "body")
     script("window.mocapclassReport.seek(40)")
     body.send_keys("o")  # its last frame first: the order does not matter

@@ -82,6 +82,16 @@ def measured(figures: dict[str, tuple[int, int]], left_out: str | None = None) -
     return f"leave-one-out{kind} {right} of {counted} samples named right ({right / counted:.3f})"
 
 
+def reliable(figure: dict | None) -> str | None:
+    """'scores: Brier 0.082 over 974 samples left out; 0.9-1.0: 451 of 462 right, ...' (a
+    :func:`~mocapclass.recognition.fitting.reliability`), or None where nothing was measured."""
+    if not figure:
+        return None
+    bands = ", ".join(f"{b['from']:.1f}-{b['to']:.1f}: {b['right']} of {b['samples']} right"
+                      for b in reversed(figure["bands"]) if b["samples"])
+    return f"scores: Brier {figure['brier']:.3f} over {figure['samples']} samples left out; {bands}"
+
+
 def shown(take: str) -> str:
     """A take's path as lines show it: relative to here when it is below here."""
     relative = os.path.relpath(take)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import MocapFormatError
 from ..parameters import DEFAULT_STORE
-from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading
+from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading, reliable
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     pass
@@ -84,6 +84,8 @@ def saved(store, models: dict, no_save: bool) -> int:
     recognizer = measure_store(store)
     if recognizer is not None:
         print(f"  store: {measured(recognizer.leave_one_out(), recognizer.left_out())}, named by {recognizer.decider_}")
+        if reliable(recognizer.reliability()):
+            print(f"  {reliable(recognizer.reliability())}")
     return 0
 
 
@@ -162,8 +164,10 @@ def cmd_classes(args) -> int:
     if store is None or not store.exists():
         print_error(no_store(args.store or DEFAULT_STORE))
         return EXIT_BAD_INPUT
+    from ..recognition.fitting import reliability
     tree = store.classes()
     left_out = store.left_out()
+    validation = store.validation()
 
     def as_dict(node):
         right, counted = node.leave_one_out or (None, None)
@@ -171,6 +175,7 @@ def cmd_classes(args) -> int:
                 "parts": list(node.parts) if node.parts else None,
                 "leave_one_out": None if not counted else {"right": right, "samples": counted,
                                                            "accuracy": right / counted, "left_out": left_out},
+                "reliability": reliability(validation, node.path) if "/" not in node.path else None,
                 "children": [as_dict(c) for c in node.children]}
 
     def show(node, depth):
@@ -188,6 +193,7 @@ def cmd_classes(args) -> int:
         for child in node.children:
             show(child, depth + 1)
 
+    scores = reliability(validation)
     if args.json:
         print(json.dumps([as_dict(n) for n in tree]))
     else:
@@ -197,6 +203,8 @@ def cmd_classes(args) -> int:
         figures = {n.path: n.leave_one_out for n in store.flat() if n.leave_one_out}
         print(f"{measured(figures, store.left_out())}; stretches named by {decider}" if decider else
               "leave-one-out not measured (a store written before it was; learn a class to measure it)")
+        if reliable(scores):
+            print(reliable(scores))
     return 0
 
 

@@ -98,9 +98,11 @@ class Decider:
         return self
 
     def restore(self, samples: Samples, counts: dict[str, list[int]], arrays: dict) -> "Decider":
-        """The decider :meth:`fit` made of ``samples``, from its leave-one-out ``counts`` and :meth:`arrays`."""
+        """The decider :meth:`fit` made of ``samples``, from its leave-one-out ``counts`` and
+        :meth:`arrays` (not :attr:`picks_`: what a store keeps of those is measured from them)."""
         self._fit_common(samples)
         self.left_out_ = counts
+        self.picks_ = None
         return self
 
     def _fit_common(self, samples: Samples) -> None:
@@ -114,11 +116,13 @@ class Decider:
         """[samples named right, samples] per class, each sample left out with its group (one with
         no other of its class left is not counted: nothing could name it)."""
         out = {n: [0, 0] for n in self.classes_}
+        self.picks_ = {}  # sample -> the class it was named, left out: what the store's reliability is measured by
         for i, (name, k) in enumerate(zip(samples.labels, samples.indices)):
             truth = self.classes_.index(name)
             if not np.isfinite(samples.group_out[i][truth]):
                 continue
-            out[name][0] += int(self._left_out_pick(samples, i, k) == truth)
+            self.picks_[i] = self._left_out_pick(samples, i, k)
+            out[name][0] += int(self.picks_[i] == truth)
             out[name][1] += 1
         return out
 
@@ -131,6 +135,10 @@ class Decider:
     def decision(self, evidence: Evidence) -> np.ndarray:
         """Per class, how likely the stretch is of it (higher likelier; ties go to the first)."""
         return self._track_score(evidence.distances)
+
+    def decisions(self, evidences: list[Evidence]) -> list[np.ndarray]:
+        """:meth:`decision` of several stretches (one pass where the decider can batch them)."""
+        return [self.decision(e) for e in evidences]
 
     def predict_proba(self, evidence: Evidence) -> np.ndarray:
         """:meth:`decision` as probabilities over :attr:`classes_` (summing to one)."""
@@ -243,12 +251,16 @@ class RocketDecider(Decider):
         else:
             self.rocket_ = Rocket().fit(samples.plain, samples.labels, samples.groups)
         self.left_out_ = {n: list(self.rocket_.leave_one_out_.get(n, [0, 0])) for n in self.classes_}
+        picks = getattr(self.rocket_, "picks_", None)  # a store's classifier keeps none
+        self.picks_ = None if picks is None else {i: self.classes_.index(self.rocket_.classes_[c])
+                                                  for i, c in picks.items()}
         return self
 
     def restore(self, samples, counts, arrays):
         self._fit_common(samples)
         self.rocket_ = Rocket.from_arrays(arrays)
         self.left_out_ = counts
+        self.picks_ = None
         return self
 
     def arrays(self):
@@ -258,8 +270,15 @@ class RocketDecider(Decider):
         rocket = getattr(self, "rocket_", None)
         if evidence.plain is None or rocket is None:
             return super().decision(evidence)
-        scores = dict(zip(rocket.classes_, rocket.decision(evidence.plain)))
-        return np.array([scores.get(n, -np.inf) for n in self.classes_])
+        return self.decisions([evidence])[0]
+
+    def decisions(self, evidences):
+        rocket = getattr(self, "rocket_", None)
+        if rocket is None or any(e.plain is None for e in evidences) or not evidences:
+            return super().decisions(evidences)
+        order = [rocket.classes_.index(n) if n in rocket.classes_ else -1 for n in self.classes_]
+        scores = rocket.decisions([e.plain for e in evidences])
+        return [np.array([row[k] if k >= 0 else -np.inf for k in order]) for row in scores]
 
 
 # The registry: every decider by name, in the order that breaks ties (the first is the default).

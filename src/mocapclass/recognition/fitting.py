@@ -24,7 +24,7 @@ from .rocket import Rocket
 from .stretches import StretchClassifier, sample_groups
 from .windows import DEFAULT_EXTRACTOR, extractor_key, trimmed_windows
 
-FIT_FORMAT = 1  # the layout of Fitted.arrays; raise it when fitting changes what it measures
+FIT_FORMAT = 2  # the layout of Fitted.arrays; raise it when fitting changes what it measures
 
 
 def fit_key(models: Mapping[str, ClassModel], background: Background, min_score: float | None,
@@ -71,7 +71,9 @@ class Fitted:
     """A recognizer's fit (see the module): found by ``key``; ``limits`` and ``background_levels``
     per class; the discriminant of each level of nesting (by parent, "" the top level); ``none``,
     the top-level classes against the background's motion; the stretch classifier; per lane its
-    classifier and the discriminant that names its classes."""
+    classifier and the discriminant that names its classes; ``validation``, the chosen decider's
+    leave-one-out as segments are scored, (scores, right, class named), where measured
+    (:meth:`~mocapclass.recognition.stretches.StretchClassifier.validation`)."""
 
     key: str
     limits: dict[str, float]
@@ -81,6 +83,7 @@ class Fitted:
     stretches: StretchClassifier
     lanes: dict
     lane_names: dict
+    validation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fit as arrays a store saves beside its models (:func:`restore` reads them back)."""
@@ -98,6 +101,8 @@ class Fitted:
             out.update({f"lane.{lane}.{key}": v for key, v in classifier.arrays().items()})
         for lane, discriminant in self.lane_names.items():
             out.update({f"names.{lane}.{key}": v for key, v in discriminant.arrays().items()})
+        if self.validation is not None:
+            out["validation.scores"], out["validation.right"], out["validation.named"] = self.validation
         return out
 
 
@@ -147,7 +152,33 @@ def measure(r, background: Background, key: str, rocket: Rocket | None = None) -
         names = lane_discriminant(r, lane, top_windows)
         if names is not None:
             lane_names[lane] = names
-    return Fitted(key, limits, levels, discriminants, none, stretches, lanes, lane_names)
+    return Fitted(key, limits, levels, discriminants, none, stretches, lanes, lane_names,
+                  stretches.validation(limits))
+
+
+def reliability(validation: tuple | None, named: str | None = None) -> dict | None:
+    """How far a segment's score is the chance it is right, on the store's own validation (its
+    samples, each left out with its group, named and scored as segments are; ``named``: only those
+    named this class): the Brier score (the mean squared difference of score and outcome, 0 for a
+    sure and right one), and per band of scores the samples in it and those named right. None
+    where nothing was measured."""
+    if validation is None:
+        return None
+    scores, right = np.asarray(validation[0], dtype=float), np.asarray(validation[1], dtype=bool)
+    if named is not None:
+        mine = np.asarray(validation[2]).astype(str) == named
+        scores, right = scores[mine], right[mine]
+    if not len(scores):
+        return None
+    bands = []
+    for low, high in RELIABILITY_BANDS:
+        inside = (scores >= low) & ((scores < high) if high < 1.0 else (scores <= high))
+        bands.append({"from": low, "to": high, "samples": int(inside.sum()), "right": int(right[inside].sum())})
+    return {"samples": int(len(scores)), "right": int(right.sum()),
+            "brier": round(float(np.mean((scores - right) ** 2)), 4), "bands": bands}
+
+
+RELIABILITY_BANDS = ((0.0, 0.5), (0.5, 0.7), (0.7, 0.9), (0.9, 1.0))  # the score bands reliability counts in
 
 
 def restore(r, background: Background, saved: Mapping[str, np.ndarray]) -> Fitted:
@@ -175,4 +206,7 @@ def restore(r, background: Background, saved: Mapping[str, np.ndarray]) -> Fitte
             lane_samples(r, lane, background), [], arrays)
         if part(f"names.{lane}."):
             lane_names[lane] = Discriminant.from_arrays(part(f"names.{lane}."))
-    return Fitted(str(saved["fingerprint"]), limits, levels, discriminants, none, stretches, lanes, lane_names)
+    validation = ((np.asarray(saved["validation.scores"], dtype=float), np.asarray(saved["validation.right"], dtype=bool),
+                   np.asarray(saved["validation.named"]).astype(str)) if "validation.scores" in saved else None)
+    return Fitted(str(saved["fingerprint"]), limits, levels, discriminants, none, stretches, lanes, lane_names,
+                  validation)

@@ -7,6 +7,7 @@ The functions take the fitted recognizer ``r`` as their first argument."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from .discriminant import Discriminant
 from .results import Segment
 from .segments import last_source_frame, runs
 from .segments import segment as make_segment
+from .stretches import agreed_score
 from .windows import trimmed_windows
 
 
@@ -63,25 +65,26 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
     class (not when the user set ``min_score``). A segment moving in fewer than
     :data:`R.min_moving_frames` frames keeps its class (CMU 131_01's standing after the walk was
     named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
-    Segments ending at source frame ``decided`` or before are left as the windows found them.
-    Returns the segments and the class of the take's moving part judged whole where the take is
-    one learned motion (:func:`as_the_whole`; None otherwise, and with ``min_score``): the take's
-    best class wherever its segments have it."""
+    Each segment named whole is scored by how sure the naming is and how many of the deciders
+    agree (:func:`agreed`). Segments ending at source frame ``decided`` or before are left as the
+    windows found them. Returns the segments and the class of the take's moving part judged whole
+    where the take is one learned motion (:func:`as_the_whole`; None otherwise, and with
+    ``min_score``): the take's best class wherever its segments have it."""
     if not r.fitted_.stretches.classes_:
         return segments, None
     top = [s for s in segments if "/" not in s.class_path]
+    assessed: dict[tuple[int, int], tuple] = {}
     if not top:
         if r.min_score is not None:  # the user's limit said no
             return segments, None
         first, last = moving_span(take.values)
-        whole = judged(r, take, timeline, first, last, matched)
-        return (segments, None) if whole is None else ([whole] + segments, whole.class_path)
-    assessed: dict[tuple[int, int], tuple] = {}
+        whole = judged(r, take, timeline, first, last, matched, assessed)
+        if whole is None:
+            return segments, None
+        agreed(r, take, timeline, [whole], assessed, decided)
+        return [whole] + segments, whole.class_path
     for segment in top:
-        if segment.end_frame <= decided:
-            continue
-        values = take.values[segment.first_feature:segment.last_feature + 1]
-        if np.count_nonzero(activity(values) >= R.moving_speed) < R.min_moving_frames:
+        if segment.end_frame <= decided or not moving(take, segment):
             continue  # standing: nothing to align; the windows' class stays
         a, b = segment.first_feature, segment.last_feature
         assessed[a, b] = assess(r, take, a, b)
@@ -92,9 +95,33 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
         else:  # the stretch judged whole names it too: as sure as the surer of the two
             segment.score = max(segment.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))
     whole = as_the_whole(r, take, timeline, top, matched, decided, assessed)
-    if r.min_score is None:  # not when the user's limit said no
-        segments = segments + name_gaps(r, take, timeline, top, matched, decided)
-    return sorted(segments, key=lambda s: (s.start_frame, s.class_path)), whole if r.min_score is None else None
+    gaps = name_gaps(r, take, timeline, top, matched, decided, assessed) if r.min_score is None else []
+    agreed(r, take, timeline, top + gaps, assessed, decided)  # not when the user's limit said no
+    return sorted(segments + gaps, key=lambda s: (s.start_frame, s.class_path)), whole if r.min_score is None else None
+
+
+def moving(take: TakeFeatures, segment: Segment) -> bool:
+    """Whether a segment moves in :data:`R.min_moving_frames` frames or more (else nothing to align)."""
+    values = take.values[segment.first_feature:segment.last_feature + 1]
+    return np.count_nonzero(activity(values) >= R.moving_speed) >= R.min_moving_frames
+
+
+def agreed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
+           assessed: dict[tuple[int, int], tuple], decided: int = -1) -> None:
+    """Each moving segment ending after source frame ``decided`` scored
+    :func:`~mocapclass.recognition.stretches.agreed_score`: its score (the surer of its windows' and
+    its naming's confidence) with the share of the candidate deciders that name its stretch its
+    class (``assessed``: the stretches' assessments by feature frames, where made already)."""
+    stretches = r.fitted_.stretches
+    scored = [s for s in segments if s.end_frame > decided and s.class_path in stretches.classes_ and moving(take, s)]
+    evidences = []
+    for segment in scored:
+        a, b = segment.first_feature, segment.last_feature
+        if (a, b) not in assessed:
+            assessed[a, b] = assess(r, take, a, b)
+        evidences.append(replace(assessed[a, b][2], log_posteriors=stretch_posteriors(r, timeline, a, b)))
+    for segment, shares in zip(scored, stretches.agreement(evidences)):
+        segment.score = agreed_score(segment.score, shares[stretches.classes_.index(segment.class_path)])
 
 
 def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
@@ -153,12 +180,13 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
 
 
 def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
-               matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
+               matched: dict[str, np.ndarray], decided: int = -1,
+               assessed: dict[tuple[int, int], tuple] | None = None) -> list[Segment]:
     """Segments for the moving stretches between and around the found ones (pauses under
     ``min_pause_s`` bridged) that last ``gap_s`` or more and, judged whole, are a
     learned motion (within the floor's limit, not nearer the background): where another
     performer's motion is too unlike the samples' key poses for a window to reach its limit,
-    but aligned whole it is theirs."""
+    but aligned whole it is theirs. ``assessed``: where the gaps' assessments are kept."""
     covered = np.zeros(take.frame_count, dtype=bool)
     for s in top:
         covered[s.first_feature:s.last_feature + 1] = True
@@ -168,7 +196,7 @@ def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     for _, first, last in runs(np.where(moving & ~covered, 1, -1)):
         if (last - first + 1) / take.rate_hz < r.parameters_.gap_s or last_source_frame(take, last) <= decided:
             continue
-        gap = judged(r, take, timeline, first, last, matched)
+        gap = judged(r, take, timeline, first, last, matched, assessed)
         if gap is not None:
             out.append(gap)
     return out
@@ -183,12 +211,16 @@ def assess(r, take: TakeFeatures, first: int, last: int, track: np.ndarray | Non
 
 
 def judged(r, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
-            matched: dict[str, np.ndarray]) -> Segment | None:
+            matched: dict[str, np.ndarray], assessed: dict[tuple[int, int], tuple] | None = None) -> Segment | None:
     """A segment over feature frames ``first..last`` judged whole (no window found it), or None
-    when it is no learned motion; scored by the confidence of that judgement."""
+    when it is no learned motion; scored by the confidence of that judgement. ``assessed``: where
+    the stretch's assessment is kept, by feature frames."""
     track = motion_track(take, first, last)
+    made = assess(r, take, first, last, track)
+    if assessed is not None:
+        assessed[first, last] = made
     cls, _, distance = r.fitted_.stretches.decide(track, stretch_posteriors(r, timeline, first, last),
-                                              assessed=assess(r, take, first, last, track))
+                                              assessed=made)
     if cls is None or is_none(r, timeline, first, last):
         return None
     found = make_segment(take, cls, first, last, matched)

@@ -160,6 +160,13 @@ class Recognizer:
         counts = self.fitted_.stretches.leave_one_out_.get(decider or self.decider_, {})
         return {name: (int(r), int(t)) for name, (r, t) in counts.items()}
 
+    def reliability(self) -> dict | None:
+        """How far the scores of this store's segments are the chance they are right, measured on
+        its own samples left out as :meth:`leave_one_out` leaves them
+        (:func:`~mocapclass.recognition.fitting.reliability`: the Brier score, and per score band
+        the samples and those named right); None where no class has two samples."""
+        return fitting.reliability(self.fitted_.validation)
+
     def left_out(self) -> str:
         """What :meth:`leave_one_out` left out at once: ``rig``, ``performer`` (or style, as the
         file names tell them) or ``take`` (:data:`~mocapclass.recognition.stretches.LEFT_OUT`)."""

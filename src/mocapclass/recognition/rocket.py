@@ -222,6 +222,7 @@ class Rocket:
         refitted on the rest (the kernels and the features' spread stay those of every sample);
         samples of a class with no other sample left are not counted."""
         out = {c: [0, 0] for c in self.classes_}
+        self.picks_ = {}  # sample -> index of the class it was named, left out (not saved)
         groups = np.array(groups, dtype=object)
         labels = np.array(labels)
         for group in dict.fromkeys(groups.tolist()):
@@ -234,15 +235,21 @@ class Rocket:
             dual, mean_target, _ = _ridge(sub, targets[rest], weights)
             decision = _centred(sub, weights, gram[np.ix_(out_, rest)]) @ dual + mean_target
             decision[:, [c not in known for c in self.classes_]] = -np.inf
-            for label, row in zip(labels[out_], decision):
+            for i, label, row in zip(np.flatnonzero(out_), labels[out_], decision):
                 if label in known:
-                    out[label][0] += int(self.classes_[int(np.argmax(row))] == label)
+                    self.picks_[int(i)] = int(np.argmax(row))
+                    out[label][0] += int(self.classes_[self.picks_[int(i)]] == label)
                     out[label][1] += 1
         return out
 
     def decision(self, track: np.ndarray) -> np.ndarray:
         """The classifier's score of each class (:attr:`classes_`) for one plain track: (classes,)."""
-        features = self.kernels_.transform(resampled(track)[None])[0]
+        return self.decisions([track])[0]
+
+    def decisions(self, tracks: list[np.ndarray]) -> np.ndarray:
+        """:meth:`decision` of several plain tracks, transformed together (a transform's cost is
+        mostly per call): (tracks, classes)."""
+        features = self.kernels_.transform(np.stack([resampled(t) for t in tracks]))
         return features.astype(np.float64) @ self.weights_ + self.intercept_
 
     def arrays(self) -> dict[str, np.ndarray]:

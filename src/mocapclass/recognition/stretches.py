@@ -190,6 +190,16 @@ def sample_groups(models: dict[str, ClassModel]) -> dict[str, list]:
     return grouping(models)[1]
 
 
+def agreed_score(confidence: float, agreement: float) -> float:
+    """A named stretch's score: the mean of the naming's confidence and the share of the
+    candidate deciders that name it the same. Measured on the held-out takes of
+    bench_generalize.py and bench_vocabulary.py (every protocol, the best class's score against
+    whether it was right): Brier score 0.160 (tune) / 0.147 (report) for the confidence alone,
+    0.155 / 0.113 for the share alone, 0.141 / 0.110 for their mean; a constant, the share right,
+    0.154 / 0.124 (docs/experiments.md). Rounded to nine places, as :meth:`StretchClassifier.confidence`."""
+    return round((float(confidence) + float(agreement)) / 2.0, 9)
+
+
 class StretchClassifier:
     """Names stretches by their nearest training samples, by the decider the store's samples
     choose (:mod:`~mocapclass.recognition.deciders`), estimator-style."""
@@ -322,8 +332,19 @@ class StretchClassifier:
         return None if rocket is None else rocket.rocket_
 
     def uses_plain(self) -> bool:
-        """Whether the chosen decider reads a stretch's plain track (made only then)."""
-        return self.chosen_.uses_plain()
+        """Whether a candidate decider reads a stretch's plain track (made only then): the chosen
+        one names by it, the others vote by it (:meth:`agreement`)."""
+        return any(d.uses_plain() for d in self.candidates_.values()) or self.chosen_.uses_plain()
+
+    def agreement(self, evidences: list[Evidence]) -> np.ndarray:
+        """Per stretch and class, the share of the candidate deciders that name the stretch of each
+        of ``evidences`` (its plain track and the discriminant's log posteriors in it) that class:
+        (stretches, classes), each decider over all the stretches at once."""
+        votes = np.zeros((len(evidences), len(self.classes_)))
+        for decider in self.candidates_.values():
+            for row, decision in zip(votes, decider.decisions(evidences)):
+                row[int(np.argmax(decision))] += 1.0
+        return votes / max(len(self.candidates_), 1)
 
     def _choose(self) -> str:
         """The first decider unless another names at least the parameters' ``min_lead`` more of the store's
@@ -341,6 +362,25 @@ class StretchClassifier:
                    zip(self.samples_, self._left_out_distances) if len(self.classes_) > 1]
         between = [b for b in between if np.isfinite(b)]
         return self.parameters.single_scale * float(np.median(between)) if between else 1.0
+
+    def validation(self, limits: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The chosen decider's leave-one-out as a segment would report it: per sample counted, the
+        score of its naming (:func:`agreed_score` of its :meth:`confidence` at its track distance
+        to the class named, the class's window limit ``limits`` at the stretch limit, and the share
+        of the candidates that named it the same), whether it was right and the class it was named;
+        None where the decider kept no picks (restored)."""
+        picks = getattr(self.chosen_, "picks_", None)
+        if picks is None or not hasattr(self, "_group_out_distances"):
+            return None
+        others = [d.picks_ for d in self.candidates_.values() if getattr(d, "picks_", None) is not None]
+        order = sorted(picks)
+        scores = [agreed_score(self.confidence(float(self._group_out_distances[i][picks[i]]),
+                                               limits[self.classes_[picks[i]]]),
+                               np.mean([o.get(i) == picks[i] for o in others]))
+                  for i in order]
+        truths = [self.classes_.index(self.decider_samples_.labels[i]) for i in order]
+        return (np.array(scores, dtype=float), np.array([picks[i] == t for i, t in zip(order, truths)], dtype=bool),
+                np.array([self.classes_[picks[i]] for i in order], dtype=str))
 
     def accuracy(self, decider: str | None = None) -> float:
         """Leave-one-out share of the store's samples the decider (the chosen one) names right (NaN: none counted)."""
@@ -386,10 +426,10 @@ class StretchClassifier:
         """How sure a naming at this track distance is, in (0, 1]: 1 at distance 0 falling in a line
         to ``at_limit`` at the limit (the class's window limit: a stretch named within the limit
         scores at least what a window must), ``confidence_floor`` at least; where no limit was
-        measured, 1 over 1 + the distance over the fusion's unit. Rounded to nine places: the
+        measured (or it is 0), 1 over 1 + the distance over the fusion's unit. Rounded to nine places: the
         distance's last bits depend on how many threads the matrix products ran on (a Dask worker
         runs one), and a score must not."""
-        if not np.isfinite(self.limit_):
+        if not np.isfinite(self.limit_) or self.limit_ <= 0:
             sure = 1.0 / (1.0 + distance / self.scale_)
         else:
             sure = 1.0 - (1.0 - at_limit) * distance / self.limit_

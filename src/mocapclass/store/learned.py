@@ -224,6 +224,15 @@ class LearnedStore:
         self.warnings += [f"{self.xml_path}: {problem}" for problem in ignored]
         return parameters
 
+    def validation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The chosen decider's leave-one-out as the last learn scored it, (scores, right, class
+        named) per sample (:func:`~mocapclass.recognition.fitting.reliability` makes a figure of it);
+        None where nothing was measured (no class with two samples, or a store saved before it was)."""
+        saved = self.saved_fit()
+        if saved is None or saved.arrays is None or "validation.scores" not in saved.arrays:
+            return None
+        return tuple(saved.arrays[f"validation.{key}"] for key in ("scores", "right", "named"))
+
     def saved_fit(self) -> SavedFit | None:
         """What the recognizer measured at the last learn (a store of format 3: its rocket
         classifier alone), for :meth:`~mocapclass.recognition.recognizer.Recognizer.fit`; None where
