@@ -50,7 +50,7 @@ class Classifier:
                  cyclic: bool | Collection[str] = False, min_score: float | None = None,
                  best_coverage: float | None = None, background: Background | str | None = SHIPPED,
                  strict: bool = False, skeleton: str | os.PathLike | None = None, fps: float | None = None,
-                 parameters: Parameters = DEFAULT):
+                 up: str | None = None, parameters: Parameters = DEFAULT):
         self._learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=cyclic)
         check_options(min_score, best_coverage)
         if not (background is None or background == SHIPPED or isinstance(background, Background)):
@@ -60,7 +60,7 @@ class Classifier:
         self.min_score = min_score
         self.parameters = parameters if best_coverage is None else parameters.with_(best_coverage=float(best_coverage))
         self.background = background
-        Reading(strict, skeleton, fps)  # refuses a bad option here
+        self.up = Reading(strict, skeleton, fps, up).up  # refuses a bad option here
         self.strict = strict
         self.skeleton = skeleton
         self.fps = fps
@@ -71,7 +71,7 @@ class Classifier:
     @property
     def reading(self) -> Reading:
         """How this classifier reads files (:class:`~mocapclass.io.reading.Reading`)."""
-        return Reading(self.strict, self.skeleton, self.fps)
+        return Reading(self.strict, self.skeleton, self.fps, self.up)
 
     # --- learning ------------------------------------------------------------------------------
 

@@ -165,8 +165,23 @@ class _Tree:
         return out
 
 
-def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMapping:
-    """Map a scene's joints to :data:`CANONICAL_JOINTS` (see the module docstring for how)."""
+UP_AXES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
+
+
+def parse_up(text: str) -> str:
+    """An up axis as the user writes it (``+Y``, ``y``, ``-z``) in :data:`UP_AXES`' form, or
+    ValueError naming the ones there are."""
+    label = str(text).strip().upper()
+    label = label if label[:1] in "+-" else "+" + label
+    if label not in UP_AXES:
+        raise ValueError(f"up axis: one of {', '.join(UP_AXES)}, got {text!r}")
+    return label
+
+
+def map_joints(scene: Scene, positions: np.ndarray | None = None, up: str | None = None) -> JointMapping:
+    """Map a scene's joints to :data:`CANONICAL_JOINTS` (see the module docstring for how).
+    ``up``: the world's up axis (:data:`UP_AXES`) where the user knows it (a take that lies or
+    crawls, where the head is not above the feet), else found from the motion."""
     skeleton = scene.skeleton
     if positions is None:
         positions = reference_positions(scene)
@@ -193,8 +208,12 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None) -> JointMappin
     hips, spine_branch, leg_branches = trunk
     joints["hips"], methods["hips"] = hips, "topology"
     legs = [tree.chain(b) for b in leg_branches]
-    axis, sign = up_axis(positions, np.array(tree.subtree_points(spine_branch)),
-                         np.array([end for _, end in legs]))
+    if up is None:
+        axis, sign = up_axis(positions, np.array(tree.subtree_points(spine_branch)),
+                             np.array([end for _, end in legs]))
+    else:
+        label = parse_up(up)
+        axis, sign = "XYZ".index(label[1]), 1 if label[0] == "+" else -1
     up = np.zeros(3)
     up[axis] = sign
     up_label = axis_label(axis, sign)

@@ -27,9 +27,10 @@ def scheduler_of(args) -> Scheduler | None:
 
 
 def reading(args):
-    """How the command reads motion files (--strict, --skeleton, --fps): a Reading."""
+    """How the command reads motion files (--strict, --skeleton, --fps, --up): a Reading."""
     from ..io.reading import Reading
-    return Reading(getattr(args, "strict", False), getattr(args, "skeleton", None), getattr(args, "fps", None))
+    return Reading(getattr(args, "strict", False), getattr(args, "skeleton", None), getattr(args, "fps", None),
+                   getattr(args, "up", None))
 
 
 def positive(text: str) -> float:

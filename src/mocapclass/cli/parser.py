@@ -249,4 +249,18 @@ def build_parser() -> argparse.ArgumentParser:
         sub.choices[name].add_argument(
             "--fps", type=positive, metavar="N",
             help="the takes' frame rate, where the file holds none or a wrong one (AMC holds none: read at 120)")
+        sub.choices[name].add_argument(
+            "--up", type=up_axis, metavar="AXIS",
+            help="the world's up axis of every take (+Y, -Z, ...), where the motion cannot tell it (a take "
+                 "that lies or crawls: info says the up it found); an annotation file's up_axis does the same "
+                 "for one take")
     return parser
+
+
+def up_axis(text: str) -> str:
+    """``--up``'s value: an axis as canonical.parse_up reads it, else the option's error."""
+    from ..body.canonical import parse_up
+    try:
+        return parse_up(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from ..body.canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints
+from ..body.canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints, parse_up
 from ..errors import MocapFormatError
 from .files import ensure_dtd, read_valid_xml, write_atomic
 from ..body.scene import Scene, stated_rate
@@ -84,6 +84,7 @@ class Annotation:
     source_path: str  # the take, resolved against the annotation file's folder
     joints: dict[str, str]  # unified name -> joint name, in file order
     structure_names: list[str]
+    up_axis: str | None = None  # the world's up axis as the file gives it (export writes the one found)
 
 
 def read_annotation(path: str | os.PathLike) -> Annotation:
@@ -108,7 +109,13 @@ def read_annotation(path: str | os.PathLike) -> Annotation:
                                    f"node {name!r} annotated twice (first at line {joint_lines[name]})")
         joints[unified], joint_lines[name] = name, node.sourceline
     source = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), root.get("source")))
-    return Annotation(path, source, joints, structure_names)
+    up = root.get("up_axis")
+    if up is not None:
+        try:
+            up = parse_up(up)
+        except ValueError as exc:
+            raise MocapFormatError(path, root.sourceline, str(exc)) from None
+    return Annotation(path, source, joints, structure_names, up)
 
 
 def take_info(scene: Scene, mapping: JointMapping) -> dict:

@@ -1,6 +1,6 @@
 """How motion files are read, one object every stage hands on: refuse files that bend their format
-or read them with a warning, the Acclaim skeleton of ``.amc`` takes, and a frame rate where the
-file holds none or a wrong one."""
+or read them with a warning, the Acclaim skeleton of ``.amc`` takes, a frame rate where the
+file holds none or a wrong one, and the world's up axis where the motion cannot tell it."""
 
 from __future__ import annotations
 
@@ -13,11 +13,14 @@ class Reading:
     """``strict``: refuse files that bend their format (else they are read with a
     :class:`~mocapclass.errors.RepairWarning`); ``skeleton``: the ``.asf`` of ``.amc`` takes
     (default: found beside each, :func:`~mocapclass.io.formats.asf_amc.find_skeleton`); ``fps``: the
-    takes' frame rate where the file holds none or a wrong one (AMC holds none: read at 120 Hz)."""
+    takes' frame rate where the file holds none or a wrong one (AMC holds none: read at 120 Hz);
+    ``up``: the world's up axis of every take (``+Y``, ``-Z``, ...: where the motion cannot tell
+    it, a take that lies or crawls), over the one found from the motion and an annotation's."""
 
     strict: bool = False
     skeleton: str | None = None
     fps: float | None = None
+    up: str | None = None
 
     def __post_init__(self):
         if not isinstance(self.strict, bool):
@@ -29,6 +32,9 @@ class Reading:
         if self.fps is not None and not (isinstance(self.fps, (int, float)) and not isinstance(self.fps, bool)
                                          and 0 < self.fps <= 10000):
             raise ValueError(f"fps: a frame rate in (0, 10000], got {self.fps!r}")
+        if self.up is not None:
+            from ..body.canonical import parse_up
+            object.__setattr__(self, "up", parse_up(self.up))
 
 
 AS_THEY_ARE = Reading()  # the default: files read with a warning for each repair, their own rates

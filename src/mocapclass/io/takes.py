@@ -51,11 +51,12 @@ def parse_take_spec(spec: str | os.PathLike) -> tuple[str, tuple[int, int] | Non
 
 def read_take(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> tuple[Scene, JointMapping]:
     """A take and its joint mapping, from a motion file (automatic mapping) or an annotation file
-    (the user's mapping), read as ``reading`` says (:class:`~mocapclass.io.reading.Reading`)."""
+    (the user's mapping, and its up axis where it gives one), read as ``reading`` says
+    (:class:`~mocapclass.io.reading.Reading`; its ``up`` over every other)."""
     path = os.fspath(path)
     if not path.lower().endswith(ANNOTATION_SUFFIX):
         scene = load_scene(path, reading)
-        return scene, map_joints(scene)
+        return scene, map_joints(scene, up=reading.up)
     annotation = read_annotation(path)
     if not os.path.exists(annotation.source_path):
         raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
@@ -64,7 +65,7 @@ def read_take(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> tuple[
     if missing:
         raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
     names = set(annotation.joints.values())
-    auto = map_joints(scene)
+    auto = map_joints(scene, up=reading.up or annotation.up_axis)
     return scene, JointMapping(
         joints=dict(annotation.joints),
         unmapped=[n for n in scene.skeleton.names if n not in names],
