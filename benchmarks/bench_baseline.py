@@ -1,4 +1,5 @@
-"""The floor every accuracy figure is compared with: 1-nearest-neighbour DTW over whole takes.
+"""The floor every accuracy figure is compared with: 1-nearest-neighbour DTW over whole takes
+(and the second yardstick, MiniRocket + ridge over the same channels: :func:`minirocket`).
 
 Usage: python benchmarks/bench_baseline.py LABELS.csv [the split options of ``mocapclass evaluate``]
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from mocapclass.recognition.compare import posture_distance
 from mocapclass.library.evaluation import UNKNOWN, evaluate, read_labels
+from mocapclass.recognition.rocket import Rocket
 
 LIMIT_FACTOR = 2.0
 LIMIT_QUANTILE = 0.95
@@ -41,6 +43,16 @@ def nearest_neighbour(train, labels, test, classes) -> list[str]:
         best = int(np.argmin(distances))
         out.append(labels[best] if distances[best] <= limit else UNKNOWN)
     return out
+
+
+def minirocket(train, labels, test, classes) -> list[str]:
+    """The second yardstick: MiniRocket's features of each whole take's posture (the floor's
+    channels; :mod:`mocapclass.recognition.rocket`, checked against aeon's there) and a ridge
+    classifier over them; a closed set (no unknown). With one class learned, that class."""
+    if len(set(labels)) < 2:
+        return [labels[0]] * len(test)
+    rocket = Rocket().fit([t.posture for t in train], list(labels))
+    return [rocket.classes_[int(np.argmax(scores))] for scores in rocket.decisions([t.posture for t in test])]
 
 
 def main() -> None:

@@ -8,7 +8,9 @@ bench_training_size.py): constants are chosen on ``--half tune`` (the first seve
 figures reported on ``--half report`` (the other eight); ``all`` uses every style. SNU woody2 takes
 are used only in the report half (kept out of all tuning, for the cross-rig figures).
 
-Protocols:
+Every figure is printed beside two yardsticks on the same folds: the plain 1-NN DTW floor and
+MiniRocket + ridge over the same channels (benchmarks/bench_baseline.py; a closed set: it never
+says unknown). Protocols:
 - ``1style`` / ``3style``: the ten Bandai contents learned from the half's first 1 or 3 styles,
   the half's other styles recognized;
 - ``loso``: leave one style of the half out;
@@ -30,7 +32,7 @@ import argparse
 import csv
 from pathlib import Path
 
-from bench_baseline import nearest_neighbour
+from bench_baseline import minirocket, nearest_neighbour
 from mocapclass.library.evaluation import evaluate, read_labels
 from mocapclass.parameters import Parameters
 from mocapclass.recognition.deciders import DECIDERS
@@ -142,16 +144,17 @@ def main(make_protocols=None, description: str | None = None) -> None:
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
         background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
     rows = read_labels(args.data / "labels.csv")
-    print(f"{'protocol':10s} {'takes':>5s}  {'mocapclass':40s} baseline")
+    print(f"{'protocol':10s} {'takes':>5s}  {'mocapclass':40s} {'baseline':40s} minirocket")
     for name, subset, options in (make_protocols or protocols)(rows, args.half, background):
         if args.only and name not in args.only:
             continue
         ours = None if args.no_recognizer else evaluate(
             subset, jobs=args.jobs, recognizer={"decider": args.decider, "parameters": parameters}, **options)
-        base = "-" if args.no_baseline else figure(name, evaluate(subset, jobs=args.jobs, method=nearest_neighbour,
-                                                                  **{k: v for k, v in options.items() if k != "cyclic"}))
+        plain = {k: v for k, v in options.items() if k != "cyclic"}
+        base, rocket = ("-", "-") if args.no_baseline else (
+            figure(name, evaluate(subset, jobs=args.jobs, method=method, **plain)) for method in (nearest_neighbour, minirocket))
         takes = len(ours.predictions) if ours else "-"
-        print(f"{name:10s} {takes:>5}  {figure(name, ours) if ours else '-':40s} {base}", flush=True)
+        print(f"{name:10s} {takes:>5}  {figure(name, ours) if ours else '-':40s} {base:40s} {rocket}", flush=True)
         if ours and args.verbose:
             print(stores_line(ours), flush=True)
 
