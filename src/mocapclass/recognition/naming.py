@@ -95,8 +95,8 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
         else:  # the stretch judged whole names it too: as sure as the surer of the two
             segment.score = max(segment.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))
     whole = as_the_whole(r, take, timeline, top, matched, decided, assessed)
-    gaps = name_gaps(r, take, timeline, top, matched, decided, assessed) if r.min_score is None else []
-    agreed(r, take, timeline, top + gaps, assessed, decided)  # not when the user's limit said no
+    gaps = [] if r.min_score is not None else name_gaps(r, take, timeline, top, matched, decided, assessed)
+    agreed(r, take, timeline, top + gaps, assessed, decided)  # (no gaps where the user's limit said no)
     return sorted(segments + gaps, key=lambda s: (s.start_frame, s.class_path)), whole if r.min_score is None else None
 
 
