@@ -36,7 +36,7 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
     of the decision that named it (its windows', or the stretch judged whole's, the surer, with the
     share of the deciders that agree), never 0 (a stretch named whole used to report 0.00 when no
     window of its class matched there), and at or above its class's limit; the take's best score
-    is its segments'."""
+    is its segments'; no two segments of one class touch or overlap."""
     from conftest import shared_bvh_files
     from mocapclass.library.pipeline import read_features
     recognizer = LearnedStore(ROOT / "learned").recognizer()
@@ -46,9 +46,12 @@ def test_every_reported_segment_has_the_confidence_of_its_naming(shared):
         scores += [s.score for s in result.segments]
         under += sum(s.score < recognizer.limits_[s.class_path] for s in result.segments)
         assert all(0 < s.score <= 1 for s in result.segments), path
+        for cls in {s.class_path for s in result.segments}:  # one motion, one segment (issue 46)
+            mine = sorted((s.start_frame, s.end_frame) for s in result.segments if s.class_path == cls)
+            assert all(b[0] > a[1] + 1 for a, b in zip(mine, mine[1:])), f"{path}: touching {cls} segments {mine}"
         if result.best is not None:
             assert 0 < result.best.score <= 1
-    assert len(scores) > 200
+    assert len(scores) > 180
     # at or above its class's limit, but where the windows chose a class on a standing stretch
     # (nothing to align): measured 1 of 358 (a 0.6 s run on a punch take, 0.27 against 0.30)
     assert under <= len(scores) // 100

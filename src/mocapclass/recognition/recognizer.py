@@ -55,7 +55,7 @@ from .lanes import parent_of
 from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
-from .segments import airborne, flying, moving_frames, probabilities, segment_details, segments_of, stepping
+from .segments import airborne, flying, joined, moving_frames, probabilities, segment_details, segments_of, stepping
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -204,10 +204,13 @@ class Recognizer:
         decided = -1 if decided is None else decided
         segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
-        for segment in segments + composed:
-            segment.parts = self.parts_[segment.class_path]
-            if segment.end_frame > decided:
-                segment.details = segment_details(take, segment, self.models_[segment.class_path].cyclic)
+
+        def detailed(found: list[Segment]) -> list[Segment]:
+            for segment in found:
+                segment.parts = self.parts_[segment.class_path]
+                if segment.end_frame > decided:
+                    segment.details = segment_details(take, segment, self.models_[segment.class_path].cyclic)
+            return found
 
         def not_there(s: Segment) -> bool:
             """A gait's segment where the feet never pass each other, or a leap's (a run's) where they
@@ -217,7 +220,11 @@ class Recognizer:
             return ((s.class_path in self.stepping_ and s.details.get("steps", 1) == 0)
                     or (s.class_path in self.flying_ and not airborne(take, s)))
 
-        segments, composed = [s for s in segments if not not_there(s)], [s for s in composed if not not_there(s)]
+        # each piece held to its class first (a stepless piece of a walk is none of it), then
+        # touching pieces of one class joined: one motion, one segment, its steps counted whole
+        segments, composed = ([s for s in detailed(found) if not not_there(s)] for found in (segments, composed))
+        together = detailed(joined(segments + composed, decided))
+        segments, composed = [s for s in together if not s.composed], [s for s in together if s.composed]
         return self._result(take, matches, segments, track, composed, whole)
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,

@@ -41,6 +41,30 @@ def airborne(take: TakeFeatures, segment: Segment) -> bool:
     return float(gait_columns(take, segment.first_feature, segment.last_feature)[:, 1].max()) > 0
 
 
+def joined(segments: list[Segment], decided: int = -1) -> list[Segment]:
+    """Touching segments of one class as one: a stretch renamed to its neighbour's class, a bow
+    found in three pieces, a walk's first steps apart from the rest. Per class, segments each
+    starting by the frame after the one before ends become one over them all, scored by their
+    scores weighted by length (a cyclic class's steps are counted over the whole, in
+    :func:`segment_details`; a segment composed on a lane joins one of the class's own as its own); a
+    segment ending at source frame ``decided`` or before is left as it was (a stream decided it).
+    The order kept: by start frame, then class."""
+    out: list[Segment] = []
+    last: dict[str, Segment] = {}  # per class, the segment the next may join
+    for s in sorted(segments, key=lambda s: (s.start_frame, s.class_path)):
+        before = last.get(s.class_path)
+        if before is not None and before.end_frame > decided and s.start_frame <= before.end_frame + 1:
+            weight = before.frames + s.frames
+            before.score = round((before.score * before.frames + s.score * s.frames) / weight, 9)
+            before.composed = before.composed and s.composed  # a lane's piece beside the class's own is its own
+            if s.end_frame > before.end_frame:
+                before.end_frame, before.end_s, before.last_feature = s.end_frame, s.end_s, s.last_feature
+            continue
+        out.append(s)
+        last[s.class_path] = s
+    return out
+
+
 def segment_details(take: TakeFeatures, segment: Segment, cyclic: bool) -> dict[str, float]:
     """Speed over ground, how fast each body part moves (leg lengths per second), steps if cyclic."""
     values = take.values[segment.first_feature:segment.last_feature + 1]
