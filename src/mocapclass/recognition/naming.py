@@ -13,7 +13,7 @@ import numpy as np
 
 from ..parameters import REPRESENTATION as R
 from ..body.tracks import motion_track, moving_span, plain_track
-from ..body.layout import TakeFeatures, activity
+from ..body.layout import TakeFeatures, activity, part_activity
 from ..body.keyposes import KeyPoses
 from ..kernels import filters
 from .discriminant import Discriminant
@@ -182,15 +182,17 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
 def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
                matched: dict[str, np.ndarray], decided: int = -1,
                assessed: dict[tuple[int, int], tuple] | None = None) -> list[Segment]:
-    """Segments for the moving stretches between and around the found ones (pauses under
-    ``min_pause_s`` bridged) that last ``gap_s`` or more and, judged whole, are a
-    learned motion (within the floor's limit, not nearer the background): where another
-    performer's motion is too unlike the samples' key poses for a window to reach its limit,
-    but aligned whole it is theirs. ``assessed``: where the gaps' assessments are kept."""
+    """Segments for the moving stretches between and around the found ones (some body part
+    moving at ``standing_speed`` or more, pauses under ``min_pause_s`` bridged) that last ``gap_s``
+    or more and, judged whole, are a learned motion (within the floor's limit, not nearer the
+    background): where another performer's motion is too unlike the samples' key poses for a
+    window to reach its limit, but aligned whole it is theirs. A gesture moves its arms slowly,
+    its body hardly at all (Bandai's guides and waves: the arms' median speed 0.07-0.28, the mean
+    joint's under 0.3 in every frame of a sad guide), so a stretch moves by its most moving part. ``assessed``: where the gaps' assessments are kept."""
     covered = np.zeros(take.frame_count, dtype=bool)
     for s in top:
         covered[s.first_feature:s.last_feature + 1] = True
-    moving = filters.uniform((activity(take.values) >= R.moving_speed).astype(float),
+    moving = filters.uniform((part_activity(take.values).max(axis=1) >= r.parameters_.standing_speed).astype(float),
                              int(round(r.parameters_.min_pause_s * take.rate_hz))) > 0
     out = []
     for _, first, last in runs(np.where(moving & ~covered, 1, -1)):
