@@ -104,3 +104,32 @@ def test_a_gait_needs_a_step_so_a_sway_is_no_walk(shared):
         assert now.best is not None and now.best.cls == cls, name
         assert [(s.class_path, s.start_frame) for s in now.segments] == [
             (s.class_path, s.start_frame) for s in off.recognize(take).segments]
+
+
+def test_a_run_that_leaves_the_ground_stays_a_run_in_a_take_that_is_mostly_walk(shared, tmp_path):
+    """Bandai's angry run and walk, end to end (the walk continuing from where the run ended): the
+    windows find run then walk; the take judged whole is walk, and its renaming of segments not
+    clearly their own used to make the run a walk too (run-walk came out walk). A segment that
+    leaves the ground as every run sample does keeps its class (issue 46)."""
+    from mocapclass import read_bvh, write_bvh
+    from mocapclass.body.scene import Motion, Scene
+    from mocapclass.library.pipeline import read_features
+    run, walk = (read_bvh(str(shared / "bandai1" / f"dataset-1_{c}_angry_001.bvh")) for c in ("run", "walk"))
+    skeleton = run.skeleton
+    moving = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
+              for k, c in enumerate(layout) if c in ("Xposition", "Zposition")]
+    turning = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
+               for k, c in enumerate(layout) if c.endswith("rotation")]
+    first, rest = run.motion.values.copy(), walk.motion.values.copy()
+    rest[:, moving] += first[-1, moving] - rest[0, moving]
+    rest[:, turning] -= 360 * np.round((rest[0, turning] - first[-1, turning]) / 360)
+    blend = 6  # 0.2 s at 30 fps, cross-faded
+    weight = np.linspace(0, 1, blend)[:, None]
+    first[-blend:] = (1 - weight) * first[-blend:] + weight * rest[:blend]
+    path = tmp_path / "run_walk.bvh"
+    values = np.concatenate([first, rest[blend:]])
+    write_bvh(Scene(skeleton, Motion(run.motion.frame_time_s, values), "joined"), path)
+    result = LearnedStore(ROOT / "learned").recognizer().recognize(read_features(str(path)))
+    order = [s.class_path for s in sorted(result.segments, key=lambda s: s.start_frame) if not s.composed]
+    assert order == ["run", "walk"], [(s.class_path, s.start_frame, s.end_frame) for s in result.segments]
+    assert next(s for s in result.segments if s.class_path == "run").start_frame < run.motion.frame_count // 2

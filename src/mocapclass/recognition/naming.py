@@ -18,7 +18,7 @@ from ..body.keyposes import KeyPoses
 from ..kernels import filters
 from .discriminant import Discriminant
 from .results import Segment
-from .segments import last_source_frame, runs
+from .segments import airborne, last_source_frame, runs
 from .segments import segment as make_segment
 from .stretches import agreed_score
 from .windows import trimmed_windows
@@ -169,7 +169,7 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     if whole_assessed[1][names.index(whole)] > r.parameters_.whole_ratio * own:
         return None  # several motions: the whole is nearer none of them than its parts are to theirs
     for segment, d in zip(parts, measured):
-        if segment.end_frame <= decided or segment.class_path == whole:
+        if segment.end_frame <= decided or segment.class_path == whole or flies_as_its_own(r, take, segment, whole):
             continue
         if d[names.index(whole)] <= r.parameters_.merge_ratio * d[names.index(segment.class_path)]:
             distances = assessed[segment.first_feature, segment.last_feature][0]
@@ -177,6 +177,12 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     known = (r.fitted_.stretches.is_known(track, float(whole_assessed[0][names.index(whole)]))
              and not is_none(r, timeline, first, last))
     return whole if known else None
+
+
+def flies_as_its_own(r, take: TakeFeatures, segment: Segment, other: str) -> bool:
+    """Whether a segment leaves the ground as every sample of its class does and those of ``other``
+    do not all (a run's segment in a take that is mostly walk: its flight is no walk's)."""
+    return segment.class_path in r.flying_ and other not in r.flying_ and airborne(take, segment)
 
 
 def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
