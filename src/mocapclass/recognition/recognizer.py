@@ -55,7 +55,7 @@ from .lanes import parent_of
 from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
-from .segments import airborne, flying, joined, moving_frames, probabilities, segment_details, segments_of, stepping
+from .segments import airborne, flown, flying, grounded_s, joined, moving_frames, probabilities, segment_details, segments_of, stepping
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -122,6 +122,8 @@ class Recognizer:
         self.parts_ = {name: class_parts(m) for name, m in models.items()}
         self.stepping_ = {name for name, m in models.items() if m.cyclic and stepping(m.exemplars, p.stepping_rate)}
         self.flying_ = {name for name, m in models.items() if flying(m.exemplars)}
+        self.grounded_s_ = {name: max(p.gap_s, grounded_s(models[name].exemplars)) / min((1.0, *p.tempo_factors))
+                            for name in self.flying_}
         key = fit_key(self.models_, background, self.min_score, self.parameters_)
         self.fitted_: Fitted | None = None
         if saved is not None and saved.key == key:
@@ -202,6 +204,11 @@ class Recognizer:
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
+        # a leap's segment without its stretches on the ground longer than its samples' (a run's
+        # windows reaching into the walk after it): those are judged as gaps
+        segments = [piece for s in segments for piece in (
+            flown(take, s, matched_by_class, int(round(self.grounded_s_[s.class_path] * take.rate_hz)))
+            if s.class_path in self.flying_ and s.end_frame > decided else [s])]
         segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
 from ..body.tracks import gait_columns
+from ..parameters import REPRESENTATION as R
 from .results import Segment
 
 
@@ -36,6 +37,16 @@ def flying(exemplars) -> bool:
     return len(tracks) == len(exemplars) > 0 and all(float(t[:, -1].max()) > 0 for t in tracks)
 
 
+def grounded_s(exemplars) -> float:
+    """The longest a class's samples stay on the ground (no flight in the motion track's flight
+    column, :func:`flying`'s measure), in seconds: a one-foot-contact run's 1.4 s, a jump's run-up."""
+    longest = 0
+    for e in exemplars:
+        if e.track is not None and len(e.track):
+            longest = max([longest] + [b - a + 1 for _, a, b in runs(np.where(e.track[:, -1] > 0, -1, 0))])
+    return longest / R.track_rate_hz
+
+
 def airborne(take: TakeFeatures, segment: Segment) -> bool:
     """Whether both feet leave the ground somewhere in the segment (:func:`flying`'s measure)."""
     return float(gait_columns(take, segment.first_feature, segment.last_feature)[:, 1].max()) > 0
@@ -62,6 +73,24 @@ def joined(segments: list[Segment], decided: int = -1) -> list[Segment]:
             continue
         out.append(s)
         last[s.class_path] = s
+    return out
+
+
+def flown(take: TakeFeatures, found: Segment, matched: dict[str, np.ndarray], still: int) -> list[Segment]:
+    """A segment of a class that always leaves the ground (:func:`flying`) without its stretches
+    of ``still`` feature frames or more where the feet never both leave it (longer than the class's
+    samples stay down, :func:`grounded_s`: a run's windows that reach into the walk after it): the
+    pieces that fly, each a segment of the class; the stretches left are for the naming of gaps to
+    judge."""
+    flight = gait_columns(take, found.first_feature, found.last_feature)[:, 1] > 0
+    grounded = [(a, b) for _, a, b in runs(np.where(flight, -1, 0)) if b - a + 1 >= still]
+    if not grounded:
+        return [found]
+    out, first = [], 0
+    for a, b in grounded + [(len(flight), len(flight))]:
+        if a > first:
+            out.append(segment(take, found.class_path, found.first_feature + first, found.first_feature + a - 1, matched))
+        first = b + 1
     return out
 
 
