@@ -200,15 +200,15 @@ class Recognizer:
                         inside[s.first_feature:s.last_feature + 1] = True
                 winner = np.where(inside, winner, -1)
             segments += segments_of(take, winner, [names[c] for c in members], matched)
-        # a segment is its class's only where the class's own samples match somewhere in it: the
-        # discriminant chooses among all classes, also where only another one matches
-        segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
         decided = -1 if decided is None else decided
         # a leap's segment without its stretches on the ground longer than its samples' (a run's
         # windows reaching into the walk after it): those are judged as gaps
         segments = [piece for s in segments for piece in (
             flown(take, s, matched_by_class, int(round(self.grounded_s_[s.class_path] * take.rate_hz)))
             if s.class_path in self.flying_ and s.end_frame > decided else [s])]
+        # a segment is its class's only where the class's own samples match somewhere in it: the
+        # discriminant chooses among all classes, also where only another one matches
+        segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
         segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
 
