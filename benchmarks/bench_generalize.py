@@ -122,6 +122,20 @@ def stores_line(result) -> str:
     return f"  stores: {'/'.join(chosen)} chosen; leave-one-out {shares}; chosen >= every candidate in {best}/{len(result.stores)}"
 
 
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """``--set NAME=VALUE``: a recognition parameter other than its default (:func:`parameters_set` reads it)."""
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a recognition parameter other than its default (mocapclass.parameters), repeatable")
+
+
+def parameters_set(parser: argparse.ArgumentParser, args) -> Parameters:
+    """The operating point ``--set`` gives; one that does not read is the parser's error."""
+    parameters, ignored = Parameters.from_strings(dict(item.partition("=")[::2] for item in args.set))
+    if ignored:
+        parser.error("; ".join(ignored))
+    return parameters
+
+
 def main(make_protocols=None, description: str | None = None) -> None:
     """Run the protocols of ``make_protocols(rows, half, background)`` (this file's by default)
     with the recognizer and the floor, one line each."""
@@ -135,12 +149,9 @@ def main(make_protocols=None, description: str | None = None) -> None:
     parser.add_argument("--verbose", action="store_true", help="also what leave-one-out measured on each protocol's stores")
     parser.add_argument("--decider", choices=list(DECIDERS),
                         help="name stretches this way on every store (default: chosen per store by leave-one-out)")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="a recognition parameter other than its default (mocapclass.parameters), repeatable")
+    add_set_option(parser)
     args = parser.parse_args()
-    parameters, ignored = Parameters.from_strings(dict(item.partition("=")[::2] for item in args.set))
-    if ignored:
-        parser.error("; ".join(ignored))
+    parameters = parameters_set(parser, args)
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
         background = {r["origin"] for r in csv.DictReader(f)}  # the shipped background's takes
     rows = read_labels(args.data / "labels.csv")

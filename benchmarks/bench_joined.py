@@ -29,12 +29,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_generalize import HALVES, style  # noqa: E402
+from bench_generalize import HALVES, add_set_option, parameters_set, style  # noqa: E402
 from bench_segments import join  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
 from mocapclass.library.pipeline import read_features  # noqa: E402
-from mocapclass.parameters import Parameters  # noqa: E402
 from mocapclass.recognition.compare import posture_distances  # noqa: E402
 from mocapclass.recognition.model import ClassLearner  # noqa: E402
 from mocapclass.recognition.recognizer import Recognizer  # noqa: E402
@@ -105,12 +104,9 @@ def main() -> None:
     parser.add_argument("--half", choices=("tune", "report"), default="tune")
     parser.add_argument("--train-styles", type=int, default=1)
     parser.add_argument("--no-baseline", action="store_true")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="a recognition parameter other than its default (mocapclass.parameters), repeatable")
+    add_set_option(parser)
     args = parser.parse_args()
-    parameters, ignored = Parameters.from_strings(dict(item.partition("=")[::2] for item in args.set))
-    if ignored:
-        parser.error("; ".join(ignored))
+    parameters = parameters_set(parser, args)
     with open(args.data / "labels.csv", newline="", encoding="utf-8") as f:
         rows = [r for r in csv.DictReader(f) if r["file"].startswith("bandai1/") and r["class"] in CLASSES]
     styles = HALVES[args.half]

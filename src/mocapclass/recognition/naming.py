@@ -87,9 +87,8 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
         if segment.end_frame <= decided or not moving(take, segment):
             continue  # standing: nothing to align; the windows' class stays
         a, b = segment.first_feature, segment.last_feature
-        assessed[a, b] = assess(r, take, a, b)
-        cls, distance = r.fitted_.stretches.likeliest(None, stretch_posteriors(r, timeline, a, b),
-                                                  assessed=assessed[a, b])
+        assessed[a, b] = assess(r, take, a, b, posteriors=stretch_posteriors(r, timeline, a, b))
+        cls, distance = r.fitted_.stretches.likeliest(None, assessed[a, b][2].log_posteriors, assessed=assessed[a, b])
         if cls != segment.class_path:
             renamed(r, segment, take, cls, matched, distance)
         else:  # the stretch judged whole names it too: as sure as the surer of the two
@@ -119,7 +118,9 @@ def agreed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
         a, b = segment.first_feature, segment.last_feature
         if (a, b) not in assessed:
             assessed[a, b] = assess(r, take, a, b)
-        evidences.append(replace(assessed[a, b][2], log_posteriors=stretch_posteriors(r, timeline, a, b)))
+        evidence = assessed[a, b][2]
+        evidences.append(evidence if evidence.log_posteriors is not None else
+                         replace(evidence, log_posteriors=stretch_posteriors(r, timeline, a, b)))
     for segment, shares in zip(scored, stretches.agreement(evidences)):
         segment.score = agreed_score(segment.score, shares[stretches.classes_.index(segment.class_path)])
 
@@ -145,9 +146,8 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     names = r.fitted_.stretches.classes_
 
     def inside(s: Segment) -> bool:  # moving, or standing within the take's moving part (a bow's pause)
-        moving = np.count_nonzero(activity(take.values[s.first_feature:s.last_feature + 1]) >= R.moving_speed)
         overlap = min(s.last_feature, last) - max(s.first_feature, first) + 1
-        return moving >= R.min_moving_frames or overlap > (s.last_feature - s.first_feature + 1) / 2
+        return moving(take, s) or overlap > (s.last_feature - s.first_feature + 1) / 2
 
     parts = [s for s in top if s.class_path in names and inside(s)]
     if not parts:
@@ -210,12 +210,15 @@ def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     return out
 
 
-def assess(r, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None):
+def assess(r, take: TakeFeatures, first: int, last: int, track: np.ndarray | None = None,
+           posteriors: dict[str, float] | None = None):
     """:meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` of feature frames ``first..last``
-    (``track``: their motion track, when made already; the plain track only where it is used)."""
+    (``track``: their motion track, when made already; the plain track only where it is used;
+    ``posteriors``: the stretch's :func:`stretch_posteriors`, kept in its evidence where given)."""
     track = motion_track(take, first, last) if track is None else track
     plain = plain_track(take, first, last) if r.fitted_.stretches.uses_plain() else None
-    return r.fitted_.stretches.assess(track, plain)
+    distances, measured, evidence = r.fitted_.stretches.assess(track, plain)
+    return distances, measured, evidence if posteriors is None else replace(evidence, log_posteriors=posteriors)
 
 
 def judged(r, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
@@ -224,11 +227,10 @@ def judged(r, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
     when it is no learned motion; scored by the confidence of that judgement. ``assessed``: where
     the stretch's assessment is kept, by feature frames."""
     track = motion_track(take, first, last)
-    made = assess(r, take, first, last, track)
+    made = assess(r, take, first, last, track, stretch_posteriors(r, timeline, first, last))
     if assessed is not None:
         assessed[first, last] = made
-    cls, _, distance = r.fitted_.stretches.decide(track, stretch_posteriors(r, timeline, first, last),
-                                              assessed=made)
+    cls, _, distance = r.fitted_.stretches.decide(track, made[2].log_posteriors, assessed=made)
     if cls is None or is_none(r, timeline, first, last):
         return None
     found = make_segment(take, cls, first, last, matched)
