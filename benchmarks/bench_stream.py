@@ -79,21 +79,41 @@ def agreement(final, offline, fps: float) -> tuple[int, int]:
     return close, len(top)
 
 
+def frame_agreement(final, offline, frames: int) -> tuple[float, float]:
+    """The share of frames the stream gives the class offline gives them (no class counts as
+    one), over all frames and over those either names."""
+    def labels(segments):
+        out = np.full(frames, "", dtype=object)
+        for s in segments:
+            if "/" not in s.class_path:
+                out[s.start_frame:s.end_frame + 1] = s.class_path
+        return out
+
+    a, b = labels(final), labels(offline.segments)
+    named = (a != "") | (b != "")
+    return float(np.mean(a == b)), float(np.mean(a[named] == b[named])) if named.any() else 1.0
+
+
 def real_takes(recognizer, data: Path) -> None:
     """Each shared BVH take longer than the window streamed whole, 0.1 s at a time, against its
     offline recognition."""
     matched = total = 0
+    agreeing = frames = 0.0
     for path in sorted(data.rglob("*.bvh")):
         scene = read_bvh(path)
         if scene.motion.frame_count * scene.motion.frame_time_s <= 12.0:
             continue
         fps = 1 / scene.motion.frame_time_s
         stream, _, _, _ = run(recognizer, scene, block=max(1, int(round(fps / 10))))
-        close, count = agreement(stream.result().segments, recognizer.recognize(read_features(str(path))), fps)
+        offline = recognizer.recognize(read_features(str(path)))
+        close, count = agreement(stream.result().segments, offline, fps)
+        every, _ = frame_agreement(stream.result().segments, offline, scene.motion.frame_count)
         matched, total = matched + close, total + count
-        print(f"  {path.relative_to(data)}: {close} of {count}")
+        agreeing, frames = agreeing + every * scene.motion.frame_count, frames + scene.motion.frame_count
+        print(f"  {path.relative_to(data)}: {close} of {count}, frames {every:.3f}")
     print(f"real takes over 12 s: {matched} of {total} offline segments given by the stream, same class and both "
-          f"boundaries within 0.2 s ({matched / max(total, 1):.0%})")
+          f"boundaries within 0.2 s ({matched / max(total, 1):.0%}); frames given offline's class "
+          f"{agreeing / max(frames, 1):.3f} (target >= 0.97)")
 
 
 def throughput_in_process(data: Path, path: Path, src: Path, store: Path | None) -> float:
@@ -190,6 +210,8 @@ def main() -> None:
     close, count = agreement(final, offline, fps)
     print(f"agreement with offline: {close} of {count} offline segments given by the stream, same class and "
           f"both boundaries within 0.2 s ({close / max(count, 1):.0%}); stream segments {len(final)}")
+    every, named = frame_agreement(final, offline, scene.motion.frame_count)
+    print(f"frames given offline's class: {every:.3f} of all, {named:.3f} of those either names (target >= 0.97)")
     if args.memory_minutes:
         with tempfile.TemporaryDirectory() as folder:
             scene = read_bvh(long_take(args.data, args.memory_minutes, Path(folder)))

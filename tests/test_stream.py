@@ -238,6 +238,30 @@ def test_takes_longer_than_the_window_stream_to_the_offline_segments():
     assert matched >= 0.85 * total and total - matched <= 3, (matched, total)
 
 
+REPEATED_JUMPS = ("cmu/m21_jump.bvh", "extra/snu_wd2_Physics_Jump01.bvh")
+
+
+@pytest.mark.skipif(not all((SHARED / t).is_file() for t in REPEATED_JUMPS), reason="needs ../shared/data (jump takes)")
+def test_a_stream_gives_one_motion_as_one_segment():
+    """Repeated jumps streamed 0.1 s at a time: windows that cut one jumping in two gave two
+    touching jump segments (m21_jump at frame 363, a woody2 take at 456); the second continues
+    the first, which is ended again from its start (issue 46: one motion, one segment)."""
+    for take in REPEATED_JUMPS:
+        scene = read_bvh(SHARED / take)
+        stream = CLASSIFIER.stream(scene.skeleton, scene.motion.frame_time_s)
+        step = int(round(1 / scene.motion.frame_time_s / 10))
+        events = []
+        for k in range(0, scene.motion.frame_count, step):
+            events += stream.push(scene.motion.values[k:k + step])
+        events += stream.close()
+        segments = _segments(stream.result())
+        assert segments, take
+        assert all(b[1] > a[2] + 1 or b[0] != a[0] for a, b in zip(segments, segments[1:])), (take, segments)
+        ended = [e for e in events if e.kind == "ended"]  # the last ended event of each segment is it
+        for cls, first, last in segments:
+            assert any(e.cls == cls and e.start_frame == first and e.frame == last for e in ended), (take, cls, first)
+
+
 def test_ctrl_c_stops_listen_cleanly_with_the_segments_so_far():
     import signal
 

@@ -245,14 +245,21 @@ class StreamRecognizer:
         return [StreamEvent("unknown", first, first / self._stated_fps, now)]
 
     def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
-        """A segment decided: kept (unless a sliver), ended."""
+        """A segment decided: kept (unless a sliver), ended. One that continues the segment ended
+        last (its class, from the frame after it: windows that cut one motion in two) is that
+        segment, longer, ended again from its start: one motion, one segment, as a file's."""
         fps = 1.0 / self.frame_time_s
         self._last_end = end
         self._unknown_reported = False
         self._announced = None
-        if (end - start + 1) / fps < self.recognizer.parameters_.min_segment_s:  # a sliver left where windows disagreed
-            return []
         stated = self._stated_fps
+        last = self._done[-1] if self._done else None
+        if last is not None and last.class_path == cls and last.end_frame + 1 >= start:
+            length, more = last.end_frame - last.start_frame + 1, end - last.end_frame
+            start, score = last.start_frame, (last.score * length + score * more) / (length + more)
+            self._done.pop()
+        elif (end - start + 1) / fps < self.recognizer.parameters_.min_segment_s:  # a sliver left where windows disagreed
+            return []
         self._done.append(Segment(cls, start, end, start / stated, (end + 1) / stated, score, -1, -1))
         return [StreamEvent("ended", end, (end + 1) / stated, now, cls=cls, score=score, start_frame=start)]
 
