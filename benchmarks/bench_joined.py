@@ -7,7 +7,7 @@ Issue 46's protocol on the shared data: walk, run, byebye (waving both hands) an
 raised to show the way) are learned from the half's first N styles (default 1: one take a class;
 the halves are bench_generalize.py's, so no style of one half is seen by the other), and each other
 style of the half gives one take: its four takes of those contents joined end to end
-(bench_segments.py's join: the root continued, rotations cross-faded over 0.2 s), in an order turned
+(its join: the root continued, rotations cross-faded over 0.2 s), in an order turned
 by one for each style so every class is sometimes first and last. Printed per class: frames named
 right, frames wrongly claimed, frames missed, precision, recall and F1; the macro F1; the median
 and 90th percentile of the distance from each true boundary to the nearest change of the predicted
@@ -30,9 +30,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import HALVES, add_set_option, parameters_set, style  # noqa: E402
-from bench_segments import join  # noqa: E402
-from mocapclass import write_bvh  # noqa: E402
+from mocapclass import read_bvh, write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
+from mocapclass.body.scene import Motion, Scene  # noqa: E402
 from mocapclass.library.pipeline import read_features  # noqa: E402
 from mocapclass.recognition.compare import posture_distances  # noqa: E402
 from mocapclass.recognition.model import ClassLearner  # noqa: E402
@@ -43,6 +43,29 @@ ROOT = Path(__file__).resolve().parent.parent
 CLASSES = ("walk", "run", "byebye", "guide")
 CYCLIC = ("walk", "run")
 WINDOW_S, HOP_S, SMOOTH_S = 2.0, 0.5, 1.0
+
+
+def join(paths: list[Path], blend_s: float) -> tuple[Scene, list[int]]:
+    """One scene from several takes of one skeleton; returns it and each take's first frame."""
+    scenes = [read_bvh(p) for p in paths]
+    skeleton, frame_time = scenes[0].skeleton, scenes[0].motion.frame_time_s
+    # the horizontal position channels of every joint: the root's, and a child's that carries the
+    # motion where the root stays put (Bandai-Namco: joint_Root still, Hips moving)
+    root = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
+            for k, c in enumerate(layout) if c in ("Xposition", "Zposition")]
+    rotations = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
+                 for k, c in enumerate(layout) if c.endswith("rotation")]
+    blend = max(1, int(round(blend_s / frame_time)))
+    values, starts = scenes[0].motion.values.copy(), [0]
+    for scene in scenes[1:]:
+        nxt = scene.motion.values.copy()
+        nxt[:, root] += values[-1, root] - nxt[0, root]  # continue from where the last take ended
+        nxt[:, rotations] -= 360 * np.round((nxt[0, rotations] - values[-1, rotations]) / 360)
+        weight = np.linspace(0, 1, blend)[:, None]
+        values[-blend:] = (1 - weight) * values[-blend:] + weight * nxt[:blend]
+        starts.append(len(values) - blend // 2)
+        values = np.concatenate([values, nxt[blend:]])
+    return Scene(skeleton, Motion(frame_time, values), "joined"), starts
 
 
 def pieces(posture: np.ndarray, window: int, hop: int) -> list[tuple[int, np.ndarray]]:
@@ -73,8 +96,9 @@ def sliding_nearest(train, labels, take) -> np.ndarray:
 
 def score(truth: np.ndarray, predicted: np.ndarray, starts: list[int], frame_time: float, counts: dict,
           errors: list) -> None:
-    """Add a take's frame counts per class and its boundary errors (seconds) to ``counts``, ``errors``."""
-    for c in CLASSES:
+    """Add a take's frame counts per class (``counts``' classes) and its boundary errors (seconds)
+    to ``counts``, ``errors``."""
+    for c in counts:
         counts[c]["right"] += int(np.sum((predicted == c) & (truth == c)))
         counts[c]["claimed"] += int(np.sum((predicted == c) & (truth != c)))
         counts[c]["missed"] += int(np.sum((predicted != c) & (truth == c)))
@@ -94,7 +118,7 @@ def report(name: str, counts: dict, errors: list) -> None:
         f1s.append(f1)
         print(f"  {c:8s}{n['right']:7d}{n['claimed']:9d}{n['missed']:8d}{precision:11.3f}{recall:8.3f}{f1:7.3f}")
     print(f"  macro F1 {np.mean(f1s):.3f}; boundary error median {np.median(errors):.2f} s, "
-          f"90th percentile {np.percentile(errors, 90):.2f} s over {len(errors)} boundaries "
+          f"90th percentile {np.percentile(errors, 90, method='nearest'):.2f} s over {len(errors)} boundaries "
           "(targets: F1 >= 0.85 with every class found, median <= 0.25 s)")
 
 

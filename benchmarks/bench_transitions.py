@@ -4,7 +4,7 @@ Usage: python benchmarks/bench_transitions.py [--data DIR] [--no-baseline]
 
 Issue 46's transition takes on the shared data: for each Bandai-Namco style none of whose walk or
 run takes the shipped model (./learned) was learned from, that style's run and walk takes joined
-(bench_segments.py's join) as run-walk, walk-run and run-walk-run: 36 takes of a rig the shipped
+(bench_joined.py's join) as run-walk, walk-run and run-walk-run: 36 takes of a rig the shipped
 model holds, but other styles. A take is right when its segments (not composed), in time order,
 consecutive ones of one class counted once, give exactly the classes joined. Beside it the plain
 baseline of bench_joined.py (sliding-window 1-NN with majority smoothing) learned from the shipped
@@ -22,8 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_joined import sliding_nearest  # noqa: E402
-from bench_segments import join  # noqa: E402
+from bench_joined import join, sliding_nearest  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
 from mocapclass.library.pipeline import read_features  # noqa: E402
