@@ -107,7 +107,8 @@ def score(truth: np.ndarray, predicted: np.ndarray, starts: list[int], frame_tim
         errors.append(float(np.min(np.abs(changes - b))) * frame_time if len(changes) else float("inf"))
 
 
-def report(name: str, counts: dict, errors: list) -> None:
+def report(name: str, counts: dict, errors: list,
+           targets: str = "targets: F1 >= 0.85 with every class found, median <= 0.25 s") -> None:
     print(f"{name}")
     print(f"  {'class':8s}{'right':>7s}{'claimed':>9s}{'missed':>8s}{'precision':>11s}{'recall':>8s}{'F1':>7s}")
     f1s = []
@@ -118,8 +119,8 @@ def report(name: str, counts: dict, errors: list) -> None:
         f1s.append(f1)
         print(f"  {c:8s}{n['right']:7d}{n['claimed']:9d}{n['missed']:8d}{precision:11.3f}{recall:8.3f}{f1:7.3f}")
     print(f"  macro F1 {np.mean(f1s):.3f}; boundary error median {np.median(errors):.2f} s, "
-          f"90th percentile {np.percentile(errors, 90, method='nearest'):.2f} s over {len(errors)} boundaries "
-          "(targets: F1 >= 0.85 with every class found, median <= 0.25 s)")
+          f"90th percentile {np.percentile(errors, 90, method='nearest'):.2f} s over {len(errors)} boundaries"
+          + (f" ({targets})" if targets else ""))
 
 
 def main() -> None:
