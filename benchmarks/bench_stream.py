@@ -94,7 +94,7 @@ def frame_agreement(final, offline, frames: int) -> tuple[float, float]:
     return float(np.mean(a == b)), float(np.mean(a[named] == b[named])) if named.any() else 1.0
 
 
-def real_takes(recognizer, data: Path) -> None:
+def real_takes(recognizer, data: Path, **options) -> None:
     """Each shared BVH take longer than the window streamed whole, 0.1 s at a time, against its
     offline recognition."""
     matched = total = 0
@@ -104,7 +104,7 @@ def real_takes(recognizer, data: Path) -> None:
         if scene.motion.frame_count * scene.motion.frame_time_s <= 12.0:
             continue
         fps = 1 / scene.motion.frame_time_s
-        stream, _, _, _ = run(recognizer, scene, block=max(1, int(round(fps / 10))))
+        stream, _, _, _ = run(recognizer, scene, block=max(1, int(round(fps / 10))), **options)
         offline = recognizer.recognize(read_features(str(path)))
         close, count = agreement(stream.result().segments, offline, fps)
         every, _ = frame_agreement(stream.result().segments, offline, scene.motion.frame_count)
@@ -153,7 +153,7 @@ def main() -> None:
         print(scene.motion.frame_count * scene.motion.frame_time_s / seconds)
         return
     if args.real_takes:
-        real_takes(recognizer, args.data)
+        real_takes(recognizer, args.data, **options)
         return
     if args.profile:
         import cProfile

@@ -169,7 +169,7 @@ class Representation:
     # a stream's windows (library.stream)
     stream_window_s: float = _p(12.0, "s", "the stretch of the newest capture recognized each time: 3 x a 4 s motion's alignment span")
     stream_hop_s: float = _p(0.5, "s", "recognized again after this much new capture (0.25: half the throughput, latency the same)")
-    stream_settle_s: float = _p(4.0, "s", "what is newer may still change: the decision looks about 2 s either way, smoothed over 2 s")
+    stream_settle_s: float = _p(3.0, "s", "what is newer may still change (2 / 3 / 4 s: offline frames 0.920 / 0.945 / 0.817 on bench_stream, 0.940 / 0.953 / 0.933 on its real takes)")
     stream_first_s: float = _p(1.0, "s", "no recognition before this much capture (the joints' up axis is found from it)")
     stream_unknown_s: float = _p(1.0, "s", "an unclaimed moving stretch this long, settled, is reported once as unknown motion")
 
