@@ -27,10 +27,13 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import HALVES, add_set_option, parameters_set, style  # noqa: E402
 from mocapclass import read_bvh, write_bvh  # noqa: E402
+from mocapclass.body.canonical import map_joints  # noqa: E402
+from mocapclass.body.kinematics import forward_kinematics  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
 from mocapclass.body.scene import Motion, Scene  # noqa: E402
 from mocapclass.library.pipeline import read_features  # noqa: E402
@@ -45,22 +48,57 @@ CYCLIC = ("walk", "run")
 WINDOW_S, HOP_S, SMOOTH_S = 2.0, 0.5, 1.0
 
 
+def ground(positions: np.ndarray, ends: list[int]) -> float:
+    """Where a take's floor is, along +Y (every shared BVH's up): the 5th percentile over its frames
+    of its lowest foot or toe joint."""
+    return float(np.percentile(positions[:, ends, 1].min(axis=1), 5))
+
+
+def heading(positions: np.ndarray, thighs: tuple[int, int]) -> float:
+    """The body's heading about +Y (radians) in a frame's joint positions: across the hips, turned a quarter."""
+    across = positions[thighs[1]] - positions[thighs[0]]  # left to right
+    return float(np.arctan2(-across[2], across[0]))
+
+
 def join(paths: list[Path], blend_s: float) -> tuple[Scene, list[int]]:
-    """One scene from several takes of one skeleton; returns it and each take's first frame."""
+    """One scene from several takes of one skeleton; returns it and each take's first frame. Each
+    take after the first goes on as one capture would: turned about the vertical to the heading
+    the one before ended with, moved to where it ended, on its floor (takes captured apart stand
+    on floors up to 0.027 leg lengths apart, Xia's, as much as a walk lifts its feet), its joints'
+    rotations cross-faded over ``blend_s``. A join that kept each take's own heading turned the
+    body up to 21 rad/s at the cross-fade, which a second's description of the motion averages
+    into the takes on either side."""
     scenes = [read_bvh(p) for p in paths]
     skeleton, frame_time = scenes[0].skeleton, scenes[0].motion.frame_time_s
-    # the horizontal position channels of every joint: the root's, and a child's that carries the
-    # motion where the root stays put (Bandai-Namco: joint_Root still, Hips moving)
-    root = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
-            for k, c in enumerate(layout) if c in ("Xposition", "Zposition")]
-    rotations = [skeleton.channel_starts[j] + k for j, layout in enumerate(skeleton.channels)
-                 for k, c in enumerate(layout) if c.endswith("rotation")]
+    mapping = map_joints(scenes[0]).indices(skeleton)
+    ends = [mapping[j] for j in ("left_foot", "right_foot", "left_toe", "right_toe") if j in mapping]
+    thighs = (mapping["left_thigh"], mapping["right_thigh"])
+    first = skeleton.channel_starts[0]
+    layout = skeleton.channels[0]  # the root's: its position and rotation move everything below it
+    position = [first + layout.index(f"{a}position") for a in "XYZ"]
+    rotation = [first + k for k, c in enumerate(layout) if c.endswith("rotation")]
+    order = "".join(layout[k - first][0] for k in rotation)  # BVH's intrinsic order, scipy's upper case
+    others = [skeleton.channel_starts[j] + k for j in range(1, skeleton.joint_count)
+              for k, c in enumerate(skeleton.channels[j]) if c.endswith("rotation")]
+
+    def world(values: np.ndarray) -> np.ndarray:
+        return forward_kinematics(skeleton, Motion(frame_time, values))
+
+    floor = ground(world(scenes[0].motion.values), ends)
     blend = max(1, int(round(blend_s / frame_time)))
     values, starts = scenes[0].motion.values.copy(), [0]
     for scene in scenes[1:]:
         nxt = scene.motion.values.copy()
-        nxt[:, root] += values[-1, root] - nxt[0, root]  # continue from where the last take ended
-        nxt[:, rotations] -= 360 * np.round((nxt[0, rotations] - values[-1, rotations]) / 360)
+        last, own = world(values[-1:])[0], world(nxt[:1])[0]
+        turn = Rotation.from_euler("y", heading(last, thighs) - heading(own, thighs))
+        nxt[:, rotation] = (turn * Rotation.from_euler(order, nxt[:, rotation], degrees=True)).as_euler(order, degrees=True)
+        nxt[:, position] = turn.apply(nxt[:, position])
+        nxt[:, rotation] = np.unwrap(np.concatenate([values[-1:, rotation], nxt[:, rotation]]), period=360, axis=0)[1:]
+        nxt[:, others] -= 360 * np.round((nxt[0, others] - values[-1, others]) / 360)
+        moved = world(nxt[:1])[0]
+        nxt[:, position[0]] += last[mapping["hips"], 0] - moved[mapping["hips"], 0]  # where the last take ended
+        nxt[:, position[2]] += last[mapping["hips"], 2] - moved[mapping["hips"], 2]
+        nxt[:, position[1]] += floor - ground(world(nxt), ends)  # on the first take's floor
         weight = np.linspace(0, 1, blend)[:, None]
         values[-blend:] = (1 - weight) * values[-blend:] + weight * nxt[:blend]
         starts.append(len(values) - blend // 2)
