@@ -158,6 +158,25 @@ def test_walk_learned_from_three_walks_of_other_rigs_finds_cmu_walking(shared):
         assert walk[first:last + 1].sum() >= 0.8 * walk.sum(), test  # where it walks (and slows to a stop)
 
 
+def test_pieces_of_one_class_a_hold_apart_are_joined_unless_another_lies_between():
+    """Segment arithmetic (synthetic frame numbers): two bow pieces 20 frames apart are one where the
+    class holds 30 frames and spans 200; not where a guide lies between, nor past the span, nor for
+    a class that does not hold."""
+    from mocapclass.recognition.results import Segment
+    from mocapclass.recognition.segments import joined
+
+    def pieces(*spans):
+        return [Segment(c, a, b, a / 30, (b + 1) / 30, 0.8, a, b) for c, a, b in spans]
+
+    held = {"bow": (30, 60, 200), "guide": (30, 60, 200)}
+    assert [(s.start_frame, s.end_frame) for s in joined(pieces(("bow", 0, 50), ("bow", 71, 120)), held=held)] == [(0, 120)]
+    assert len(joined(pieces(("bow", 0, 50), ("guide", 55, 65), ("bow", 71, 120)), held=held)) == 3
+    assert len(joined(pieces(("bow", 0, 150), ("bow", 171, 220)), held=held)) == 2
+    assert len(joined(pieces(("bow", 0, 50), ("bow", 71, 120)), held={"bow": (0, 60, 200)})) == 2
+    assert len(joined(pieces(("bow", 0, 70), ("bow", 91, 170)), held=held)) == 2  # each a whole bow already
+    assert len(joined(pieces(("bow", 0, 50), ("bow", 51, 120)))) == 1  # touching: one, as before
+
+
 def test_a_recognizer_is_an_estimator_its_options_stored_its_fit_returned():
     """``__init__`` only stores its options; ``fit`` returns the recognizer with its fitted state
     ending in ``_``; a clone from ``get_params`` fit on the same models answers the same on a real
@@ -198,3 +217,30 @@ def test_a_take_that_is_one_motion_is_named_whole(shared):
     result = recognizer.recognize(read_features(str(shared / "extra" / "snu_wd2_Physics_Jump01.bvh")))
     assert result.coverage["jump"] < recognizer.parameters_.best_coverage
     assert result.best is not None and result.best.cls == "jump"
+
+
+GESTURES = ("bow", "bye", "byebye", "guide")
+
+
+def test_a_gesture_held_still_in_its_middle_is_one_segment(shared):
+    """Bandai's bows and guides hold still at the bottom or top, where no window claims the frames:
+    learned from three styles, 12 of 24 bows and guides of the other eight came out as two or three
+    pieces of their class. A piece shorter than the class's shortest sample and another no further
+    away than its samples hold still (and no longer together than its longest) are one segment:
+    2 of 24 measured (issue 46)."""
+    with open(shared / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["file"].startswith("bandai1/") and r["class"] in GESTURES
+                and r["file"].endswith("_001.bvh")]
+    learned = ("style angry", "style normal", "style happy")
+    train = [r for r in rows if r["detail"] in learned]
+    models = ClassLearner().fit([read_features(str(shared / r["file"])) for r in train],
+                                [r["class"] for r in train]).models_
+    recognizer = Recognizer().fit(models, shipped_background())
+    hold, least, most = recognizer.held_s_["bow"]
+    assert hold > 1.0 and least < most  # a bow's samples hold still a second or more
+    several = 0
+    tests = [r for r in rows if r["detail"] not in learned and r["class"] in ("bow", "guide")]
+    for r in tests:
+        result = recognizer.recognize(read_features(str(shared / r["file"])))
+        several += sum(s.class_path == r["class"] for s in result.segments) > 1
+    assert len(tests) == 24 and several <= 3, several

@@ -32,6 +32,7 @@ from ..body.layout import FEATURE_RATE_HZ, activity
 from ..body.features import FeatureStream, extract_features
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import Recognition, Segment, take_answer
+from ..recognition.segments import moving_by_part
 from ..recognition.windows import Reuse
 from ..body.scene import Motion, Scene, Skeleton, stated_rate
 
@@ -107,6 +108,7 @@ class StreamRecognizer:
         self._feature_step = max(1.0, FEATURE_RATE_HZ ** -1 / self.frame_time_s)  # stream frames per feature frame
         self._settled = 0  # frames before this are final
         self._whole: Recognition | None = None
+        self._part_moving = np.zeros(0, dtype=int)  # stream frames where some body part moves (the last window's)
         self.closed = False
 
     @property
@@ -171,7 +173,10 @@ class StreamRecognizer:
         else:
             self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
-        moving = np.flatnonzero(activity(features.values) >= self.recognizer.parameters_.standing_speed)
+        p = self.recognizer.parameters_
+        moving = np.flatnonzero(activity(features.values) >= p.standing_speed)
+        by_part = moving_by_part(features, p.standing_speed, int(round(p.min_pause_s * features.rate_hz)))
+        self._part_moving = np.asarray(features.source_frame(np.flatnonzero(by_part)))
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
         return result, np.asarray(features.source_frame(moving))
@@ -246,7 +251,8 @@ class StreamRecognizer:
 
     def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
         """A segment decided: kept (unless a sliver), ended. One that continues the segment ended
-        last (its class, from the frame after it: windows that cut one motion in two) is that
+        last (its class, from the frame after it or within its samples' longest hold,
+        :func:`~mocapclass.recognition.segments.held_s`: windows that cut one motion in two) is that
         segment, longer, ended again from its start: one motion, one segment, as a file's."""
         fps = 1.0 / self.frame_time_s
         self._last_end = end
@@ -254,7 +260,11 @@ class StreamRecognizer:
         self._announced = None
         stated = self._stated_fps
         last = self._done[-1] if self._done else None
-        if last is not None and last.class_path == cls and last.end_frame + 1 >= start:
+        hold, least, most = self.recognizer.held_s_.get(cls, (0.0, 0.0, 0.0))
+        if last is not None and last.class_path == cls and (last.end_frame + 1 >= start or (
+                last.end_frame + 1 + hold * fps >= start and end - last.start_frame < most * fps
+                and min(last.end_frame - last.start_frame, end - start) + 1 < least * fps
+                and self._still_between(last.end_frame, start))):
             length, more = last.end_frame - last.start_frame + 1, end - last.end_frame
             start, score = last.start_frame, (last.score * length + score * more) / (length + more)
             self._done.pop()
@@ -262,6 +272,16 @@ class StreamRecognizer:
             return []
         self._done.append(Segment(cls, start, end, start / stated, (end + 1) / stated, score, -1, -1))
         return [StreamEvent("ended", end, (end + 1) / stated, now, cls=cls, score=score, start_frame=start)]
+
+    def _still_between(self, after: int, before: int) -> bool:
+        """No stretch between stream frames ``after`` and ``before`` where some body part moves for
+        ``gap_s`` or longer (what a file's recognition asks of two pieces it joins across a hold)."""
+        inside = self._part_moving[(self._part_moving > after) & (self._part_moving < before)]
+        if not len(inside):
+            return True
+        breaks = np.flatnonzero(np.diff(inside) > 1.5 * self._feature_step)
+        firsts, lasts = np.r_[inside[0], inside[breaks + 1]], np.r_[inside[breaks], inside[-1]]
+        return bool(np.all((lasts - firsts + self._feature_step) * self.frame_time_s < self.recognizer.parameters_.gap_s))
 
     # --- the end ---------------------------------------------------------------------------------
     def close(self) -> list[StreamEvent]:

@@ -13,12 +13,11 @@ import numpy as np
 
 from ..parameters import REPRESENTATION as R
 from ..body.tracks import motion_track, moving_span, plain_track
-from ..body.layout import TakeFeatures, activity, part_activity
+from ..body.layout import TakeFeatures, activity
 from ..body.keyposes import KeyPoses
-from ..kernels import filters
 from .discriminant import Discriminant
 from .results import Segment
-from .segments import airborne, last_source_frame, runs
+from .segments import airborne, last_source_frame, moving_by_part, runs
 from .segments import segment as make_segment
 from .stretches import agreed_score
 from .windows import trimmed_windows
@@ -198,8 +197,7 @@ def name_gaps(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     covered = np.zeros(take.frame_count, dtype=bool)
     for s in top:
         covered[s.first_feature:s.last_feature + 1] = True
-    moving = filters.uniform((part_activity(take.values).max(axis=1) >= r.parameters_.standing_speed).astype(float),
-                             int(round(r.parameters_.min_pause_s * take.rate_hz))) > 0
+    moving = moving_by_part(take, r.parameters_.standing_speed, int(round(r.parameters_.min_pause_s * take.rate_hz)))
     out = []
     for _, first, last in runs(np.where(moving & ~covered, 1, -1)):
         if (last - first + 1) / take.rate_hz < r.parameters_.gap_s or last_source_frame(take, last) <= decided:

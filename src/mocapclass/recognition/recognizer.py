@@ -55,7 +55,8 @@ from .lanes import parent_of
 from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
-from .segments import airborne, flown, flying, grounded_s, joined, moving_frames, probabilities, segment_details, segments_of, stepping
+from .segments import (airborne, flown, flying, grounded_s, held_s, joined, moving_by_part, moving_frames, probabilities,
+                       runs, segment_details, segments_of, stepping)
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -124,6 +125,9 @@ class Recognizer:
         self.flying_ = {name for name, m in models.items() if flying(m.exemplars)}
         self.grounded_s_ = {name: max(p.gap_s, grounded_s(models[name].exemplars)) / min((1.0, *p.tempo_factors))
                             for name in self.flying_}
+        slowest, fastest = min((1.0, *p.tempo_factors)), max((1.0, *p.tempo_factors))
+        self.held_s_ = {name: (hold / slowest, shortest / fastest, np.inf if m.cyclic else longest / slowest)
+                        for name, m in models.items() for hold, shortest, longest in [held_s(m.exemplars, p.standing_speed)]}
         key = fit_key(self.models_, background, self.min_score, self.parameters_)
         self.fitted_: Fitted | None = None
         if saved is not None and saved.key == key:
@@ -200,7 +204,7 @@ class Recognizer:
                         inside[s.first_feature:s.last_feature + 1] = True
                 winner = np.where(inside, winner, -1)
             segments += segments_of(take, winner, [names[c] for c in members], matched)
-        decided = -1 if decided is None else decided
+        streamed, decided = decided is not None, -1 if decided is None else decided
         # a leap's segment without its stretches on the ground longer than its samples' (a run's
         # windows reaching into the walk after it): those are judged as gaps
         segments = [piece for s in segments for piece in (
@@ -230,7 +234,20 @@ class Recognizer:
         # each piece held to its class first (a stepless piece of a walk is none of it), then
         # touching pieces of one class joined: one motion, one segment, its steps counted whole
         segments, composed = ([s for s in detailed(found) if not not_there(s)] for found in (segments, composed))
-        together = detailed(joined(segments + composed, decided))
+        # a stream's window leaves pieces a hold apart to the stream, which joins them as it decides
+        # them (a chain of pieces in the window would not end while the next keeps coming)
+        fps = 1.0 / take.source_frame_time_s
+        held = {} if streamed else {name: (int(round(hold * fps)), least * fps, most * fps)
+                                    for name, (hold, least, most) in self.held_s_.items()}
+        moving = moving_by_part(take, self.parameters_.standing_speed, int(round(self.parameters_.min_pause_s * take.rate_hz)))
+        gap = int(round(self.parameters_.gap_s * take.rate_hz))
+
+        def still(before: Segment, after: Segment) -> bool:
+            """No moving stretch between two pieces as long as a gap judged on its own (``gap_s``)."""
+            between = np.where(moving[before.last_feature + 1:after.first_feature], 1, -1)
+            return all(last - first + 1 < gap for _, first, last in runs(between))
+
+        together = detailed(joined(segments + composed, decided, held, still))
         segments, composed = [s for s in together if not s.composed], [s for s in together if s.composed]
         return self._result(take, matches, segments, track, composed, whole)
 

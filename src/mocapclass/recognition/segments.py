@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, part_activity
+from ..body.layout import BODY_PARTS, TakeFeatures, activity, column, columns, keypose_part_motion, part_activity
 from ..body.tracks import gait_columns
+from ..kernels import filters
 from ..parameters import REPRESENTATION as R
 from .results import Segment
 
@@ -47,32 +48,72 @@ def grounded_s(exemplars) -> float:
     return longest / R.track_rate_hz
 
 
+def moving_by_part(take: TakeFeatures, standing_speed: float, pause: int) -> np.ndarray:
+    """Per feature frame, whether some body part moves at ``standing_speed`` or more, pauses under
+    ``pause`` frames bridged: a gesture moves its arms, its body hardly at all."""
+    return filters.uniform((part_activity(take.values).max(axis=1) >= standing_speed).astype(float), pause) > 0
+
+
+def held_s(exemplars, standing_speed: float) -> tuple[float, float, float]:
+    """How a class's samples hold still and how long they last, in seconds, from their first to
+    their last key pose where some body part moves at ``standing_speed`` or more (a gesture moves its
+    arms, its body hardly at all): the longest they go between two key poses there (a bow's or a
+    guide's hold at the top: up to 2.2 s; a walk's steps: under 0.5 s), their shortest such part
+    and their longest."""
+    hold, spans = 0.0, []
+    for e in exemplars:
+        times = e.key_poses.times_s
+        moving = np.flatnonzero(keypose_part_motion(e.key_poses.values, times).max(axis=1) >= standing_speed)
+        if len(moving) > 1:
+            times = times[moving[0]:moving[-1] + 1]
+            hold = max(hold, float(np.diff(times).max()))
+            spans.append(float(times[-1] - times[0]))
+    return (hold, min(spans), max(spans)) if spans else (0.0, 0.0, 0.0)
+
+
 def airborne(take: TakeFeatures, segment: Segment) -> bool:
     """Whether both feet leave the ground somewhere in the segment (:func:`flying`'s measure)."""
     return float(gait_columns(take, segment.first_feature, segment.last_feature)[:, 1].max()) > 0
 
 
-def joined(segments: list[Segment], decided: int = -1) -> list[Segment]:
+def joined(segments: list[Segment], decided: int = -1, held: dict[str, tuple[int, float, float]] | None = None,
+           still=lambda before, after: True) -> list[Segment]:
     """Touching segments of one class as one: a stretch renamed to its neighbour's class, a bow
     found in three pieces, a walk's first steps apart from the rest. Per class, segments each
     starting by the frame after the one before ends become one over them all, scored by their
     scores weighted by length (a cyclic class's steps are counted over the whole, in
     :func:`segment_details`; a segment composed on a lane joins one of the class's own as its own); a
     segment ending at source frame ``decided`` or before is left as it was (a stream decided it).
-    The order kept: by start frame, then class."""
+    ``held``: per class, (the most source frames apart two of its segments may be and still be
+    one, the fewest frames a whole motion of it lasts, the most): where one of the two is shorter
+    than a whole motion, no segment of another class lies between, ``still(before, after)`` says the
+    body holds between them and the one is no longer than the most (its samples' longest hold and
+    their moving parts, :func:`held_s`: a bow's pause at the bottom that no window claims; not three
+    bows in a row, two jumps with a pause between, nor a kick between two waves). The order kept:
+    by start frame, then class."""
+    held = held or {}
     out: list[Segment] = []
     last: dict[str, Segment] = {}  # per class, the segment the next may join
+    ends: dict[str, int] = {}  # per class, the last frame of its segments so far (not a lane's)
     for s in sorted(segments, key=lambda s: (s.start_frame, s.class_path)):
         before = last.get(s.class_path)
-        if before is not None and before.end_frame > decided and s.start_frame <= before.end_frame + 1:
+        between = max((e for c, e in ends.items() if c != s.class_path), default=-1)
+        gap, least, most = held.get(s.class_path, (0, 0.0, 0.0))
+        reach = gap if (before is not None and between < before.end_frame and s.end_frame - before.start_frame < most
+                        and min(before.frames, s.frames) < least and still(before, s)) else 0
+        if before is not None and before.end_frame > decided and s.start_frame <= before.end_frame + 1 + reach:
             weight = before.frames + s.frames
             before.score = round((before.score * before.frames + s.score * s.frames) / weight, 9)
             before.composed = before.composed and s.composed  # a lane's piece beside the class's own is its own
             if s.end_frame > before.end_frame:
                 before.end_frame, before.end_s, before.last_feature = s.end_frame, s.end_s, s.last_feature
+            if not s.composed and "/" not in s.class_path:
+                ends[s.class_path] = max(ends.get(s.class_path, -1), before.end_frame)
             continue
         out.append(s)
         last[s.class_path] = s
+        if not s.composed and "/" not in s.class_path:
+            ends[s.class_path] = max(ends.get(s.class_path, -1), s.end_frame)
     return out
 
 
