@@ -247,7 +247,8 @@ class Recognizer:
             between = np.where(moving[before.last_feature + 1:after.first_feature], 1, -1)
             return all(last - first + 1 < gap for _, first, last in runs(between))
 
-        together = detailed(joined(segments + composed, decided, held, still))
+        # touching pieces first, then those a hold apart: what a stream's windows give it to join
+        together = detailed(joined(joined(segments + composed, decided), decided, held, still))
         segments, composed = [s for s in together if not s.composed], [s for s in together if s.composed]
         return self._result(take, matches, segments, track, composed, whole)
 
