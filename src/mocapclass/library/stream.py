@@ -251,9 +251,9 @@ class StreamRecognizer:
 
     def _decide(self, cls: str, start: int, end: int, score: float, now: int) -> list[StreamEvent]:
         """A segment decided: kept (unless a sliver), ended. One that continues the segment ended
-        last (its class, from the frame after it or within its samples' longest hold,
-        :func:`~mocapclass.recognition.segments.held_s`: windows that cut one motion in two) is that
-        segment, longer, ended again from its start: one motion, one segment, as a file's."""
+        last (its class, from the frame after it, or across a hold as a file's recognition joins
+        two pieces, :func:`~mocapclass.recognition.segments.joined`: windows that cut one motion in
+        two) is that segment, longer, ended again from its start: one motion, one segment."""
         fps = 1.0 / self.frame_time_s
         self._last_end = end
         self._unknown_reported = False
@@ -262,7 +262,7 @@ class StreamRecognizer:
         last = self._done[-1] if self._done else None
         hold, least, most = self.recognizer.held_s_.get(cls, (0.0, 0.0, 0.0))
         if last is not None and last.class_path == cls and (last.end_frame + 1 >= start or (
-                last.end_frame + 1 + hold * fps >= start and end - last.start_frame < most * fps
+                last.end_frame + 1 + int(round(hold * fps)) >= start and end - last.start_frame < most * fps
                 and min(last.end_frame - last.start_frame, end - start) + 1 < least * fps
                 and self._still_between(last.end_frame, start))):
             length, more = last.end_frame - last.start_frame + 1, end - last.end_frame
