@@ -18,6 +18,8 @@ of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, p
   (target: flat);
 - with ``--real-takes`` instead: every shared take over 12 s streamed whole, the agreement with
   its own offline recognition (what a user streaming a take and recognizing its file compares);
+- with ``--joined-takes tune|report`` instead: bench_joined.py's takes of that half streamed, the
+  share of their frames given offline's class;
 - with ``--profile N`` instead: the N functions of most cumulative time over a 1-minute stream;
 - with ``--against REV``: the throughput of this code and of revision REV's, each in fresh
   processes, interleaved, ``--repeats`` times (medians), and their ratio: the figure that holds
@@ -27,6 +29,7 @@ of the CMU 120 fps takes (01_01, 131_01-03) laid end to end for ``--minutes``, p
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import resource
 import subprocess
@@ -116,6 +119,40 @@ def real_takes(recognizer, data: Path, **options) -> None:
           f"{agreeing / max(frames, 1):.3f} (target >= 0.97)")
 
 
+def joined_takes(data: Path, half: str, **options) -> None:
+    """bench_joined.py's takes of the half (Bandai walk, run, byebye and guide of unseen styles
+    joined, learned from the half's first style) streamed 0.1 s at a time, against their offline
+    recognition."""
+    from bench_generalize import HALVES, style
+    from bench_joined import CLASSES, CYCLIC, join
+    from mocapclass.recognition.model import ClassLearner
+    from mocapclass.recognition.recognizer import Recognizer
+    from mocapclass.store.learned import shipped_background
+    from mocapclass import write_bvh
+    with open(data / "labels.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["file"].startswith("bandai1/") and r["class"] in CLASSES]
+    styles = HALVES[half]
+    train = [r for r in rows if style(r) == styles[0]]
+    models = ClassLearner(cyclic=CYCLIC).fit([read_features(str(data / r["file"])) for r in train],
+                                             [r["class"] for r in train]).models_
+    recognizer = Recognizer().fit(models, shipped_background())
+    agreeing = frames = 0.0
+    with tempfile.TemporaryDirectory() as folder:
+        for k, test_style in enumerate(styles[1:]):
+            order = CLASSES[k % len(CLASSES):] + CLASSES[:k % len(CLASSES)]
+            files = {r["class"]: r["file"] for r in rows if style(r) == test_style and r["file"].endswith("_001.bvh")}
+            scene, _ = join([data / files[c] for c in order], 0.2)
+            path = Path(folder) / f"joined_{test_style}.bvh"
+            write_bvh(scene, path)
+            stream, _, _, _ = run(recognizer, read_bvh(path), block=max(1, int(round(1 / scene.motion.frame_time_s / 10))),
+                                  **options)
+            every, _ = frame_agreement(stream.result().segments, recognizer.recognize(read_features(str(path))),
+                                       scene.motion.frame_count)
+            agreeing, frames = agreeing + every * scene.motion.frame_count, frames + scene.motion.frame_count
+            print(f"  {test_style}: frames {every:.3f}")
+    print(f"bench_joined's {half} takes: frames given offline's class {agreeing / max(frames, 1):.3f} (target >= 0.97)")
+
+
 def throughput_in_process(data: Path, path: Path, src: Path, store: Path | None) -> float:
     """Seconds of capture per second of computing, of the package at ``src``, in a fresh process."""
     env = dict(os.environ, PYTHONPATH=str(src))
@@ -138,12 +175,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="runs of each with --against (medians)")
     parser.add_argument("--real-takes", action="store_true",
                         help="instead: stream every shared take longer than the window, against its offline segments")
+    parser.add_argument("--joined-takes", choices=("tune", "report"),
+                        help="instead: stream bench_joined.py's takes of this half, against their offline segments")
     parser.add_argument("--profile", type=int, metavar="N",
                         help="instead: profile a 1-minute stream, print the N functions of most cumulative time")
     parser.add_argument("--throughput-of", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     options = {k: v for k, v in (("window_s", args.window), ("hop_s", args.hop), ("settle_s", args.settle)) if v}
     threadpool_limits(1)
+    if args.joined_takes:
+        joined_takes(args.data, args.joined_takes, **options)
+        return
     recognizer = learn_ten(args.data) if args.store is None else Classifier.from_store(args.store).recognizer
     if args.throughput_of:  # in a measuring process: warm up on 20 s, then time the whole stream
         scene = read_bvh(args.throughput_of)
