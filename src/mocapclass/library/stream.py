@@ -28,11 +28,11 @@ import numpy as np
 from ..parameters import REPRESENTATION as R
 from ..body.canonical import map_joints
 from ..errors import MocapFormatError
-from ..body.layout import FEATURE_RATE_HZ, activity
+from ..body.layout import FEATURE_RATE_HZ, TakeFeatures, activity
 from ..body.features import FeatureStream, extract_features
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import Recognition, Segment, take_answer
-from ..recognition.segments import moving_by_part
+from ..recognition.segments import across_a_hold, moving_by_part
 from ..recognition.windows import Reuse
 from ..body.scene import Motion, Scene, Skeleton, stated_rate
 
@@ -108,7 +108,8 @@ class StreamRecognizer:
         self._feature_step = max(1.0, FEATURE_RATE_HZ ** -1 / self.frame_time_s)  # stream frames per feature frame
         self._settled = 0  # frames before this are final
         self._whole: Recognition | None = None
-        self._part_moving = np.zeros(0, dtype=int)  # stream frames where some body part moves (the last window's)
+        self._last_window: TakeFeatures | None = None  # the features of the last window recognized
+        self._part_moving: np.ndarray | None = None  # its stream frames where some body part moves, once asked
         self.closed = False
 
     @property
@@ -173,10 +174,8 @@ class StreamRecognizer:
         else:
             self._reuse.next_window(first, stream.final, stream.calibration)
             result = self.recognizer.recognize(features, track=False, decided=self._last_end, reuse=self._reuse)
-        p = self.recognizer.parameters_
-        moving = np.flatnonzero(activity(features.values) >= p.standing_speed)
-        by_part = moving_by_part(features, p.standing_speed, int(round(p.min_pause_s * features.rate_hz)))
-        self._part_moving = np.asarray(features.source_frame(np.flatnonzero(by_part)))
+        moving = np.flatnonzero(activity(features.values) >= self.recognizer.parameters_.standing_speed)
+        self._last_window, self._part_moving = features, None  # measured when a join asks (_still_between)
         for name, score in result.class_scores.items():
             self._class_scores[name] = max(self._class_scores.get(name, 0.0), score)
         return result, np.asarray(features.source_frame(moving))
@@ -262,8 +261,8 @@ class StreamRecognizer:
         last = self._done[-1] if self._done else None
         hold, least, most = self.recognizer.held_s_.get(cls, (0.0, 0.0, 0.0))
         if last is not None and last.class_path == cls and (last.end_frame + 1 >= start or (
-                last.end_frame + 1 + int(round(hold * fps)) >= start and end - last.start_frame < most * fps
-                and min(last.end_frame - last.start_frame, end - start) + 1 < least * fps
+                across_a_hold(start - last.end_frame - 1, min(last.end_frame - last.start_frame, end - start) + 1,
+                              end - last.start_frame, (int(round(hold * fps)), least * fps, most * fps))
                 and self._still_between(last.end_frame, start))):
             length, more = last.end_frame - last.start_frame + 1, end - last.end_frame
             start, score = last.start_frame, (last.score * length + score * more) / (length + more)
@@ -276,6 +275,10 @@ class StreamRecognizer:
     def _still_between(self, after: int, before: int) -> bool:
         """No stretch between stream frames ``after`` and ``before`` where some body part moves for
         ``gap_s`` or longer (what a file's recognition asks of two pieces it joins across a hold)."""
+        if self._part_moving is None:
+            features, p = self._last_window, self.recognizer.parameters_
+            by_part = moving_by_part(features, p.standing_speed, int(round(p.min_pause_s * features.rate_hz)))
+            self._part_moving = np.asarray(features.source_frame(np.flatnonzero(by_part)))
         inside = self._part_moving[(self._part_moving > after) & (self._part_moving < before)]
         if not len(inside):
             return True

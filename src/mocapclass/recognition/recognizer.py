@@ -236,19 +236,21 @@ class Recognizer:
         segments, composed = ([s for s in detailed(found) if not not_there(s)] for found in (segments, composed))
         # a stream's window leaves pieces a hold apart to the stream, which joins them as it decides
         # them (a chain of pieces in the window would not end while the next keeps coming)
-        fps = 1.0 / take.source_frame_time_s
-        held = {} if streamed else {name: (int(round(hold * fps)), least * fps, most * fps)
-                                    for name, (hold, least, most) in self.held_s_.items()}
-        moving = moving_by_part(take, self.parameters_.standing_speed, int(round(self.parameters_.min_pause_s * take.rate_hz)))
-        gap = int(round(self.parameters_.gap_s * take.rate_hz))
+        together = joined(segments + composed, decided)
+        if not streamed:  # touching pieces first, then those a hold apart: what a stream's windows give it to join
+            fps = 1.0 / take.source_frame_time_s
+            moving = moving_by_part(take, self.parameters_.standing_speed,
+                                    int(round(self.parameters_.min_pause_s * take.rate_hz)))
+            gap = int(round(self.parameters_.gap_s * take.rate_hz))
 
-        def still(before: Segment, after: Segment) -> bool:
-            """No moving stretch between two pieces as long as a gap judged on its own (``gap_s``)."""
-            between = np.where(moving[before.last_feature + 1:after.first_feature], 1, -1)
-            return all(last - first + 1 < gap for _, first, last in runs(between))
+            def still(before: Segment, after: Segment) -> bool:
+                """No moving stretch between two pieces as long as a gap judged on its own (``gap_s``)."""
+                between = np.where(moving[before.last_feature + 1:after.first_feature], 1, -1)
+                return all(last - first + 1 < gap for _, first, last in runs(between))
 
-        # touching pieces first, then those a hold apart: what a stream's windows give it to join
-        together = detailed(joined(joined(segments + composed, decided), decided, held, still))
+            together = joined(together, decided, {name: (int(round(hold * fps)), least * fps, most * fps)
+                                                  for name, (hold, least, most) in self.held_s_.items()}, still)
+        together = detailed(together)
         segments, composed = [s for s in together if not s.composed], [s for s in together if s.composed]
         return self._result(take, matches, segments, track, composed, whole)
 

@@ -76,6 +76,14 @@ def airborne(take: TakeFeatures, segment: Segment) -> bool:
     return float(gait_columns(take, segment.first_feature, segment.last_feature)[:, 1].max()) > 0
 
 
+def across_a_hold(gap: int, shorter: int, span: int, held: tuple[int, float, float]) -> bool:
+    """Whether two pieces of one class ``gap`` frames apart, the shorter ``shorter`` frames long and
+    ``span`` frames from the first's start to the second's end, may be one motion across a hold
+    (``held``: the class's most frames apart, fewest frames of a whole motion, most; see :func:`joined`)."""
+    hold, least, most = held
+    return gap <= hold and shorter < least and span < most
+
+
 def joined(segments: list[Segment], decided: int = -1, held: dict[str, tuple[int, float, float]] | None = None,
            still=lambda before, after: True) -> list[Segment]:
     """Touching segments of one class as one: a stretch renamed to its neighbour's class, a bow
@@ -98,10 +106,10 @@ def joined(segments: list[Segment], decided: int = -1, held: dict[str, tuple[int
     for s in sorted(segments, key=lambda s: (s.start_frame, s.class_path)):
         before = last.get(s.class_path)
         between = max((e for c, e in ends.items() if c != s.class_path), default=-1)
-        gap, least, most = held.get(s.class_path, (0, 0.0, 0.0))
-        reach = gap if (before is not None and between < before.end_frame and s.end_frame - before.start_frame < most
-                        and min(before.frames, s.frames) < least and still(before, s)) else 0
-        if before is not None and before.end_frame > decided and s.start_frame <= before.end_frame + 1 + reach:
+        if before is not None and before.end_frame > decided and (s.start_frame <= before.end_frame + 1 or (
+                s.class_path in held and between < before.end_frame
+                and across_a_hold(s.start_frame - before.end_frame - 1, min(before.frames, s.frames),
+                                  s.end_frame - before.start_frame, held[s.class_path]) and still(before, s))):
             weight = before.frames + s.frames
             before.score = round((before.score * before.frames + s.score * s.frames) / weight, 9)
             before.composed = before.composed and s.composed  # a lane's piece beside the class's own is its own
