@@ -1,6 +1,6 @@
 <?xml version='1.0' encoding='UTF-8'?>
 <!DOCTYPE learned_data SYSTEM "learned_data.dtd">
-<learned_data format="4" decider="fused" left_out="rig" fitted="fitted-690a41b869.npz">
+<learned_data format="4" decider="fused" left_out="rig" fitted="fitted-daccd15e12.npz">
   <parameters>
     <parameter name="thesis_limit" value="0.5" unit="score"/>
     <parameter name="limit_margin" value="0.05" unit="score"/>

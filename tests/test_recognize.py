@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from conftest import SAMPLES, sample_labels
+from conftest import ROOT, SAMPLES, sample_labels
 from mocapclass.store.learned import shipped_background
 from mocapclass.body.layout import group_slices
 from mocapclass.library.pipeline import read_features
@@ -244,3 +244,59 @@ def test_a_gesture_held_still_in_its_middle_is_one_segment(shared):
         result = recognizer.recognize(read_features(str(shared / r["file"])))
         several += sum(s.class_path == r["class"] for s in result.segments) > 1
     assert len(tests) == 24 and several <= 3, several
+
+
+def test_the_calibration_is_a_logistic_regression_that_separates_what_it_can():
+    """Math on synthetic inputs: three classes apart along two of four inputs are told apart, by
+    weights that apply to the raw inputs (the standardising folded in)."""
+    from mocapclass.recognition.calibration import logistic
+    rng = np.random.default_rng(0)
+    centres = np.array([[0, 0, 5, 0], [4, 0, 5, 0], [0, 4, 5, 0]], dtype=float)
+    labels = np.repeat(np.arange(3), [50, 100, 150])  # unequal counts: each class weighs the same
+    inputs = centres[labels] + rng.normal(scale=0.5, size=(len(labels), 4)) * [1, 1, 10, 1]
+    weights, offsets = logistic(inputs, labels, 3)
+    assert weights.shape == (4, 3) and offsets.shape == (3,)
+    assert np.mean(np.argmax(inputs @ weights + offsets, axis=1) == labels) > 0.97
+
+
+def test_a_store_calibrates_its_classes_where_each_has_two_samples(sample_takes):
+    """The samples' walk, run and jump (several takes each) are calibrated: weights over the
+    discriminant's posteriors and the scaled window scores of the three classes; a store with a class
+    of one take is not (nothing of it to leave out)."""
+    labels, takes = [c for _, c, _ in sample_takes], [t for _, _, t in sample_takes]
+    models = ClassLearner(cyclic=("walk", "run")).fit(takes, labels).models_
+    fitted = Recognizer().fit(models, shipped_background()).fitted_
+    assert fitted.calibration is not None and fitted.calibration[0].shape == (6, 3)
+    one = [k for k, label in enumerate(labels) if label == "jump"][:1]
+    keep = [k for k, label in enumerate(labels) if label != "jump"] + one
+    models = ClassLearner(cyclic=("walk", "run")).fit([takes[k] for k in keep], [labels[k] for k in keep]).models_
+    assert Recognizer().fit(models, shipped_background()).fitted_.calibration is None
+
+
+def test_a_walk_between_two_runs_is_found(shared):
+    """Xia's strutting walk, old run, sexy walk (1.9 s) and depressed run laid end to end as one
+    capture (bench_segments' report sequence), walk, run and jump learned from the other shared
+    takes: the discriminant's 2 s windows around the short walk all reach into a run (it came out
+    run); weighed with the windows' scores as the store's own samples say, it is walk (issue 46)."""
+    import sys
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_joined import join
+    from mocapclass import write_bvh
+    parts = [("cmu/xia_strutting_01_000.bvh", "walk"), ("cmu/xia_old_13_000.bvh", "run"),
+             ("cmu/xia_sexy_01_001.bvh", "walk"), ("cmu/xia_depressed_13_000.bvh", "run")]
+    with open(shared / "labels.csv", newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["class"] in ("walk", "run", "jump") and r["file"].endswith(".bvh")
+                and r["file"] not in {p for p, _ in parts}]
+    models = ClassLearner(cyclic=("walk", "run")).fit([read_features(str(shared / r["file"])) for r in rows],
+                                                      [r["class"] for r in rows]).models_
+    scene, starts = join([shared / p for p, _ in parts], 0.2)
+    import tempfile
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/joined.bvh"
+        write_bvh(scene, path)
+        result = Recognizer().fit(models, shipped_background()).recognize(read_features(path))
+    walk = np.zeros(scene.motion.frame_count, dtype=bool)
+    for s in result.segments:
+        if s.class_path == "walk":
+            walk[s.start_frame:s.end_frame + 1] = True
+    assert walk[starts[2]:starts[3]].mean() >= 0.8 and not walk[starts[1] + 30:starts[2] - 30].any()

@@ -168,42 +168,52 @@ def test_the_python_api_writes_the_same_report(tmp_path):
 
 
 def test_corrections_on_the_page_are_saved_as_the_labels_csv_learn_reads(browser, tmp_path):
-    """Rename a segment picked on the timeline, delete another, mark a new one between two frames,
-    save: the downloaded CSV holds exactly those labels, and learn --labels learns from it."""
+    """Rename a segment picked on the timeline, mark new ones between two frames, delete one, save:
+    the downloaded CSV holds exactly those labels, and learn --labels learns from it."""
     from selenium.webdriver.common.keys import Keys
 
-    take = sample("m21_jump-across.bvh")  # the shipped model: run, then jump
+    take = sample("m21_jump-across.bvh")  # the shipped model: one jump
     page = tmp_path / "page.html"
     assert run_cli("report", take, "--out", page).returncode == 0
     record = json.loads(run_cli("recognize", "--json", take).stdout)
-    assert [s["class"] for s in record["segments"]] == ["run", "jump"]
-    run, jump = record["segments"]
+    assert [s["class"] for s in record["segments"]] == ["jump"]
+    jump, = record["segments"]
     downloads = tmp_path / "downloads"
     downloads.mkdir()
     browser.execute_cdp_cmd("Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(downloads)})
     _open(browser, page)
     script = browser.execute_script
-    assert script("return window.mocapclassReport.segments()") == [["run", run["start_frame"], run["end_frame"]],
-                                                                     ["jump", jump["start_frame"], jump["end_frame"]]]
+    assert script("return window.mocapclassReport.segments()") == [["jump", jump["start_frame"], jump["end_frame"]]]
+    body = browser.find_element("css selector", "body")
+
+    def mark(name: str, first: int, last: int) -> None:
+        script(f"window.mocapclassReport.seek({last})")
+        body.send_keys("o")  # its last frame first: the order does not matter
+        script(f"window.mocapclassReport.seek({first})")
+        browser.find_element("id", "mark-start").click()
+        browser.find_element("id", "mark-class").clear()
+        browser.find_element("id", "mark-class").send_keys(name)
+        browser.find_element("id", "mark-add").click()
+
     browser.find_element("css selector", "#timeline g[data-class='jump'] rect.segment").click()  # picked on the timeline
     rename = browser.find_element("css selector", "#segments tr.selected input.rename")
     assert rename.get_attribute("value") == "jump"
     rename.send_keys(Keys.CONTROL, "a")
     rename.send_keys("bad name", Keys.TAB)  # refused: not a class name
     assert "not a class name" in browser.find_element("id", "message").text
-    assert script("return window.mocapclassReport.segments()")[1][0] == "jump"
+    assert script("return window.mocapclassReport.segments()")[0][0] == "jump"
     rename.send_keys(Keys.CONTROL, "a")
     rename.send_keys("leap", Keys.TAB)
-    browser.find_element("css selector", "#segments tr[data-segment='0'] button.delete").click()  # the run
-    body = browser.find_element("css selector", "body")
-    script("window.mocapclassReport.seek(40)")
-    body.send_keys("o")  # its last frame first: the order does not matter
-    script("window.mocapclassReport.seek(10)")
-    browser.find_element("id", "mark-start").click()
-    browser.find_element("id", "mark-class").send_keys("stand")
-    browser.find_element("id", "mark-add").click()
-    assert script("return window.mocapclassReport.segments()") == [["stand", 10, 40],
-                                                                     ["leap", jump["start_frame"], jump["end_frame"]]]
+    mark("extra", 0, 5)
+    segments = script("return window.mocapclassReport.segments()")
+    assert sorted(map(tuple, segments)) == [("extra", 0, 5), ("leap", jump["start_frame"], jump["end_frame"])]
+    for row in browser.find_elements("css selector", "#segments tr[data-segment]"):  # the table's row of it
+        if row.find_element("css selector", "input.rename").get_attribute("value") == "extra":
+            row.find_element("css selector", "button.delete").click()
+            break
+    mark("stand", 10, 40)
+    assert sorted(map(tuple, script("return window.mocapclassReport.segments()"))) == [
+        ("leap", jump["start_frame"], jump["end_frame"]), ("stand", 10, 40)]
     browser.find_element("id", "save").click()
     saved = downloads / "m21_jump-across.labels.csv"
     for _ in range(100):
@@ -212,9 +222,10 @@ def test_corrections_on_the_page_are_saved_as_the_labels_csv_learn_reads(browser
         time.sleep(0.05)
     with open(saved, newline="") as f:
         rows = list(csv.DictReader(f))
-    assert [(r["take"], r["class"], int(r["start_frame_from_0"]), int(r["end_frame_from_0_inclusive"])) for r in rows] == [
-        (str(take.resolve()), "stand", 10, 40), (str(take.resolve()), "leap", jump["start_frame"], jump["end_frame"])]
-    assert rows[1]["score"] == "" and float(rows[1]["start_s"]) == pytest.approx(jump["start_s"], abs=1e-6)
+    assert sorted((r["take"], r["class"], int(r["start_frame_from_0"]), int(r["end_frame_from_0_inclusive"])) for r in rows) == [
+        (str(take.resolve()), "leap", jump["start_frame"], jump["end_frame"]), (str(take.resolve()), "stand", 10, 40)]
+    leap = [r for r in rows if r["class"] == "leap"][0]
+    assert leap["score"] == "" and float(leap["start_s"]) == pytest.approx(jump["start_s"], abs=1e-6)
     store = tmp_path / "store"
     learned = run_cli("learn", "--labels", saved, "--store", store)
     assert learned.returncode == 0, learned.stderr

@@ -15,6 +15,7 @@ import numpy as np
 from .. import __version__
 from ..body.keyposes import KeyPoses
 from ..parameters import DEFAULT, REPRESENTATION, Parameters
+from . import calibration as calibrating
 from .compare import match_references
 from .discriminant import ANATOMY_COLUMNS, Discriminant
 from .lanes import composing, lane_discriminant, lane_samples, parent_of
@@ -24,7 +25,7 @@ from .rocket import Rocket
 from .stretches import StretchClassifier, sample_groups
 from .windows import DEFAULT_EXTRACTOR, extractor_key, trimmed_windows
 
-FIT_FORMAT = 2  # the layout of Fitted.arrays; raise it when fitting changes what it measures
+FIT_FORMAT = 3  # the layout of Fitted.arrays; raise it when fitting changes what it measures
 
 
 def fit_key(models: Mapping[str, ClassModel], background: Background, min_score: float | None,
@@ -84,6 +85,7 @@ class Fitted:
     lanes: dict
     lane_names: dict
     validation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    calibration: tuple[np.ndarray, np.ndarray] | None = None  # the top level's (weights, offsets): calibration.fit
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fit as arrays a store saves beside its models (:func:`restore` reads them back)."""
@@ -101,6 +103,8 @@ class Fitted:
             out.update({f"lane.{lane}.{key}": v for key, v in classifier.arrays().items()})
         for lane, discriminant in self.lane_names.items():
             out.update({f"names.{lane}.{key}": v for key, v in discriminant.arrays().items()})
+        if self.calibration is not None:
+            out["calibration.weights"], out["calibration.offsets"] = self.calibration
         if self.validation is not None:
             out["validation.scores"], out["validation.right"], out["validation.named"] = self.validation
         return out
@@ -152,8 +156,9 @@ def measure(r, background: Background, key: str, rocket: Rocket | None = None) -
         names = lane_discriminant(r, lane, top_windows)
         if names is not None:
             lane_names[lane] = names
+    calibration = calibrating.fit(r, discriminants[""], limits) if "" in discriminants and min_score is None else None
     return Fitted(key, limits, levels, discriminants, none, stretches, lanes, lane_names,
-                  stretches.validation(limits))
+                  stretches.validation(limits), calibration)
 
 
 def reliability(validation: tuple | None, named: str | None = None) -> dict | None:
@@ -208,5 +213,7 @@ def restore(r, background: Background, saved: Mapping[str, np.ndarray]) -> Fitte
             lane_names[lane] = Discriminant.from_arrays(part(f"names.{lane}."))
     validation = ((np.asarray(saved["validation.scores"], dtype=float), np.asarray(saved["validation.right"], dtype=bool),
                    np.asarray(saved["validation.named"]).astype(str)) if "validation.scores" in saved else None)
+    calibration = ((np.asarray(saved["calibration.weights"], dtype=float), np.asarray(saved["calibration.offsets"], dtype=float))
+                   if "calibration.weights" in saved else None)
     return Fitted(str(saved["fingerprint"]), limits, levels, discriminants, none, stretches, lanes, lane_names,
-                  validation)
+                  validation, calibration)

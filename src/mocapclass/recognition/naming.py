@@ -20,7 +20,7 @@ from .results import Segment
 from .segments import airborne, last_source_frame, moving_by_part, runs
 from .segments import segment as make_segment
 from .stretches import agreed_score
-from .windows import trimmed_windows
+from .windows import Reuse, trimmed_windows
 
 
 NONE = "\0background"  # the background's motion, as a class of the discriminant that says unknown (is_none)
@@ -56,7 +56,8 @@ def stretch_posteriors(r, timeline: KeyPoses, first: int, last: int,
 
 
 def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
-                    matched: dict[str, np.ndarray], decided: int = -1) -> tuple[list[Segment], str | None]:
+                    matched: dict[str, np.ndarray], decided: int = -1,
+                    reuse: Reuse | None = None) -> tuple[list[Segment], str | None]:
     """Each top-level segment takes the class its stretch is nearest, judged whole
     (:class:`~mocapclass.recognition.stretches.StretchClassifier`), then the take's moving part judged
     whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
@@ -68,11 +69,19 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
     agree (:func:`agreed`). Segments ending at source frame ``decided`` or before are left as the
     windows found them. Returns the segments and the class of the take's moving part judged whole
     where the take is one learned motion (:func:`as_the_whole`; None otherwise, and with
-    ``min_score``): the take's best class wherever its segments have it."""
+    ``min_score``): the take's best class wherever its segments have it. ``reuse``: a stream's, whose
+    windows share the assessments of stretches they hold alike."""
     if not r.fitted_.stretches.classes_:
         return segments, None
     top = [s for s in segments if "/" not in s.class_path]
-    assessed: dict[tuple[int, int], tuple] = {}
+    assessed = {} if reuse is None else reuse.assessments()
+    named = _named(r, take, timeline, segments, top, matched, decided, assessed)
+    if reuse is not None:
+        reuse.keep_assessments(assessed)
+    return named
+
+
+def _named(r, take, timeline, segments, top, matched, decided, assessed) -> tuple[list[Segment], str | None]:
     if not top:
         if r.min_score is not None:  # the user's limit said no
             return segments, None
@@ -86,7 +95,11 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
         if segment.end_frame <= decided or not moving(take, segment):
             continue  # standing: nothing to align; the windows' class stays
         a, b = segment.first_feature, segment.last_feature
-        assessed[a, b] = assess(r, take, a, b, posteriors=stretch_posteriors(r, timeline, a, b))
+        if (a, b) not in assessed:
+            assessed[a, b] = assess(r, take, a, b)
+        if assessed[a, b][2].log_posteriors is None:
+            distances, measured, evidence = assessed[a, b]
+            assessed[a, b] = distances, measured, replace(evidence, log_posteriors=stretch_posteriors(r, timeline, a, b))
         cls, distance = r.fitted_.stretches.likeliest(None, assessed[a, b][2].log_posteriors, assessed=assessed[a, b])
         if cls != segment.class_path:
             renamed(r, segment, take, cls, matched, distance)
@@ -225,7 +238,9 @@ def judged(r, take: TakeFeatures, timeline: KeyPoses, first: int, last: int,
     when it is no learned motion; scored by the confidence of that judgement. ``assessed``: where
     the stretch's assessment is kept, by feature frames."""
     track = motion_track(take, first, last)
-    made = assess(r, take, first, last, track, stretch_posteriors(r, timeline, first, last))
+    made = (assessed or {}).get((first, last))
+    if made is None or made[2].log_posteriors is None:
+        made = assess(r, take, first, last, track, stretch_posteriors(r, timeline, first, last))
     if assessed is not None:
         assessed[first, last] = made
     cls, _, distance = r.fitted_.stretches.decide(track, made[2].log_posteriors, assessed=made)

@@ -196,7 +196,7 @@ class Recognizer:
             members = np.array([c for c, n in enumerate(names) if parent_of(n) == parent])
             known, matched = is_learned(self, take, matches, members)
             matched_by_class.update({names[c]: matched[m] for m, c in enumerate(members)})
-            winner = which_one(self, take, matches, parent, known)
+            winner = which_one(self, take, matches, parent, known, matched, members)
             if parent in self.models_:  # a nested class only inside its parent's segments
                 inside = np.zeros(take.frame_count, dtype=bool)
                 for s in segments:
@@ -213,7 +213,7 @@ class Recognizer:
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
         segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
-        segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided)
+        segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided, reuse)
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
 
         def detailed(found: list[Segment]) -> list[Segment]:

@@ -47,13 +47,24 @@ class Reuse:
         self.window, self.first, self.final = window, 0, 0
         self.columns: dict[str, RememberedColumns] = {}
         self._calibration = None
+        self._assessed: dict[tuple[int, int], tuple] = {}  # by the stream's feature frames
 
     def next_window(self, first: int, final: int, calibration) -> None:
         """The next window starts at the stream's feature frame ``first``, its frames before
         ``final`` are final; what was kept is dropped when the ``calibration`` is not the last one."""
         if calibration is not self._calibration:
-            self.columns, self._calibration = {}, calibration
+            self.columns, self._calibration, self._assessed = {}, calibration, {}
         self.first, self.final = first, final
+
+    def assessments(self) -> dict[tuple[int, int], tuple]:
+        """The stretches of this window assessed in earlier ones
+        (:func:`~mocapclass.recognition.naming.assess`), by the window's feature frames."""
+        return {(a - self.first, b - self.first): v for (a, b), v in self._assessed.items() if a >= self.first}
+
+    def keep_assessments(self, assessed: dict[tuple[int, int], tuple]) -> None:
+        """Keeps the window's assessed stretches whose frames are final, for the windows after it."""
+        self._assessed = {(a + self.first, b + self.first): v for (a, b), v in assessed.items()
+                          if b + self.first < self.final}
 
     def keys(self, name: str, frames: np.ndarray) -> dict:
         """The options of :func:`~mocapclass.recognition.compare.match_references` for class ``name``'s key
@@ -132,12 +143,34 @@ def is_learned(r, take: TakeFeatures, matches: Matches, members: np.ndarray) -> 
     return signals.cover(value, matches.end_start[members], matches.halfway, limits, take.frame_count)
 
 
-def which_one(r, take: TakeFeatures, matches: Matches, parent: str, known: np.ndarray) -> np.ndarray:
+def scaled_scores(models, names: list[str], matched: np.ndarray, limits: dict[str, float]) -> np.ndarray:
+    """(frames, classes): each class's best window score over ``matched``'s frames (classes, frames)
+    above its limit, in units of how far its own samples score above it (their median left-out
+    score): comparable across classes whose limits differ."""
+    at_limit = np.array([limits[n] for n in names])
+    typical = np.array([np.median([e.score for e in models[n].exemplars if np.isfinite(e.score)] or [1.0])
+                        for n in names])
+    return (matched.T - at_limit) / np.maximum(typical - at_limit, 1e-3)
+
+
+def which_one(r, take: TakeFeatures, matches: Matches, parent: str, known: np.ndarray,
+              matched: np.ndarray | None = None, members: np.ndarray | None = None) -> np.ndarray:
     """Question 3: which one? Per frame, the index among ``parent``'s members of the class the
     discriminant finds most probable there, averaged over ``describe_s`` of frames (-1 for
-    frames not known); still frames at the ends of each run are left out."""
+    frames not known); still frames at the ends of each run are left out. At the top level, where
+    the store calibrated them (:mod:`~mocapclass.recognition.calibration`), the discriminant's log
+    posteriors at each key pose and the members' scaled window scores there (``matched``, per
+    member and frame) are weighed by the calibration."""
     if parent in r.fitted_.discriminants:
         posterior = posteriors(r, r.fitted_.discriminants[parent], matches.timeline)
+        calibration = r.fitted_.calibration if parent == "" else None
+        if calibration is not None and matched is not None:
+            names = [matches.names[c] for c in members]
+            inputs = np.column_stack([posterior, scaled_scores(r.models_, names, matched[:, matches.timeline.frames],
+                                                               r.fitted_.limits)])
+            logits = inputs @ calibration[0] + calibration[1]
+            logits -= logits.max(axis=1, keepdims=True)
+            posterior = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
         around = np.repeat(np.arange(len(matches.timeline)), np.diff(matches.halfway))  # nearest key pose
         span = max(1, int(round(r.parameters_.describe_s * take.rate_hz)))
         framewise = filters.uniform(np.exp(posterior)[around], span)

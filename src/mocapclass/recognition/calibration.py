@@ -1,0 +1,101 @@
+"""The per-frame class, calibrated on the store's own samples: how far to trust the discriminant's
+posteriors and how far the windows' scores, fit per store (:func:`fit`).
+
+At each key pose of a take, two sources name the class: the discriminant's log posteriors over
+the 2 s windows around it (:func:`~mocapclass.recognition.windows.posteriors`) and, per class, the
+best window score covering it over the class's limit, scaled by how far the class's own samples
+score above it (:func:`~mocapclass.recognition.windows.scaled_scores`). Each fails where the other
+holds: a motion shorter than the 2 s windows between two others takes its neighbours' posteriors,
+while its own windows still match it; a class whose limit is low matches everywhere. A logistic
+regression over both, fit on every key pose of every sample, each named with its own references
+and its own discriminant windows left out and the classes weighed alike, says which to believe
+(where every class has two samples or more; otherwise there is nothing left out to fit on)."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..kernels import signals
+from .compare import ReferenceSet, match_references
+from .discriminant import Discriminant, _moments
+from .model import references
+from .windows import posteriors, scaled_scores
+
+
+def without(discriminant: Discriminant, name: str, index: int) -> Discriminant:
+    """The discriminant of a :meth:`~Discriminant.fit_samples` fit without sample ``index`` of class
+    ``name`` (its kept windows' moments taken out of its class's: one small solve)."""
+    totals = []
+    for cls in discriminant.classes_:
+        parts = [_moments(discriminant._standard(w)) for k, w in enumerate(discriminant._kept[cls])
+                 if not (cls == name and k == index)]
+        totals.append(tuple(np.sum(part, axis=0) for part in zip(*parts)))
+    out = copy.copy(discriminant)
+    out.weights_, out.offsets_ = discriminant._solve(*(np.stack(m) for m in zip(*totals)))
+    return out
+
+
+def sample_features(r, names: list[str], key_poses, discriminant: Discriminant, refs: dict,
+                    limits: dict[str, float]) -> np.ndarray:
+    """A sample's (key poses, 2 classes) inputs: the discriminant's log posteriors, then each class's
+    scaled window score over the key poses (windows of ``refs``, a class's references)."""
+    n = len(key_poses)
+    value, start = [], []
+    for name in names:
+        score, first = match_references(refs[name], key_poses.values, key_poses.times_s, r.models_[name].importances)
+        value.append(score)
+        start.append(first)
+    at_limit = np.array([limits[name] for name in names])
+    _, matched = signals.cover(np.array(value), np.array(start), np.arange(n + 1), at_limit, n)
+    return np.column_stack([posteriors(r, discriminant, key_poses), scaled_scores(r.models_, names, matched, limits)])
+
+
+def logistic(inputs: np.ndarray, labels: np.ndarray, classes: int, penalty: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Multinomial logistic regression, each class weighed alike, on standardised inputs with an L2
+    ``penalty``: (weights (inputs, classes), offsets (classes,)) for the raw inputs."""
+    count, width = inputs.shape
+    onehot = np.eye(classes)[labels]
+    weight = 1.0 / np.bincount(labels, minlength=classes)[labels]
+    weight /= weight.mean()
+    mean, scale = inputs.mean(axis=0), inputs.std(axis=0) + 1e-6
+    z = (inputs - mean) / scale
+
+    def loss(theta):
+        w, b = theta[:width * classes].reshape(width, classes), theta[width * classes:]
+        logits = z @ w + b
+        logits -= logits.max(axis=1, keepdims=True)
+        log_p = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+        residual = weight[:, None] * (np.exp(log_p) - onehot)
+        value = -(weight[:, None] * onehot * log_p).sum() / count + 0.5 * penalty * (w ** 2).sum() / count
+        gradient = np.concatenate([(z.T @ residual / count + penalty * w / count).ravel(), residual.sum(axis=0) / count])
+        return value, gradient
+
+    theta = minimize(loss, np.zeros(width * classes + classes), jac=True, method="L-BFGS-B").x
+    w, b = theta[:width * classes].reshape(width, classes), theta[width * classes:]
+    return w / scale[:, None], b - (mean / scale) @ w
+
+
+def fit(r, discriminant: Discriminant, limits: dict[str, float]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The calibration of recognizer ``r``'s top-level classes (``discriminant``'s, fresh from
+    :meth:`~Discriminant.fit_samples`; ``limits``, the classes' window limits): (weights, offsets)
+    over :func:`sample_features`, or None where a class has fewer than two samples."""
+    names = list(discriminant.classes_)
+    if any(len(r.models_[name].exemplars) < 2 for name in names):
+        return None
+    inputs, labels = [], []
+    for c, name in enumerate(names):
+        model = r.models_[name]
+        for index, exemplar in enumerate(model.exemplars):
+            rest = references(model, skip=index)
+            if not rest or len(exemplar.key_poses) < 2:
+                continue
+            refs = {n: r.references_[n] for n in names} | {name: ReferenceSet(rest)}
+            made = sample_features(r, names, exemplar.key_poses, without(discriminant, name, index), refs, limits)
+            inputs.append(made)
+            labels += [c] * len(made)
+    if not inputs or len(set(labels)) < len(names):
+        return None
+    return logistic(np.concatenate(inputs), np.array(labels), len(names))
