@@ -9,7 +9,7 @@ holds: a motion shorter than the 2 s windows between two others takes its neighb
 while its own windows still match it; a class whose limit is low matches everywhere. A logistic
 regression over both, fit on every key pose of every sample, each named with its own references
 and its own discriminant windows left out and the classes weighed alike, says which to believe
-(where every class has two samples or more; otherwise there is nothing left out to fit on)."""
+(where every class has :data:`LEAST_SAMPLES` samples or more)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,12 @@ from .compare import ReferenceSet, match_references
 from .discriminant import Discriminant, _moments
 from .model import references
 from .windows import posteriors, scaled_scores
+
+
+LEAST_SAMPLES = 3
+"""Samples a class needs for a calibration: a sample left out of two leaves one reference, whose
+window scores are not those of the store's two (bench_joined.py --train-styles 2, tune half:
+macro F1 0.704 without the calibration, 0.543 with it; report 0.853 and 0.852)."""
 
 
 def without(discriminant: Discriminant, name: str, index: int) -> Discriminant:
@@ -81,9 +87,9 @@ def logistic(inputs: np.ndarray, labels: np.ndarray, classes: int, penalty: floa
 def fit(r, discriminant: Discriminant, limits: dict[str, float]) -> tuple[np.ndarray, np.ndarray] | None:
     """The calibration of recognizer ``r``'s top-level classes (``discriminant``'s, fresh from
     :meth:`~Discriminant.fit_samples`; ``limits``, the classes' window limits): (weights, offsets)
-    over :func:`sample_features`, or None where a class has fewer than two samples."""
+    over :func:`sample_features`, or None where a class has fewer than :data:`LEAST_SAMPLES` samples."""
     names = list(discriminant.classes_)
-    if any(len(r.models_[name].exemplars) < 2 for name in names):
+    if any(len(r.models_[name].exemplars) < LEAST_SAMPLES for name in names):
         return None
     inputs, labels = [], []
     for c, name in enumerate(names):
