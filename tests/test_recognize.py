@@ -259,16 +259,17 @@ def test_the_calibration_is_a_logistic_regression_that_separates_what_it_can():
     assert np.mean(np.argmax(inputs @ weights + offsets, axis=1) == labels) > 0.97
 
 
-def test_a_store_calibrates_its_classes_where_each_has_two_samples(sample_takes):
+def test_a_store_calibrates_its_classes_where_each_has_three_samples(sample_takes):
     """The samples' walk, run and jump (several takes each) are calibrated: weights over the
     discriminant's posteriors and the scaled window scores of the three classes; a store with a class
-    of one take is not (nothing of it to leave out)."""
+    of two takes is not (one left out leaves a single reference, unlike the store's two)."""
     labels, takes = [c for _, c, _ in sample_takes], [t for _, _, t in sample_takes]
+    assert min(labels.count(c) for c in set(labels)) >= 3
     models = ClassLearner(cyclic=("walk", "run")).fit(takes, labels).models_
     fitted = Recognizer().fit(models, shipped_background()).fitted_
     assert fitted.calibration is not None and fitted.calibration[0].shape == (6, 3)
-    one = [k for k, label in enumerate(labels) if label == "jump"][:1]
-    keep = [k for k, label in enumerate(labels) if label != "jump"] + one
+    two = [k for k, label in enumerate(labels) if label == "jump"][:2]
+    keep = [k for k, label in enumerate(labels) if label != "jump"] + two
     models = ClassLearner(cyclic=("walk", "run")).fit([takes[k] for k in keep], [labels[k] for k in keep]).models_
     assert Recognizer().fit(models, shipped_background()).fitted_.calibration is None
 
