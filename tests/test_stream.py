@@ -305,3 +305,29 @@ def test_a_stream_within_one_window_ends_with_the_offline_answer_even_after_deci
     offline = CLASSIFIER.recognize(str(path))
     full = lambda r: [(s.class_path, s.start_frame, s.end_frame, s.score, s.details) for s in r.segments]  # noqa: E731
     assert full(stream.result()) == full(offline)
+
+
+SEPARATE_JUMPS = ("cmu/cmu_01_01_forward_jumps_turn_around.bvh", "cmu/m21_jump.bvh")
+
+
+@pytest.mark.skipif(not all((SHARED / t).is_file() for t in SEPARATE_JUMPS), reason="needs ../shared/data (jump takes)")
+def test_a_later_segment_of_the_class_announced_is_announced_when_it_starts():
+    """Jumps with turns or holds between, streamed 0.1 s at a time with the shipped model: each
+    segment's class is announced as started within 1 s of capture of its first frame. A jump that
+    came while the one before it was still to be decided was announced only once that one was
+    (measured 2.26 and 2.16 s on 01_01, 2.38 s on m21_jump; now at most 0.76 s)."""
+    for take in SEPARATE_JUMPS:
+        scene = read_bvh(SHARED / take)
+        fps = 1 / scene.motion.frame_time_s
+        stream = CLASSIFIER.stream(scene.skeleton, scene.motion.frame_time_s)
+        step = int(round(fps / 10))
+        events = []
+        for k in range(0, scene.motion.frame_count, step):
+            events += stream.push(scene.motion.values[k:k + step])
+        events += stream.close()
+        segments = stream.result().segments
+        assert len(segments) >= 2, take
+        for s in segments:
+            announced = [e.at_frame for e in events if e.kind == "started" and e.cls == s.class_path
+                         and e.at_frame >= s.start_frame - fps]
+            assert announced and min(announced) - s.start_frame <= fps, (take, s.class_path, s.start_frame)

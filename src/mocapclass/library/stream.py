@@ -100,6 +100,7 @@ class StreamRecognizer:
         self._reuse = Reuse(self._window_features)  # what the recognitions of the windows share
         self._pending: tuple[str, int] | None = None  # (class, start) of the segment under way at the settled line
         self._announced: str | None = None  # the class last announced as started
+        self._announced_span = (0, -1)  # the stream frames of its segment, as the last window gave them
         self._done: list[Segment] = []
         self._last_end = -1  # the last frame of the last ended segment
         self._unknown_reported = False
@@ -218,17 +219,24 @@ class StreamRecognizer:
         self._moving += len(newly) * self._feature_step
         self._settled = settled
         live = [s for s in top if s.end_frame >= settled and s.end_frame > self._last_end]
-        if not final and live and live[-1].class_path != self._announced:
+        newest = live[-1] if live else None
+        if not final and newest is not None and newest.class_path != self._announced:
             events += self._withdraw(settled, now)
-            events += self._announce(live[-1].class_path, max(live[-1].start_frame, self._last_end + 1), now)
+            events += self._announce(newest.class_path, max(newest.start_frame, self._last_end + 1), now, newest.end_frame)
+        elif not final and newest is not None and newest.start_frame > self._announced_span[1] + 1:
+            # a new segment of the class announced, after the one announced ended (that one still to be decided)
+            events += self._announce(newest.class_path, newest.start_frame, now, newest.end_frame)
+        elif not final and newest is not None:  # the segment announced, as this window gives it
+            self._announced_span = (self._announced_span[0], newest.end_frame)
         elif not final and not live:
             events += self._withdraw(settled, now)
         if not final and not live:
             events += self._unclaimed(moving, settled, now)
         return events
 
-    def _announce(self, cls: str, frame: int, now: int) -> list[StreamEvent]:
-        self._announced = cls
+    def _announce(self, cls: str, frame: int, now: int, end: int = -1) -> list[StreamEvent]:
+        """``cls`` announced as started at stream frame ``frame`` (its segment, in this window, to ``end``)."""
+        self._announced, self._announced_span = cls, (frame, max(end, frame))
         return [StreamEvent("started", frame, frame / self._stated_fps, now, cls=cls)]
 
     def _withdraw(self, frame: int, now: int) -> list[StreamEvent]:
@@ -256,7 +264,8 @@ class StreamRecognizer:
         fps = 1.0 / self.frame_time_s
         self._last_end = end
         self._unknown_reported = False
-        self._announced = None
+        if self._announced_span[0] <= end:  # not a later segment announced already
+            self._announced = None
         stated = self._stated_fps
         last = self._done[-1] if self._done else None
         hold, least, most = self.recognizer.held_s_.get(cls, (0.0, 0.0, 0.0))
