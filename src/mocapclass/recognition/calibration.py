@@ -13,14 +13,12 @@ and its own discriminant windows left out and the classes weighed alike, says wh
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 from scipy.optimize import minimize
 
 from ..kernels import signals
 from .compare import ReferenceSet, match_references
-from .discriminant import Discriminant, _moments
+from .discriminant import Discriminant
 from .model import references
 from .windows import posteriors, scaled_scores
 
@@ -29,19 +27,6 @@ LEAST_SAMPLES = 3
 """Samples a class needs for a calibration: a sample left out of two leaves one reference, whose
 window scores are not those of the store's two (bench_joined.py --train-styles 2, tune half:
 macro F1 0.704 without the calibration, 0.543 with it; report 0.853 and 0.852)."""
-
-
-def without(discriminant: Discriminant, name: str, index: int) -> Discriminant:
-    """The discriminant of a :meth:`~Discriminant.fit_samples` fit without sample ``index`` of class
-    ``name`` (its kept windows' moments taken out of its class's: one small solve)."""
-    totals = []
-    for cls in discriminant.classes_:
-        parts = [_moments(discriminant._standard(w)) for k, w in enumerate(discriminant._kept[cls])
-                 if not (cls == name and k == index)]
-        totals.append(tuple(np.sum(part, axis=0) for part in zip(*parts)))
-    out = copy.copy(discriminant)
-    out.weights_, out.offsets_ = discriminant._solve(*(np.stack(m) for m in zip(*totals)))
-    return out
 
 
 def sample_features(r, names: list[str], key_poses, discriminant: Discriminant, refs: dict,
@@ -99,7 +84,7 @@ def fit(r, discriminant: Discriminant, limits: dict[str, float]) -> tuple[np.nda
             if not rest or len(exemplar.key_poses) < 2:
                 continue
             refs = {n: r.references_[n] for n in names} | {name: ReferenceSet(rest)}
-            made = sample_features(r, names, exemplar.key_poses, without(discriminant, name, index), refs, limits)
+            made = sample_features(r, names, exemplar.key_poses, discriminant.without(name, index), refs, limits)
             inputs.append(made)
             labels += [c] * len(made)
     if not inputs or len(set(labels)) < len(names):

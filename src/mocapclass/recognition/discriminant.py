@@ -13,6 +13,8 @@ features than samples of a class).
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ..parameters import REPRESENTATION as R
@@ -190,6 +192,17 @@ class Discriminant:
                 full = np.full(len(self.classes_), -np.inf)
                 full[alive] = np.log(posterior.mean(axis=0) + 1e-12)
                 out[self.classes_[c]][k] = full
+        return out
+
+    def without(self, name: str, index: int) -> "Discriminant":
+        """This :meth:`fit_samples` fit without sample ``index`` of class ``name`` (its kept windows'
+        moments taken out of its class's: one small solve)."""
+        totals = []
+        for cls in self.classes_:
+            parts = [_moments(self._standard(w)) for k, w in enumerate(self._kept[cls]) if not (cls == name and k == index)]
+            totals.append(tuple(np.sum(part, axis=0) for part in zip(*parts)))
+        out = copy.copy(self)
+        out.weights_, out.offsets_ = self._solve(*(np.stack(m) for m in zip(*totals)))
         return out
 
     def arrays(self) -> dict[str, np.ndarray]:

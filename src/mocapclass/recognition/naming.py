@@ -82,6 +82,7 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
 
 
 def _named(r, take, timeline, segments, top, matched, decided, assessed) -> tuple[list[Segment], str | None]:
+    """:func:`name_stretches`' work, the stretches' assessments kept in ``assessed``."""
     if not top:
         if r.min_score is not None:  # the user's limit said no
             return segments, None
