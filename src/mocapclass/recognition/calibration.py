@@ -64,7 +64,9 @@ def logistic(inputs: np.ndarray, labels: np.ndarray, classes: int, penalty: floa
         gradient = np.concatenate([(z.T @ residual / count + penalty * w / count).ravel(), residual.sum(axis=0) / count])
         return value, gradient
 
-    theta = minimize(loss, np.zeros(width * classes + classes), jac=True, method="L-BFGS-B").x
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(1):  # small products: a second BLAS thread made the fit 10x slower
+        theta = minimize(loss, np.zeros(width * classes + classes), jac=True, method="L-BFGS-B").x
     w, b = theta[:width * classes].reshape(width, classes), theta[width * classes:]
     return w / scale[:, None], b - (mean / scale) @ w
 

@@ -160,7 +160,7 @@ class Discriminant:
                 mine = posterior[:, c]
                 keep = ~((posterior.max(axis=1) > R.confident_posterior) & (mine < 1 - R.confident_posterior))
                 kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
-        self._kept = kept
+        self._kept, self._per_sample = kept, None
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
 
     def left_out(self, samples: dict[str, list[np.ndarray]],
@@ -172,7 +172,7 @@ class Discriminant:
         small solve per group. A class left with no sample is left out of that fit (its log
         posterior -inf)."""
         groups = groups or {n: [(n, k) for k in range(len(ws))] for n, ws in samples.items()}
-        per_sample = {n: [_moments(self._standard(w)) for w in ws] for n, ws in self._kept.items()}
+        per_sample = self._sample_moments()
         out = {n: [None] * len(samples[n]) for n in self.classes_}
         for group in {g for n in self.classes_ for g in groups[n]}:
             rest, alive = [], []
@@ -194,13 +194,19 @@ class Discriminant:
                 out[self.classes_[c]][k] = full
         return out
 
+    def _sample_moments(self) -> dict[str, list[tuple]]:
+        """Per class, each sample's kept windows' moments (:meth:`fit_samples`), measured once."""
+        if getattr(self, "_per_sample", None) is None:
+            self._per_sample = {n: [_moments(self._standard(w)) for w in ws] for n, ws in self._kept.items()}
+        return self._per_sample
+
     def without(self, name: str, index: int) -> "Discriminant":
         """This :meth:`fit_samples` fit without sample ``index`` of class ``name`` (its kept windows'
         moments taken out of its class's: one small solve)."""
-        totals = []
-        for cls in self.classes_:
-            parts = [_moments(self._standard(w)) for k, w in enumerate(self._kept[cls]) if not (cls == name and k == index)]
-            totals.append(tuple(np.sum(part, axis=0) for part in zip(*parts)))
+        per_sample = self._sample_moments()
+        totals = [tuple(np.sum(part, axis=0) for part in zip(*[m for k, m in enumerate(per_sample[cls])
+                                                                if not (cls == name and k == index)]))
+                  for cls in self.classes_]
         out = copy.copy(self)
         out.weights_, out.offsets_ = self._solve(*(np.stack(m) for m in zip(*totals)))
         return out
