@@ -14,7 +14,6 @@ and its own discriminant windows left out and the classes weighed alike, says wh
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..kernels import signals
 from .compare import ReferenceSet, match_references
@@ -64,6 +63,7 @@ def logistic(inputs: np.ndarray, labels: np.ndarray, classes: int, penalty: floa
         gradient = np.concatenate([(z.T @ residual / count + penalty * w / count).ravel(), residual.sum(axis=0) / count])
         return value, gradient
 
+    from scipy.optimize import minimize  # here: importing it costs a command 0.3 s at start
     from threadpoolctl import threadpool_limits
     with threadpool_limits(1):  # small products: a second BLAS thread made the fit 10x slower
         theta = minimize(loss, np.zeros(width * classes + classes), jac=True, method="L-BFGS-B").x
