@@ -17,7 +17,7 @@ import numpy as np
 
 from ..kernels import signals
 from .compare import ReferenceSet, match_references
-from .discriminant import Discriminant
+from .discriminant import Discriminant, log_softmax
 from .model import references
 from .windows import posteriors, scaled_scores
 
@@ -55,9 +55,7 @@ def logistic(inputs: np.ndarray, labels: np.ndarray, classes: int, penalty: floa
 
     def loss(theta):
         w, b = theta[:width * classes].reshape(width, classes), theta[width * classes:]
-        logits = z @ w + b
-        logits -= logits.max(axis=1, keepdims=True)
-        log_p = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+        log_p = log_softmax(z @ w + b)
         residual = weight[:, None] * (np.exp(log_p) - onehot)
         value = -(weight[:, None] * onehot * log_p).sum() / count + 0.5 * penalty * (w ** 2).sum() / count
         gradient = np.concatenate([(z.T @ residual / count + penalty * w / count).ravel(), residual.sum(axis=0) / count])

@@ -156,11 +156,11 @@ class Discriminant:
                 rest = [list(t) for t in totals]
                 rest[c] = [total - part for total, part in zip(totals[c], per_sample[name][k])]
                 weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
-                posterior = np.exp(_log_softmax(standard[name][k] @ weights + offsets))
+                posterior = np.exp(log_softmax(standard[name][k] @ weights + offsets))
                 mine = posterior[:, c]
                 keep = ~((posterior.max(axis=1) > R.confident_posterior) & (mine < 1 - R.confident_posterior))
                 kept[name].append(own[keep] if keep.any() else own[mine >= mine.max()])
-        self._kept, self._per_sample = kept, None
+        self._kept, self._per_sample, self._totals = kept, None, None
         return self.fit({n: np.concatenate(ws) for n, ws in kept.items()})
 
     def left_out(self, samples: dict[str, list[np.ndarray]],
@@ -188,7 +188,7 @@ class Discriminant:
                 continue
             weights, offsets = self._solve(*(np.stack(m) for m in zip(*rest)))
             for c, k in members:
-                posterior = np.exp(_log_softmax(self._standard(samples[self.classes_[c]][k]) @ weights + offsets))
+                posterior = np.exp(log_softmax(self._standard(samples[self.classes_[c]][k]) @ weights + offsets))
                 full = np.full(len(self.classes_), -np.inf)
                 full[alive] = np.log(posterior.mean(axis=0) + 1e-12)
                 out[self.classes_[c]][k] = full
@@ -204,9 +204,10 @@ class Discriminant:
         """This :meth:`fit_samples` fit without sample ``index`` of class ``name`` (its kept windows'
         moments taken out of its class's: one small solve)."""
         per_sample = self._sample_moments()
-        totals = [tuple(np.sum(part, axis=0) for part in zip(*[m for k, m in enumerate(per_sample[cls])
-                                                                if not (cls == name and k == index)]))
-                  for cls in self.classes_]
+        if getattr(self, "_totals", None) is None:  # each class's moments over all its samples, once
+            self._totals = {cls: tuple(np.sum(part, axis=0) for part in zip(*per_sample[cls])) for cls in self.classes_}
+        totals = [tuple(t - m for t, m in zip(self._totals[cls], per_sample[cls][index])) if cls == name
+                  else self._totals[cls] for cls in self.classes_]
         out = copy.copy(self)
         out.weights_, out.offsets_ = self._solve(*(np.stack(m) for m in zip(*totals)))
         return out
@@ -228,13 +229,14 @@ class Discriminant:
 
     def log_posteriors(self, descriptors: np.ndarray) -> np.ndarray:
         """Log-probability of every class for descriptors (n, 2 D), equal priors: (n, classes)."""
-        return _log_softmax(self._standard(descriptors) @ self.weights_ + self.offsets_)
+        return log_softmax(self._standard(descriptors) @ self.weights_ + self.offsets_)
 
 
 def _moments(standard: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     return float(len(standard)), standard.sum(axis=0), standard.T @ standard
 
 
-def _log_softmax(scores: np.ndarray) -> np.ndarray:
+def log_softmax(scores: np.ndarray) -> np.ndarray:
+    """Row-wise log softmax of ``scores`` (rows, classes), its largest subtracted first."""
     scores = scores - scores.max(axis=1, keepdims=True)
     return scores - np.log(np.exp(scores).sum(axis=1, keepdims=True))

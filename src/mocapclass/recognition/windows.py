@@ -17,7 +17,7 @@ from ..body.layout import TakeFeatures, activity
 from ..body.keyposes import KeyPoses, make_extractor
 from ..kernels import compiled, filters, signals
 from .compare import RememberedColumns, match_references
-from .discriminant import Discriminant, describe_windows, sample_windows
+from .discriminant import Discriminant, describe_windows, log_softmax, sample_windows
 from .model import ClassModel, moving_key_poses, trim_still
 from .segments import trim_still_ends
 
@@ -168,9 +168,7 @@ def which_one(r, take: TakeFeatures, matches: Matches, parent: str, known: np.nd
             names = [matches.names[c] for c in members]
             inputs = np.column_stack([posterior, scaled_scores(r.models_, names, matched[:, matches.timeline.frames],
                                                                r.fitted_.limits)])
-            logits = inputs @ calibration[0] + calibration[1]
-            logits -= logits.max(axis=1, keepdims=True)
-            posterior = logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+            posterior = log_softmax(inputs @ calibration[0] + calibration[1])
         around = np.repeat(np.arange(len(matches.timeline)), np.diff(matches.halfway))  # nearest key pose
         span = max(1, int(round(r.parameters_.describe_s * take.rate_hz)))
         framewise = filters.uniform(np.exp(posterior)[around], span)
