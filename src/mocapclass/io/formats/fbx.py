@@ -31,10 +31,12 @@ import os
 import numpy as np
 
 from ...errors import MocapFormatError
-from ...body.scene import POSITION_CHANNELS, Motion, Scene, Skeleton
+from ...body.scene import Scene
 from .bvh_hierarchy import LARGEST_VALUE
 from .fbx6 import as_fbx7, file_version, legacy_as_fbx6
 from .fbx_tree import FbxNode, object_name, read_tree
+from . import world
+from .world import euler_matrices, rigid, scaling, translation, world_scene
 
 TICKS_PER_SECOND = 46186158000
 SKELETON_TYPES = ("LimbNode", "Limb", "Root", "Null", "Skeleton")
@@ -108,31 +110,6 @@ class _Curve:
             index = np.clip(np.searchsorted(self.times, ticks, side="right") - 1, 0, len(self.times) - 1)
             return self.values[index]
         return np.interp(ticks.astype(float), self.times.astype(float), self.values)
-
-
-def _euler_matrices(angles_deg: np.ndarray, order: str) -> np.ndarray:
-    """(F, 3) angles about X, Y, Z in degrees, applied in ``order`` (first letter first): (F, 3, 3)."""
-    from scipy.spatial.transform import Rotation  # where an FBX file is read or written (0.05 s a process)
-    columns = ["XYZ".index(a) for a in order]
-    return Rotation.from_euler(order.lower(), angles_deg[:, columns], degrees=True).as_matrix()
-
-
-def _translation(v: np.ndarray) -> np.ndarray:
-    m = np.broadcast_to(np.eye(4), v.shape[:-1] + (4, 4)).copy()
-    m[..., :3, 3] = v
-    return m
-
-
-def _rotation(r: np.ndarray) -> np.ndarray:
-    m = np.broadcast_to(np.eye(4), r.shape[:-2] + (4, 4)).copy()
-    m[..., :3, :3] = r
-    return m
-
-
-def _scaling(s: np.ndarray) -> np.ndarray:
-    m = np.broadcast_to(np.eye(4), s.shape[:-1] + (4, 4)).copy()
-    m[..., 0, 0], m[..., 1, 1], m[..., 2, 2] = s[..., 0], s[..., 1], s[..., 2]
-    return m
 
 
 def _axes(settings: dict) -> np.ndarray:
@@ -273,13 +250,7 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
         raise MocapFormatError(path, None, f"the transforms are not finite numbers up to {LARGEST_VALUE:g} "
                                            "(bad values in the file)")
 
-    axes = _axes(settings) * unit
-    positions = world[:, :, :3, 3] @ axes.T
-    linear = world[:, :, :3, :3]
-    norms = np.linalg.norm(linear, axis=2, keepdims=True)  # columns' lengths: the scale
-    rotations = np.where(norms > 1e-12, linear / np.maximum(norms, 1e-12), np.eye(3))
-    basis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-    rotations = basis @ rotations @ basis.T
+    positions, rotations = rigid(world, _axes(settings) * unit)
     names = [object_name(by_id[i].values[1])[1] or f"joint{i}" for i in order]
     has_children = np.zeros(len(order), dtype=bool)
     has_children[[p for p in parents if p >= 0]] = True
@@ -288,7 +259,7 @@ def read_fbx(path: str | os.PathLike, strict: bool = False) -> Scene:
     end_sites = [k for k, i in enumerate(order) if parents[k] >= 0 and not has_children[k]
                  and i not in animated and _number(_properties(by_id[i]).get(END_SITE, []), 0.0) == 1]
     layouts = [_channel_layout(by_id[i], animated.get(i, {}), ticks) for i in order]
-    return _scene(path, names, np.array(parents), positions, rotations, rate, layouts, end_sites)
+    return world_scene(path, names, np.array(parents), positions, rotations, rate, layouts, end_sites)
 
 
 def _first_layer_curve_nodes(by_id, children) -> set[int] | None:
@@ -336,16 +307,16 @@ def _local_transforms(node: FbxNode, animated: dict, ticks: np.ndarray) -> np.nd
     def static(name, default):
         return _vector(props.get(name, []), default)
 
-    rotation = _euler_matrices(value("Lcl Rotation", (0, 0, 0)), _rotation_order(props))
-    pre = _euler_matrices(static("PreRotation", (0, 0, 0))[None], "XYZ")[0]
-    post = _euler_matrices(static("PostRotation", (0, 0, 0))[None], "XYZ")[0]
+    rotation = euler_matrices(value("Lcl Rotation", (0, 0, 0)), _rotation_order(props))
+    pre = euler_matrices(static("PreRotation", (0, 0, 0))[None], "XYZ")[0]
+    post = euler_matrices(static("PostRotation", (0, 0, 0))[None], "XYZ")[0]
     r_pivot, s_pivot = static("RotationPivot", (0, 0, 0)), static("ScalingPivot", (0, 0, 0))
-    m = _translation(value("Lcl Translation", (0, 0, 0)))
-    m = m @ _translation(static("RotationOffset", (0, 0, 0)) + r_pivot)
-    m = m @ _rotation(pre @ rotation @ post.T)
-    m = m @ _translation(static("ScalingOffset", (0, 0, 0)) - r_pivot + s_pivot)
-    m = m @ _scaling(value("Lcl Scaling", (1, 1, 1)))
-    return m @ _translation(-s_pivot)
+    m = translation(value("Lcl Translation", (0, 0, 0)))
+    m = m @ translation(static("RotationOffset", (0, 0, 0)) + r_pivot)
+    m = m @ world.rotation(pre @ rotation @ post.T)
+    m = m @ translation(static("ScalingOffset", (0, 0, 0)) - r_pivot + s_pivot)
+    m = m @ scaling(value("Lcl Scaling", (1, 1, 1)))
+    return m @ translation(-s_pivot)
 
 
 def _channel_layout(node: FbxNode, animated: dict, ticks: np.ndarray) -> tuple[str, bool, np.ndarray]:
@@ -354,69 +325,3 @@ def _channel_layout(node: FbxNode, animated: dict, ticks: np.ndarray) -> tuple[s
     ``ticks`` (F, 3: X, Y, Z)."""
     props = _properties(node)
     return _rotation_order(props), "Lcl Translation" in animated, _sampled(props, animated, "Lcl Rotation", (0, 0, 0), ticks)
-
-
-def _angles(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
-    """Angles (degrees, F x 3) of rotation matrices (F, 3, 3) in the intrinsic order of ``channels``
-    (``Zrotation Xrotation Yrotation``: R = Rz @ Rx @ Ry), continuous over the take: of a rotation's
-    two angle triples each frame takes the one nearer the frame before (a turn past 90 degrees
-    about the middle axis stays a turn about it) and angles are unwrapped past 180."""
-    i, j, k = ("XYZ".index(c[0]) for c in channels)
-    s = 1.0 if (j - i) % 3 == 1 else -1.0  # an even (XYZ, YZX, ZXY) or odd order
-    middle = np.arctan2(s * r[:, i, k], np.hypot(r[:, j, k], r[:, k, k]))
-    first = np.arctan2(-s * r[:, j, k], r[:, k, k])
-    last = np.arctan2(-s * r[:, i, j], r[:, i, i])
-    one = np.degrees(np.column_stack([first, middle, last]))
-    other = one * [1, -1, 1] + [180, 180, 180]  # the same rotation
-    if len(one) > 1:
-        def apart(a, b):
-            return np.abs((a - b + 180.0) % 360.0 - 180.0).sum(axis=1)
-        switch = apart(other[1:], one[:-1]) < apart(one[1:], one[:-1])
-        flipped = np.concatenate([[False], np.cumsum(switch) % 2 == 1])
-        one[flipped] = other[flipped]
-    return np.unwrap(one, period=360.0, axis=0)
-
-
-def _scene(path, names, parents, positions, rotations, rate, layouts, end_sites) -> Scene:
-    """The BVH-like scene from world positions (F, J, 3) and rotations (F, J, 3, 3): each joint's
-    rotation channels and animated translation as ``layouts`` (:func:`_channel_layout`) says, the joints ``end_sites`` (leaves)
-    as End Sites of their parents."""
-    frames, nodes = positions.shape[:2]
-    ends = set(end_sites)
-    index = np.cumsum([k not in ends for k in range(nodes)]) - 1  # node -> joint
-    joints = [k for k in range(nodes) if k not in ends]
-    offsets = np.zeros((len(joints), 3))
-    channels, columns = [], []
-    end_parents, end_offsets = [], []
-
-    def local_position(k):
-        p = parents[k]
-        if p < 0:
-            return positions[:, k]
-        return np.einsum("fba,fb->fa", rotations[:, p], positions[:, k] - positions[:, p])
-
-    for k in end_sites:
-        end_parents.append(int(index[parents[k]]))
-        end_offsets.append(local_position(k)[0] if frames else np.zeros(3))
-    for j, k in enumerate(joints):
-        p = parents[k]
-        local_rotation = rotations[:, k] if p < 0 else np.swapaxes(rotations[:, p], 1, 2) @ rotations[:, k]
-        local = local_position(k)
-        offsets[j] = local[0]
-        size = max(float(np.abs(local).max()), 1e-9)
-        fbx_order, translated, angles = layouts[k]
-        rotation_layout = tuple(f"{a}rotation" for a in reversed(fbx_order))  # the same rotation, BVH's way
-        moves = p < 0 or translated or float(np.abs(local - local[0]).max()) > 1e-4 * size
-        channels.append((POSITION_CHANNELS if moves else ()) + rotation_layout)
-        if moves:
-            columns.append(local)
-        # the file's own angles where they are the local rotation (no pre-rotation, pivot or axis
-        # change in between), else angles of the rotation itself
-        exact = not frames or np.allclose(_euler_matrices(angles, fbx_order), local_rotation, rtol=0, atol=1e-9)
-        columns.append(angles[:, ["XYZ".index(a) for a in reversed(fbx_order)]] if exact
-                       else _angles(local_rotation, rotation_layout))
-    values = np.concatenate(columns, axis=1) if columns else np.zeros((frames, 0))
-    skeleton = Skeleton([names[k] for k in joints], np.array([index[parents[k]] if parents[k] >= 0 else -1
-                                                              for k in joints]), offsets, channels,
-                        np.array(end_parents, dtype=int), np.array(end_offsets).reshape(-1, 3))
-    return Scene(skeleton, Motion(1.0 / rate, values), path)
