@@ -95,9 +95,12 @@ class Motion:
 @dataclass
 class Scene:
     """A take: skeleton, motion, the file it came from, and what the reader repaired in that file
-    (``"file:line: what"`` lines; empty for a file that follows its format)."""
+    (``"file:line: what"`` lines; empty for a file that follows its format); ``contents``: where the
+    file holds several takes (a glTF file's animations), each as ``{"name", "frames",
+    "frame_rate_hz"}``."""
 
     skeleton: Skeleton
     motion: Motion
     source_path: str
     warnings: list[str] = field(default_factory=list)
+    contents: list[dict] = field(default_factory=list)

@@ -51,6 +51,9 @@ def cmd_info(args) -> int:
               f"{' (--fps)' if args.fps else ''}, {info['duration_s']:g} s, "
               f"{info['joints']} joints, up {info['up_axis']}, canonical {info['canonical_mapped']}/"
               f"{info['canonical_total']} (core {info['core_mapped']}/{info['core_total']})")
+        if info["takes"]:
+            print("  takes (FILE#NAME): " + ", ".join(f"{t['name']} ({t['frames']} frames, {t['frame_rate_hz']:.4g} fps)"
+                                                      for t in info["takes"]))
         if info["missing_core"]:
             print(f"  missing core joints: {', '.join(info['missing_core'])}")
         if info["unmapped_joints"] and args.verbose:

@@ -17,6 +17,7 @@ from lxml import etree
 from ..body.canonical import CANONICAL_JOINTS, CORE_JOINTS, JointMapping, map_joints, parse_up
 from ..errors import MocapFormatError
 from .files import ensure_dtd, read_valid_xml, write_atomic
+from .reading import split_member
 from ..body.scene import Scene, stated_rate
 
 DTD_NAME = "motion_annotation.dtd"
@@ -39,7 +40,7 @@ def annotation_tree(scene: Scene, xml_path: str | os.PathLike, mapping: JointMap
     xml_dir = os.path.dirname(os.path.abspath(xml_path))
     source = os.path.relpath(os.path.abspath(scene.source_path), xml_dir).replace(os.sep, "/")
     root = etree.Element("motion_annotation", source=source,
-                         format=os.path.splitext(scene.source_path)[1].lstrip(".").lower() or "bvh",
+                         format=os.path.splitext(split_member(scene.source_path)[0])[1].lstrip(".").lower() or "bvh",
                          frames=str(scene.motion.frame_count), frame_time=f"{scene.motion.frame_time_s:.9g}")
     if mapping is not None and mapping.up_axis:
         root.set("up_axis", mapping.up_axis)
@@ -138,4 +139,5 @@ def take_info(scene: Scene, mapping: JointMapping) -> dict:
         "unmapped_joints": mapping.unmapped,
         "mapping": mapping.joints,
         "repairs": list(getattr(scene, "warnings", [])),  # what a tolerant read repaired, one line each
+        "takes": list(scene.contents),  # a file's takes where it holds several (FILE#NAME reads one)
     }

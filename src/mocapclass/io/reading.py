@@ -37,4 +37,17 @@ class Reading:
             object.__setattr__(self, "up", parse_up(self.up))
 
 
-AS_THEY_ARE = Reading()  # the default: files read with a warning for each repair, their own rates
+AS_THEY_ARE = Reading()
+
+# files that hold several takes, one chosen as FILE#NAME (a glTF file's animations)
+MEMBER_EXTENSIONS = (".gltf", ".glb")
+
+
+def split_member(path: str | os.PathLike) -> tuple[str, str | None]:
+    """``walk.glb#Run`` -> (``walk.glb``, ``Run``): a take inside a file that holds several
+    (:data:`MEMBER_EXTENSIONS`); any other path, or a file whose name really holds ``#``, -> (path, None)."""
+    path = os.fspath(path)
+    file, mark, member = path.rpartition("#")
+    if mark and member and os.path.splitext(file)[1].lower() in MEMBER_EXTENSIONS and not os.path.exists(path):
+        return file, member
+    return path, None  # the default: files read with a warning for each repair, their own rates

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from .annotation import ANNOTATION_SUFFIX, read_annotation
 from ..body.canonical import JointMapping, map_joints
 from ..errors import MocapFormatError
-from .reading import AS_THEY_ARE, Reading
-from .formats import TAKE_EXTENSIONS, load_scene
+from .reading import AS_THEY_ARE, Reading, split_member
+from .formats import TAKE_EXTENSIONS, load_scene, takes_in
 from ..body.scene import Scene
 
 _RANGE = re.compile(r"^(?P<path>.+):(?P<first>\d+)-(?P<last>\d+)$")
@@ -58,7 +58,7 @@ def read_take(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> tuple[
         scene = load_scene(path, reading)
         return scene, map_joints(scene, up=reading.up)
     annotation = read_annotation(path)
-    if not os.path.exists(annotation.source_path):
+    if not os.path.exists(split_member(annotation.source_path)[0]):
         raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
     scene = load_scene(annotation.source_path, reading)
     missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
@@ -89,8 +89,9 @@ def collect_takes(paths: list[str | os.PathLike], recursive: bool = False) -> li
     """Take specs from files and folders (``recursive``: folders and their subfolders), in the order
     given.
 
-    In a folder, every motion file is taken; where ``FILE.xml`` (its annotation) lies beside it, the
-    annotation is used instead, so the user's joint mapping applies.
+    In a folder, every motion file is taken (each take of a file that holds several, as
+    ``FILE#NAME``); where ``FILE.xml`` (its annotation) lies beside it, the annotation is used
+    instead, so the user's joint mapping applies.
     """
     out = []
     for path in map(os.fspath, paths):
@@ -103,7 +104,7 @@ def collect_takes(paths: list[str | os.PathLike], recursive: bool = False) -> li
             subfolders.sort()
             for name in sorted(files):
                 if os.path.splitext(name)[1].lower() in TAKE_EXTENSIONS:
-                    take = os.path.join(folder, name)
-                    annotation = take + ".xml"
-                    out.append(annotation if os.path.exists(annotation) else take)
+                    for take in takes_in(os.path.join(folder, name)):
+                        annotation = take + ".xml"
+                        out.append(annotation if os.path.exists(annotation) else take)
     return out

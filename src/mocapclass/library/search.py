@@ -25,7 +25,7 @@ from ..store.learned import LearnedStore
 from ..outputs.records import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
 from .dispatch import Scheduler
 from .pipeline import recognize_takes
-from ..io.reading import AS_THEY_ARE, Reading
+from ..io.reading import AS_THEY_ARE, Reading, split_member
 from ..io.takes import collect_takes
 
 NS = {"m": MPEG7_NAMESPACE}
@@ -43,10 +43,12 @@ def _take_of(spec: str) -> str:
 
 def _source_state(spec: str) -> tuple[str, int, float]:
     """The take a spec reads (its absolute path), its size, and the newest modification time of
-    the files read (the take, and its annotation when the spec is one)."""
+    the files read (the take, and its annotation when the spec is one; a take in a file that holds
+    several, ``FILE#NAME``, that file's)."""
     take = os.path.abspath(_take_of(spec))
-    sources = [p for p in {spec, _take_of(spec)} if os.path.exists(p)]
-    return take, os.path.getsize(take) if os.path.exists(take) else 0, max(os.path.getmtime(p) for p in sources)
+    file = split_member(take)[0]
+    sources = [p for p in {split_member(spec)[0], file} if os.path.exists(p)]
+    return take, os.path.getsize(file) if os.path.exists(file) else 0, max(os.path.getmtime(p) for p in sources)
 
 
 def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | None = None, jobs: int = 1,
@@ -61,7 +63,7 @@ def describe(folders: list[str], store: LearnedStore, out: str | os.PathLike | N
     learned was described with another store: refused (a ValueError naming those classes) unless
     ``force``, which describes every take again. With a Dask ``scheduler`` its workers recognize the
     takes (read by path) and only this process writes. Returns counts and the takes that failed."""
-    missing = [f for f in folders if not os.path.exists(f)]
+    missing = [f for f in folders if not os.path.exists(split_member(f)[0])]
     if missing:
         raise FileNotFoundError(f"{missing[0]}: no such file or folder")
     if not isinstance(batch, int) or batch < 1:
@@ -291,7 +293,7 @@ def search_library(query: str, paths: list[str | os.PathLike], catalog: str | os
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
         raise ValueError(f"limit: a whole number of hits, at least 1 (got {limit!r})")
     paths = [os.fspath(p) for p in paths]
-    missing = [p for p in paths if not os.path.exists(p)]
+    missing = [p for p in paths if not os.path.exists(split_member(p)[0])]
     if missing:
         raise FileNotFoundError(f"{missing[0]}: no such file or folder")
     chosen = _library_catalog(paths, catalog)

@@ -10,15 +10,38 @@ from dataclasses import replace
 
 from ...errors import MocapFormatError, RepairWarning
 from ...body.scene import Scene
-from ..reading import AS_THEY_ARE, Reading
+from ..reading import AS_THEY_ARE, Reading, split_member
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
 from .fbx import read_fbx
 from .fbx_write import write_fbx
 from .fbx_tree import read_tree, write_text
+from .gltf import read_gltf, write_gltf
 
-READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take}
-TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc")  # what a folder scan picks up (an .asf is a skeleton, not a take)
+READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take, ".gltf": read_gltf,
+           ".glb": read_gltf}
+# readers of files that hold several takes (FILE#NAME chooses one) and sample them at a rate (--fps)
+SAMPLING_READERS = (read_gltf,)
+# what a folder scan picks up (an .asf is a skeleton, not a take)
+TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc", ".gltf", ".glb")
+
+
+def takes_in(path: str) -> list[str]:
+    """The takes of a motion file found in a folder: the file, or ``FILE#NAME`` for each of the
+    takes of a file that holds several (a glTF file's animations)."""
+    if READERS.get(os.path.splitext(path)[1].lower()) not in SAMPLING_READERS:
+        return [path]
+    try:
+        contents = load_contents(path)
+    except MocapFormatError:
+        return [path]  # read, and refused, as the take it is
+    return [path] if len(contents) < 2 else [f"{path}#{c['name']}" for c in contents]
+
+
+def load_contents(path: str) -> list[dict]:
+    """The takes a file holds (:attr:`~mocapclass.body.scene.Scene.contents`), without sampling any."""
+    from .gltf import contents_of
+    return contents_of(path)
 
 
 def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene:
@@ -28,22 +51,27 @@ def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene
     What the reader repaired is in ``Scene.warnings`` and is also issued as :class:`RepairWarning`
     (one per repair); ``reading.strict`` refuses such files instead.
     """
-    path = os.fspath(path)
+    path, member = split_member(os.fspath(path))
     ext = os.path.splitext(path)[1].lower()
     reader = READERS.get(ext)
     if reader is None:
         known = ", ".join(sorted(READERS))
         raise MocapFormatError(path, None, f"unsupported file type {ext or '(none)'!r} (supported: {known})")
     strict = reading.strict
-    scene = reader(path, strict=strict, skeleton=reading.skeleton) if reader is read_amc else reader(path, strict=strict)
+    if reader is read_amc:
+        scene = reader(path, strict=strict, skeleton=reading.skeleton)
+    elif reader in SAMPLING_READERS:  # sampled at --fps, not retimed
+        scene = reader(path, strict=strict, member=member, fps=reading.fps)
+    else:
+        scene = reader(path, strict=strict)
     for repair in scene.warnings:
         warnings.warn(RepairWarning(repair), stacklevel=2)
-    if reading.fps is not None:
+    if reading.fps is not None and reader not in SAMPLING_READERS:
         scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / reading.fps))
     return scene
 
 
-WRITERS = {".bvh": write_bvh, ".fbx": write_fbx}
+WRITERS = {".bvh": write_bvh, ".fbx": write_fbx, ".gltf": write_gltf, ".glb": write_gltf}
 
 
 @contextmanager
@@ -95,4 +123,4 @@ def frames_of(scene: Scene, first: int, last: int) -> Scene:
     return replace(scene, motion=replace(scene.motion, values=scene.motion.values[first:last + 1]), warnings=[])
 
 
-__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "READERS"]
+__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "read_gltf", "write_gltf", "READERS", "split_member"]
