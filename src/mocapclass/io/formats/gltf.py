@@ -46,14 +46,14 @@ COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 72.0, 90.0, 100.0, 120.0, 24
 
 def _document(path: str):
     """The file's glTF document and its buffers' bytes."""
+    import warnings
     import pygltflib
     try:
         with open(path, "rb") as f:
             head = f.read(4)
-        if head == b"glTF":
-            doc = pygltflib.GLTF2().load_binary(path)
-        else:
-            doc = pygltflib.GLTF2().load_json(path)
+        with warnings.catch_warnings():  # its notes on odd chunks and versions: what we refuse says more
+            warnings.simplefilter("ignore")
+            doc = pygltflib.GLTF2().load_binary(path) if head == b"glTF" else pygltflib.GLTF2().load_json(path)
     except OSError:
         raise
     except Exception as exc:  # pygltflib's json, struct and dataclass errors alike: the file is not glTF
