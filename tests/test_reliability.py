@@ -2,8 +2,8 @@
 
 Fuzzing: real files (sample takes, an exported annotation, the shipped store) are mutated many
 times (tests/fuzzing.py); every case must load or raise MocapFormatError, quickly. The number of
-cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,100 cases, about 50 s; with
-MOCAPCLASS_LONG=1 it is 1: 12,400 cases, about 3 minutes), as are the random kill points.
+cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,200 cases, about 55 s; with
+MOCAPCLASS_LONG=1 it is 1: 12,800 cases, about 3 minutes), as are the random kill points.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from fuzzing import binary_fbx, deep_ascii_fbx, deep_bvh, deep_xml, mutate
 from mocapclass.io.annotation import export_annotation
 from mocapclass.io.takes import read_take
 from mocapclass.errors import MocapFormatError
-from mocapclass.io.formats import read_bvh, read_fbx, read_gltf, write_fbx, write_gltf
+from mocapclass.io.formats import read_bvh, read_fbx, read_gltf, read_usd, write_fbx, write_gltf, write_usd
 from mocapclass.io.formats.fbx_write import scene_tree
 from mocapclass.store.learned import FAULT_ENV, LearnedStore
 from mocapclass.store.motion_file import read_model
@@ -37,7 +37,8 @@ from mocapclass.body.scene import Motion, Scene
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1" if os.environ.get("MOCAPCLASS_LONG") == "1" else "0.25"))
 CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,
          "fbx5_ascii": 300, "fbx6_ascii": 300, "annotation": 1500, "model": 600, "store": 600,
-         "glb": 800, "gltf": 600}  # 12,400 in all
+         "glb": 800, "gltf": 600, "usda": 400}  # 12,800 in all
+# (binary USD is not fuzzed: USD's own reader takes 2-20 s to refuse some damaged crate files, over SLOWEST_S)
 SLOWEST_S = 5.0  # no case may take longer
 COMPAT = ROOT / "tests" / "compat" / "files"  # real FBX 5.0, 5.8 and 6.1 files
 
@@ -51,6 +52,7 @@ def corpus(tmp_path_factory):
     write_fbx(short, folder / "short.fbx")
     write_gltf(short, folder / "short.glb")
     write_gltf(short, folder / "short.gltf")
+    write_usd(short, folder / "short.usda")
     shutil.copy(sample("snu_wd2_long_broad_jump.bvh"), folder / "take.bvh")
     export_annotation(read_bvh(folder / "take.bvh"), folder / "take.bvh.xml")
     store = folder / "store"
@@ -73,6 +75,7 @@ def corpus(tmp_path_factory):
         "annotation": ((folder / "take.bvh.xml").read_bytes(), "case.bvh.xml", read_take),
         "glb": ((folder / "short.glb").read_bytes(), "case.glb", read_gltf),  # the real take, 20 frames
         "gltf": ((folder / "short.gltf").read_bytes(), "case.gltf", read_gltf),  # its buffer a data URI
+        "usda": ((folder / "short.usda").read_bytes(), "case.usda", read_usd),
         "model": (min((ROOT / "learned").glob("*.motion"), key=os.path.getsize).read_bytes(), "case.motion",
                   read_model),
         "store": ((ROOT / "learned" / "learned_data.xml").read_bytes(), "case.xml", read_store),

@@ -40,7 +40,7 @@ class Reading:
 AS_THEY_ARE = Reading()
 
 # files that hold several takes, one chosen as FILE#NAME (a glTF file's animations)
-MEMBER_EXTENSIONS = (".gltf", ".glb")
+MEMBER_EXTENSIONS = (".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz")
 
 
 def split_member(path: str | os.PathLike) -> tuple[str, str | None]:

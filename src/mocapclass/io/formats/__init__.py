@@ -16,14 +16,17 @@ from .bvh import read_bvh, write_bvh
 from .fbx import read_fbx
 from .fbx_write import write_fbx
 from .fbx_tree import read_tree, write_text
+from .c3d import read_c3d
 from .gltf import read_gltf, write_gltf
+from .usd import read_usd, write_usd
 
 READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take, ".gltf": read_gltf,
-           ".glb": read_gltf}
+           ".glb": read_gltf, ".usd": read_usd, ".usda": read_usd, ".usdc": read_usd, ".usdz": read_usd,
+           ".c3d": read_c3d}
 # readers of files that hold several takes (FILE#NAME chooses one) and sample them at a rate (--fps)
-SAMPLING_READERS = (read_gltf,)
+SAMPLING_READERS = (read_gltf, read_usd)
 # what a folder scan picks up (an .asf is a skeleton, not a take)
-TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc", ".gltf", ".glb")
+TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc", ".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz", ".c3d")
 
 
 def takes_in(path: str) -> list[str]:
@@ -40,8 +43,8 @@ def takes_in(path: str) -> list[str]:
 
 def load_contents(path: str) -> list[dict]:
     """The takes a file holds (:attr:`~mocapclass.body.scene.Scene.contents`), without sampling any."""
-    from .gltf import contents_of
-    return contents_of(path)
+    from . import gltf, usd
+    return (usd if os.path.splitext(path)[1].lower().startswith(".usd") else gltf).contents_of(path)
 
 
 def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene:
@@ -71,7 +74,8 @@ def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene
     return scene
 
 
-WRITERS = {".bvh": write_bvh, ".fbx": write_fbx, ".gltf": write_gltf, ".glb": write_gltf}
+WRITERS = {".bvh": write_bvh, ".fbx": write_fbx, ".gltf": write_gltf, ".glb": write_gltf, ".usd": write_usd,
+           ".usda": write_usd, ".usdc": write_usd}
 
 
 @contextmanager
@@ -123,4 +127,4 @@ def frames_of(scene: Scene, first: int, last: int) -> Scene:
     return replace(scene, motion=replace(scene.motion, values=scene.motion.values[first:last + 1]), warnings=[])
 
 
-__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "read_gltf", "write_gltf", "READERS", "split_member"]
+__all__ = ["RepairWarning", "convert", "frames_of", "load_scene", "write_take", "read_amc", "TAKE_EXTENSIONS", "read_bvh", "write_bvh", "read_fbx", "write_fbx", "read_gltf", "write_gltf", "read_usd", "write_usd", "read_c3d", "READERS", "split_member", "takes_in"]

@@ -113,7 +113,8 @@ def _accessor(path: str, doc, blobs: list[bytes], index, what: str) -> np.ndarra
             raise bad("reaches past its buffer (truncated)")
         if n == 0:
             return np.zeros((0, columns))
-        return np.ndarray((n, columns), dtype=dtype, buffer=data, offset=start, strides=(stride, item)).astype(float)
+        with np.errstate(invalid="ignore"):  # NaN is refused just below
+            return np.ndarray((n, columns), dtype=dtype, buffer=data, offset=start, strides=(stride, item)).astype(float)
 
     values = (view_values(accessor.bufferView, accessor.byteOffset, count, kind, size)
               if accessor.bufferView is not None else np.zeros((count, size)))
