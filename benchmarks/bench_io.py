@@ -8,7 +8,9 @@ prints the reader's full parse time (header, hierarchy, numbers, checks) as MB/s
 runs each. ``--scale K`` adds one large take made by repeating the largest take's real frames K
 times (written to a temporary folder), to see the ratio at studio file sizes. Then, for every FBX
 take under DIR: the time to read it into a scene, binary as it is and as ASCII (written by our
-writer), and the share of that spent on the node tree.
+writer), and the share of that spent on the node tree. Last, one real take repeated to
+``--minutes`` of capture (default 10) written as GLB, .usdc, .usda and C3D (its joints as
+markers) by our writers: the time to read each into a scene beside the BVH's.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from mocapclass import read_bvh
-from mocapclass.io.formats import read_fbx
+from mocapclass.body.kinematics import forward_kinematics
+from mocapclass.body.scene import Motion, Scene
+from mocapclass.io.formats import load_scene, read_fbx, write_bvh, write_gltf, write_usd
 from mocapclass.io.formats.fbx_tree import read_tree, write_text
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,6 +73,7 @@ def main() -> None:
     parser.add_argument("--largest", type=int, default=8)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--scale", type=int, default=40)
+    parser.add_argument("--minutes", type=float, default=10.0)
     args = parser.parse_args()
 
     takes = sorted(args.data.rglob("*.bvh"), key=lambda p: p.stat().st_size, reverse=True)[:args.largest]
@@ -102,6 +107,42 @@ def main() -> None:
             ascii_time = best_time(lambda: read_fbx(text), args.repeat)
             print(f"{path.name[:24]:24s} {path.stat().st_size / 1e6:6.2f} {scene.motion.duration_s:13.2f} "
                   f"{binary:9.3f} {tree_time / binary:6.0%} {text.stat().st_size / 1e6:9.2f} {ascii_time:8.3f}")
+
+    formats(ROOT / "data" / "samples" / "m21_walk.bvh", args.minutes, args.repeat)
+
+
+def write_markers(scene: Scene, path: Path) -> None:
+    """The scene's joints as C3D markers (millimetres), one a joint, by the c3d package."""
+    import warnings
+    import c3d
+    positions = forward_kinematics(scene.skeleton, scene.motion)[:, :scene.skeleton.joint_count]
+    writer = c3d.Writer(point_rate=scene.motion.frame_rate_hz, point_units="mm  ")
+    points = np.zeros((len(positions), positions.shape[1], 5))
+    points[:, :, :3] = positions * 10
+    writer.add_frames([(frame, np.zeros((0, 0))) for frame in points])
+    writer.set_point_labels(scene.skeleton.names)
+    with open(path, "wb") as f, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        writer.write(f)
+
+
+def formats(take: Path, minutes: float, repeat: int) -> None:
+    scene = read_bvh(take)
+    times = max(1, int(round(minutes * 60 / scene.motion.duration_s)))
+    long = Scene(scene.skeleton, Motion(scene.motion.frame_time_s, np.tile(scene.motion.values, (times, 1))), "long")
+    print(f"\n{take.name} x{times}: {long.motion.duration_s / 60:.1f} min, {long.motion.frame_count} frames, "
+          f"{long.skeleton.joint_count} joints")
+    with tempfile.TemporaryDirectory() as tmp:
+        files = {ext: Path(tmp) / f"long{ext}" for ext in (".bvh", ".glb", ".usdc", ".usda", ".c3d")}
+        write_bvh(long, files[".bvh"])
+        write_gltf(long, files[".glb"])
+        write_usd(long, files[".usdc"])
+        write_usd(long, files[".usda"])
+        write_markers(long, files[".c3d"])
+        spent = best_times([lambda p=p: load_scene(p) for p in files.values()], max(1, repeat // 2))
+        print(f"{'format':8s} {'MB':>7s} {'read s':>8s} {'x BVH':>6s}")
+        for (ext, path), seconds in zip(files.items(), spent):
+            print(f"{ext:8s} {path.stat().st_size / 1e6:7.1f} {seconds:8.2f} {seconds / spent[0]:6.2f}")
 
 
 if __name__ == "__main__":

@@ -286,9 +286,9 @@ def test_malformed_input_names_file_and_line(case, tmp_path):
 def test_missing_file_and_unknown_extension(tmp_path):
     with pytest.raises(MocapFormatError, match="cannot read"):
         load_scene(tmp_path / "nope.bvh")
-    (tmp_path / "take.c3d").write_bytes(b"\0")
-    with pytest.raises(MocapFormatError, match="unsupported file type '.c3d'"):
-        load_scene(tmp_path / "take.c3d")
+    (tmp_path / "take.trc").write_bytes(b"\0")
+    with pytest.raises(MocapFormatError, match="unsupported file type '.trc'"):
+        load_scene(tmp_path / "take.trc")
     result = run_cli("info", tmp_path / "nope.bvh")
     assert result.returncode == 2 and "Traceback" not in result.stderr
 

@@ -2,8 +2,8 @@
 
 Fuzzing: real files (sample takes, an exported annotation, the shipped store) are mutated many
 times (tests/fuzzing.py); every case must load or raise MocapFormatError, quickly. The number of
-cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,200 cases, about 55 s; with
-MOCAPCLASS_LONG=1 it is 1: 12,800 cases, about 3 minutes), as are the random kill points.
+cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,400 cases, about 60 s; with
+MOCAPCLASS_LONG=1 it is 1: 13,600 cases, about 3 minutes), as are the random kill points.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ from fuzzing import binary_fbx, deep_ascii_fbx, deep_bvh, deep_xml, mutate
 from mocapclass.io.annotation import export_annotation
 from mocapclass.io.takes import read_take
 from mocapclass.errors import MocapFormatError
-from mocapclass.io.formats import read_bvh, read_fbx, read_gltf, read_usd, write_fbx, write_gltf, write_usd
+from mocapclass.io.formats import read_bvh, read_c3d, read_fbx, read_gltf, read_usd, write_fbx, write_gltf, write_usd
+from test_c3d import plug_in_gait_markers, write_c3d
 from mocapclass.io.formats.fbx_write import scene_tree
 from mocapclass.store.learned import FAULT_ENV, LearnedStore
 from mocapclass.store.motion_file import read_model
@@ -37,7 +38,7 @@ from mocapclass.body.scene import Motion, Scene
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1" if os.environ.get("MOCAPCLASS_LONG") == "1" else "0.25"))
 CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,
          "fbx5_ascii": 300, "fbx6_ascii": 300, "annotation": 1500, "model": 600, "store": 600,
-         "glb": 800, "gltf": 600, "usda": 400}  # 12,800 in all
+         "glb": 800, "gltf": 600, "usda": 400, "c3d": 800}  # 13,600 in all
 # (binary USD is not fuzzed: USD's own reader takes 2-20 s to refuse some damaged crate files, over SLOWEST_S)
 SLOWEST_S = 5.0  # no case may take longer
 COMPAT = ROOT / "tests" / "compat" / "files"  # real FBX 5.0, 5.8 and 6.1 files
@@ -53,6 +54,8 @@ def corpus(tmp_path_factory):
     write_gltf(short, folder / "short.glb")
     write_gltf(short, folder / "short.gltf")
     write_usd(short, folder / "short.usda")
+    joints, markers = plug_in_gait_markers(sample("xia_neutral_01_000.bvh"))
+    write_c3d({name: track[:20] for name, track in markers.items()}, folder / "short.c3d")  # a real walk, 20 frames
     shutil.copy(sample("snu_wd2_long_broad_jump.bvh"), folder / "take.bvh")
     export_annotation(read_bvh(folder / "take.bvh"), folder / "take.bvh.xml")
     store = folder / "store"
@@ -76,6 +79,7 @@ def corpus(tmp_path_factory):
         "glb": ((folder / "short.glb").read_bytes(), "case.glb", read_gltf),  # the real take, 20 frames
         "gltf": ((folder / "short.gltf").read_bytes(), "case.gltf", read_gltf),  # its buffer a data URI
         "usda": ((folder / "short.usda").read_bytes(), "case.usda", read_usd),
+        "c3d": ((folder / "short.c3d").read_bytes(), "case.c3d", read_c3d),
         "model": (min((ROOT / "learned").glob("*.motion"), key=os.path.getsize).read_bytes(), "case.motion",
                   read_model),
         "store": ((ROOT / "learned" / "learned_data.xml").read_bytes(), "case.xml", read_store),
@@ -106,7 +110,8 @@ def test_fuzzed_files_load_or_raise_the_format_error(corpus, name):
     print(f"\n{name}: {cases} cases, {outcomes}, slowest {slowest:.3f} s")
     assert not unexpected, "\n".join(unexpected[:10])
     assert slowest < SLOWEST_S
-    assert outcomes["refused"] > cases // 2  # the mutations really break the files
+    # the mutations really break the files (most bytes of a C3D file are marker coordinates: still a file)
+    assert outcomes["refused"] > cases * (0.05 if name == "c3d" else 0.5)
 
 
 def _extreme_files(folder: Path) -> dict[str, Path]:

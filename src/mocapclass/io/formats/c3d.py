@@ -1,4 +1,5 @@
-"""C3D marker trajectories into the scene model, through ezc3d.
+"""C3D marker trajectories into the scene model, through the ``c3d`` package (pure Python: a damaged
+file is an exception, where ezc3d's C++ reader looped or crashed on fuzzed files).
 
 Reading (:func:`read_c3d`): the POINT section's markers (``POINT:LABELS``, a subject's prefix
 ``Name:`` left out), at ``POINT:RATE``, in ``POINT:UNITS`` (positions become centimetres); analog
@@ -17,7 +18,7 @@ and ``export`` list them; mapping joints to them is the user's (an annotation fi
 carry positions only (no rotations), which is all recognition reads. Up is inferred from the
 motion, as for every rig.
 
-ezc3d is imported when such a file is read.
+``c3d`` is imported when such a file is read.
 """
 
 from __future__ import annotations
@@ -74,51 +75,58 @@ def _filled(values: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, list[tupl
 
 def _markers(path: str) -> tuple[list[str], np.ndarray, float, list[str]]:
     """The file's markers seen at least once: labels, positions (F, M, 3) in centimetres with gaps
-    filled, the rate, and a warning per marker with a long gap."""
-    import ezc3d
-    try:
-        c3d = ezc3d.c3d(path)
-    except Exception as exc:  # ezc3d raises RuntimeError, IOError and others alike: the file is not C3D
-        message = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise MocapFormatError(path, None, f"not a C3D file ({message})") from None
-    try:
-        point = c3d["parameters"]["POINT"]
-        labels = [str(v) for v in point["LABELS"]["value"]]
-        rate = float(np.ravel(point["RATE"]["value"])[0])
-        units = str(np.ravel(point["UNITS"]["value"])[0]).strip().lower() if "UNITS" in point else "mm"
-        points = np.asarray(c3d["data"]["points"], dtype=float)
-        residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
-    except (KeyError, IndexError, TypeError, ValueError) as exc:
-        raise MocapFormatError(path, None, f"no POINT section to read ({type(exc).__name__}: {exc})") from None
+    filled, the rate, and the warnings: a file that ends before the frames its header declares, the
+    markers with long gaps."""
+    import warnings
+    import c3d
+    with open(path, "rb") as f, warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        try:
+            reader = c3d.Reader(f)
+            labels = [str(n).strip() for n in reader.point_labels]
+            rate = float(reader.point_rate)
+            units = reader.get("POINT:UNITS")
+            units = units.string_value.strip().lower() if units is not None and units.bytes_per_element == -1 else "mm"
+            declared = int(reader.header.last_frame) - int(reader.header.first_frame) + 1
+            points = [frame[:, :4].copy() for _, frame, _ in reader.read_frames(copy=False, analog_transform=False)]
+        except Exception as exc:  # the reader's assertions, key, value and index errors alike: the file is not C3D
+            message = " ".join(str(exc).split())[:160] or type(exc).__name__
+            raise MocapFormatError(path, None, f"not a C3D file ({type(exc).__name__}: {message})") from None
+    ended = any("end of file" in str(w.message) for w in said)
     if not 0.1 <= rate <= 100000 or not np.isfinite(rate):
         raise MocapFormatError(path, None, f"implausible POINT:RATE {rate}")
+    units = units.split()[0] if units.split() else "mm"
     if units not in UNITS_CM:
         raise MocapFormatError(path, None, f"unknown POINT:UNITS {units!r} (known: {', '.join(UNITS_CM)})")
-    count = min(len(labels), points.shape[1])
-    xyz = np.moveaxis(points[:3, :count], 0, -1).transpose(1, 0, 2) * UNITS_CM[units]  # (F, M, 3)
-    seen = np.all(np.isfinite(xyz), axis=2) & (np.abs(xyz) <= LARGEST_VALUE).all(axis=2)
-    if residuals.shape[1:] == points.shape[1:]:
-        seen &= (residuals[0, :count].T >= 0)
-    seen &= np.any(xyz != 0, axis=2)  # (0, 0, 0): how older writers mark an unseen marker
-    frames = xyz.shape[0]
-    if frames == 0:
+    if not points:
         raise MocapFormatError(path, None, "holds no frames")
-    names, columns, notes = [], [], []
+    data = np.stack(points)  # (F, M, 4): x, y, z, residual
+    count = min(len(labels), data.shape[1])
+    labels = labels[:count] + [f"marker{k}" for k in range(len(labels), data.shape[1])]
+    count = data.shape[1]
+    with np.errstate(invalid="ignore"):
+        xyz = data[:, :, :3] * UNITS_CM[units]
+        seen = (np.all(np.isfinite(xyz), axis=2) & (np.abs(xyz) <= LARGEST_VALUE).all(axis=2)
+                & (data[:, :, 3] >= 0) & np.any(xyz != 0, axis=2))  # (0, 0, 0): how older writers mark an unseen one
+    frames = xyz.shape[0]
+    ends_early = ([f"{path}: holds {frames} of the {declared} frames its header declares (the file ends early)"]
+                  if ended and frames < declared else [])
+    names, columns, gaps = [], [], []
     shortest = max(1, int(round(SHORT_GAP_S * rate)))
     for m in range(count):
         if not seen[:, m].any():
             continue
-        filled, gaps = _filled(xyz[:, m], seen[:, m])
-        long = [(a, b) for a, b in gaps if b - a + 1 > shortest]
+        filled, missing = _filled(xyz[:, m], seen[:, m])
+        long = [(a, b) for a, b in missing if b - a + 1 > shortest]
         if long:
-            notes.append(f"{path}: marker {labels[m]} is missing over frames "
-                         + ", ".join(f"{a}-{b}" for a, b in long[:5]) + (" ..." if len(long) > 5 else "")
-                         + " (filled by interpolation)")
+            gaps.append(f"{labels[m]} " + ",".join(f"{a}-{b}" for a, b in long[:3]) + ("..." if len(long) > 3 else ""))
         names.append(labels[m])
         columns.append(filled)
     if not names:
         raise MocapFormatError(path, None, "no marker is seen in any frame")
-    return names, np.stack(columns, axis=1), rate, notes
+    notes = [f"{path}: {len(gaps)} of {len(names)} markers missing longer than {SHORT_GAP_S:g} s, filled by "
+             f"interpolation (frames): {'; '.join(gaps[:6])}{'; ...' if len(gaps) > 6 else ''}"] if gaps else []
+    return names, np.stack(columns, axis=1), rate, ends_early + notes
 
 
 def _plug_in_gait(markers: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
@@ -154,10 +162,13 @@ def _plug_in_gait(markers: dict[str, np.ndarray]) -> dict[str, np.ndarray] | Non
 
 def read_c3d(path: str | os.PathLike, strict: bool = False) -> Scene:
     """Read a C3D file's markers into the scene model (see the module docstring): Plug-in Gait's
-    joints where it is that set, else its markers. Nothing is repaired but the gaps (named in
-    the warnings), so ``strict`` changes nothing."""
+    joints where it is that set, else its markers. A file that ends before the frames its header
+    declares is read as far as it goes, with a warning (``strict`` refuses it); gaps are filled
+    and named in the warnings."""
     path = os.fspath(path)
     labels, xyz, rate, notes = _markers(path)
+    if strict and notes and "ends early" in notes[0]:
+        raise MocapFormatError(path, None, notes[0].removeprefix(f"{path}: ") + "; refused (strict)")
     by_label = {}
     for k, label in enumerate(labels):
         by_label.setdefault(_label(label).upper(), xyz[:, k])
