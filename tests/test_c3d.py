@@ -187,3 +187,35 @@ def test_real_c3d_files_of_other_marker_sets_are_read_by_info(c3d_files, name, f
     assert result.returncode == 0, result.stderr
     found = json.loads(result.stdout)
     assert (found["frames"], found["frame_rate_hz"]) == (frames, rate)
+
+
+def test_an_annotation_makes_joints_of_another_set_s_markers_and_their_centres(tmp_path):
+    """A set the reader does not know: its annotation names each canonical joint's markers (several
+    give their centre), and the trial is then recognized."""
+    joints, markers = plug_in_gait_markers(sample("xia_neutral_01_000.bvh"))
+    names = {m: f"M{k:02d}" for k, m in enumerate(markers)}
+    write_c3d({names[m]: v for m, v in markers.items()}, tmp_path / "other.c3d")
+    assert run_cli("export", "--empty", tmp_path / "other.c3d").returncode == 0
+    mapping = {"hips": ["LASI", "RASI", "LPSI", "RPSI"], "chest": ["CLAV", "C7", "STRN", "T10"],
+               "head": ["LFHD", "RFHD", "LBHD", "RBHD"]}
+    for s, side in (("L", "left"), ("R", "right")):
+        mapping |= {f"{side}_thigh": [f"{s}ASI", f"{s}PSI"], f"{side}_shin": [f"{s}KNE"], f"{side}_foot": [f"{s}ANK"],
+                    f"{side}_upper_arm": [f"{s}SHO"], f"{side}_forearm": [f"{s}ELB"],
+                    f"{side}_hand": [f"{s}WRA", f"{s}WRB"]}
+    xml = tmp_path / "other.c3d.xml"
+    nodes = "".join(f'<node name="{names[m]}" annotation="{unified}"/>' for unified, ms in mapping.items() for m in ms)
+    xml.write_text(xml.read_text().replace("<annotation/>", f"<annotation>{nodes}</annotation>"))
+    info = run_cli("info", "--json", xml)
+    assert info.returncode == 0, info.stderr
+    found = json.loads(info.stdout)
+    assert found["missing_core"] == [] and found["mapping"]["hips"] == "centre of M00+M01+M02+M03"
+    result = run_cli("recognize", "--json", xml)
+    assert result.returncode == 0 and json.loads(result.stdout)["best"]["class"] == "walk", result.stdout + result.stderr
+    # elsewhere one name for two joints stays the mistake it is
+    convert_ok = run_cli("export", sample("m21_walk.bvh"), "--out", tmp_path)
+    assert convert_ok.returncode == 0
+    bvh_xml = tmp_path / "m21_walk.bvh.xml"
+    text = bvh_xml.read_text()
+    bvh_xml.write_text(text.replace('annotation="right_thigh"', 'annotation="left_thigh"'))
+    refused = run_cli("info", bvh_xml)
+    assert refused.returncode != 0 and "given twice" in refused.stderr

@@ -9,7 +9,7 @@ reading the file back honours those edits.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from lxml import etree
@@ -86,29 +86,43 @@ class Annotation:
     joints: dict[str, str]  # unified name -> joint name, in file order
     structure_names: list[str]
     up_axis: str | None = None  # the world's up axis as the file gives it (export writes the one found)
+    # a marker file's (format c3d) unified names given to several nodes: the joint is their centre
+    centres: dict[str, list[str]] = field(default_factory=dict)
+
+
+MARKER_FORMATS = ("c3d",)  # files of markers, where a joint may be the centre of several
 
 
 def read_annotation(path: str | os.PathLike) -> Annotation:
-    """Parse and validate an annotation file; raise :class:`MocapFormatError` naming the line."""
+    """Parse and validate an annotation file; raise :class:`MocapFormatError` naming the line. In
+    the annotation of a marker file (:data:`MARKER_FORMATS`), one unified name given to several
+    nodes makes that joint their centre (:attr:`Annotation.centres`), and a node may be in several
+    joints; elsewhere both are refused."""
     path = os.fspath(path)
     tree = read_valid_xml(path, DTD_NAME)
     root = tree.getroot()
     structure_names = [n.get("name") for n in root.find("structure").iter("node")]
     joints: dict[str, str] = {}
     joint_lines: dict[str, int] = {}
+    centres: dict[str, list[str]] = {}
+    markers = root.get("format", "").lower() in MARKER_FORMATS  # where a joint may be several markers' centre
     for node in root.find("annotation").iter("node"):
         unified, name = node.get("annotation"), node.get("name")
         if not unified:
             continue  # copied but not named yet: not part of the mapping
         if name not in structure_names:
             raise MocapFormatError(path, node.sourceline, f"annotated node {name!r} is not in <structure>")
-        if unified in joints:
+        if unified in joints and not markers:
             raise MocapFormatError(path, node.sourceline,
                                    f"annotation {unified!r} given twice (also to {joints[unified]!r})")
-        if name in joint_lines:
+        if name in joint_lines and not markers:  # a marker may be in several joints' centres
             raise MocapFormatError(path, node.sourceline,
                                    f"node {name!r} annotated twice (first at line {joint_lines[name]})")
-        joints[unified], joint_lines[name] = name, node.sourceline
+        if unified in joints:
+            centres.setdefault(unified, [joints[unified]]).append(name)
+        else:
+            joints[unified] = name
+        joint_lines[name] = node.sourceline
     source = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), root.get("source")))
     up = root.get("up_axis")
     if up is not None:
@@ -116,7 +130,7 @@ def read_annotation(path: str | os.PathLike) -> Annotation:
             up = parse_up(up)
         except ValueError as exc:
             raise MocapFormatError(path, root.sourceline, str(exc)) from None
-    return Annotation(path, source, joints, structure_names, up)
+    return Annotation(path, source, joints, structure_names, up, centres)
 
 
 def take_info(scene: Scene, mapping: JointMapping) -> dict:

@@ -61,17 +61,57 @@ def read_take(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> tuple[
     if not os.path.exists(split_member(annotation.source_path)[0]):
         raise MocapFormatError(path, None, f"the take it describes is missing: {annotation.source_path}")
     scene = load_scene(annotation.source_path, reading)
-    missing = [n for n in annotation.joints.values() if n not in scene.skeleton.names]
+    named = set(annotation.joints.values()) | {n for names in annotation.centres.values() for n in names}
+    missing = sorted(n for n in named if n not in scene.skeleton.names)
     if missing:
         raise MocapFormatError(path, None, f"annotated joints not in {annotation.source_path}: {', '.join(missing)}")
-    names = set(annotation.joints.values())
+    joints = dict(annotation.joints)
+    if annotation.centres:
+        scene = with_centres(scene, annotation.centres)
+        joints.update({unified: centre_name(names) for unified, names in annotation.centres.items()})
     auto = map_joints(scene, up=reading.up or annotation.up_axis)
     return scene, JointMapping(
-        joints=dict(annotation.joints),
-        unmapped=[n for n in scene.skeleton.names if n not in names],
+        joints=joints,
+        unmapped=[n for n in scene.skeleton.names if n not in named and n not in joints.values()],
         methods={c: "annotation" for c in annotation.joints},
-        up_axis=auto.up_axis,
+        up_axis=auto.up_axis or annotated_up(scene, joints),
     )
+
+
+def annotated_up(scene: Scene, joints: dict[str, str]) -> str | None:
+    """The up axis the annotated head and feet give (the head above the feet over the take), where
+    the tree alone told none (a marker file's markers under one root); None without them."""
+    feet = [joints[c] for c in ("left_foot", "right_foot") if c in joints]
+    if "head" not in joints or not feet:
+        return None
+    from ..body.kinematics import axis_label, forward_kinematics, up_axis
+    names = scene.skeleton.names
+    positions = forward_kinematics(scene.skeleton, scene.motion)
+    return axis_label(*up_axis(positions, [names.index(joints["head"])], [names.index(f) for f in feet]))
+
+
+def centre_name(names: list[str]) -> str:
+    return "centre of " + "+".join(names)
+
+
+def with_centres(scene: Scene, centres: dict[str, list[str]]) -> Scene:
+    """``scene`` with one more root joint for each group of joints in ``centres``' values, at their
+    centre in every frame (position channels only): a joint an annotation makes of several markers."""
+    from dataclasses import replace
+    import numpy as np
+    from ..body.kinematics import forward_kinematics
+    from ..body.scene import POSITION_CHANNELS, Skeleton
+    skeleton = scene.skeleton
+    positions = forward_kinematics(skeleton, scene.motion)
+    groups = list(centres.values())
+    columns = [positions[:, [skeleton.index(n) for n in names]].mean(axis=1) for names in groups]
+    grown = Skeleton(skeleton.names + [centre_name(names) for names in groups],
+                     np.concatenate([skeleton.parents, np.full(len(groups), -1)]),
+                     np.concatenate([skeleton.offsets, [c[0] if len(c) else np.zeros(3) for c in columns]]),
+                     skeleton.channels + [POSITION_CHANNELS] * len(groups),
+                     skeleton.end_site_parents, skeleton.end_site_offsets)
+    values = np.concatenate([scene.motion.values, *columns], axis=1)
+    return replace(scene, skeleton=grown, motion=replace(scene.motion, values=values))
 
 
 def load_take(spec: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Take:

@@ -135,7 +135,7 @@ def _accessor(path: str, doc, blobs: list[bytes], index, what: str) -> np.ndarra
 def quaternion_matrices(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of quaternions (..., 4) as glTF keeps them (x, y, z, w), normalized
     first (a zero one is no rotation)."""
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    norm = np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     q = np.where(norm > 1e-12, q / np.maximum(norm, 1e-12), [0.0, 0.0, 0.0, 1.0])
     x, y, z, w = np.moveaxis(q, -1, 0)
     return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),

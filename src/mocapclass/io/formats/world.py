@@ -40,12 +40,15 @@ def rigid(world: np.ndarray, axes: np.ndarray | None = None) -> tuple[np.ndarray
     scale left out (each column's length), in our axes: ``axes``' rows are the file's axes in ours,
     times the unit (None: the file's axes and unit are ours)."""
     axes = np.eye(3) if axes is None else axes
-    positions = world[:, :, :3, 3] @ axes.T
     linear = world[:, :, :3, :3]
-    norms = np.linalg.norm(linear, axis=2, keepdims=True)  # columns' lengths: the scale
-    rotations = np.where(norms > 1e-12, linear / np.maximum(norms, 1e-12), np.eye(3))
+    norms = np.sqrt(np.einsum("...ij,...ij->...j", linear, linear))[..., None, :]  # columns' lengths: the scale
+    rotations = linear / np.maximum(norms, 1e-12)
+    if np.any(norms <= 1e-12):  # a column scaled to nothing: no rotation there
+        rotations = np.where(norms > 1e-12, rotations, np.eye(3))
     basis = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-    return positions, basis @ rotations @ basis.T
+    if np.allclose(basis, np.eye(3)):  # the file's axes are ours (glTF, most FBX): only the unit
+        return world[:, :, :3, 3] * np.diag(axes), rotations
+    return world[:, :, :3, 3] @ axes.T, basis @ rotations @ basis.T
 
 
 def angles_of(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
