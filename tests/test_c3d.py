@@ -28,9 +28,12 @@ def unit(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def plug_in_gait_markers(take: Path, rate: float = 100.0) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+def plug_in_gait_markers(take: Path, rate: float = 100.0, skin: bool = False) -> tuple[dict[str, np.ndarray],
+                                                                                   dict[str, np.ndarray]]:
     """A real take's canonical joints (F, 3, centimetres) and Plug-in Gait markers placed on them
-    (the pelvis markers where the Bell hip centres are those joints), resampled to ``rate``."""
+    (the pelvis markers where the Bell hip centres are those joints), resampled to ``rate``;
+    ``skin``: where the set's markers sit on the skin (the knee's 5 cm and the ankle's 3.5 cm
+    lateral of the joint, the shoulder's 4 cm above it)."""
     scene = read_bvh(take)
     mapping = map_joints(scene)
     fk = forward_kinematics(scene.skeleton, scene.motion)
@@ -61,6 +64,11 @@ def plug_in_gait_markers(take: Path, rate: float = 100.0) -> tuple[dict[str, np.
               f"{s}BHD": joints["head"] - 8 * ahead + (4 if s == "R" else -4) * right}
     m |= {"C7": joints["chest"] - 8 * ahead + 12 * upward, "CLAV": joints["chest"] + 8 * ahead + 12 * upward,
           "T10": joints["chest"] - 8 * ahead - 12 * upward, "STRN": joints["chest"] + 8 * ahead - 12 * upward}
+    if skin:
+        for s, sign in (("L", -1.0), ("R", 1.0)):
+            m[f"{s}KNE"] = m[f"{s}KNE"] + sign * 5.0 * right
+            m[f"{s}ANK"] = m[f"{s}ANK"] + sign * 3.5 * right
+            m[f"{s}SHO"] = m[f"{s}SHO"] + 4.0 * upward
     return joints, m
 
 
@@ -99,8 +107,9 @@ def test_plug_in_gait_markers_become_the_joints_they_sit_on(tmp_path):
 @pytest.mark.parametrize("take, cls", [("xia_neutral_01_000.bvh", "walk"), ("snu_wd2_WalkForwardFast00.bvh", "walk"),
                                        ("xia_old_13_000.bvh", "run")])
 def test_plug_in_gait_trials_of_real_takes_are_named_with_the_shipped_model(take, cls, tmp_path):
-    _, markers = plug_in_gait_markers(sample(take))
-    write_c3d(markers, tmp_path / "trial.c3d")
+    _, markers = plug_in_gait_markers(sample(take), skin=True)
+    lab = {name: np.stack([v[:, 0], -v[:, 2], v[:, 1]], axis=1) for name, v in markers.items()}  # a Z-up lab
+    write_c3d(lab, tmp_path / "trial.c3d")
     result = run_cli("recognize", "--json", tmp_path / "trial.c3d")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["best"]["class"] == cls

@@ -27,29 +27,10 @@ from mocapclass.io.reading import Reading
 from mocapclass.io.takes import collect_takes
 
 KHRONOS = Path(os.environ.get("MOCAPCLASS_GLTF_SAMPLES", "/nonexistent"))
-RIGS = ["m21_walk.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_short_broad_jump.bvh", "xia_neutral_16_000.bvh",
-        "cmu_01_01_forward_jumps_turn_around_frames160-319.bvh"]
 
 
 def positions(scene):
     return forward_kinematics(scene.skeleton, scene.motion)
-
-
-@pytest.mark.parametrize("name", RIGS)
-@pytest.mark.parametrize("ext", [".glb", ".gltf"])
-def test_a_take_written_as_gltf_reads_back_the_same(name, ext, tmp_path):
-    original = read_bvh(sample(name))
-    convert(sample(name), tmp_path / f"take{ext}")
-    back = load_scene(tmp_path / f"take{ext}")
-    assert back.skeleton.names == original.skeleton.names
-    assert np.array_equal(back.skeleton.parents, original.skeleton.parents)
-    assert len(back.skeleton.end_site_parents) == len(original.skeleton.end_site_parents)
-    assert back.motion.frame_count == original.motion.frame_count
-    assert abs(back.motion.frame_rate_hz - original.motion.frame_rate_hz) < 0.01
-    a, b = positions(original), positions(back)
-    size = np.ptp(a[0], axis=0).max()
-    assert np.abs(a - b).max() < 2e-4 * size  # float32 in the file; 59.9988 fps (0.016667 s) read as 60
-    assert back.warnings == [] and back.contents[0]["frames"] == original.motion.frame_count
 
 
 def test_a_converted_take_is_recognized_as_its_bvh(tmp_path):

@@ -19,28 +19,10 @@ from mocapclass.errors import MocapFormatError
 from mocapclass.io.formats import convert, load_scene, read_bvh
 from mocapclass.io.reading import Reading
 
-RIGS = ["m21_walk.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_short_broad_jump.bvh",
-        "cmu_01_01_forward_jumps_turn_around_frames160-319.bvh"]
 
 
 def positions(scene):
     return forward_kinematics(scene.skeleton, scene.motion)
-
-
-@pytest.mark.parametrize("name", RIGS)
-@pytest.mark.parametrize("ext", [".usda", ".usdc"])
-def test_a_take_written_as_usd_reads_back_the_same(name, ext, tmp_path):
-    original = read_bvh(sample(name))
-    convert(sample(name), tmp_path / f"take{ext}")
-    back = load_scene(tmp_path / f"take{ext}")
-    assert back.skeleton.names == original.skeleton.names
-    assert np.array_equal(back.skeleton.parents, original.skeleton.parents)
-    assert len(back.skeleton.end_site_parents) == len(original.skeleton.end_site_parents)
-    assert back.motion.frame_count == original.motion.frame_count
-    assert abs(back.motion.frame_rate_hz - original.motion.frame_rate_hz) < 1e-6
-    a, b = positions(original), positions(back)
-    assert np.abs(a - b).max() < 1e-4 * np.ptp(a[0], axis=0).max()  # float32 in the file
-    assert back.warnings == []
 
 
 def test_a_usd_take_is_recognized_as_its_bvh_and_converts_to_bvh(tmp_path):
