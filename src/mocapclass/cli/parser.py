@@ -11,7 +11,7 @@ from .common import positive
 from .learning import cmd_check, cmd_classes, cmd_forget, cmd_learn
 from .library import cmd_describe, cmd_discover, cmd_evaluate, cmd_search, cmd_similar
 from .recognizing import cmd_cut, cmd_demo, cmd_listen, cmd_recognize, cmd_report
-from .takes import cmd_convert, cmd_export, cmd_info
+from .takes import cmd_blender_addon, cmd_convert, cmd_export, cmd_info
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     pass
@@ -40,11 +40,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="also list the joints left unmapped")
     p.set_defaults(run=cmd_info)
 
-    p = sub.add_parser("convert", help="write a take in another format: BVH <-> FBX, AMC -> BVH or FBX (FBX written as ASCII)")
-    p.add_argument("source", metavar="IN", help="a .bvh, .fbx or .amc take")
-    p.add_argument("target", metavar="OUT", help="the .bvh or .fbx file to write")
+    p = sub.add_parser("convert", help="write a take in another format: BVH, FBX (as ASCII), glTF (.glb, .gltf) or "
+                       "USD (.usda, .usdc, .usd), from any format read")
+    p.add_argument("source", metavar="IN", help="a take of any format read (.bvh, .fbx, .amc, .glb, .usd, .c3d, ...)")
+    p.add_argument("target", metavar="OUT", help="the .bvh, .fbx, .glb, .gltf, .usda, .usdc or .usd file to write")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     p.set_defaults(run=cmd_convert)
+
+    p = sub.add_parser("blender-addon", help="write the Blender add-on (4.2 or later: Preferences > Add-ons > "
+                       "Install) that recognizes the active action and learns from marked ranges")
+    p.add_argument("target", metavar="OUT.zip", help="the zip to write")
+    p.add_argument("--force", action="store_true", help="overwrite OUT.zip if it exists")
+    p.set_defaults(run=cmd_blender_addon)
 
     p = sub.add_parser("learn", help="learn a motion class from takes, or every class a label file names, "
                        "and save it in the store",

@@ -1,4 +1,4 @@
-"""Commands on motion files: export, convert, info."""
+"""Commands on motion files: export, convert, info; and the Blender add-on that runs them."""
 
 from __future__ import annotations
 
@@ -60,3 +60,12 @@ def cmd_info(args) -> int:
             print(f"  unmapped joints: {', '.join(info['unmapped_joints'])}")
 
     return each_file(args.files, work)
+
+
+def cmd_blender_addon(args) -> int:
+    from ..outputs.blender_addon import write_addon
+    if os.path.exists(args.target) and not args.force:
+        print_error(f"{args.target}: exists, kept (use --force to overwrite)")
+        return EXIT_BAD_INPUT
+    print(write_addon(args.target))
+    return 0

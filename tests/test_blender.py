@@ -1,0 +1,145 @@
+"""The Blender add-on, run headless in Blender itself (the ``bpy`` module, which ``.ci/run``
+installs where the Python version has a wheel; these tests skip, saying so, without it): the zip
+``mocapclass blender-addon`` writes is installed and enabled as Blender installs add-ons, a real
+sample take is imported with Blender's own BVH (or glTF) importer, and both operators run. Each
+scenario is a fresh Blender process, its user folders in the test's temporary folder."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from conftest import run_cli, sample
+
+needs_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
+                                reason="bpy (Blender as a Python module) is not installed: pip install bpy==4.2.0 "
+                                       "(Python 3.11), as .ci/run does")
+
+SETUP = """
+import json, sys
+import bpy
+zip_path, take, store, command = sys.argv[sys.argv.index("--") + 1:][:4]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+bpy.ops.preferences.addon_enable(module="mocapclass_blender")
+bpy.context.preferences.addons["mocapclass_blender"].preferences.command = command
+if take.endswith(".bvh"):
+    bpy.ops.preferences.addon_enable(module="io_anim_bvh")
+    bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
+else:
+    bpy.ops.import_scene.gltf(filepath=take)
+    bpy.context.view_layer.objects.active = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
+scene = bpy.context.scene
+obj = bpy.context.active_object
+out = {}
+
+
+def call(operator, **options):
+    # an operator's result; one that reports an error raises in a script (in the UI it shows in the
+    # status bar): its report printed, CANCELLED returned
+    try:
+        return sorted(operator(**options))
+    except RuntimeError as exc:
+        print(str(exc).strip())
+        return ["CANCELLED"]
+"""
+
+
+def blender(tmp_path, scenario: str, take, store=None, command=None) -> tuple[dict, str]:
+    """Run SETUP and ``scenario`` in a fresh Blender; what the scenario put in ``out``, and its output."""
+    addon = tmp_path / "mocapclass_blender.zip"
+    if not addon.exists():
+        made = run_cli("blender-addon", addon)
+        assert made.returncode == 0, made.stderr
+    script = tmp_path / "scenario.py"
+    # out, then leave at once: bpy's teardown at exit can crash after the glTF importer ran
+    script.write_text(SETUP + textwrap.dedent(scenario)
+                      + '\nprint("OUT " + json.dumps(out), flush=True)\nimport os\nos._exit(0)\n')
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp_path / "scripts"), BLENDER_USER_CONFIG=str(tmp_path / "config"))
+    done = subprocess.run([sys.executable, str(script), "--", str(addon), str(take), str(store or tmp_path / "store"),
+                           command or f"{sys.executable} -m mocapclass"], capture_output=True, text=True, env=env,
+                          timeout=600)
+    lines = [line for line in done.stdout.splitlines() if line.startswith("OUT ")]
+    assert done.returncode == 0 and lines, done.stdout[-2000:] + done.stderr[-2000:]
+    return json.loads(lines[-1][4:]), done.stdout
+
+
+def test_the_zip_holds_one_add_on_folder_blender_installs(tmp_path):
+    import zipfile
+    assert run_cli("blender-addon", tmp_path / "addon.zip").returncode == 0
+    with zipfile.ZipFile(tmp_path / "addon.zip") as archive:
+        names = archive.namelist()
+        source = archive.read("mocapclass_blender/__init__.py").decode()
+    assert names == ["mocapclass_blender/__init__.py"]
+    assert "bl_info" in source and "def register" in source and "def unregister" in source
+    assert run_cli("blender-addon", tmp_path / "addon.zip").returncode == 2  # kept without --force
+
+
+@needs_bpy
+def test_recognize_marks_the_segments_and_learn_adds_the_class(tmp_path):
+    out, said = blender(tmp_path, """
+        frame = scene.frame_current
+        out["recognize"] = call(bpy.ops.mocapclass.recognize)
+        out["markers"] = [(m.name, m.frame) for m in scene.timeline_markers]
+        kept = obj.animation_data.action["mocapclass"]
+        out["segments"] = [(s["class"], s["start_frame"], s["end_frame"]) for s in kept["segments"]]
+        out["best"] = kept["best"]["class"]
+        out["frame_kept"] = scene.frame_current == frame
+        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=sys.argv[-2])
+    """, sample("snu_wd2_WalkForwardNormal00.bvh"))
+    assert out["recognize"] == ["FINISHED"] and out["best"] == "walk" and out["frame_kept"]
+    assert out["markers"] and out["markers"][0][0].startswith("walk ")
+    assert out["markers"][0][1] == 1 + out["segments"][0][1]  # Blender's frames start at 1
+    first, last = out["segments"][0][1] + 1, out["segments"][0][2] + 1
+    assert f"Info: walk {first}-{last}" in said
+    assert out["learn"] == ["FINISHED"]
+    listed = run_cli("classes", "--store", tmp_path / "store")
+    assert listed.returncode == 0 and "stroll" in listed.stdout
+
+
+@needs_bpy
+def test_learn_takes_each_range_between_a_marker_name_and_name_end(tmp_path):
+    out, said = blender(tmp_path, """
+        for name, frame in (("stroll", 5), ("stroll end", 70), ("stroll", 90), ("stroll end", 150)):
+            scene.timeline_markers.new(name, frame=frame)
+        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=sys.argv[-2])
+    """, sample("m21_walk.bvh"))
+    assert out["learn"] == ["FINISHED"] and "learned stroll from 2 ranges (5-70, 90-150)" in said
+    assert "stroll" in run_cli("classes", "--store", tmp_path / "store").stdout
+
+
+@needs_bpy
+def test_an_imported_gltf_armature_is_recognized(tmp_path):
+    assert run_cli("convert", sample("dataset-1_run_active_001.bvh"), tmp_path / "run.glb").returncode == 0
+    out, _ = blender(tmp_path, """
+        out["recognize"] = call(bpy.ops.mocapclass.recognize)
+        out["markers"] = [m.name for m in scene.timeline_markers]
+    """, tmp_path / "run.glb")
+    assert out["recognize"] == ["FINISHED"] and out["markers"] and out["markers"][0].startswith("run ")
+
+
+@needs_bpy
+def test_a_failing_operator_reports_and_leaves_the_scene_as_it_was(tmp_path):
+    out, said = blender(tmp_path, """
+        out["no_cli"] = call(bpy.ops.mocapclass.recognize)
+        out["markers_after_no_cli"] = len(scene.timeline_markers)
+        out["kept"] = "mocapclass" in obj.animation_data.action
+        bpy.context.preferences.addons["mocapclass_blender"].preferences.command = sys.executable + " -m mocapclass"
+        bpy.context.view_layer.objects.active = None
+        out["no_armature"] = call(bpy.ops.mocapclass.recognize)
+        bpy.context.view_layer.objects.active = obj
+        out["no_name"] = call(bpy.ops.mocapclass.learn, class_name=" ", store=sys.argv[-2])
+        out["bad_store"] = call(bpy.ops.mocapclass.recognize, store=sys.argv[-2] + "/not-a-store")
+        out["markers"] = len(scene.timeline_markers)
+    """, sample("m21_walk.bvh"), command="/nowhere/mocapclass")
+    assert out["no_cli"] == out["no_armature"] == out["no_name"] == out["bad_store"] == ["CANCELLED"]
+    assert out["markers_after_no_cli"] == out["markers"] == 0 and not out["kept"]
+    assert "Error: mocapclass: mocapclass could not be run" in said
+    assert "Error: mocapclass: select an armature" in said and "Error: mocapclass: give the class a name" in said
+    assert not (tmp_path / "store").exists()
