@@ -32,7 +32,8 @@ bpy.context.preferences.addons["mocapclass_blender"].preferences.command = comma
 if take.endswith(".bvh"):
     bpy.ops.preferences.addon_enable(module="io_anim_bvh")
     bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
-else:
+else:  # keys on Blender's frames where the take's rate is the scene's (the glTF samples are 30 fps)
+    bpy.context.scene.render.fps = 30
     bpy.ops.import_scene.gltf(filepath=take)
     bpy.context.view_layer.objects.active = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 scene = bpy.context.scene
@@ -143,3 +144,30 @@ def test_a_failing_operator_reports_and_leaves_the_scene_as_it_was(tmp_path):
     assert "Error: mocapclass: mocapclass could not be run" in said
     assert "Error: mocapclass: select an armature" in said and "Error: mocapclass: give the class a name" in said
     assert not (tmp_path / "store").exists()
+
+
+@needs_bpy
+@pytest.mark.parametrize("take", ["m21_walk.bvh", "dataset-1_run_active_001.bvh", "dataset-1_run_active_001.glb"])
+def test_a_baked_action_read_from_its_keys_is_the_motion_blender_evaluates(tmp_path, take):
+    """The fast path (the action's keys, where they alone move the rig) against Blender's own
+    evaluation frame by frame, on real takes imported with Blender's BVH importer (Euler ZYX
+    rotations) and glTF importer (quaternions)."""
+    path = sample(take)
+    if take.endswith(".glb"):
+        path = tmp_path / take
+        assert run_cli("convert", sample(take.replace(".glb", ".bvh")), path).returncode == 0
+    out, _ = blender(tmp_path, """
+        import numpy as np
+        import mocapclass_blender as addon
+        first, last = (int(v) for v in obj.animation_data.action.frame_range)
+        fast = addon.baked_pose(obj, first, last)
+        slow = addon.evaluated_pose(bpy.context, obj, first, last)
+        out["euler"] = None if fast is None else float(np.abs(fast - slow).max())
+        obj.animation_data.drivers.new('pose.bones["%s"].scale' % obj.pose.bones[0].name)
+        out["driven"] = addon.baked_pose(obj, first, last) is None  # a driver: Blender must evaluate
+        obj.animation_data.drivers.remove(obj.animation_data.drivers[0])
+        out["size"] = float(np.ptp(slow[:, :, :3, 3]))
+        out["modes"] = sorted({b.rotation_mode for b in obj.pose.bones})
+    """, path)
+    assert out["euler"] is not None and out["euler"] < 1e-4 * out["size"], out
+    assert out["driven"]

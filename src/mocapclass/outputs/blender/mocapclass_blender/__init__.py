@@ -89,30 +89,107 @@ def take_bones(obj) -> tuple:
     return [bones.index(b) for b in chosen], [b.name for b in chosen], parents
 
 
-def write_take(context, obj, path: str, first: int, last: int) -> None:
-    """The armature's evaluated motion over frames ``first..last`` as BVH: each bone a joint with
-    position channels (its head's world position against its parent's), no rotations, which is all
-    mocapclass reads. The current frame is restored."""
+def evaluated_pose(context, obj, first: int, last: int) -> np.ndarray:
+    """Every pose bone's armature-space matrix (frames, bones, 4, 4) over ``first..last``, as
+    Blender evaluates the scene at each frame (constraints, drivers, NLA: any rig). The current
+    frame is restored."""
     scene = context.scene
-    chosen, names, parents = take_bones(obj)
     count = len(obj.pose.bones)
     flat = np.empty(count * 16, dtype=np.float32)
-    world = np.array(obj.matrix_world, dtype=float)
-    unit = (scene.unit_settings.scale_length or 1.0) * CENTIMETRES
-    heads = np.empty((last - first + 1, len(chosen), 3))
-    tails = None
+    out = np.empty((last - first + 1, count, 4, 4))
     current = scene.frame_current
     try:
         for k, frame in enumerate(range(first, last + 1)):
             scene.frame_set(frame)
             obj.pose.bones.foreach_get("matrix", flat)
-            matrices = flat.reshape(count, 4, 4).transpose(0, 2, 1)[chosen]  # armature space, column vectors
-            heads[k] = (matrices[:, :3, 3] @ world[:3, :3].T + world[:3, 3]) * unit
-            if tails is None:
-                tails = np.array([world @ np.append(np.array(obj.pose.bones[chosen[j]].tail), 1.0)
-                                  for j in range(len(chosen))])[:, :3] * unit
+            out[k] = flat.reshape(count, 4, 4).transpose(0, 2, 1)  # column vectors
     finally:
         scene.frame_set(current)
+    return out
+
+
+def _rotation(mode: str, values: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) rotations of a pose bone's channel values in its ``rotation_mode``."""
+    if mode == "QUATERNION":
+        w, x, y, z = (values[:, k] / np.linalg.norm(values, axis=1) for k in range(4))
+        return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+    if mode == "AXIS_ANGLE":
+        angle, axis = values[:, 0], values[:, 1:4] / np.maximum(np.linalg.norm(values[:, 1:4], axis=1, keepdims=True), 1e-12)
+        return _rotation("QUATERNION", np.column_stack([np.cos(angle / 2), axis * np.sin(angle / 2)[:, None]]))
+    out = np.broadcast_to(np.eye(3), (len(values), 3, 3)).copy()
+    for axis in mode:  # Blender's XYZ: X first, then Y, then Z
+        k = "XYZ".index(axis)
+        c, s = np.cos(values[:, k]), np.sin(values[:, k])
+        turn = np.broadcast_to(np.eye(3), (len(values), 3, 3)).copy()
+        i, j = [(1, 2), (2, 0), (0, 1)][k]
+        turn[:, i, i], turn[:, i, j], turn[:, j, i], turn[:, j, j] = c, -s, s, c
+        out = turn @ out
+    return out
+
+
+def baked_pose(obj, first: int, last: int) -> np.ndarray | None:
+    """The pose bones' armature-space matrices over ``first..last`` straight from the action's
+    keys, where the action alone moves the rig and is keyed at every frame (what a capture
+    imported from BVH, FBX or glTF is): no constraints, drivers or NLA strips, default bone
+    inheritance. None where any of that does not hold: Blender must evaluate the scene."""
+    data = obj.animation_data
+    bones = obj.pose.bones
+    playing = [t for t in data.nla_tracks if not t.mute] if data.use_nla else []  # a glTF import's stash is muted
+    if (data.drivers or playing or any(b.constraints for b in bones)
+            or any(not b.bone.use_inherit_rotation or b.bone.inherit_scale != "FULL" or not b.bone.use_local_location
+                   for b in bones)):
+        return None
+    frames = np.arange(first, last + 1)
+    channels = {}
+    for curve in data.action.fcurves:
+        if not curve.data_path.startswith("pose.bones[") or curve.modifiers:
+            return None
+        keys = np.empty(len(curve.keyframe_points) * 2)
+        curve.keyframe_points.foreach_get("co", keys)
+        keys = keys.reshape(-1, 2)
+        on = np.round(keys[:, 0])  # a glTF import's keys sit within float error of Blender's frames
+        at = np.searchsorted(on, frames)
+        if (len(keys) == 0 or np.any(np.abs(keys[:, 0] - on) > 1e-3) or np.any(at >= len(keys))
+                or np.any(on[np.minimum(at, len(keys) - 1)] != frames)):
+            return None  # not keyed at every frame: Blender's interpolation decides in between
+        channels[curve.data_path, curve.array_index] = keys[at, 1]
+    out = np.empty((len(frames), len(bones), 4, 4))
+    index = {b.name: k for k, b in enumerate(bones)}
+    for k, b in enumerate(bones):
+        def values(prop, default):
+            path = f'pose.bones["{b.name}"].{prop}'
+            return np.column_stack([channels.get((path, i), np.full(len(frames), v)) for i, v in enumerate(default)])
+        mode = b.rotation_mode
+        prop = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler")
+        basis = np.broadcast_to(np.eye(4), (len(frames), 4, 4)).copy()
+        basis[:, :3, :3] = _rotation(mode, values(prop, tuple(getattr(b, prop)))) * values("scale", tuple(b.scale))[:, None, :]
+        basis[:, :3, 3] = values("location", tuple(b.location))
+        rest = np.array(b.bone.matrix_local)
+        if b.parent is None:
+            out[:, k] = rest @ basis
+        else:
+            out[:, k] = out[:, index[b.parent.name]] @ (np.linalg.inv(np.array(b.parent.bone.matrix_local)) @ rest) @ basis
+    return out
+
+
+def write_take(context, obj, path: str, first: int, last: int) -> None:
+    """The armature's motion over frames ``first..last`` as BVH: each bone a joint with position
+    channels (its head's world position against its parent's), no rotations, which is all
+    mocapclass reads; from the action's keys where they alone move the rig (:func:`baked_pose`),
+    else as Blender evaluates each frame."""
+    scene = context.scene
+    chosen, names, parents = take_bones(obj)
+    world = np.array(obj.matrix_world, dtype=float)
+    unit = (scene.unit_settings.scale_length or 1.0) * CENTIMETRES
+    pose = baked_pose(obj, first, last)
+    if pose is None:
+        pose = evaluated_pose(context, obj, first, last)
+    placed = world @ pose[:, chosen]
+    heads = placed[:, :, :3, 3] * unit
+    lengths = np.array([[0.0, obj.pose.bones[j].bone.length, 0.0, 1.0] for j in chosen])  # a bone's tail: along its Y
+    tails = np.einsum("bij,bj->bi", placed[0], lengths)[:, :3] * unit if len(placed) else np.zeros((len(chosen), 3))
     roots = [j for j, p in enumerate(parents) if p < 0]
     if len(roots) > 1:  # one root for the BVH: the armature's origin holds the bones' tops
         names, parents = ["armature"] + names, [-1] + [p + 1 if p >= 0 else 0 for p in parents]
