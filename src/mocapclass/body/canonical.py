@@ -311,10 +311,15 @@ def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
     found: dict[str, tuple[int, str]] = {}
     next_role = 0
     previous = None
+    points = path + [end] if end != path[-1] else path
+    limb = sum(tree.bone_length(a, b) for a, b in zip(points, points[1:]))
     for j in path:
         stem = name_stem(skeleton.names[j])
-        if previous and stem == previous[1]:  # a helper and its bone share a name (__UpLeg_L, UpLeg_L): the bone
-            found[previous[0]] = (j, "name")
+        if previous and stem == previous[1]:
+            # a helper and its bone share a name and a place (__UpLeg_L, UpLeg_L): the bone; a bone cut
+            # in segments shares only the name (Rigify's DEF-thigh.L, DEF-thigh.L.001): its first
+            if tree.bone_length(found[previous[0]][0], j) < 0.05 * limb:
+                found[previous[0]] = (j, "name")
             continue
         previous = None
         for r in range(next_role, len(roles)):
@@ -331,7 +336,6 @@ def _limb_roles(skeleton, tree, path, end, roles) -> dict[str, tuple[int, str]]:
             if path.index(found[after][0]) == path.index(j) + 1 and re.search(
                     _ROLE_PATTERNS[skipped], name_stem(skeleton.names[j])):
                 found[skipped] = found.pop(before)
-    points = path + [end] if end != path[-1] else path
     lengths = [tree.bone_length(a, b) for a, b in zip(points, points[1:])]
     if len(lengths) >= 2:
         if roles is LEG_ROLES:  # thigh and shin are the two long bones in a row

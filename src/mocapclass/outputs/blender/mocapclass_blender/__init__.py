@@ -21,6 +21,7 @@ bl_info = {
 
 import json
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -74,19 +75,37 @@ def active_armature(context):
 
 def take_bones(obj) -> tuple:
     """The bones the take holds: the deform bones where the rig marks some (a Rigify rig's DEF-
-    bones), else all; each one's parent is its nearest ancestor among them."""
+    bones), else all. Each one's parent is its nearest ancestor among them, or the deform twin of
+    that ancestor (a Rigify DEF- bone hangs from ORG- and MCH- bones: ``ORG-spine``'s twin is
+    ``DEF-spine``), so the deform bones keep the body's tree."""
     bones = list(obj.pose.bones)
     chosen = [b for b in bones if b.bone.use_deform] or bones
     if len(chosen) < len(bones) and len(chosen) < 2:
         chosen = bones
-    names = {b.name for b in chosen}
+    index = {b.name: k for k, b in enumerate(chosen)}
     parents = []
     for b in chosen:
-        up = b.parent
-        while up is not None and up.name not in names:
+        up, found = b.parent, -1
+        while up is not None and found < 0:
+            twin = re.sub(r"^[A-Z]{2,4}[-_.]", "DEF-", up.name)
+            for name in (up.name, twin):
+                if name in index and name != b.name:
+                    found = index[name]
+                    break
             up = up.parent
-        parents.append(-1 if up is None else [c.name for c in chosen].index(up.name))
-    return [bones.index(b) for b in chosen], [b.name for b in chosen], parents
+        parents.append(found)
+    # the tree of bones the twins make, its parents before its children
+    order, seen = [], set()
+    for k in range(len(chosen)):
+        chain = []
+        while k >= 0 and k not in seen:
+            chain.append(k)
+            seen.add(k)
+            k = parents[k]
+        order += reversed(chain)
+    position = {k: i for i, k in enumerate(order)}
+    return ([bones.index(chosen[k]) for k in order], [chosen[k].name for k in order],
+            [position[parents[k]] if parents[k] >= 0 else -1 for k in order])
 
 
 def evaluated_pose(context, obj, first: int, last: int) -> np.ndarray:
