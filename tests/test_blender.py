@@ -32,6 +32,11 @@ bpy.context.preferences.addons["mocapclass_blender"].preferences.command = comma
 if take.endswith(".bvh"):
     bpy.ops.preferences.addon_enable(module="io_anim_bvh")
     bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
+elif take.endswith(".fbx"):
+    bpy.ops.preferences.addon_enable(module="io_scene_fbx")
+    bpy.context.scene.render.fps = 120
+    bpy.ops.import_scene.fbx(filepath=take)
+    bpy.context.view_layer.objects.active = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 else:  # keys on Blender's frames where the take's rate is the scene's (the glTF samples are 30 fps)
     bpy.context.scene.render.fps = 30
     bpy.ops.import_scene.gltf(filepath=take)
@@ -193,3 +198,12 @@ def test_a_rigify_rig_s_deform_bones_make_a_body_the_mapping_reads(tmp_path):
     found = json.loads(info.stdout)
     assert found["missing_core"] == [], found
     assert (found["mapping"]["left_thigh"], found["mapping"]["left_forearm"]) == ("DEF-thigh.L", "DEF-forearm.L")
+
+
+@needs_bpy
+def test_an_fbx_armature_imported_with_blender_s_importer_is_recognized(tmp_path, shared):
+    out, _ = blender(tmp_path, """
+        out["recognize"] = call(bpy.ops.mocapclass.recognize)
+        out["markers"] = [m.name for m in scene.timeline_markers]
+    """, shared / "fbx" / "cmu_07_01.fbx")
+    assert out["recognize"] == ["FINISHED"] and out["markers"] and out["markers"][0].startswith("walk "), out
