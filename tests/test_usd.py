@@ -122,3 +122,18 @@ def test_a_bvh_user_s_commands_do_not_import_pxr():
             f"read_features({str(sample('m21_walk.bvh'))!r}); print('pxr' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_stage_of_several_skeletons_is_described_a_take_a_skeleton(tmp_path):
+    convert(sample("m21_walk.bvh"), tmp_path / "walk.usda")
+    convert(sample("dataset-1_run_active_001.bvh"), tmp_path / "run.usda")
+    library = tmp_path / "library"
+    library.mkdir()
+    stage = Usd.Stage.CreateNew(str(library / "both.usda"))
+    for name in ("walk", "run"):
+        stage.DefinePrim(f"/{name}").GetReferences().AddReference(str(tmp_path / f"{name}.usda"))
+    stage.GetRootLayer().Save()
+    described = run_cli("describe", library)
+    assert described.returncode == 0 and "described 2 takes" in described.stdout, described.stdout + described.stderr
+    assert sorted(p.name for p in library.glob("*.mpeg7.xml")) == ["both.usda#_run_Skeleton.mpeg7.xml",
+                                                                   "both.usda#_walk_Skeleton.mpeg7.xml"]

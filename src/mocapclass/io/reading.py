@@ -50,4 +50,13 @@ def split_member(path: str | os.PathLike) -> tuple[str, str | None]:
     file, mark, member = path.rpartition("#")
     if mark and member and os.path.splitext(file)[1].lower() in MEMBER_EXTENSIONS and not os.path.exists(path):
         return file, member
-    return path, None  # the default: files read with a warning for each repair, their own rates
+    return path, None
+
+
+def member_name(path: str | os.PathLike, stem: bool = False) -> str:
+    """A take's file name for what is written of it (a description, a page): the file's name (its
+    stem where ``stem``), and for a take inside a file that holds several its ``#NAME``, a USD
+    prim path's ``/`` as ``_``: ``both.usda#_walk_Skeleton``."""
+    file, member = split_member(path)
+    name = os.path.splitext(os.path.basename(file))[0] if stem else os.path.basename(file)
+    return name if member is None else f"{name}#{member.replace('/', '_')}"  # the default: files read with a warning for each repair, their own rates

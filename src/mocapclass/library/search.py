@@ -25,15 +25,16 @@ from ..store.learned import LearnedStore
 from ..outputs.records import MPEG7_DTD, MPEG7_NAMESPACE, MPEG7_SUFFIX, write_mpeg7
 from .dispatch import Scheduler
 from .pipeline import recognize_takes
-from ..io.reading import AS_THEY_ARE, Reading, split_member
+from ..io.reading import AS_THEY_ARE, Reading, member_name, split_member
 from ..io.takes import collect_takes
 
 NS = {"m": MPEG7_NAMESPACE}
 
 
 def description_path(take: str) -> Path:
-    """Where :func:`describe` puts a take's description: beside it, ``TAKE.mpeg7.xml``."""
-    return Path(take).with_name(Path(take).name + MPEG7_SUFFIX)
+    """Where :func:`describe` puts a take's description: beside it, ``TAKE.mpeg7.xml`` (a take in
+    a file that holds several, ``FILE#NAME``: ``FILE#NAME.mpeg7.xml``, a USD prim path's ``/`` as ``_``)."""
+    return Path(split_member(take)[0]).with_name(member_name(take) + MPEG7_SUFFIX)
 
 
 def _take_of(spec: str) -> str:

@@ -10,6 +10,7 @@ from lxml import etree
 
 from ..body.layout import PART_ALIASES
 from ..io.files import ensure_dtd, write_atomic
+from ..io.reading import member_name
 from ..recognition.results import Recognition
 
 MPEG7_NAMESPACE = "urn:mpeg:mpeg7:schema:2001"
@@ -21,7 +22,7 @@ MPEG7_SUFFIX = ".mpeg7.xml"  # a take's description: <take name>.mpeg7.xml
 def take_file_name(take: str, suffix: str, names: set[str]) -> str:
     """The file a take's page or picture gets in a folder: ``TAKE`` + ``suffix`` (``walk.bvh`` ->
     ``walk.html``, ``walk.svg``), numbered where another take of that name took it; added to ``names``."""
-    name = Path(take).stem + suffix
+    name = member_name(take, stem=True) + suffix
     while name in names:  # takes of one name in several folders
         name = f"{Path(name).stem}_{len(names)}{suffix}"
     names.add(name)
@@ -162,7 +163,7 @@ def _segment_element(parent, result: Recognition, segment, ident: str):
 def write_mpeg7(result: Recognition, out_dir: str | os.PathLike) -> Path:
     """Write ``<take name>.mpeg7.xml`` and its DTD into ``out_dir``; return the file's path."""
     out_dir = Path(out_dir)
-    target = out_dir / (Path(result.source).name + MPEG7_SUFFIX)
+    target = out_dir / (member_name(result.source) + MPEG7_SUFFIX)
     source = os.path.relpath(os.path.abspath(result.source), os.path.abspath(out_dir)).replace(os.sep, "/")
     tree = mpeg7_tree(result, source)
     ensure_dtd(out_dir, MPEG7_DTD)
