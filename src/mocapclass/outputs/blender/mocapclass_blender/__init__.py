@@ -330,8 +330,9 @@ class MOCAPCLASS_OT_learn(bpy.types.Operator):
         try:
             if not name:
                 raise MocapclassError("give the class a name")
-            if not self.store.strip():
-                raise MocapclassError("give a store (a folder) to learn into")
+            store = self.store.strip() or ("//learned" if bpy.data.filepath else "")  # beside the .blend, as ./learned
+            if not store:
+                raise MocapclassError("give a store (a folder) to learn into, or save the .blend file (then ./learned beside it)")
             obj = active_armature(context)
             scene = context.scene
             ranges = marked_ranges(scene, name) or [(scene.frame_start, scene.frame_end)]
@@ -340,12 +341,12 @@ class MOCAPCLASS_OT_learn(bpy.types.Operator):
                 take = os.path.join(folder, f"{obj.name.replace(os.sep, '_')}.bvh")
                 write_take(context, obj, take, first, last)
                 specs = [f"{take}:{a - first}-{b - first}" for a, b in ranges]
-                run(context, ["learn", name, *specs] + store_arguments(self.store))
+                run(context, ["learn", name, *specs] + store_arguments(store))
         except MocapclassError as exc:
             self.report({"ERROR"}, f"mocapclass: {exc}")
             return {"CANCELLED"}
         self.report({"INFO"}, f"learned {name} from {len(ranges)} range{'s' if len(ranges) > 1 else ''} "
-                              f"({', '.join(f'{a}-{b}' for a, b in ranges)}) into {bpy.path.abspath(self.store)}")
+                              f"({', '.join(f'{a}-{b}' for a, b in ranges)}) into {bpy.path.abspath(store)}")
         return {"FINISHED"}
 
 
