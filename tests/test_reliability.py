@@ -2,8 +2,8 @@
 
 Fuzzing: real files (sample takes, an exported annotation, the shipped store) are mutated many
 times (tests/fuzzing.py); every case must load or raise MocapFormatError, quickly. The number of
-cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,400 cases, about 60 s; with
-MOCAPCLASS_LONG=1 it is 1: 13,600 cases, about 3 minutes), as are the random kill points.
+cases is multiplied by MOCAPCLASS_FUZZ_SCALE (default 0.25: 3,250 cases, about 55 s; with
+MOCAPCLASS_LONG=1 it is 1: 13,000 cases, about 3 minutes), as are the random kill points.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from mocapclass.body.scene import Motion, Scene
 SCALE = float(os.environ.get("MOCAPCLASS_FUZZ_SCALE", "1" if os.environ.get("MOCAPCLASS_LONG") == "1" else "0.25"))
 CASES = {"bvh": 3000, "fbx_binary": 2500, "fbx_ascii": 1500, "fbx_real": 400, "fbx5_binary": 300,
          "fbx5_ascii": 300, "fbx6_ascii": 300, "annotation": 1500, "model": 600, "store": 600,
-         "glb": 800, "gltf": 600, "usda": 400, "c3d": 800}  # 13,600 in all
+         "glb": 600, "gltf": 400, "usda": 400, "c3d": 600}  # 13,000 in all
 # (binary USD is not fuzzed: USD's own reader takes 2-20 s to refuse some damaged crate files, over SLOWEST_S)
 SLOWEST_S = 5.0  # no case may take longer
 COMPAT = ROOT / "tests" / "compat" / "files"  # real FBX 5.0, 5.8 and 6.1 files

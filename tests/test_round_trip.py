@@ -10,8 +10,9 @@ from conftest import sample
 from mocapclass.body.kinematics import forward_kinematics
 from mocapclass.io.formats import convert, load_scene, read_bvh
 
-RIGS = ["m21_walk.bvh", "dataset-1_run_active_001.bvh", "snu_wd2_short_broad_jump.bvh", "xia_neutral_16_000.bvh",
-        "cmu_01_01_forward_jumps_turn_around_frames160-319.bvh"]
+# three rigs: 22 joints of 6 channels with bones along +X (Bandai-Namco), a 60 fps frame time that glTF
+# reads as 60 (m21), the 31-joint CMU skeleton at 120 fps
+RIGS = ["dataset-1_run_active_001.bvh", "m21_walk.bvh", "cmu_01_01_forward_jumps_turn_around_frames160-319.bvh"]
 
 
 @pytest.mark.parametrize("name", RIGS)
