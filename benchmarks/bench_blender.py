@@ -13,8 +13,6 @@ recognize`` run on the BVH file as a fresh process. Issue 48's target: at most 3
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -23,31 +21,22 @@ from pathlib import Path
 
 import numpy as np
 
+from in_blender import run_scenario
 from mocapclass import read_bvh, write_bvh
 from mocapclass.body.scene import Motion, Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 
 SCENARIO = """
-import json, sys, time
-import bpy
-zip_path, take, runs, command = sys.argv[sys.argv.index("--") + 1:][:4]
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
-bpy.ops.preferences.addon_enable(module="mocapclass_blender")
-bpy.context.preferences.addons["mocapclass_blender"].preferences.command = command
-bpy.ops.preferences.addon_enable(module="io_anim_bvh")
-bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
+import time
 spent = []
-for _ in range(int(runs)):
-    for marker in list(bpy.context.scene.timeline_markers):
-        bpy.context.scene.timeline_markers.remove(marker)
+for _ in range(int(extra[0])):
+    for marker in list(scene.timeline_markers):
+        scene.timeline_markers.remove(marker)
     start = time.perf_counter()
     bpy.ops.mocapclass.recognize()
     spent.append(time.perf_counter() - start)
-print("OUT " + json.dumps({"seconds": spent, "markers": len(bpy.context.scene.timeline_markers)}), flush=True)
-import os
-os._exit(0)
+out.update(seconds=spent, markers=len(scene.timeline_markers))
 """
 
 
@@ -62,17 +51,11 @@ def main() -> None:
     command = f"{sys.executable} -m mocapclass"
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        take, addon, script = folder / "long.bvh", folder / "addon.zip", folder / "scenario.py"
+        take = folder / "long.bvh"
         write_bvh(long, take)
-        subprocess.run([sys.executable, "-m", "mocapclass", "blender-addon", str(addon)], check=True, capture_output=True)
-        script.write_text(SCENARIO)
-        env = dict(os.environ, BLENDER_USER_SCRIPTS=str(folder / "scripts"), BLENDER_USER_CONFIG=str(folder / "config"))
-        done = subprocess.run([sys.executable, str(script), "--", str(addon), str(take), str(args.runs), command],
-                              capture_output=True, text=True, env=env)
-        line = next((x for x in done.stdout.splitlines() if x.startswith("OUT ")), None)
-        if line is None:
+        addon_s, done = run_scenario(SCENARIO, folder, take, str(args.runs), command=command)
+        if addon_s is None:
             sys.exit(f"the Blender scenario failed:\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}")
-        addon_s = json.loads(line[4:])
         cli = []
         for _ in range(args.runs):
             start = time.perf_counter()

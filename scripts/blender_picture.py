@@ -14,8 +14,6 @@ put side by side.
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -23,25 +21,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_joined import join  # noqa: E402
+from in_blender import run_scenario  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 
 TAKES = ["dataset-1_walk_normal_001.bvh", "dataset-1_run_active_001.bvh", "dataset-1_walk_normal_001.bvh"]
 
 BLENDER = r'''
-import bpy, sys, math, numpy as np
-zip_path, take, command, out = sys.argv[sys.argv.index("--") + 1:][:4]
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
-bpy.ops.preferences.addon_enable(module="mocapclass_blender")
-bpy.context.preferences.addons["mocapclass_blender"].preferences.command = command
-bpy.ops.preferences.addon_enable(module="io_anim_bvh")
-bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
-scene = bpy.context.scene
-obj = bpy.context.active_object
+import math
+import numpy as np
+out_prefix = extra[0]
 bpy.ops.mocapclass.recognize()
 markers = sorted(((m.frame, m.name) for m in scene.timeline_markers))
-print("MARKERS", markers)
-# a body to render, made anew at each frame: a tube along each posed bone (a skin modifier on its edges)
+out["markers"] = markers
+# a body to render, made anew at each frame: a bevelled curve from each joint to its parent
 world = np.array(obj.matrix_world)
 heads0 = np.array([world @ np.append(np.array(b.head), 1) for b in obj.pose.bones if b.parent])[:, :3]
 height = float(np.ptp(heads0[:, 2]))
@@ -80,19 +72,18 @@ for frame, name in markers + [(scene.frame_end, "")][:0]:
     cam.location = (centre[0] + 2.6 * height, centre[1], centre[2] + 0.2 * height); cam.rotation_euler = (math.radians(86), 0, math.radians(90))
     label.location = (centre[0], centre[1], pts[:, 2].max() + 0.12 * height); label.rotation_euler = (math.radians(90), 0, math.radians(90))
     text_data.body = f"frame {frame}: {name}"
-    scene.render.filepath = f"{out}_{frame}.png"
+    scene.render.filepath = f"{out_prefix}_{frame}.png"
     bpy.ops.render.render(write_still=True)
     frames.append(scene.render.filepath)
-print("FRAMES", frames)
+out["frames"] = frames
 # the frames side by side, one picture
 images = [bpy.data.images.load(f) for f in frames]
 w, h = images[0].size
 strip = np.concatenate([np.array(im.pixels[:]).reshape(h, w, 4) for im in images], axis=1)
 joined = bpy.data.images.new("strip", width=w * len(images), height=h, alpha=True)
 joined.pixels[:] = strip.ravel()
-joined.filepath_raw = out + ".png"; joined.file_format = "PNG"; joined.save()
-print("STRIP", out + ".png")
-import os; os._exit(0)
+joined.filepath_raw = out_prefix + ".png"; joined.file_format = "PNG"; joined.save()
+out["picture"] = out_prefix + ".png"
 '''
 
 
@@ -102,19 +93,12 @@ def main() -> None:
         folder = Path(folder)
         scene, _ = join([ROOT / "data" / "samples" / t for t in TAKES], 0.2)
         write_bvh(scene, folder / "walk_run_walk.bvh")
-        subprocess.run([sys.executable, "-m", "mocapclass", "blender-addon", str(folder / "addon.zip")], check=True,
-                       capture_output=True)
-        (folder / "picture.py").write_text(BLENDER)
-        env = dict(os.environ, BLENDER_USER_SCRIPTS=str(folder / "scripts"), BLENDER_USER_CONFIG=str(folder / "config"))
-        done = subprocess.run([sys.executable, str(folder / "picture.py"), "--", str(folder / "addon.zip"),
-                               str(folder / "walk_run_walk.bvh"), f"{sys.executable} -m mocapclass",
-                               str(out.with_suffix(""))], capture_output=True, text=True, env=env)
-        said = [line for line in done.stdout.splitlines() if line.startswith(("MARKERS", "STRIP"))]
-        if len(said) < 2:
+        said, done = run_scenario(BLENDER, folder, folder / "walk_run_walk.bvh", str(out.with_suffix("")))
+        if said is None:
             sys.exit(done.stdout[-2000:] + done.stderr[-2000:])
-        print("\n".join(said))
-        for frame in out.parent.glob(out.stem + "_*.png"):
-            frame.unlink()
+        print(f"markers {said['markers']}; {said['picture']}")
+        for frame in said["frames"]:
+            Path(frame).unlink()
 
 
 if __name__ == "__main__":

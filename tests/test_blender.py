@@ -8,72 +8,26 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
-import subprocess
 import sys
-import textwrap
+from pathlib import Path
 
 import pytest
 
 from conftest import run_cli, sample
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from in_blender import run_scenario  # noqa: E402
+
 needs_bpy = pytest.mark.skipif(importlib.util.find_spec("bpy") is None,
                                 reason="bpy (Blender as a Python module) is not installed: pip install bpy==4.2.0 "
                                        "(Python 3.11), as .ci/run does")
 
-SETUP = """
-import json, sys
-import bpy
-zip_path, take, store, command = sys.argv[sys.argv.index("--") + 1:][:4]
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
-bpy.ops.preferences.addon_enable(module="mocapclass_blender")
-bpy.context.preferences.addons["mocapclass_blender"].preferences.command = command
-if take.endswith(".bvh"):
-    bpy.ops.preferences.addon_enable(module="io_anim_bvh")
-    bpy.ops.import_anim.bvh(filepath=take, update_scene_duration=True, update_scene_fps=True)
-elif take.endswith(".fbx"):
-    bpy.ops.preferences.addon_enable(module="io_scene_fbx")
-    bpy.context.scene.render.fps = 120
-    bpy.ops.import_scene.fbx(filepath=take)
-    bpy.context.view_layer.objects.active = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
-else:  # keys on Blender's frames where the take's rate is the scene's (the glTF samples are 30 fps)
-    bpy.context.scene.render.fps = 30
-    bpy.ops.import_scene.gltf(filepath=take)
-    bpy.context.view_layer.objects.active = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
-scene = bpy.context.scene
-obj = bpy.context.active_object
-out = {}
-
-
-def call(operator, **options):
-    # an operator's result; one that reports an error raises in a script (in the UI it shows in the
-    # status bar): its report printed, CANCELLED returned
-    try:
-        return sorted(operator(**options))
-    except RuntimeError as exc:
-        print(str(exc).strip())
-        return ["CANCELLED"]
-"""
-
-
 def blender(tmp_path, scenario: str, take, store=None, command=None) -> tuple[dict, str]:
-    """Run SETUP and ``scenario`` in a fresh Blender; what the scenario put in ``out``, and its output."""
-    addon = tmp_path / "mocapclass_blender.zip"
-    if not addon.exists():
-        made = run_cli("blender-addon", addon)
-        assert made.returncode == 0, made.stderr
-    script = tmp_path / "scenario.py"
-    # out, then leave at once: bpy's teardown at exit can crash after the glTF importer ran
-    script.write_text(SETUP + textwrap.dedent(scenario)
-                      + '\nprint("OUT " + json.dumps(out), flush=True)\nimport os\nos._exit(0)\n')
-    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp_path / "scripts"), BLENDER_USER_CONFIG=str(tmp_path / "config"))
-    done = subprocess.run([sys.executable, str(script), "--", str(addon), str(take), str(store or tmp_path / "store"),
-                           command or f"{sys.executable} -m mocapclass"], capture_output=True, text=True, env=env,
-                          timeout=600)
-    lines = [line for line in done.stdout.splitlines() if line.startswith("OUT ")]
-    assert done.returncode == 0 and lines, done.stdout[-2000:] + done.stderr[-2000:]
-    return json.loads(lines[-1][4:]), done.stdout
+    """Run ``scenario`` in a fresh Blender (``in_blender.run_scenario``; ``extra[0]``: the store);
+    what it put in ``out``, and its output."""
+    out, done = run_scenario(scenario, tmp_path, take, str(store or tmp_path / "store"), command=command, timeout=600)
+    assert done.returncode == 0 and out is not None, done.stdout[-2000:] + done.stderr[-2000:]
+    return out, done.stdout
 
 
 def test_the_zip_holds_one_add_on_folder_blender_installs(tmp_path):
@@ -97,7 +51,7 @@ def test_recognize_marks_the_segments_and_learn_adds_the_class(tmp_path):
         out["segments"] = [(s["class"], s["start_frame"], s["end_frame"]) for s in kept["segments"]]
         out["best"] = kept["best"]["class"]
         out["frame_kept"] = scene.frame_current == frame
-        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=sys.argv[-2])
+        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=extra[0])
     """, sample("snu_wd2_WalkForwardNormal00.bvh"))
     assert out["recognize"] == ["FINISHED"] and out["best"] == "walk" and out["frame_kept"]
     assert out["markers"] and out["markers"][0][0].startswith("walk ")
@@ -114,7 +68,7 @@ def test_learn_takes_each_range_between_a_marker_name_and_name_end(tmp_path):
     out, said = blender(tmp_path, """
         for name, frame in (("stroll", 5), ("stroll end", 70), ("stroll", 90), ("stroll end", 150)):
             scene.timeline_markers.new(name, frame=frame)
-        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=sys.argv[-2])
+        out["learn"] = call(bpy.ops.mocapclass.learn, class_name="stroll", store=extra[0])
     """, sample("m21_walk.bvh"))
     assert out["learn"] == ["FINISHED"] and "learned stroll from 2 ranges (5-70, 90-150)" in said
     assert "stroll" in run_cli("classes", "--store", tmp_path / "store").stdout
@@ -140,8 +94,8 @@ def test_a_failing_operator_reports_and_leaves_the_scene_as_it_was(tmp_path):
         bpy.context.view_layer.objects.active = None
         out["no_armature"] = call(bpy.ops.mocapclass.recognize)
         bpy.context.view_layer.objects.active = obj
-        out["no_name"] = call(bpy.ops.mocapclass.learn, class_name=" ", store=sys.argv[-2])
-        out["bad_store"] = call(bpy.ops.mocapclass.recognize, store=sys.argv[-2] + "/not-a-store")
+        out["no_name"] = call(bpy.ops.mocapclass.learn, class_name=" ", store=extra[0])
+        out["bad_store"] = call(bpy.ops.mocapclass.recognize, store=extra[0] + "/not-a-store")
         out["markers"] = len(scene.timeline_markers)
     """, sample("m21_walk.bvh"), command="/nowhere/mocapclass")
     assert out["no_cli"] == out["no_armature"] == out["no_name"] == out["bad_store"] == ["CANCELLED"]
@@ -191,7 +145,7 @@ def test_a_rigify_rig_s_deform_bones_make_a_body_the_mapping_reads(tmp_path):
         rig = next(o for o in scene.objects if o.type == "ARMATURE" and o.name not in (meta.name, obj.name))
         _, names, parents = addon.take_bones(rig)
         out["roots"] = [n for n, p in zip(names, parents) if p < 0]
-        addon.write_take(bpy.context, rig, sys.argv[-2] + ".bvh", 1, 10)
+        addon.write_take(bpy.context, rig, extra[0] + ".bvh", 1, 10)
     """, sample("m21_walk.bvh"))
     assert out["roots"] == ["DEF-spine"]
     info = run_cli("info", "--json", tmp_path / "store.bvh")
