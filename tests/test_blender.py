@@ -152,6 +152,7 @@ def test_a_rigify_rig_s_deform_bones_make_a_body_the_mapping_reads(tmp_path):
     found = json.loads(info.stdout)
     assert found["missing_core"] == [], found
     assert (found["mapping"]["left_thigh"], found["mapping"]["left_forearm"]) == ("DEF-thigh.L", "DEF-forearm.L")
+    assert found["mapping"]["head"] == "DEF-spine.006"  # the bone that holds the face, not a forehead's
 
 
 @needs_bpy

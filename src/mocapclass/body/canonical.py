@@ -244,7 +244,7 @@ def map_joints(scene: Scene, positions: np.ndarray | None = None, up: str | None
             neck_branch = max(rest, key=lambda c: float(np.mean(positions[:, chains[c][1]] @ up)))
         arm_branches = sorted((c for c in kids if c != neck_branch), key=lambda c: -tree.size[c])[:2]
         arms = [tree.chain(b) for b in arm_branches]
-        _map_neck(words, chains[neck_branch][0], joints, methods)
+        _map_neck(words, chains[neck_branch][0], joints, methods, tree)
 
     # Roles along each limb, then sides.
     leg_roles = [_limb_roles(words, tree, path, end, LEG_ROLES) for path, end in legs]
@@ -291,12 +291,16 @@ def _trunk(joint_count: int, branches, not_a_leg, named_hips) -> tuple[int, int,
     return None
 
 
-def _map_neck(skeleton, path, joints, methods):
+def _map_neck(skeleton, path, joints, methods, tree=None):
+    """The head (a joint named so, not a forehead; else the first joint of the neck's chain that
+    holds a face rig, three or more branches: Rigify's DEF-spine.006; else the chain's end) and the
+    neck before it."""
     stems = [name_stem(skeleton.names[j]) for j in path]
-    head = next((j for j, s in zip(path, stems) if "head" in s), None)
+    head = next((j for j, s in zip(path, stems) if re.search(r"(?<!fore)head", s)), None)
     method = "name"
     if head is None:
-        head, method = path[-1], "topology"
+        face = [j for j in path if tree is not None and len(tree.children[j]) >= 3]
+        head, method = (face[0] if face else path[-1]), "topology"
     joints["head"], methods["head"] = head, method
     before = path[:path.index(head)]
     neck = next((j for j in before if "neck" in name_stem(skeleton.names[j])), None)
