@@ -29,9 +29,9 @@ import urllib.parse
 import numpy as np
 
 from ...errors import MocapFormatError
-from ...body.scene import POSITION_CHANNELS, ROTATION_CHANNELS, Scene
+from ...body.scene import POSITION_CHANNELS, Scene
 from .bvh_hierarchy import LARGEST_VALUE
-from .world import BVH_ORDER, rigid, rotation, scaling, translation, world_scene
+from .world import BVH_ORDER, local_motion, rigid, rotation, scaling, translation, world_scene
 
 COMPONENT_TYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
 NORMALIZED_BY = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
@@ -398,15 +398,15 @@ def write_gltf(scene: Scene, path: str | os.PathLike) -> None:
     """Write a scene as glTF 2.0 (see the module docstring): ``.glb`` binary, else JSON with its
     buffer inside."""
     import pygltflib
-    from scipy.spatial.transform import Rotation
     path = os.fspath(path)
     skeleton, motion = scene.skeleton, scene.motion
     frames = motion.frame_count
     chunks, views, accessors = [], [], []
+    translations, rotations = local_motion(scene)
 
     def add(values: np.ndarray, kind: str, bounds: bool = False) -> int:
         data = np.ascontiguousarray(values, dtype="<f4")
-        offset = sum(len(c) for c in chunks)
+        offset = views[-1].byteOffset + len(chunks[-1]) if chunks else 0
         chunks.append(data.tobytes() + b"\0" * (-data.nbytes % 4))
         views.append(pygltflib.BufferView(buffer=0, byteOffset=offset, byteLength=data.nbytes))
         extra = {"min": data.min(axis=0).reshape(-1).tolist(), "max": data.max(axis=0).reshape(-1).tolist()} if bounds else {}
@@ -417,16 +417,8 @@ def write_gltf(scene: Scene, path: str | os.PathLike) -> None:
     times = add(np.arange(frames, dtype=float) * motion.frame_time_s, "SCALAR", bounds=True)
     nodes, channels, samplers = [], [], []
     for j, name in enumerate(skeleton.names):
-        layout, start = skeleton.channels[j], skeleton.channel_starts[j]
-        columns = motion.values[:, start:start + len(layout)]
-        turns = [(c[0], columns[:, k]) for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
-        quaternions = (Rotation.from_euler("".join(a for a, _ in turns), np.column_stack([v for _, v in turns]),
-                                           degrees=True).as_quat() if turns else np.tile([0.0, 0, 0, 1], (frames, 1)))
-        moved = skeleton.offsets[j] * np.ones((frames, 1))
-        for axis, channel in enumerate(POSITION_CHANNELS):
-            if channel in layout:
-                moved[:, axis] = columns[:, layout.index(channel)]
-        node = pygltflib.Node(name=name, translation=(moved[0] / METRES).tolist(),
+        layout, quaternions, moved = skeleton.channels[j], rotations[:, j], translations[:, j]
+        node = pygltflib.Node(name=name, translation=((moved[0] if frames else skeleton.offsets[j]) / METRES).tolist(),
                               rotation=quaternions[0].tolist() if frames else [0.0, 0, 0, 1])
         nodes.append(node)
         for what, values, kind in (("rotation", quaternions, "VEC4"), ("translation", moved / METRES, "VEC3")):

@@ -30,9 +30,9 @@ import tempfile
 import numpy as np
 
 from ...errors import MocapFormatError
-from ...body.scene import POSITION_CHANNELS, ROTATION_CHANNELS, Scene
+from ...body.scene import Scene
 from .bvh_hierarchy import LARGEST_VALUE
-from .world import BVH_ORDER, rigid, world_scene
+from .world import BVH_ORDER, local_motion, rigid, world_scene
 
 END_SITES = "mocapclass:endSites"  # the custom attribute of a Skeleton this writer lists its End Sites in
 MAX_FRAMES = 10_000_000
@@ -225,7 +225,6 @@ def _joint_paths(skeleton) -> list[str]:
 def write_usd(scene: Scene, path: str | os.PathLike) -> None:
     """Write a scene as USD skeletal animation (see the module docstring)."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
-    from scipy.spatial.transform import Rotation
     path = os.fspath(path)
     skeleton, motion = scene.skeleton, scene.motion
     frames = motion.frame_count
@@ -251,21 +250,10 @@ def write_usd(scene: Scene, path: str | os.PathLike) -> None:
     joints = Vt.TokenArray(paths)
     skel.CreateJointsAttr(joints)
     skel.CreateJointNamesAttr(Vt.TokenArray(names))
-    translations = np.empty((frames, len(names), 3))
-    quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (frames, len(names), 1))  # x, y, z, w
-    for j in range(len(names)):
-        translations[:, j] = offsets[j]
-        if j >= skeleton.joint_count:
-            continue
-        layout, start = skeleton.channels[j], skeleton.channel_starts[j]
-        columns = motion.values[:, start:start + len(layout)]
-        for axis, channel in enumerate(POSITION_CHANNELS):
-            if channel in layout:
-                translations[:, j, axis] = columns[:, layout.index(channel)]
-        turns = [(c[0], columns[:, k]) for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
-        if turns and frames:
-            quaternions[:, j] = Rotation.from_euler("".join(a for a, _ in turns), np.column_stack([v for _, v in turns]),
-                                                    degrees=True).as_quat()
+    moved, turned = local_motion(scene)  # the End Sites after the joints: their offsets, no rotation
+    ends = len(names) - skeleton.joint_count
+    translations = np.concatenate([moved, np.repeat(skeleton.end_site_offsets[None], frames, axis=0)], axis=1)
+    quaternions = np.concatenate([turned, np.tile([0.0, 0.0, 0.0, 1.0], (frames, ends, 1))], axis=1)  # x, y, z, w
     rest = [Gf.Matrix4d(1.0).SetTranslate(Gf.Vec3d(*map(float, offsets[j]))) for j in range(len(names))]
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray(rest))
     world_rest = []

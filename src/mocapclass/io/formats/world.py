@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...body.scene import POSITION_CHANNELS, Motion, Scene, Skeleton
+from ...body.scene import POSITION_CHANNELS, ROTATION_CHANNELS, Motion, Scene, Skeleton
 
 
 def euler_matrices(angles_deg: np.ndarray, order: str) -> np.ndarray:
@@ -70,6 +70,27 @@ def angles_of(r: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
         flipped = np.concatenate([[False], np.cumsum(switch) % 2 == 1])
         one[flipped] = other[flipped]
     return np.unwrap(one, period=360.0, axis=0)
+
+
+def local_motion(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """What the writers of node-tree formats (glTF, USD) key: each joint's local translation
+    (F, J, 3: its position channels where it has them, else its offset) and rotation as a
+    quaternion (F, J, 4: x, y, z, w) of its rotation channels, in the scene's units."""
+    from scipy.spatial.transform import Rotation
+    skeleton, values = scene.skeleton, scene.motion.values
+    frames = len(values)
+    translations = np.repeat(skeleton.offsets[None], frames, axis=0)
+    quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (frames, skeleton.joint_count, 1))
+    for j, layout in enumerate(skeleton.channels):
+        columns = values[:, skeleton.channel_starts[j]:skeleton.channel_starts[j] + len(layout)]
+        for axis, channel in enumerate(POSITION_CHANNELS):
+            if channel in layout:
+                translations[:, j, axis] = columns[:, layout.index(channel)]
+        turns = [k for k, c in enumerate(layout) if c in ROTATION_CHANNELS]
+        if turns and frames:
+            quaternions[:, j] = Rotation.from_euler("".join(layout[k][0] for k in turns), columns[:, turns],
+                                                    degrees=True).as_quat()
+    return translations, quaternions
 
 
 BVH_ORDER = "YXZ"  # Y applied first: BVH's usual ``Zrotation Xrotation Yrotation``
