@@ -39,7 +39,8 @@ class Reading:
 
 AS_THEY_ARE = Reading()
 
-# files that hold several takes, one chosen as FILE#NAME (a glTF file's animations)
+# files that hold several takes, one chosen as FILE#NAME (a glTF file's animations, a USD stage's
+# skeletons), whose readers sample them at a rate (--fps) rather than retime them
 MEMBER_EXTENSIONS = (".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz")
 
 

@@ -10,7 +10,7 @@ from dataclasses import replace
 
 from ...errors import MocapFormatError, RepairWarning
 from ...body.scene import Scene
-from ..reading import AS_THEY_ARE, Reading, split_member
+from ..reading import AS_THEY_ARE, MEMBER_EXTENSIONS, Reading, split_member
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
 from .fbx import read_fbx
@@ -23,8 +23,6 @@ from .usd import read_usd, write_usd
 READERS = {".bvh": read_bvh, ".fbx": read_fbx, ".amc": read_amc, ".asf": read_asf_take, ".gltf": read_gltf,
            ".glb": read_gltf, ".usd": read_usd, ".usda": read_usd, ".usdc": read_usd, ".usdz": read_usd,
            ".c3d": read_c3d}
-# readers of files that hold several takes (FILE#NAME chooses one) and sample them at a rate (--fps)
-SAMPLING_READERS = (read_gltf, read_usd)
 # what a folder scan picks up (an .asf is a skeleton, not a take)
 TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc", ".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz", ".c3d")
 
@@ -32,7 +30,7 @@ TAKE_EXTENSIONS = (".bvh", ".fbx", ".amc", ".gltf", ".glb", ".usd", ".usda", ".u
 def takes_in(path: str) -> list[str]:
     """The takes of a motion file found in a folder: the file, or ``FILE#NAME`` for each of the
     takes of a file that holds several (a glTF file's animations)."""
-    if READERS.get(os.path.splitext(path)[1].lower()) not in SAMPLING_READERS:
+    if os.path.splitext(path)[1].lower() not in MEMBER_EXTENSIONS:
         return [path]
     try:
         contents = load_contents(path)
@@ -63,13 +61,13 @@ def load_scene(path: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Scene
     strict = reading.strict
     if reader is read_amc:
         scene = reader(path, strict=strict, skeleton=reading.skeleton)
-    elif reader in SAMPLING_READERS:  # sampled at --fps, not retimed
+    elif ext in MEMBER_EXTENSIONS:  # files of several takes, sampled at --fps, not retimed
         scene = reader(path, strict=strict, member=member, fps=reading.fps)
     else:
         scene = reader(path, strict=strict)
     for repair in scene.warnings:
         warnings.warn(RepairWarning(repair), stacklevel=2)
-    if reading.fps is not None and reader not in SAMPLING_READERS:
+    if reading.fps is not None and ext not in MEMBER_EXTENSIONS:
         scene = replace(scene, motion=replace(scene.motion, frame_time_s=1.0 / reading.fps))
     return scene
 

@@ -250,11 +250,12 @@ def _channels(path: str, doc, blobs, animation, count: int) -> list[tuple[int, s
     return out
 
 
-def _contents(path: str, doc, blobs) -> list[dict]:
-    """Every animation of the file: its name, frames and rate (what ``info`` lists)."""
+def _contents(path: str, doc, blobs, channels_of: list | None = None) -> list[dict]:
+    """Every animation of the file: its name, frames and rate (what ``info`` lists);
+    ``channels_of``: each animation's :func:`_channels`, where read already."""
     out = []
     for k, animation in enumerate(doc.animations or []):
-        channels = _channels(path, doc, blobs, animation, len(doc.nodes))
+        channels = _channels(path, doc, blobs, animation, len(doc.nodes)) if channels_of is None else channels_of[k]
         inputs = [keys for _, _, keys, _, _ in channels]
         rate = _frame_rate(inputs)
         span = (max(t[-1] for t in inputs) - min(t[0] for t in inputs)) if inputs else 0.0
@@ -311,11 +312,12 @@ def read_gltf(path: str | os.PathLike, strict: bool = False, member: str | None 
     count = len(doc.nodes)
     parent = _hierarchy(path, doc)
     chosen = _animation_index(path, doc, member)
-    contents = _contents(path, doc, blobs)
+    channels_of = [_channels(path, doc, blobs, animation, count) for animation in doc.animations or []]
+    contents = _contents(path, doc, blobs, channels_of)
     if chosen is not None and len(contents) > 1 and member is None:
         notes.append(f"{path}: holds {len(contents)} animations ({', '.join(c['name'] for c in contents)}); "
                      f"read the first, {contents[0]['name']!r} (choose one as FILE#NAME)")
-    channels = [] if chosen is None else _channels(path, doc, blobs, doc.animations[chosen], count)
+    channels = [] if chosen is None else channels_of[chosen]
     skins = [s for s in doc.skins or [] if s.joints]
     if skins:
         skin = max(skins, key=lambda s: len(s.joints))
