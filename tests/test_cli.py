@@ -206,7 +206,7 @@ def test_demo():
 def test_json_for_every_shared_take(shared, tmp_path):
     result = run_cli("recognize", "-r", "--json", "--jobs", "2", "--store", ROOT / "learned", shared)
     records = [json.loads(line) for line in result.stdout.splitlines()]
-    takes = list(shared.rglob("*.bvh")) + list(shared.rglob("*.fbx"))
+    takes = [t for ext in ("bvh", "fbx", "amc") for t in shared.rglob(f"*.{ext}")]
     assert len(records) == len(takes)
     for record in records:
         assert set(record) == {"file", "frames", "fps", "duration_s", "best", "segments", "unknown_frames", "store"}, record
@@ -304,5 +304,5 @@ def test_classes_show_leave_one_out_and_an_older_store_still_reads(tmp_path):
     learned = run_cli("learn", "hop", "--store", store, *_sample_files("jump")[:2])
     assert learned.returncode == 0, learned.stderr
     assert "store: leave-one-out (each sample left out alone: " in learned.stdout  # its samples' rigs not kept
-    assert 'format="4"' in (store / "learned_data.xml").read_text()
+    assert 'format="5"' in (store / "learned_data.xml").read_text()
     assert json.loads(run_cli("classes", "--store", store, "--json").stdout)[0]["leave_one_out"]["samples"] == 6

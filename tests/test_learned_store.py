@@ -65,13 +65,14 @@ def test_relearning_replaces_only_that_class(tmp_path, models):
     old_walk = next(n.data_file for n in store.classes() if n.path == "walk")
     store.save("walk", models["run"])  # a different model under the same name
     after = {p.name: p.read_bytes() for p in tmp_path.glob("*.motion")}
-    assert old_walk not in after
-    assert {k: v for k, v in before.items() if k != old_walk} == {k: v for k, v in after.items()
-                                                                    if k in before}
+    assert before == {k: v for k, v in after.items() if k in before}  # the old walk kept with the version before
+    assert LearnedStore(tmp_path).check()[1] == []  # which undo restores: no file unused
     loaded = store.load()
     _assert_equal(loaded["walk"], models["run"])
     _assert_equal(loaded["jump"], models["jump"])
     assert [n.path for n in store.classes()] == ["walk", "run", "jump"]  # order kept
+    store.save("jump", models["walk"])  # the next change: the version holding the old walk goes
+    assert not (tmp_path / old_walk).exists() and not (tmp_path / (old_walk + ".npz")).exists()
 
 
 def test_nested_and_cyclic_classes_round_trip(tmp_path, models):
@@ -91,6 +92,11 @@ def test_nested_and_cyclic_classes_round_trip(tmp_path, models):
     assert "walk/step_left" in store.load()
     assert store.forget("walk") == ["walk", "walk/step_left"]
     assert set(store.load()) == {"dance/salsa/basic"}
+    assert len(list(tmp_path.glob("*.motion"))) == 3  # walk's and step_left's kept with the version before
+    store.undo()
+    assert set(store.load()) == {"walk", "walk/step_left", "dance/salsa/basic"}
+    store.forget("walk")
+    store.save("dance/salsa/basic", models["jump"])  # the next change: nothing names the forgotten classes' files
     assert len(list(tmp_path.glob("*.motion"))) == 1
     assert store.forget("nope") == []
 
@@ -191,4 +197,6 @@ def test_a_data_file_reads_back_from_its_binary_copy_only_while_its_text_is_unch
     motion_file.load_model(other)
     shutil.copy(other.with_name(other.name + ".npz"), copy)  # run's copy beside walk's text
     _assert_equal(motion_file.load_model(data), parsed)
-    assert store.forget("run") == ["run"] and not other.with_name(other.name + ".npz").exists()
+    assert store.forget("run") == ["run"] and other.with_name(other.name + ".npz").exists()  # kept for undo
+    store.save("walk", models["run"])  # the next change: nothing names run's files
+    assert not other.exists() and not other.with_name(other.name + ".npz").exists()

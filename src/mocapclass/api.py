@@ -124,9 +124,7 @@ class Classifier:
     def save(self, store: str | os.PathLike | LearnedStore) -> LearnedStore:
         """Save every learned class into a store (created if missing); returns the store."""
         store = store if isinstance(store, LearnedStore) else LearnedStore(store)
-        for name, model in self.models_.items():
-            store.save(name, model)
-        measure_store(store, self.parameters)
+        store.update(self.models_, parameters=self.parameters)
         return store
 
     # --- recognizing ---------------------------------------------------------------------------
@@ -211,14 +209,7 @@ def measure_store(store: LearnedStore, parameters: Parameters | None = None) -> 
     stretch names it; keep the decider chosen and each class's figures in the store (what
     ``mocapclass classes`` shows), with the operating point they were measured at (``parameters``,
     by default the store's own). Returns the recognizer over the store's classes (None: no classes)."""
-    models = store.load()
-    if not models:
-        return None
-    parameters = store.parameters() if parameters is None else parameters
-    recognizer = Recognizer(parameters=parameters).fit(models, shipped_background())
-    store.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(), parameters,
-                        recognizer.left_out())
-    return recognizer
+    return store.update(parameters=parameters).recognizer
 
 
 def unknown_stretches(results: Iterable[TakeResult], min_s: float = 1.0) -> list[str]:
@@ -237,12 +228,8 @@ def learn_unknown(name: str, stretches: list[str], target: LearnedStore, models:
     starts with the classes that were used (``models``), so it recognizes them and the new one."""
     if not stretches:
         raise ValueError(f"nothing unknown to learn as {name}")
-    if not target.exists():
-        for existing, model in models.items():
-            target.save(existing, model)
     model, _ = learn_class(name, stretches, reading=reading)
-    target.save(name, model)
-    measure_store(target)
+    target.update({**({} if target.exists() else models), name: model})
     return model
 
 

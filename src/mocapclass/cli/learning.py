@@ -41,17 +41,38 @@ def cmd_learn(args) -> int:
     store = LearnedStore(args.store)
     if not args.no_save and store.exists():
         store.classes()  # an unusable store stops us before any work
+    onto = None
+    if args.add:
+        given = [o for o, v in (("--keyposes", args.keyposes), ("--tau", args.tau), ("--delta", args.delta),
+                                ("--cyclic", args.cyclic), ("--parts", args.parts)) if v]
+        if given:
+            print_error(f"learn --add: {', '.join(given)} cannot be given: the samples are added with the "
+                        f"class's own key poses, cyclic flag and parts")
+            return EXIT_BAD_INPUT
+        onto = (store.load() if store.exists() else {}).get(args.class_path)
+        if onto is None:
+            known = [node.path for node in store.flat()] if store.exists() else []
+            print_error(f"learn --add: no class {args.class_path!r} in {store.directory}/ to add to"
+                        + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)")
+                        + f"; learn it without --add")
+            return EXIT_BAD_INPUT
+    return keeping_word(store, lambda: learn_takes(args, store, parts, onto))
+
+
+def learn_takes(args, store, parts, onto) -> int:
+    from ..library.pipeline import learn_class
 
     def progress(done, total, spec):
         print(f"  [{done}/{total}] {spec}", file=sys.stderr)
 
     from ..outputs.records import counted
-    print(f"learning {args.class_path} from {counted(len(args.files), 'take')}", file=sys.stderr)
+    print(f"{'adding' if onto else 'learning'} {args.class_path} from {counted(len(args.files), 'take')}"
+          + (f" to its {counted(len(onto.exemplars), 'sample')}" if onto else ""), file=sys.stderr)
     started = time.perf_counter()
     try:
-        model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes, tau=args.tau,
+        model, takes = learn_class(args.class_path, args.files, keyposes=args.keyposes or "reversal", tau=args.tau,
                                    delta=args.delta, cyclic=args.cyclic, progress=progress,
-                                   reading=reading(args))
+                                   reading=reading(args), onto=onto)
     except MocapFormatError as exc:
         print_error(f"{exc}; nothing learned")
         return EXIT_BAD_INPUT
@@ -64,24 +85,59 @@ def cmd_learn(args) -> int:
     print(f"{args.class_path}: {counted(len(takes), 'take')}, mean length {frames:.0f} frames ({seconds:.2f} s), "
           f"{model.length} key poses in the model, learned in {elapsed:.3f} s "
           f"(model {model.learning_time_s:.3f} s)")
-    model.parts = parts
+    if onto is None:
+        model.parts = parts
     from ..recognition.model import class_parts
     on = class_parts(model)
     ranked = ", ".join(f"{g} {w:.2f}" for g, w in (model.ranked_importances(on) or model.ranked_importances())[:args.top])
     print(f"  most important on its parts: {ranked} (a joint's weight: how alike its samples move it, 1 the most)")
     print(f"  body parts: {parts_text(model)}")
-    return saved(store, {args.class_path: model}, args.no_save)
+    return saved(store, {args.class_path: model}, args.no_save, frozenset([args.class_path] if onto else []))
 
 
-def saved(store, models: dict, no_save: bool) -> int:
-    """Save ``models`` into the store together (unless ``no_save``), measure it, and say so."""
-    from ..api import measure_store
+def keeping_word(store, work) -> int:
+    """Run ``work`` (a command that changes ``store``); interrupted, say whether the store is as it
+    was or wholly the new version (a change lands whole or not at all: LearnedStore.update)."""
+    before = store.version()
+    try:
+        return work()
+    except KeyboardInterrupt:
+        if store.version() == before:
+            print_error(f"interrupted: nothing saved; {store.directory}/ is as it was")
+        else:
+            print_error(f"interrupted after saving: {store.xml_path} holds the new version whole, measured "
+                        f"('mocapclass undo --store {store.directory}' restores the one before)")
+        return 130
+
+
+def saved(store, models: dict, no_save: bool, grown: frozenset = frozenset()) -> int:
+    """Save ``models`` into the store as one change (unless ``no_save``), measured first, and say
+    what changed: classes added, replaced (with how many samples they had) or ``grown`` (samples added)."""
+    from ..outputs.records import counted
+    from ..store.learned import shipped_store
     if no_save:
         print("  not saved (--no-save)")
         return 0
-    store.save_all(models)
+    new_store = not store.exists()
+    shipped = shipped_store()
+    print("  measuring the store (each sample left out in turn)", file=sys.stderr)
+    change = store.update(models)
     print(f"  saved to {store.xml_path}")
-    recognizer = measure_store(store)
+    for path, model in models.items():
+        had = change.replaced.get(path)
+        if had is None:
+            print(f"  {path}: a new class of {counted(len(model.exemplars), 'sample')}")
+        elif path in grown:
+            print(f"  {path}: {counted(len(model.exemplars) - had, 'sample')} added to its {had}")
+        else:
+            print(f"  {path}: replaced (it had {had} samples, now {len(model.exemplars)}; "
+                  f"'mocapclass learn {path} --add FILE...' adds samples instead)")
+    if not new_store:
+        print(f"  the version before is kept: '{undo_command(store)}' restores it")
+    elif shipped is not None and str(store.directory) == DEFAULT_STORE:
+        print(f"  a new store: recognize here now uses ./{DEFAULT_STORE} alone, without the shipped walk, run and "
+              f"jump ('mocapclass init' starts a store from them)", file=sys.stderr)
+    recognizer = change.recognizer
     if recognizer is not None:
         print(f"  store: {measured(recognizer.leave_one_out(), recognizer.left_out())}, named by {recognizer.decider_}")
         if reliable(recognizer.reliability()):
@@ -91,9 +147,6 @@ def saved(store, models: dict, no_save: bool) -> int:
 
 def learn_labels_command(args) -> int:
     """``learn --labels FILE``: every class the file names, learned from its frames, saved together."""
-    from ..library.pipeline import fragments, learn_label_file
-    from ..outputs.labels import LabelsError
-    from ..recognition.model import ClassLearner
     from ..store.learned import LearnedStore
     if args.labels is None:
         print_error("learn: give a class and its takes (learn CLASS FILE...), or a label file (learn --labels FILE)")
@@ -108,10 +161,17 @@ def learn_labels_command(args) -> int:
     before = set()
     if store.exists():
         before = {node.path for node in store.flat() if node.cyclic}  # an unusable store stops us before any work
+    return keeping_word(store, lambda: learn_labels(args, store, before))
+
+
+def learn_labels(args, store, before) -> int:
+    from ..library.pipeline import fragments, learn_label_file
+    from ..outputs.labels import LabelsError
+    from ..recognition.model import ClassLearner, add_samples
     cyclic = True if args.cyclic else {c.strip() for c in (args.cyclic_classes or "").split(",") if c.strip()}
     print(f"learning the classes of {args.labels}", file=sys.stderr)
     try:
-        learner = ClassLearner(keyposes=args.keyposes, tau=args.tau, delta=args.delta, cyclic=cyclic)
+        learner = ClassLearner(keyposes=args.keyposes or "reversal", tau=args.tau, delta=args.delta, cyclic=cyclic)
         models, takes, labels = learn_label_file(args.labels, learner, args.take, progress=lambda done, total, take: print(
             f"  [{done}/{total}] {take}", file=sys.stderr), reading=reading(args), cyclic_before=before)
     except LabelsError as exc:
@@ -145,12 +205,19 @@ def learn_labels_command(args) -> int:
     print(f"cyclic: {', '.join(f'{c} ({why(c)})' for c in looped)}" if looped else
           "cyclic: none (--cyclic-classes A,B or a cyclic column marks classes that repeat, as walk and run)",
           file=sys.stderr)
+    grown = set()
+    if args.add:  # the classes the store has grow by the file's stretches; the others are learned from them
+        stored = store.load() if store.exists() else {}
+        for cls in classes:
+            if cls in stored:
+                models[cls] = add_samples(stored[cls], [t for t, label in zip(takes, labels) if label.class_path == cls])
+                grown.add(cls)
     for cls in classes:
         count = sum(label.class_path == cls for label in labels)
         seconds = sum(t.duration_s for t, label in zip(takes, labels) if label.class_path == cls)
         print(f"{cls}: {count} stretch{'es' if count != 1 else ''} ({seconds:.2f} s), {models[cls].length} key poses in the model"
               + (", cyclic" if models[cls].cyclic else "") + f", body parts {parts_text(models[cls])}")
-    return saved(store, {cls: models[cls] for cls in classes}, args.no_save)
+    return saved(store, {cls: models[cls] for cls in classes}, args.no_save, frozenset(grown))
 
 
 def no_store(directory) -> str:
@@ -168,6 +235,7 @@ def cmd_classes(args) -> int:
     tree = store.classes()
     left_out = store.left_out()
     validation = store.validation()
+    why_not = unmeasured(store, left_out)
 
     def as_dict(node):
         right, counted = node.leave_one_out or (None, None)
@@ -187,8 +255,8 @@ def cmd_classes(args) -> int:
         if node.leave_one_out and node.leave_one_out[1]:
             right, counted = node.leave_one_out
             details.append(f"leave-one-out {right}/{counted} samples named right ({right / counted:.2f})")
-        elif node.leave_one_out:
-            details.append("leave-one-out: fewer than two samples")
+        elif node.leave_one_out or node.path in why_not:
+            details.append(f"leave-one-out: {why_not.get(node.path, 'fewer than two samples')}")
         print(f"{'  ' * depth}{node.name}  ({', '.join(details)})")
         for child in node.children:
             show(child, depth + 1)
@@ -208,27 +276,101 @@ def cmd_classes(args) -> int:
     return 0
 
 
+def unmeasured(store, left_out: str | None) -> dict[str, str]:
+    """Why leave-one-out named none of a class's samples, by class: one sample, or all of its samples
+    in the one group (rig, performer) the store leaves out at once."""
+    from ..outputs.records import counted
+    from ..recognition.stretches import sample_groups
+    models = store.load()
+    if not models:
+        return {}
+    groups = sample_groups(models) if left_out in ("rig", "performer") else {}
+    out = {}
+    for node in store.flat():
+        if node.path not in models or (node.leave_one_out and node.leave_one_out[1]):
+            continue
+        samples = len(models[node.path].exemplars)
+        if samples < 2:
+            out[node.path] = f"not measured, {counted(samples, 'sample')} (a second one measures it)"
+        elif len(set(groups.get(node.path, []))) == 1:
+            out[node.path] = (f"not measured: its {samples} samples are all of one {left_out}, and this store leaves "
+                              f"each {left_out}'s samples out at once (a sample of another {left_out} measures it)")
+    return out
+
+
 def cmd_forget(args) -> int:
-    from ..api import measure_store
     from ..store.learned import LearnedStore
     store = LearnedStore(args.store)
     if not store.exists():
         print_error(no_store(args.store))
         return EXIT_BAD_INPUT
     try:
-        removed = store.forget(args.class_path)
+        known = [node.path for node in store.flat()]
+        from ..store.learned import split_class_path
+        split_class_path(args.class_path)
     except ValueError as exc:
         print_error(str(exc))
         return EXIT_BAD_INPUT
-    if not removed:
+    if args.class_path.strip("/") not in known:
         import difflib
-        known = [node.path for node in store.flat()]
         near = difflib.get_close_matches(args.class_path, known, n=3, cutoff=0.6)
         print_error(f"no class {args.class_path!r} in {args.store}/" + (f"; did you mean {' or '.join(near)}?" if near else "")
                     + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)"))
         return EXIT_BAD_INPUT
-    print(f"forgot {', '.join(removed)}")
-    measure_store(store)
+
+    def work():
+        removed = store.forget(args.class_path, measure=True)
+        print(f"forgot {', '.join(removed)}")
+        print(f"mocapclass: '{undo_command(store)}' restores {'them' if len(removed) > 1 else 'it'}", file=sys.stderr)
+        return 0
+    return keeping_word(store, work)
+
+
+def undo_command(store) -> str:
+    return "mocapclass undo" + ("" if str(store.directory) == DEFAULT_STORE else f" --store {store.directory}")
+
+
+def cmd_undo(args) -> int:
+    from ..store.learned import LearnedStore
+    store = LearnedStore(args.store)
+    if not store.exists():
+        print_error(no_store(args.store))
+        return EXIT_BAD_INPUT
+
+    def work():
+        try:
+            change = store.undo()
+        except ValueError as exc:
+            print_error(str(exc))
+            return EXIT_BAD_INPUT
+        said = ([f"{path} back" for path in change.added] + [f"{path} as it was" for path in change.replaced]
+                + [f"{path} removed" for path in change.removed])
+        print(f"{store.xml_path}: the version before restored ({', '.join(said) or 'the same classes'}); "
+              f"'{undo_command(store)}' again restores the one undone")
+        return 0
+    return keeping_word(store, work)
+
+
+def cmd_init(args) -> int:
+    """``init``: a store started from the shipped walk/run/jump model, to grow with ``learn``."""
+    import shutil
+    from ..store.learned import LearnedStore, shipped_store
+    store = LearnedStore(args.store)
+    if store.exists():
+        print_error(f"{store.xml_path}: a store is there already; kept (give another --store)")
+        return EXIT_BAD_INPUT
+    source = shipped_store()
+    if source is None:
+        print_error("the shipped walk/run/jump model is not installed (pip install the package again)")
+        return EXIT_BAD_INPUT
+    classes = [node.path for node in LearnedStore(source).flat()]
+    store.directory.mkdir(parents=True, exist_ok=True)
+    for name in (p.name for p in LearnedStore(source).directory.iterdir()):
+        if name.endswith((".motion", ".npz", ".dtd")) and not name.startswith("."):
+            shutil.copyfile(source / name, store.directory / name)
+    shutil.copyfile(source / "learned_data.xml", store.xml_path)  # last: the store exists once it is whole
+    print(f"{store.xml_path}: started from the shipped model ({', '.join(classes)}); "
+          f"'mocapclass learn CLASS FILE...{'' if args.store == DEFAULT_STORE else ' --store ' + args.store}' adds a class")
     return 0
 
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 from .. import __version__
 from ..parameters import AXIS_PORT, DEFAULT_DELTA, DEFAULT_STORE, DEFAULT_TAU, EXTRACTOR_NAMES
 from .common import positive
-from .learning import cmd_check, cmd_classes, cmd_forget, cmd_learn
+from .learning import cmd_check, cmd_classes, cmd_forget, cmd_init, cmd_learn, cmd_undo
 from .library import cmd_describe, cmd_discover, cmd_evaluate, cmd_search, cmd_similar
 from .recognizing import cmd_cut, cmd_demo, cmd_listen, cmd_recognize, cmd_report
 from .takes import cmd_blender_addon, cmd_convert, cmd_export, cmd_info
@@ -70,8 +70,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parts", metavar="P,Q", help="the body parts the class is about, over the ones learned from "
                    "its samples: legs, torso, left_arm, right_arm, arms (both); a class on the legs and one on "
                    "the arms are found together (walking while waving)")
+    p.add_argument("--add", action="store_true", help="add the takes (with --labels: each class's stretches) as "
+                   "samples of the class the store has, instead of replacing it")
     p.add_argument("--no-save", action="store_true", help="learn and report without writing the store")
-    p.add_argument("--keyposes", choices=EXTRACTOR_NAMES, default="reversal",
+    p.add_argument("--keyposes", choices=EXTRACTOR_NAMES,
                    help="key-pose extractor (default: reversal)")
     p.add_argument("--tau", type=positive, help=f"reversal: smallest swing in leg lengths (default {DEFAULT_TAU})")
     p.add_argument("--delta", type=positive,
@@ -235,6 +237,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("class_path", metavar="CLASS")
     store_option(p)
     p.set_defaults(run=cmd_forget)
+
+    p = sub.add_parser("undo", help="restore the store's version before its last change (learn, forget, undo)")
+    store_option(p)
+    p.set_defaults(run=cmd_undo)
+
+    p = sub.add_parser("init", help="start a store from the shipped walk/run/jump model, to add classes to")
+    store_option(p)
+    p.set_defaults(run=cmd_init)
 
     for name in ("recognize", "describe", "evaluate", "report"):
         group = sub.choices[name].add_argument_group("cluster (pip install 'mocapclass[cluster]')")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import threading
 import tempfile
 from importlib import resources
 from pathlib import Path
@@ -24,6 +26,7 @@ _PARSER_OPTIONS = dict(resolve_entities=False, no_network=True, load_dtd=False, 
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+FILE_MODE = 0o666 & ~_UMASK  # the mode open() gives a new file under this process's umask
 
 
 def packaged_text(name: str) -> str:
@@ -37,7 +40,7 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the mode open() would
+        os.chmod(tmp, FILE_MODE)  # mkstemp makes 0600; give the file the mode open() would
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -48,6 +51,26 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
             os.unlink(tmp)
         raise
     sync_folder(path.parent)
+
+
+@contextlib.contextmanager
+def uninterrupted():
+    """Hold Ctrl-C (SIGINT) and SIGTERM back for the ``with`` block, then deliver them: a write of
+    several files that must land together ends as a whole or, interrupted before it, not at all.
+    Outside the main thread (where signals cannot be handled) it holds nothing back."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    originals = {number: signal.signal(number, lambda n, frame: held.append(n))
+                 for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for number, handler in originals.items():
+            signal.signal(number, handler)
+        for number in dict.fromkeys(held):
+            signal.raise_signal(number)
 
 
 def sync_folder(folder: str | os.PathLike) -> None:
@@ -73,7 +96,7 @@ def folder_lock(folder: str | os.PathLike, exclusive: bool):
     """
     path = Path(folder) / ".lock"
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, FILE_MODE)
     except OSError:
         if exclusive:
             raise

@@ -20,7 +20,7 @@ from .dispatch import Scheduler, run, shared
 from ..body.layout import TakeFeatures
 from ..body.features import extract_features
 from ..outputs.labels import Label, LabelsError, read_labels
-from ..recognition.model import ClassLearner, ClassModel
+from ..recognition.model import ClassLearner, ClassModel, add_samples
 from ..recognition.recognizer import Recognizer
 from ..recognition.results import TakeResult
 from ..store.learned import split_class_path
@@ -41,8 +41,9 @@ def read_features(take: str | os.PathLike | Take | TakeFeatures, reading: Readin
 
 def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau: float | None = None,
                 delta: float | None = None, cyclic: bool = False, progress=None,
-                reading: Reading = AS_THEY_ARE) -> tuple[ClassModel, list[TakeFeatures]]:
-    """Learn one class from takes (as :func:`read_features` takes them).
+                reading: Reading = AS_THEY_ARE, onto: ClassModel | None = None) -> tuple[ClassModel, list[TakeFeatures]]:
+    """Learn one class from takes (as :func:`read_features` takes them); ``onto``: a model of the
+    class the takes are added to as samples (its own key poses and cyclic flag kept).
 
     Returns the model and the takes' features. ``progress(done, total, spec)`` is called per take.
     """
@@ -52,6 +53,8 @@ def learn_class(class_path: str, specs: list, *, keyposes: str = "reversal", tau
         takes.append(read_features(spec, reading))
         if progress:
             progress(done, len(specs), spec)
+    if onto is not None:
+        return add_samples(onto, takes), takes
     return learner.fit(takes, [class_path] * len(takes)).models_[class_path], takes
 
 

@@ -286,6 +286,27 @@ class Background:
         return cls([e.key_poses for e in exemplars], [e.track for e in exemplars if e.track is not None])
 
 
+def sample_of(take: TakeFeatures, extractor) -> tuple:
+    """A take as :func:`fit_class` takes a sample: source, key poses, bone lengths, tracks, rig."""
+    span = moving_span(take.values)
+    return (take.source, extractor.extract(take), take.bone_lengths, motion_track(take, *span),
+            plain_track(take, *span), take.rig)
+
+
+def add_samples(model: ClassModel, takes: list[TakeFeatures]) -> ClassModel:
+    """The class learned again from its own samples and ``takes`` (their key poses by the class's
+    own extractor), as learning from all of them at once would learn it; its cyclic flag and
+    parts kept."""
+    if not takes:
+        raise ValueError(f"{model.name}: no takes to add")
+    extractor = make_extractor(model.extractor, **model.extractor_params)
+    kept = [(e.source, e.key_poses, model.bone_lengths, e.track, e.plain, e.rig) for e in model.exemplars]
+    grown = fit_class(model.name, kept + [sample_of(take, extractor) for take in takes], extractor=model.extractor,
+                      extractor_params=model.extractor_params, cyclic=model.cyclic)
+    grown.parts = model.parts
+    return grown
+
+
 class ClassLearner:
     """Learns one :class:`ClassModel` per label, estimator-style.
 
@@ -324,9 +345,7 @@ class ClassLearner:
         extractor = self.extractor()
         by_label: dict[str, list] = {}
         for take, label in zip(takes, labels):
-            span = moving_span(take.values)
-            by_label.setdefault(label, []).append((take.source, extractor.extract(take), take.bone_lengths,
-                                                   motion_track(take, *span), plain_track(take, *span), take.rig))
+            by_label.setdefault(label, []).append(sample_of(take, extractor))
         def is_cyclic(label):  # cyclic: True/False for every label, or the set of labels that are cyclic
             return self.cyclic if isinstance(self.cyclic, bool) else label in self.cyclic
 

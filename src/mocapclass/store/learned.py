@@ -41,9 +41,9 @@ from lxml import etree
 
 from ..errors import MocapFormatError
 from ..body.layout import parse_parts
-from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, write_atomic
+from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, uninterrupted, write_atomic
 from ..recognition.model import Background, ClassModel, class_parts
-from .motion_file import cache_path, load_model, model_text
+from .motion_file import cache_path, load_model, model_text, parse_model
 from ..parameters import DEFAULT_STORE, Parameters
 from ..recognition.rocket import Rocket
 
@@ -53,12 +53,13 @@ if TYPE_CHECKING:  # imported where used: a store's listing needs no recognizer
 
 STORE_FILE = "learned_data.xml"
 STORE_DTD = "learned_data.dtd"
-STORE_FORMAT = "4"
-# 3: the rocket classifier alone in its file; 2: before it; 1: before the leave-one-out figures
-READABLE_STORES = (STORE_FORMAT, "3", "2", "1")
+STORE_FORMAT = "5"
+# 4: no version kept before the last change; 3: the rocket classifier alone in its file; 2: before it; 1: before the leave-one-out figures
+READABLE_STORES = (STORE_FORMAT, "4", "3", "2", "1")
 _CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
 _FITTED_FILE = re.compile(r"^(fitted|rocket)-[0-9a-f]+\.npz$")
+_PREVIOUS_FILE = re.compile(r"^previous-[0-9a-f]+\.xml$")  # the version before the last change
 FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the process kills itself
 
 
@@ -126,8 +127,8 @@ class LearnedStore:
                                    f"store format {tree.getroot().get('format')} is not {STORE_FORMAT}")
         return tree
 
-    def classes(self) -> list[StoredClass]:
-        """The class tree (validated against the DTD)."""
+    def classes(self, tree: etree._ElementTree | None = None) -> list[StoredClass]:
+        """The class tree (validated against the DTD; ``tree``: one read or planned already)."""
 
         def walk(element, prefix: str) -> StoredClass:
             path = f"{prefix}{element.get('name')}"
@@ -155,7 +156,8 @@ class LearnedStore:
                                [walk(child, path + "/") for child in element.findall("motion_class")], measured, parts,
                                element.get("parts_by") == "user")
 
-        return [walk(element, "") for element in self._tree().getroot().findall("motion_class")]
+        tree = self._tree() if tree is None else tree
+        return [walk(element, "") for element in tree.getroot().findall("motion_class")]
 
     def decider(self) -> str | None:
         """How the store's stretches are named, as leave-one-out chose it at the last learn (None:
@@ -175,42 +177,59 @@ class LearnedStore:
         ``rig``, ``performer``, ``take``; None keeps the store's); other classes' figures are removed. And what
         the recognizer measured on the models (``fitted``: its
         :meth:`~mocapclass.recognition.fitting.Fitted.arrays`; None removes the old), and the operating
-        point it was all measured with (``parameters``; None keeps the store's)."""
+        point it was all measured with (``parameters``; None keeps the store's). The same version of
+        the store, measured again: the version before it stays what :meth:`undo` restores."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
-            root = tree.getroot()
-            root.set("format", STORE_FORMAT)
+            created = self._set_measures(tree, decider, figures, fitted, parameters, left_out)
+            try:
+                self._commit(tree)
+            except BaseException:
+                for path in created:
+                    path.unlink(missing_ok=True)
+                raise
+            self._cleanup()
+
+    def _set_measures(self, tree, decider: str | None, figures: dict[str, tuple[int, int]],
+                      fitted: dict[str, np.ndarray] | None, parameters: Parameters | None,
+                      left_out: str | None) -> list[Path]:
+        """Put the measures into ``tree`` (decider None: none measured, the old ones removed);
+        returns the fitted file written, if it is new."""
+        root, created = tree.getroot(), []
+        root.set("format", STORE_FORMAT)
+        if decider is None:
+            for attribute in ("decider", "left_out"):
+                root.attrib.pop(attribute, None)
+        else:
             root.set("decider", decider)
-            if left_out is not None:
-                root.set("left_out", left_out)
-            if parameters is not None:
-                for old_point in root.findall("parameters"):
-                    root.remove(old_point)
-                point, values = etree.Element("parameters"), parameters.as_strings()
-                for name, _, unit, _ in parameters.items():
-                    etree.SubElement(point, "parameter", name=name, value=values[name], unit=unit)
-                root.insert(0, point)
-            old = [root.attrib.pop(a) for a in ("fitted", "rocket") if a in root.attrib]
-            if fitted is not None:
-                data = io.BytesIO()
-                np.savez(data, **fitted)
-                name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
-                write_atomic(self.directory / name, data.getvalue())
-                root.set("fitted", name)
-            for element in root.iter("motion_class"):
-                for attribute in ("loo_right", "loo_samples"):
-                    element.attrib.pop(attribute, None)
-            for path, (right, counted) in figures.items():
-                element = self._element(tree, split_class_path(path), create=False)
-                if element is not None:
-                    element.set("loo_right", str(int(right)))
-                    element.set("loo_samples", str(int(counted)))
-            self._commit(tree)
-            stale = [n for n in old if n != root.get("fitted") and _FITTED_FILE.match(n) and (self.directory / n).exists()]
-            for name in stale:
-                os.unlink(self.directory / name)
-            if stale:
-                sync_folder(self.directory)
+        if left_out is not None:
+            root.set("left_out", left_out)
+        if parameters is not None:
+            for old_point in root.findall("parameters"):
+                root.remove(old_point)
+            point, values = etree.Element("parameters"), parameters.as_strings()
+            for name, _, unit, _ in parameters.items():
+                etree.SubElement(point, "parameter", name=name, value=values[name], unit=unit)
+            root.insert(0, point)
+        for attribute in ("fitted", "rocket"):
+            root.attrib.pop(attribute, None)
+        if fitted is not None:
+            data = io.BytesIO()
+            np.savez(data, **fitted)
+            name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
+            if not (self.directory / name).exists():
+                created.append(self.directory / name)
+            write_atomic(self.directory / name, data.getvalue())
+            root.set("fitted", name)
+        for element in root.iter("motion_class"):
+            for attribute in ("loo_right", "loo_samples"):
+                element.attrib.pop(attribute, None)
+        for path, (right, counted) in figures.items():
+            element = self._element(tree, split_class_path(path), create=False)
+            if element is not None:
+                element.set("loo_right", str(int(right)))
+                element.set("loo_samples", str(int(counted)))
+        return created
 
     def parameters(self) -> Parameters:
         """The operating point the store was measured with (the defaults where it names none: a
@@ -287,8 +306,8 @@ class LearnedStore:
                 pass  # a store another process holds or one on a read-only disk: measured again next time
         return recognizer
 
-    def flat(self) -> list[StoredClass]:
-        out, todo = [], list(reversed(self.classes()))
+    def flat(self, tree: etree._ElementTree | None = None) -> list[StoredClass]:
+        out, todo = [], list(reversed(self.classes(tree)))
         while todo:
             node = todo.pop()
             out.append(node)
@@ -298,15 +317,24 @@ class LearnedStore:
     def load(self) -> dict[str, ClassModel]:
         """Every class whose model reads, by path. An unusable ``learned_data.xml`` raises
         :class:`MocapFormatError`; a damaged data file leaves its class out, named in :attr:`damaged`."""
-        models, self.damaged, self.warnings = {}, {}, []
         with folder_lock(self.directory, exclusive=False):
-            for node in self.flat():
-                if node.data_file is None:
-                    continue
-                try:
-                    models[node.path] = self._model(node)
-                except MocapFormatError as exc:
-                    self.damaged[node.path] = exc
+            return self._load(self._tree() if self.exists() else None)
+
+    def _load(self, tree, given: dict[str, ClassModel] | None = None) -> dict[str, ClassModel]:
+        """The models of ``tree``'s classes in its order, ``given`` ones (by path) as they are."""
+        models, self.damaged, self.warnings = {}, {}, []
+        if tree is None:
+            return models
+        for node in self.flat(tree):
+            if node.data_file is None:
+                continue
+            if given is not None and node.path in given:
+                models[node.path] = given[node.path]
+                continue
+            try:
+                models[node.path] = self._model(node)
+            except MocapFormatError as exc:
+                self.damaged[node.path] = exc
         return models
 
     def _model(self, node: StoredClass) -> ClassModel:
@@ -321,14 +349,56 @@ class LearnedStore:
 
     def check(self) -> tuple[list[tuple[str, str | None]], list[str]]:
         """Every class with its problem (None when it is fine), and the data files nothing refers to
-        (left by an interrupted write; harmless). Raises :class:`MocapFormatError` when
-        ``learned_data.xml`` itself is unusable."""
+        (left by a write that was killed; harmless): neither this version nor the one before it,
+        which :meth:`undo` restores. Raises :class:`MocapFormatError` when ``learned_data.xml``
+        itself is unusable."""
         self.load()
         classes = [(node.path, str(self.damaged[node.path]) if node.path in self.damaged else None)
                    for node in self.flat()]
-        referenced = {node.data_file for node in self.flat()}
+        referenced = self._referenced()
         unused = [f.name for f in sorted(self.directory.glob("*.motion")) if f.name not in referenced]
         return classes, unused
+
+    def previous(self) -> str | None:
+        """The file holding the store's version before the last change (None: there is none)."""
+        if not self.exists():
+            return None
+        name = self._tree().getroot().get("previous")
+        return name if name and _PREVIOUS_FILE.match(name) and (self.directory / name).exists() else None
+
+    def _referenced(self) -> set[str]:
+        """The files this version and the one before it (kept for :meth:`undo`) name."""
+        names = set()
+        for tree, own in ((self._tree(), ("fitted", "rocket", "previous")), (self._previous_tree(), ("fitted", "rocket"))):
+            if tree is None:
+                continue
+            root = tree.getroot()
+            names |= {m.get("path") for m in root.iter("motion_object")}
+            names |= {root.get(a) for a in own if root.get(a)}
+        return names
+
+    def _previous_tree(self):
+        name = self.previous()
+        if name is None:
+            return None
+        try:
+            return read_valid_xml(self.directory / name, STORE_DTD)
+        except MocapFormatError:
+            return None  # damaged from outside: nothing to undo to, and nothing of it kept
+
+    def _cleanup(self) -> None:
+        """Delete the files neither this version nor the one before it names (data files and their
+        binary copies, fitted files, older versions)."""
+        referenced = self._referenced()
+        stale = [f for pattern in ("*.motion", "fitted-*.npz", "rocket-*.npz", "previous-*.xml")
+                 for f in self.directory.glob(pattern) if f.name not in referenced
+                 and (_DATA_FILE.match(f.name) or _FITTED_FILE.match(f.name) or _PREVIOUS_FILE.match(f.name))]
+        for path in stale:
+            path.unlink(missing_ok=True)
+            if path.suffix == ".motion":
+                cache_path(path).unlink(missing_ok=True)
+        if stale:
+            sync_folder(self.directory)
 
     def _element(self, tree, parts: list[str], create: bool):
         parent = tree.getroot()
@@ -347,89 +417,201 @@ class LearnedStore:
         write_atomic(self.xml_path, etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True,
                                                    doctype=f'<!DOCTYPE learned_data SYSTEM "{STORE_DTD}">'))
 
+    def version(self) -> str | None:
+        """A hash of ``learned_data.xml`` as it is now (None: no store): every change gives another."""
+        data = self._bytes()
+        return None if data is None else hashlib.sha256(data).hexdigest()
+
+    def _bytes(self) -> bytes | None:
+        try:
+            return self.xml_path.read_bytes()
+        except FileNotFoundError:
+            return None
+
     def save(self, class_path: str, model: ClassModel) -> Path:
-        """Add the class, or replace its model; other classes, nested ones included, stay as they were."""
+        """Add the class, or replace its model; other classes, nested ones included, stay as they
+        were. Not measured: what the last learn measured is removed (it was of other models);
+        :meth:`update` saves and measures as one change."""
         return self.save_all({class_path: model})[0]
 
     def save_all(self, models: dict[str, ClassModel]) -> list[Path]:
         """:meth:`save` of several classes as one change of the store: all of them or, should
-        anything fail, none (``learn --labels``); their data files, in the order given."""
-        items = [(split_class_path(c), m) for c, m in models.items()]
-        self.directory.mkdir(parents=True, exist_ok=True)
-        with folder_lock(self.directory, exclusive=True):
-            return self._save(items)
+        anything fail, none; their data files, in the order given."""
+        return self.update(models, measure=False).written
 
-    def _save(self, items: list[tuple[list[str], ClassModel]]) -> list[Path]:
+    def forget(self, class_path: str, *, measure: bool = False) -> list[str]:
+        """Remove a class and the classes nested in it; return their paths (empty if it was not
+        there). ``measure``: as :meth:`update` does."""
+        parts = split_class_path(class_path)
+        if not self.exists() or self._element(self._tree(), parts, create=False) is None:
+            return []
+        return self.update(forget=class_path, measure=measure).removed
+
+    def update(self, models: dict[str, ClassModel] | None = None, forget: str | None = None, *,
+               measure: bool = True, parameters: Parameters | None = None) -> "Change":
+        """One change of the store, all of it or none: the classes of ``models`` added or their
+        models replaced (the classes nested in them kept), the class ``forget`` removed with those
+        nested in it, and (``measure``) the recognizer measured on the classes as they will be
+        (leave-one-out, the decider, the figures ``classes`` shows; at ``parameters``, by default
+        the store's) before anything is written, so the store never holds models beside figures of
+        others. An error or an interrupt before the write leaves the store byte for byte as it was;
+        Ctrl-C or SIGTERM during the write waits for it to end (then it is raised), so the store
+        is wholly the old one or wholly the new one. The version before is kept (a
+        ``previous-HASH.xml`` and the files it names) until the next change: :meth:`undo` restores it."""
+        items = [(split_class_path(c), m) for c, m in (models or {}).items()]
+        removing = split_class_path(forget) if forget is not None else None
+        self.directory.mkdir(parents=True, exist_ok=True)
+        with folder_lock(self.directory, exclusive=False):
+            before = self._bytes()
+            plan = self._plan(items, removing)
+        recognizer = self._measure(plan, parameters) if measure else None
+        with folder_lock(self.directory, exclusive=True):
+            if self._bytes() != before:  # another writer landed meanwhile: planned again on its store
+                plan = self._plan(items, removing)
+                recognizer = self._measure(plan, parameters) if measure else None
+            with uninterrupted():
+                self._apply(plan, recognizer, parameters)
+        return Change([self.directory / name for name in plan.written], plan.replaced, plan.removed, recognizer)
+
+    def undo(self) -> "Change":
+        """Restore the version before the last change (learn, forget, undo): the version undone
+        becomes the one before, so a second undo restores it. Raises ValueError where there is none."""
+        if not self.exists():
+            raise ValueError(f"no store at {self.directory}/")
+        with folder_lock(self.directory, exclusive=True):
+            current, name = self._bytes(), self.previous()
+            tree = self._previous_tree() if name else None
+            if tree is None:
+                raise ValueError(f"{self.xml_path}: no version before this one is kept (nothing to undo)")
+            old = {n.path: n for n in self.flat()}
+            new = {n.path: n for n in self.flat(tree)}
+            with uninterrupted():
+                kept = self._keep_version(current)
+                tree.getroot().set("previous", kept.name)
+                try:
+                    self._commit(tree)
+                except BaseException:
+                    kept.unlink(missing_ok=True)
+                    raise
+                self._cleanup()
+        changed = {p: 0 for p in new if p in old and old[p].data_file != new[p].data_file}
+        return Change([], changed, sorted(set(old) - set(new)), None, added=sorted(set(new) - set(old)))
+
+    def _keep_version(self, data: bytes) -> Path:
+        path = self.directory / f"previous-{hashlib.sha256(data).hexdigest()[:10]}.xml"
+        if not path.exists():
+            write_atomic(path, data)
+        return path
+
+    def _plan(self, items: list[tuple[list[str], ClassModel]], removing: list[str] | None) -> "_Plan":
+        """The store as it will be: its tree, the data files to write, its models in its order."""
+        before = self._bytes()
         tree = self._tree()
-        written, created = [], []
+        old_models = self._load(tree if before is not None else None)
+        tree = etree.ElementTree(etree.fromstring(etree.tostring(tree.getroot())))  # a copy to change
+        removed = []
+        if removing is not None:
+            element = self._element(tree, removing, create=False)
+            if element is not None:
+                prefix = "/".join(removing)
+                removed = [n.path for n in self.flat(tree) if n.path == prefix or n.path.startswith(prefix + "/")]
+                element.getparent().remove(element)
+        texts, written, given, replaced = {}, [], {}, {}
+        for parts, model in items:
+            text = model_text(model)
+            name = f"{'__'.join(parts)}-{hashlib.sha256(text.encode('utf-8')).hexdigest()[:10]}.motion"
+            texts[name] = text.encode("utf-8")
+            written.append(name)
+            path = "/".join(parts)
+            saved = parse_model(name, text)  # as it will read back: what is measured is what is stored
+            saved.parts = model.parts or None
+            given[path] = saved
+            element = self._element(tree, parts, create=True)
+            element.set("cyclic", "true" if model.cyclic else "false")
+            element.set("parts", ",".join(class_parts(model)))
+            element.set("parts_by", "user" if model.parts else "samples")
+            old = element.find("motion_object")
+            if old is not None:
+                replaced[path] = len(old_models[path].exemplars) if path in old_models else 0
+                element.remove(old)
+            element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length), path=name))
+        warnings = list(self.warnings)
+        models = self._load(tree, given)
+        self.warnings = warnings + [w for w in self.warnings if w not in warnings]
+        return _Plan(tree, texts, written, models, replaced, removed, before)
+
+    def _measure(self, plan: "_Plan", parameters: Parameters | None) -> Recognizer | None:
+        from ..recognition.recognizer import Recognizer
+
+        _fault_point("measuring")
+        if not plan.models:
+            return None
+        parameters = self.parameters() if parameters is None else parameters
+        return Recognizer(parameters=parameters).fit(plan.models, shipped_background())
+
+    def _apply(self, plan: "_Plan", recognizer: Recognizer | None, parameters: Parameters | None) -> None:
+        root, created = plan.tree.getroot(), []
         try:
             _fault_point("before-data")
-            for parts, model in items:
-                text = model_text(model).encode("utf-8")
-                data_path = self.directory / f"{'__'.join(parts)}-{hashlib.sha256(text).hexdigest()[:10]}.motion"
-                if not data_path.exists():
-                    created.append(data_path)
-                write_atomic(data_path, text)
-                written.append(data_path)
+            for name, text in plan.texts.items():
+                if not (self.directory / name).exists():
+                    created.append(self.directory / name)
+                write_atomic(self.directory / name, text)
             _fault_point("after-data")
-            replaced = []
-            for (parts, model), data_path in zip(items, written):
-                element = self._element(tree, parts, create=True)
-                element.set("cyclic", "true" if model.cyclic else "false")
-                element.set("parts", ",".join(class_parts(model)))
-                element.set("parts_by", "user" if model.parts else "samples")
-                old = element.find("motion_object")
-                if old is not None:
-                    replaced.append(old.get("path"))
-                    element.remove(old)
-                element.insert(0, etree.Element("motion_object", name=parts[-1], length=str(model.length),
-                                                path=data_path.name))
-            self._commit(tree)
+            if plan.before is not None:
+                if not (self.directory / f"previous-{hashlib.sha256(plan.before).hexdigest()[:10]}.xml").exists():
+                    created.append(self._keep_version(plan.before))
+                root.set("previous", self._keep_version(plan.before).name)
+            else:
+                root.attrib.pop("previous", None)
+            if recognizer is None:
+                created += self._set_measures(plan.tree, None, {}, None, None, None)
+            else:
+                created += self._set_measures(plan.tree, recognizer.decider_, recognizer.leave_one_out(),
+                                              recognizer.fitted_.arrays(), parameters or recognizer.parameters_,
+                                              recognizer.left_out())
+            self._commit(plan.tree)
         except BaseException:
-            for data_path in created:
-                data_path.unlink(missing_ok=True)  # nothing refers to it
+            for path in created:
+                path.unlink(missing_ok=True)  # nothing refers to it
             raise
         _fault_point("after-xml")
-        kept = {p.name for p in written}
-        stale = [name for name in replaced if name and name not in kept and (self.directory / name).exists()]
-        for name in stale:
-            os.unlink(self.directory / name)
-            cache_path(self.directory / name).unlink(missing_ok=True)
-        if stale:
-            sync_folder(self.directory)
+        self._cleanup()
         _fault_point("after-cleanup")
-        return written
 
-    def forget(self, class_path: str) -> list[str]:
-        """Remove a class and the classes nested in it; return their paths (empty if it was not there)."""
-        parts = split_class_path(class_path)
-        if not self.exists():
-            return []
-        with folder_lock(self.directory, exclusive=True):
-            return self._forget(parts)
 
-    def _forget(self, parts: list[str]) -> list[str]:
-        tree = self._tree()
-        element = self._element(tree, parts, create=False)
-        if element is None:
-            return []
-        files = [m.get("path") for m in element.iter("motion_object")]
-        prefix = "/".join(parts)
-        names = [n.path for n in self.flat() if n.path == prefix or n.path.startswith(prefix + "/")]
-        element.getparent().remove(element)
-        self._commit(tree)
-        for name in files:
-            if (self.directory / name).exists():
-                os.unlink(self.directory / name)
-            cache_path(self.directory / name).unlink(missing_ok=True)
-        return names
+@dataclass
+class _Plan:
+    tree: etree._ElementTree
+    texts: dict[str, bytes]  # data file name -> its text
+    written: list[str]  # the data files of the classes given, in their order
+    models: dict[str, ClassModel]  # the store's models as they will be, in its order
+    replaced: dict[str, int]  # class path -> samples its model had
+    removed: list[str]
+    before: bytes | None  # learned_data.xml as it was
+
+
+@dataclass
+class Change:
+    """What one change of a store did."""
+
+    written: list[Path]  # the data files of the classes given, in their order
+    replaced: dict[str, int]  # classes whose model was replaced -> samples the model had
+    removed: list[str]  # classes removed
+    recognizer: Recognizer | None = None  # measured on the store as saved (None: not measured, or no class)
+    added: list[str] = field(default_factory=list)  # classes an undo brought back
 
 
 def default_store() -> Path | None:
     """Where ``recognize`` finds classes without ``--store``: ``./learned``, else the shipped default
-    model (installed under ``<prefix>/share/mocapclass/learned``, or beside the source checkout)."""
-    candidates = [Path(DEFAULT_STORE), Path(sys.prefix) / "share" / "mocapclass" / DEFAULT_STORE,
-                  Path(__file__).resolve().parents[3] / DEFAULT_STORE]
+    model (:func:`shipped_store`)."""
+    return Path(DEFAULT_STORE) if (Path(DEFAULT_STORE) / STORE_FILE).exists() else shipped_store()
+
+
+def shipped_store() -> Path | None:
+    """The default model shipped with the package: installed under
+    ``<prefix>/share/mocapclass/learned``, or beside the source checkout (None: neither)."""
+    candidates = [Path(sys.prefix) / "share" / "mocapclass" / DEFAULT_STORE, Path(__file__).resolve().parents[3] / DEFAULT_STORE]
     return next((c for c in candidates if (c / STORE_FILE).exists()), None)
 
 

@@ -158,12 +158,12 @@ def read_model(path: str | os.PathLike) -> ClassModel:
     """Read and check a data file against the shapes it declares; raise MocapFormatError if off."""
     path = os.fspath(path)
     try:
-        return _parse_model(path, Path(path).read_text(encoding="utf-8"))
+        return parse_model(path, Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
 
 
-def _parse_model(path: str, text: str) -> ClassModel:
+def parse_model(path: str, text: str) -> ClassModel:
     r = _Reader(path, text)
     version = r.next("mocapclass-motion-object", 1)[0]
     if version not in READABLE_FORMATS:
@@ -309,7 +309,7 @@ def load_model(path: str | os.PathLike, warnings: list[str] | None = None) -> Cl
             if warnings is not None:
                 warnings.append(f"{cache}: the binary copy of {path.name} does not read ({exc}); ignored")
     try:
-        model = _parse_model(os.fspath(path), data.decode("utf-8"))
+        model = parse_model(os.fspath(path), data.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
     try:

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 from ...errors import MocapFormatError, RepairWarning
 from ...body.scene import Scene
+from ..files import FILE_MODE
 from ..reading import AS_THEY_ARE, MEMBER_EXTENSIONS, Reading, split_member
 from .asf_amc import read_amc, read_asf_take
 from .bvh import read_bvh, write_bvh
@@ -90,6 +91,7 @@ def _replacing(target: str):
     os.close(handle)
     try:
         yield temporary
+        os.chmod(temporary, FILE_MODE)  # mkstemp made it 0600: the target gets the mode any new file would
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):
