@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -49,7 +52,34 @@ def shared_bvh_files() -> list[Path]:
     return sorted(SHARED.rglob("*.bvh")) if SHARED.exists() else []
 
 
-def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
-    """Run the installed CLI as a user would, capturing its output."""
+def run_process(*args, cwd=None, env=None) -> subprocess.CompletedProcess:
+    """Run the installed CLI in a process of its own, as a user would, capturing its output (for
+    what only a process shows: the console script, exit statuses, signals, what it imports)."""
     return subprocess.run([sys.executable, "-m", "mocapclass", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
+                          text=True, cwd=cwd, env=None if env is None else {**os.environ, **env})
+
+
+def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    """Run the CLI's ``main`` in this process (the command as it parses, runs and prints; what it
+    prints and its exit status, as :func:`run_process` gives them, in a tenth of the time)."""
+    from mocapclass.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), \
+                contextlib.redirect_stderr(err):
+            warnings.simplefilter("default")  # as in a process of its own: each warning once, but
+            for quiet in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+                warnings.simplefilter("ignore", quiet)  # those Python leaves out unless asked
+            try:
+                status = main([str(a) for a in args])
+            except SystemExit as exc:  # argparse's usage errors and --help
+                status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+            for w in caught:  # the warnings Python itself would print (the CLI prints its repairs)
+                err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line))
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(["mocapclass", *map(str, args)], status, out.getvalue(), err.getvalue())

@@ -181,8 +181,9 @@ def test_a_data_file_reads_back_from_its_binary_copy_only_while_its_text_is_unch
     store = LearnedStore(tmp_path / "store")
     data = store.save("walk", models["walk"])
     copy = data.with_name(data.name + ".npz")
-    assert not copy.exists()
-    parsed = LearnedStore(store.directory).load()["walk"]  # parsing makes the copy
+    assert copy.exists()  # saving writes it
+    copy.unlink()
+    parsed = LearnedStore(store.directory).load()["walk"]  # parsing makes the copy where it is missing
     assert copy.exists()
     cached = motion_file.load_model(data)
     _assert_equal(cached, parsed)

@@ -108,8 +108,8 @@ def test_a_store_keeps_what_the_recognizer_measured_and_ignores_a_damaged_file(t
         done = subprocess.run([sys.executable, "-m", "mocapclass", "learn", cls, *files, "--store", str(store)],
                               capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
-    saved = list(store.glob("fitted-*.npz"))
-    assert len(saved) == 1 and LearnedStore(store).xml_path.read_text().count(saved[0].name) == 1
+    saved = [p for p in store.glob("fitted-*.npz") if p.name in LearnedStore(store).xml_path.read_text()]
+    assert len(saved) == 1 and len(list(store.glob("fitted-*.npz"))) == 2  # and the version before's, kept for undo
     assert not list(store.glob("rocket-*.npz"))
     loaded = LearnedStore(store)
     models = loaded.load()

@@ -155,7 +155,8 @@ class Classifier:
             raise ValueError(f"min_s: seconds >= 0, got {min_s!r}")
         loaded = load_take(take, self.reading)
         result = self.recognizer.recognize(read_features(loaded))
-        ext = Path(loaded.path).suffix.lower() if Path(loaded.path).suffix.lower() in WRITERS else ".bvh"
+        path = Path(loaded.scene.source_path if loaded.path.lower().endswith(".xml") else loaded.path)  # an annotation: its take
+        ext = path.suffix.lower() if path.suffix.lower() in WRITERS else ".bvh"
         out = Path(out)
         written, kept = [], []
         for segment in result.segments:
@@ -163,7 +164,7 @@ class Classifier:
                 continue
             if segment.end_s - segment.start_s < min_s:
                 continue
-            target = out / (f"{Path(loaded.path).stem}_{segment.class_path.replace('/', '-')}_"
+            target = out / (f"{path.stem}_{segment.class_path.replace('/', '-')}_"
                             f"{segment.start_frame}-{segment.end_frame}{ext}")
             if target.exists() and not force:
                 kept.append(target)

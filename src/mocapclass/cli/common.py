@@ -140,13 +140,24 @@ def load_models(args) -> tuple[LearnedStore, dict, Parameters, object] | None:
 
 def models_and_takes(args) -> tuple[LearnedStore, dict, Parameters, object, list[str]] | None:
     """The classes to recognize with, the store's operating point and the takes named (folders
-    expanded with -r); None with the error printed."""
-    from ..io.takes import collect_takes
+    expanded, with their subfolders under -r); None with the error printed."""
     loaded = load_models(args)
     if loaded is None:
         return None
-    try:
-        return *loaded, collect_takes(args.files, args.recursive)
-    except IsADirectoryError as exc:
-        print_error(str(exc))
-        return None
+    takes = takes_of(args)
+    return None if takes is None else (*loaded, takes)
+
+
+def takes_of(args, annotations: bool = True) -> list[str] | None:
+    """The takes a command's files name, folders expanded (-r: with their subfolders), as every
+    take-reading command takes them; None with the error printed."""
+    from ..io.takes import TAKE_EXTENSIONS, collect_takes
+    recursive, out = getattr(args, "recursive", False), []
+    for path in args.files:
+        takes = collect_takes([path], recursive, annotations)
+        if not takes:
+            print_error(f"{path}: a folder holding no take ({', '.join(sorted(TAKE_EXTENSIONS))})"
+                        + ("" if recursive else "; -r takes those in its subfolders too"))
+            return None
+        out += takes
+    return out

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import MocapFormatError
 from ..parameters import DEFAULT_STORE
-from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading, reliable
+from .common import EXIT_BAD_INPUT, measured, parts_text, print_error, print_warning, reading, reliable, takes_of
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     pass
@@ -17,7 +17,6 @@ if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --h
 def cmd_learn(args) -> int:
     from ..body.layout import parse_parts
     from ..store.learned import LearnedStore, split_class_path
-    from ..library.pipeline import learn_class
     if args.labels is not None or args.class_path is None:
         return learn_labels_command(args)
     if not args.files:
@@ -25,6 +24,9 @@ def cmd_learn(args) -> int:
         return EXIT_BAD_INPUT
     if args.take or args.cyclic_classes:
         print_error(f"--{'take' if args.take else 'cyclic-classes'} goes with --labels")
+        return EXIT_BAD_INPUT
+    args.files = takes_of(args)
+    if args.files is None:
         return EXIT_BAD_INPUT
     parts = None
     if args.parts is not None:
@@ -54,7 +56,7 @@ def cmd_learn(args) -> int:
             known = [node.path for node in store.flat()] if store.exists() else []
             print_error(f"learn --add: no class {args.class_path!r} in {store.directory}/ to add to"
                         + (f" (its classes: {', '.join(known)})" if known else " (it holds no classes)")
-                        + f"; learn it without --add")
+                        + "; learn it without --add")
             return EXIT_BAD_INPUT
     return keeping_word(store, lambda: learn_takes(args, store, parts, onto))
 

@@ -21,6 +21,10 @@ def store_option(p):
                    help=f"the learned store folder (default: ./{DEFAULT_STORE})")
 
 
+def recursive_option(p):
+    p.add_argument("-r", "--recursive", action="store_true", help="take the takes in the given folders' subfolders too")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mocapclass", description="Learn classes of human motion from motion-capture takes and find them in new takes.")
@@ -28,15 +32,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("export", help="write each take's annotation XML (node tree + joint mapping) and its DTD")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx, .amc)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files or folders (their takes; -r with their "
+                   "subfolders)")
+    recursive_option(p)
     p.add_argument("--out", metavar="DIR", help="write into DIR instead of beside each take")
     p.add_argument("--empty", action="store_true", help="leave <annotation> empty (the thesis's behaviour)")
     p.add_argument("--force", action="store_true", help="overwrite existing annotation files")
     p.set_defaults(run=cmd_export)
 
     p = sub.add_parser("info", help="frames, rate, duration, joints, up axis and joint-mapping coverage")
-    p.add_argument("files", nargs="+", metavar="FILE", help="motion files (.bvh, .fbx, .amc) or annotation files (.xml)")
-    p.add_argument("--json", action="store_true", help="print one JSON list for scripts")
+    p.add_argument("files", nargs="+", metavar="FILE", help="motion files, annotation files (.xml) or folders (their takes; -r with their subfolders)")
+    recursive_option(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object a take a line, for scripts")
     p.add_argument("-v", "--verbose", action="store_true", help="also list the joints left unmapped")
     p.set_defaults(run=cmd_info)
 
@@ -59,7 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "FILE.csv|FILE.eaf [--take FILE] [options]")
     p.add_argument("class_path", nargs="?", metavar="CLASS", help="class name; walk/step_left nests step_left in walk")
     p.add_argument("files", nargs="*", metavar="FILE",
-                   help="motion files, annotation files (.xml), or FILE:START-END frame ranges (inclusive)")
+                   help="motion files, annotation files (.xml), FILE:START-END frame ranges (inclusive), or "
+                        "folders (their takes; -r with their subfolders)")
+    recursive_option(p)
     p.add_argument("--labels", metavar="FILE.csv|FILE.eaf",
                    help="learn every class this label file names from the frames it gives: the CSV recognize "
                         "--labels writes (edited), or an ELAN document (a tier per class)")
@@ -82,10 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_learn, trailing="files")
 
     p = sub.add_parser("recognize", help="find the learned classes in takes, with frame ranges")
-    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, folders (-r)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, or folders (their takes; -r with their subfolders)")
     p.add_argument("--store", metavar="DIR",
                    help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
-    p.add_argument("-r", "--recursive", action="store_true", help="recognize every take in the given folders")
+    recursive_option(p)
     p.add_argument("--json", action="store_true", help="one JSON object per take per line on stdout")
     p.add_argument("--mpeg7", metavar="DIR", help="also write an MPEG-7 description per take into DIR")
     p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
@@ -105,19 +114,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="a page per take that plays its skeleton beside its segments (HTML, "
                        "self-contained), and an index of several")
-    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, folders (-r)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, or folders (their takes; -r with their subfolders)")
     p.add_argument("--out", metavar="report.html|DIR",
                    help="the page of one take (default TAKE.html), or the folder of several (default ./report: "
                         "index.html and a page a take)")
     p.add_argument("--store", metavar="DIR",
                    help=f"the learned store (default: ./{DEFAULT_STORE}, else the shipped walk/run/jump model)")
-    p.add_argument("-r", "--recursive", action="store_true", help="every take in the given folders")
+    recursive_option(p)
     p.add_argument("--min-score", type=float, metavar="S", help="one limit for every class instead of learned ones")
     p.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.set_defaults(run=cmd_report)
 
     p = sub.add_parser("cut", help="write each recognized segment of takes as a take of its own")
-    p.add_argument("files", nargs="+", metavar="FILE", help="takes (or FILE:START-END, annotation files)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="takes, annotation files, FILE:START-END, or folders "
+                   "(their takes; -r with their subfolders)")
+    recursive_option(p)
     p.add_argument("--out", required=True, metavar="DIR",
                    help="where the clips go: TAKE_CLASS_START-END.bvh|.fbx, as the take (first and last frame)")
     p.add_argument("--class", dest="cls", metavar="C", help="only segments of this class (and classes nested in it)")

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..parameters import DEFAULT_STORE
-from .common import EXIT_BAD_INPUT, EXIT_NOTHING_FOUND, each_file, load_models, models_and_takes, print_error, print_warning, reading, scheduler_of
+from .common import (EXIT_BAD_INPUT, EXIT_NOTHING_FOUND, each_file, load_models, models_and_takes, print_error, print_warning,
+                     reading, scheduler_of, shown, takes_of)
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
     from ..api import Classifier
@@ -53,6 +55,8 @@ def cmd_recognize(args) -> int:
             if args.json:
                 print(error_line(spec, error), flush=True)
             continue
+        if spec.lower().endswith(".xml") and os.path.isabs(result.source) and not os.path.isabs(spec):
+            result.source = shown(result.source)  # an annotation names its take in full: shown as the take is
         if args.json:
             print(json_line(result, str(store.directory)), flush=True)
         else:
@@ -162,7 +166,7 @@ def cmd_cut(args) -> int:
     _, models, parameters, saved = loaded
     how = reading(args)
     classifier = Classifier(min_score=args.min_score, parameters=parameters, strict=how.strict, skeleton=how.skeleton,
-                            fps=how.fps).add(models, saved)
+                            fps=how.fps, up=how.up).add(models, saved)
     if args.cls is not None and args.cls not in models and not any(n.startswith(args.cls + "/") for n in models):
         print_error(f"--class {args.cls}: not a learned class (learned: {', '.join(sorted(models))})")
         return EXIT_BAD_INPUT
@@ -179,7 +183,10 @@ def cmd_cut(args) -> int:
         if not written and not kept:
             print(f"{path}: no segment{' of ' + args.cls if args.cls else ''} to cut", file=sys.stderr)
 
-    status = each_file(args.files, work)
+    takes = takes_of(args)
+    if takes is None:
+        return EXIT_BAD_INPUT
+    status = each_file(takes, work)
     return status or (0 if clips else EXIT_NOTHING_FOUND)
 
 

@@ -6,7 +6,7 @@ import json
 import os
 import sys
 from typing import TYPE_CHECKING
-from .common import EXIT_BAD_INPUT, each_file, print_error, reading
+from .common import EXIT_BAD_INPUT, each_file, print_error, reading, takes_of
 
 
 if TYPE_CHECKING:  # annotations only; each command imports what it runs, so --help imports none of it
@@ -23,7 +23,8 @@ def cmd_export(args) -> int:
         written = export_annotation(load_scene(path, reading(args)), target, empty=args.empty)
         print(written)
 
-    return each_file(args.files, work)
+    takes = takes_of(args, annotations=False)
+    return EXIT_BAD_INPUT if takes is None else each_file(takes, work)
 
 
 def cmd_convert(args) -> int:
@@ -59,7 +60,8 @@ def cmd_info(args) -> int:
         if info["unmapped_joints"] and args.verbose:
             print(f"  unmapped joints: {', '.join(info['unmapped_joints'])}")
 
-    return each_file(args.files, work)
+    takes = takes_of(args)
+    return EXIT_BAD_INPUT if takes is None else each_file(takes, work)
 
 
 def cmd_blender_addon(args) -> int:

@@ -142,7 +142,8 @@ def read_valid_xml(path: str | os.PathLike, dtd_name: str) -> etree._ElementTree
     if docinfo.system_url is not None and docinfo.system_url != dtd_name:
         raise MocapFormatError(path, 1, f"refers to the DTD {docinfo.system_url[:80]!r}; refused "
                                         f"(only {dtd_name} is used)")
-    dtd = etree.DTD(resources.files("mocapclass").joinpath(dtd_name).open("rb"))
+    with resources.files("mocapclass").joinpath(dtd_name).open("rb") as f:
+        dtd = etree.DTD(f)
     if not dtd.validate(tree):
         errors = dtd.error_log.filter_from_errors()
         error = errors[0] if errors else None

@@ -125,26 +125,26 @@ def load_take(spec: str | os.PathLike, reading: Reading = AS_THEY_ARE) -> Take:
     return Take(spec, scene, mapping, frame_range)
 
 
-def collect_takes(paths: list[str | os.PathLike], recursive: bool = False) -> list[str]:
-    """Take specs from files and folders (``recursive``: folders and their subfolders), in the order
-    given.
+def collect_takes(paths: list[str | os.PathLike], recursive: bool = False, annotations: bool = True) -> list[str]:
+    """Take specs from files and folders, in the order given: a folder gives the takes in it
+    (``recursive``: and in its subfolders).
 
     In a folder, every motion file is taken (each take of a file that holds several, as
     ``FILE#NAME``); where ``FILE.xml`` (its annotation) lies beside it, the annotation is used
-    instead, so the user's joint mapping applies.
+    instead (unless not ``annotations``), so the user's joint mapping applies.
     """
     out = []
     for path in map(os.fspath, paths):
         if not os.path.isdir(path):
             out.append(path)
             continue
-        if not recursive:
-            raise IsADirectoryError(f"{path}: is a folder (use -r to recognize the takes in it)")
         for folder, subfolders, files in os.walk(path):
             subfolders.sort()
+            if not recursive:
+                subfolders.clear()
             for name in sorted(files):
                 if os.path.splitext(name)[1].lower() in TAKE_EXTENSIONS:
                     for take in takes_in(os.path.join(folder, name)):
                         annotation = take + ".xml"
-                        out.append(annotation if os.path.exists(annotation) else take)
+                        out.append(annotation if annotations and os.path.exists(annotation) else take)
     return out

@@ -32,13 +32,32 @@ def njit(**options):
     return mark
 
 
+_SAID = []
+
+
 def _compile(module) -> None:
-    """Every loop marked in ``module`` compiled, in the order marked (one calls those before it)."""
+    """Every loop marked in ``module`` compiled, in the order marked (one calls those before it);
+    where numba's cache holds none of them yet (the first command after an install), said once."""
     import numba
+
+    if not _SAID and not any(_cached(module, function) for function, _ in module._UNCOMPILED):
+        _SAID.append(True)
+        print("mocapclass: compiling its numeric loops for this machine, once (this command takes a few seconds "
+              "longer; later ones load them)", file=sys.stderr, flush=True)
 
     for function, options in module._UNCOMPILED:
         setattr(module, function.__name__, numba.njit(cache=True, nogil=True, **options)(function))
     module._UNCOMPILED.clear()
+
+
+def _cached(module, function) -> bool:
+    """Whether numba's cache beside ``module`` holds ``function`` (its index file), or cannot be
+    told (a cache elsewhere: a folder this user cannot write)."""
+    folder = os.path.join(os.path.dirname(module.__file__), "__pycache__")
+    if not os.access(folder if os.path.isdir(folder) else os.path.dirname(folder), os.W_OK):
+        return True
+    name = f"{module.__name__.rsplit('.', 1)[-1]}.{function.__qualname__}-{function.__code__.co_firstlineno}"
+    return os.path.exists(os.path.join(folder, f"{name}.py{sys.version_info[0]}{sys.version_info[1]}.nbi"))
 
 
 def large(size: int, threshold: int) -> bool:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import os
+import sys
 import zipfile
 from importlib import resources
 from pathlib import Path
@@ -23,12 +24,20 @@ def addon_files() -> dict[str, bytes]:
             if entry.name.endswith(".py")}
 
 
+def installed_file() -> bytes:
+    """``installed.py``: the command of this mocapclass (this Python, ``-m mocapclass``), which the
+    add-on runs where no ``mocapclass`` is on Blender's PATH and its preferences give none."""
+    return (f"# written by 'mocapclass blender-addon': the command of the mocapclass that wrote this add-on\n"
+            f"COMMAND = {[sys.executable, '-m', 'mocapclass']!r}\n").encode("utf-8")
+
+
 def write_addon(target: str | os.PathLike) -> Path:
     """Write the add-on's zip at ``target`` (complete or not at all); returns its path."""
     target = Path(target)
     buffer = io.BytesIO()
+    files = {**addon_files(), f"{ADDON}/installed.py": installed_file()}
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in sorted(addon_files().items()):
+        for name, data in sorted(files.items()):
             archive.writestr(name, data)
     write_atomic(target, buffer.getvalue())
     return target

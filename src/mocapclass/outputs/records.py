@@ -57,6 +57,8 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
         lines.append("  per class: " + ", ".join(
             f"{n} best {result.class_scores[n]:.2f} limit {result.limits[n]:.2f} p {result.probabilities[n]:.2f}"
             for n in result.class_scores))
+        lines += [f"  best: {result.best_reason}"] if result.best_reason else []
+        lines += [f"  not {name}: {reason}" for name, reason in result.reasons.items()]
     return lines
 
 

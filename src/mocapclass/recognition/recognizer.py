@@ -68,6 +68,15 @@ def check_options(min_score: float | None = None, best_coverage: float | None = 
         raise ValueError(f"best_coverage: a share in [0, 1], got {best_coverage!r}")
 
 
+def _lost(why: dict[str, str], before: list[str], after: list[Segment], reason: str) -> None:
+    """Say ``reason`` for each top-level class that had segments ``before`` (their classes, taken
+    before a stage that may rename them) and has none ``after``."""
+    kept = {s.class_path for s in after}
+    for name in set(before) - kept:
+        if "/" not in name:
+            why[name] = reason
+
+
 class Recognizer:
     """Finds learned classes in takes, estimator-style: options in ``__init__`` (only stored),
     :meth:`fit` on the models, then :meth:`recognize`."""
@@ -207,13 +216,31 @@ class Recognizer:
         streamed, decided = decided is not None, -1 if decided is None else decided
         # a leap's segment without its stretches on the ground longer than its samples' (a run's
         # windows reaching into the walk after it): those are judged as gaps
+        found = [s.class_path for s in segments]
         segments = [piece for s in segments for piece in (
             flown(take, s, matched_by_class, int(round(self.grounded_s_[s.class_path] * take.rate_hz)))
             if s.class_path in self.flying_ and s.end_frame > decided else [s])]
         # a segment is its class's only where the class's own samples match somewhere in it: the
         # discriminant chooses among all classes, also where only another one matches
-        segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s and s.score > 0]
+        why = {}
+        for name in (n for n in names if "/" not in n):
+            best, limit = float(matched_by_class[name].max(initial=0.0)), self.limits_[name]
+            why[name] = (f"no window reached its limit (best {best:.2f}, limit {limit:.2f}: too far from its samples, "
+                         "or nearer the background of ordinary motion)" if best < limit else
+                         f"its windows reach its limit (best {best:.2f}, limit {limit:.2f}), but the discriminant "
+                         "named another class there")
+        _lost(why, found, segments, "its stretches stay on the ground longer than its samples ever do (no flight "
+                                    "where a leap's is due)")
+        found = [s.class_path for s in segments]
+        segments = [s for s in segments if s.score > 0]
+        _lost(why, found, segments, "the discriminant named it where none of its own windows reach its limit")
+        found = [s.class_path for s in segments]
+        segments = [s for s in segments if s.end_s - s.start_s >= self.parameters_.min_segment_s]
+        _lost(why, found, segments, f"its stretches are shorter than {self.parameters_.min_segment_s:g} s (min_segment_s)")
+        found = [s.class_path for s in segments]
         segments, whole = name_stretches(self, take, matches.timeline, segments, matched_by_class, decided, reuse)
+        _lost(why, found, segments, "its stretches judged whole are nearer another class's samples "
+                                    f"(named by the {self.decider_} decider)")
         composed = composed_segments(self, take, matches.timeline, segments, matched_by_class, decided)
 
         def detailed(found: list[Segment]) -> list[Segment]:
@@ -233,7 +260,13 @@ class Recognizer:
 
         # each piece held to its class first (a stepless piece of a walk is none of it), then
         # touching pieces of one class joined: one motion, one segment, its steps counted whole
-        segments, composed = ([s for s in detailed(found) if not not_there(s)] for found in (segments, composed))
+        found = detailed(segments)
+        segments, composed = [s for s in found if not not_there(s)], [s for s in detailed(composed) if not not_there(s)]
+        for stepless in (True, False):  # which of the two a class's segments failed
+            _lost(why, [s.class_path for s in found
+                        if (s.class_path in self.stepping_ and s.details.get("steps", 1) == 0) == stepless],
+                  segments, "no step: the feet never pass each other in its stretches (its samples step)" if stepless
+                  else "no flight: both feet never leave the ground in its stretches (its samples leave it)")
         # a stream's window leaves pieces a hold apart to the stream, which joins them as it decides
         # them (a chain of pieces in the window would not end while the next keeps coming)
         together = joined(segments + composed, decided)
@@ -252,7 +285,24 @@ class Recognizer:
                                                   for name, (hold, least, most) in self.held_s_.items()}, still)
         together = detailed(together)
         segments, composed = [s for s in together if not s.composed], [s for s in together if s.composed]
-        return self._result(take, matches, segments, track, composed, whole)
+        result = self._result(take, matches, segments, track, composed, whole)
+        claimed = {s.class_path for s in result.segments}
+        moving = moving_frames(take, self.parameters_.standing_speed)
+        result.reasons = {n: ("the take stands still: no frame moves at standing_speed or faster" if not moving else text)
+                          for n, text in why.items() if n not in claimed}
+        least = self.parameters_.best_coverage
+        if result.best is not None and result.best.cls == whole:
+            result.best_reason = f"{whole}: the take's moving part, judged whole, is one {whole} (a segment has it)"
+        elif result.best is not None:
+            result.best_reason = (f"{result.best.cls}: covers {result.coverage[result.best.cls]:.0%} of the moving "
+                                  f"frames, the most, at least {least:.0%} (best_coverage)")
+        elif result.coverage:
+            top = max(result.coverage, key=result.coverage.get)
+            result.best_reason = (f"none: the class covering most, {top}, covers {result.coverage[top]:.0%} of the "
+                                  f"moving frames, under {least:.0%} (best_coverage)")
+        else:
+            result.best_reason = "none: no class has a segment"
+        return result
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,
                 composed: list[Segment] = (), whole: str | None = None) -> Recognition:

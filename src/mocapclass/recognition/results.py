@@ -64,6 +64,8 @@ class Recognition:
     score_curves: dict[str, np.ndarray] = field(default_factory=dict)  # per class, at each key pose
     coverage: dict[str, float] = field(default_factory=dict)  # share of the moving frames per top-level class
     key_pose_track: np.ndarray | None = None  # (key poses, KEY_POSE_TRACK_COUNT): what search by example compares
+    reasons: dict[str, str] = field(default_factory=dict)  # per top-level class not found: the rule that decided it
+    best_reason: str = ""  # the rule that named the best class, or that named none
 
     def unknown_stretches(self, min_s: float = 1.0) -> list[tuple[int, int]]:
         """Frame ranges (inclusive) that no class claimed, at least ``min_s`` long."""

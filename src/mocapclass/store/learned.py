@@ -28,11 +28,7 @@ import functools
 import hashlib
 import io
 import os
-import re
-import signal
 import sys
-import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -40,68 +36,21 @@ import numpy as np
 from lxml import etree
 
 from ..errors import MocapFormatError
-from ..body.layout import parse_parts
 from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, uninterrupted, write_atomic
 from ..recognition.model import Background, ClassModel, class_parts
-from .motion_file import cache_path, load_model, model_text, parse_model
+from .motion_file import cache_path, load_model, model_text, parse_model, write_cache
 from ..parameters import DEFAULT_STORE, Parameters
 from ..recognition.rocket import Rocket
+from .tree import (DATA_FILE, FAULT_ENV, FITTED_FILE, PREVIOUS_FILE, READABLE_STORES, STORE_DTD, STORE_FILE,
+                   STORE_FORMAT, Change, Plan, StoredClass, fault_point, find_element, flatten, read_classes, set_measures,
+                   split_class_path)
 
 if TYPE_CHECKING:  # imported where used: a store's listing needs no recognizer
     from ..recognition.fitting import SavedFit
     from ..recognition.recognizer import Recognizer
 
-STORE_FILE = "learned_data.xml"
-STORE_DTD = "learned_data.dtd"
-STORE_FORMAT = "5"
-# 4: no version kept before the last change; 3: the rocket classifier alone in its file; 2: before it; 1: before the leave-one-out figures
-READABLE_STORES = (STORE_FORMAT, "4", "3", "2", "1")
-_CLASS_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-_DATA_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*\.motion$")  # a plain name inside the store
-_FITTED_FILE = re.compile(r"^(fitted|rocket)-[0-9a-f]+\.npz$")
-_PREVIOUS_FILE = re.compile(r"^previous-[0-9a-f]+\.xml$")  # the version before the last change
-FAULT_ENV = "MOCAPCLASS_FAULT_AT"  # tests: the step of a save at which the process kills itself
-
-
-def _fault_point(step: str) -> None:
-    """For fault-injection tests: at ``step``, SIGKILL this process (``FAULT_ENV=step``) or pause
-    half a second (``FAULT_ENV=step:pause``, to make two writers overlap)."""
-    wanted = os.environ.get(FAULT_ENV)
-    if wanted == step:
-        os.kill(os.getpid(), signal.SIGKILL)
-    elif wanted == f"{step}:pause":
-        time.sleep(0.5)
-
-
-def split_class_path(class_path: str) -> list[str]:
-    """``walk/step_left`` -> ``["walk", "step_left"]``; names are letters, digits, ``_.-``."""
-    parts = class_path.strip("/").split("/")
-    bad = [p for p in parts if not _CLASS_NAME.match(p)]
-    if bad or not class_path.strip("/"):
-        raise ValueError(f"bad class name {class_path!r}: use letters, digits, '_', '-', '.', and '/' to nest")
-    return parts
-
-
-# --- data files -------------------------------------------------------------------------------------
-
-
-@dataclass
-class StoredClass:
-    """A class in the store's tree: its path (``walk/step_left``), model data file, and children."""
-
-    path: str
-    cyclic: bool
-    length: int | None  # key poses of its model, None for a class that only holds others
-    data_file: str | None
-    children: list["StoredClass"] = field(default_factory=list)
-    leave_one_out: tuple[int, int] | None = None  # (samples named right, counted) when each is left out
-    parts: tuple[str, ...] | None = None  # the body parts it is about, as saved (None: a store before them)
-    parts_by_user: bool = False  # set by learn --parts; else learned from the samples (and again when read)
-
-    @property
-    def name(self) -> str:
-        return self.path.rsplit("/", 1)[-1]
-
+__all__ = ["FAULT_ENV", "STORE_DTD", "STORE_FILE", "Change", "LearnedStore", "StoredClass", "default_store",
+           "shipped_background", "shipped_store", "split_class_path"]
 
 class LearnedStore:
     """A folder holding ``learned_data.xml``, its DTD and the models' data files."""
@@ -129,35 +78,7 @@ class LearnedStore:
 
     def classes(self, tree: etree._ElementTree | None = None) -> list[StoredClass]:
         """The class tree (validated against the DTD; ``tree``: one read or planned already)."""
-
-        def walk(element, prefix: str) -> StoredClass:
-            path = f"{prefix}{element.get('name')}"
-            model = element.find("motion_object")
-            length = model.get("length") if model is not None else None
-            if length is not None and not (length.isascii() and length.isdigit()):
-                raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: length {length!r} "
-                                                                        "is not a whole number")
-            data_file = model.get("path") if model is not None else None
-            if data_file is not None and not _DATA_FILE.match(data_file):
-                raise MocapFormatError(self.xml_path, model.sourceline, f"class {path}: data file {data_file!r} "
-                                       "is not a plain .motion file name in the store folder; refused")
-            figures = [element.get(a) for a in ("loo_right", "loo_samples")]
-            measured = None
-            if all(f is not None and f.isascii() and f.isdigit() for f in figures):
-                measured = (int(figures[0]), int(figures[1]))
-            parts = None
-            if element.get("parts"):
-                try:
-                    parts = parse_parts(element.get("parts"))
-                except ValueError as exc:
-                    raise MocapFormatError(self.xml_path, element.sourceline, f"class {path}: {exc}") from None
-            return StoredClass(path, element.get("cyclic") == "true", int(length) if length else None,
-                               model.get("path") if model is not None else None,
-                               [walk(child, path + "/") for child in element.findall("motion_class")], measured, parts,
-                               element.get("parts_by") == "user")
-
-        tree = self._tree() if tree is None else tree
-        return [walk(element, "") for element in tree.getroot().findall("motion_class")]
+        return read_classes(self._tree() if tree is None else tree, self.xml_path)
 
     def decider(self) -> str | None:
         """How the store's stretches are named, as leave-one-out chose it at the last learn (None:
@@ -193,26 +114,9 @@ class LearnedStore:
     def _set_measures(self, tree, decider: str | None, figures: dict[str, tuple[int, int]],
                       fitted: dict[str, np.ndarray] | None, parameters: Parameters | None,
                       left_out: str | None) -> list[Path]:
-        """Put the measures into ``tree`` (decider None: none measured, the old ones removed);
-        returns the fitted file written, if it is new."""
-        root, created = tree.getroot(), []
-        root.set("format", STORE_FORMAT)
-        if decider is None:
-            for attribute in ("decider", "left_out"):
-                root.attrib.pop(attribute, None)
-        else:
-            root.set("decider", decider)
-        if left_out is not None:
-            root.set("left_out", left_out)
-        if parameters is not None:
-            for old_point in root.findall("parameters"):
-                root.remove(old_point)
-            point, values = etree.Element("parameters"), parameters.as_strings()
-            for name, _, unit, _ in parameters.items():
-                etree.SubElement(point, "parameter", name=name, value=values[name], unit=unit)
-            root.insert(0, point)
-        for attribute in ("fitted", "rocket"):
-            root.attrib.pop(attribute, None)
+        """Put the measures into ``tree`` (:func:`~mocapclass.store.tree.set_measures`), the fitted
+        arrays in their file; returns that file where it is new."""
+        name, created = None, []
         if fitted is not None:
             data = io.BytesIO()
             np.savez(data, **fitted)
@@ -220,15 +124,7 @@ class LearnedStore:
             if not (self.directory / name).exists():
                 created.append(self.directory / name)
             write_atomic(self.directory / name, data.getvalue())
-            root.set("fitted", name)
-        for element in root.iter("motion_class"):
-            for attribute in ("loo_right", "loo_samples"):
-                element.attrib.pop(attribute, None)
-        for path, (right, counted) in figures.items():
-            element = self._element(tree, split_class_path(path), create=False)
-            if element is not None:
-                element.set("loo_right", str(int(right)))
-                element.set("loo_samples", str(int(counted)))
+        set_measures(tree, decider, figures, name, parameters, left_out)
         return created
 
     def parameters(self) -> Parameters:
@@ -268,7 +164,7 @@ class LearnedStore:
                 return None
             path = self.directory / name
             try:
-                if not _FITTED_FILE.match(name) or not name.startswith(attribute):
+                if not FITTED_FILE.match(name) or not name.startswith(attribute):
                     raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
                 with np.load(path, allow_pickle=False) as arrays:
                     if attribute == "rocket":
@@ -307,12 +203,7 @@ class LearnedStore:
         return recognizer
 
     def flat(self, tree: etree._ElementTree | None = None) -> list[StoredClass]:
-        out, todo = [], list(reversed(self.classes(tree)))
-        while todo:
-            node = todo.pop()
-            out.append(node)
-            todo.extend(reversed(node.children))
-        return out
+        return flatten(self.classes(tree))
 
     def load(self) -> dict[str, ClassModel]:
         """Every class whose model reads, by path. An unusable ``learned_data.xml`` raises
@@ -364,7 +255,7 @@ class LearnedStore:
         if not self.exists():
             return None
         name = self._tree().getroot().get("previous")
-        return name if name and _PREVIOUS_FILE.match(name) and (self.directory / name).exists() else None
+        return name if name and PREVIOUS_FILE.match(name) and (self.directory / name).exists() else None
 
     def _referenced(self) -> set[str]:
         """The files this version and the one before it (kept for :meth:`undo`) name."""
@@ -392,24 +283,13 @@ class LearnedStore:
         referenced = self._referenced()
         stale = [f for pattern in ("*.motion", "fitted-*.npz", "rocket-*.npz", "previous-*.xml")
                  for f in self.directory.glob(pattern) if f.name not in referenced
-                 and (_DATA_FILE.match(f.name) or _FITTED_FILE.match(f.name) or _PREVIOUS_FILE.match(f.name))]
+                 and (DATA_FILE.match(f.name) or FITTED_FILE.match(f.name) or PREVIOUS_FILE.match(f.name))]
         for path in stale:
             path.unlink(missing_ok=True)
             if path.suffix == ".motion":
                 cache_path(path).unlink(missing_ok=True)
         if stale:
             sync_folder(self.directory)
-
-    def _element(self, tree, parts: list[str], create: bool):
-        parent = tree.getroot()
-        for part in parts:
-            found = next((c for c in parent.findall("motion_class") if c.get("name") == part), None)
-            if found is None:
-                if not create:
-                    return None
-                found = etree.SubElement(parent, "motion_class", name=part)
-            parent = found
-        return parent
 
     def _commit(self, tree) -> None:
         ensure_dtd(self.directory, STORE_DTD)
@@ -443,12 +323,12 @@ class LearnedStore:
         """Remove a class and the classes nested in it; return their paths (empty if it was not
         there). ``measure``: as :meth:`update` does."""
         parts = split_class_path(class_path)
-        if not self.exists() or self._element(self._tree(), parts, create=False) is None:
+        if not self.exists() or find_element(self._tree(), parts, create=False) is None:
             return []
         return self.update(forget=class_path, measure=measure).removed
 
     def update(self, models: dict[str, ClassModel] | None = None, forget: str | None = None, *,
-               measure: bool = True, parameters: Parameters | None = None) -> "Change":
+               measure: bool = True, parameters: Parameters | None = None) -> Change:
         """One change of the store, all of it or none: the classes of ``models`` added or their
         models replaced (the classes nested in them kept), the class ``forget`` removed with those
         nested in it, and (``measure``) the recognizer measured on the classes as they will be
@@ -473,7 +353,7 @@ class LearnedStore:
                 self._apply(plan, recognizer, parameters)
         return Change([self.directory / name for name in plan.written], plan.replaced, plan.removed, recognizer)
 
-    def undo(self) -> "Change":
+    def undo(self) -> Change:
         """Restore the version before the last change (learn, forget, undo): the version undone
         becomes the one before, so a second undo restores it. Raises ValueError where there is none."""
         if not self.exists():
@@ -503,7 +383,7 @@ class LearnedStore:
             write_atomic(path, data)
         return path
 
-    def _plan(self, items: list[tuple[list[str], ClassModel]], removing: list[str] | None) -> "_Plan":
+    def _plan(self, items: list[tuple[list[str], ClassModel]], removing: list[str] | None) -> Plan:
         """The store as it will be: its tree, the data files to write, its models in its order."""
         before = self._bytes()
         tree = self._tree()
@@ -511,7 +391,7 @@ class LearnedStore:
         tree = etree.ElementTree(etree.fromstring(etree.tostring(tree.getroot())))  # a copy to change
         removed = []
         if removing is not None:
-            element = self._element(tree, removing, create=False)
+            element = find_element(tree, removing, create=False)
             if element is not None:
                 prefix = "/".join(removing)
                 removed = [n.path for n in self.flat(tree) if n.path == prefix or n.path.startswith(prefix + "/")]
@@ -526,7 +406,7 @@ class LearnedStore:
             saved = parse_model(name, text)  # as it will read back: what is measured is what is stored
             saved.parts = model.parts or None
             given[path] = saved
-            element = self._element(tree, parts, create=True)
+            element = find_element(tree, parts, create=True)
             element.set("cyclic", "true" if model.cyclic else "false")
             element.set("parts", ",".join(class_parts(model)))
             element.set("parts_by", "user" if model.parts else "samples")
@@ -538,26 +418,27 @@ class LearnedStore:
         warnings = list(self.warnings)
         models = self._load(tree, given)
         self.warnings = warnings + [w for w in self.warnings if w not in warnings]
-        return _Plan(tree, texts, written, models, replaced, removed, before)
+        return Plan(tree, texts, written, models, replaced, removed, before, list(given))
 
-    def _measure(self, plan: "_Plan", parameters: Parameters | None) -> Recognizer | None:
+    def _measure(self, plan: Plan, parameters: Parameters | None) -> Recognizer | None:
         from ..recognition.recognizer import Recognizer
 
-        _fault_point("measuring")
+        fault_point("measuring")
         if not plan.models:
             return None
         parameters = self.parameters() if parameters is None else parameters
         return Recognizer(parameters=parameters).fit(plan.models, shipped_background())
 
-    def _apply(self, plan: "_Plan", recognizer: Recognizer | None, parameters: Parameters | None) -> None:
+    def _apply(self, plan: Plan, recognizer: Recognizer | None, parameters: Parameters | None) -> None:
         root, created = plan.tree.getroot(), []
         try:
-            _fault_point("before-data")
-            for name, text in plan.texts.items():
+            fault_point("before-data")
+            for (name, text), path in zip(plan.texts.items(), plan.written_paths):
                 if not (self.directory / name).exists():
-                    created.append(self.directory / name)
+                    created += [self.directory / name, cache_path(self.directory / name)]
                 write_atomic(self.directory / name, text)
-            _fault_point("after-data")
+                write_cache(self.directory / name, plan.models[path], text)  # reading it then writes nothing
+            fault_point("after-data")
             if plan.before is not None:
                 if not (self.directory / f"previous-{hashlib.sha256(plan.before).hexdigest()[:10]}.xml").exists():
                     created.append(self._keep_version(plan.before))
@@ -575,31 +456,9 @@ class LearnedStore:
             for path in created:
                 path.unlink(missing_ok=True)  # nothing refers to it
             raise
-        _fault_point("after-xml")
+        fault_point("after-xml")
         self._cleanup()
-        _fault_point("after-cleanup")
-
-
-@dataclass
-class _Plan:
-    tree: etree._ElementTree
-    texts: dict[str, bytes]  # data file name -> its text
-    written: list[str]  # the data files of the classes given, in their order
-    models: dict[str, ClassModel]  # the store's models as they will be, in its order
-    replaced: dict[str, int]  # class path -> samples its model had
-    removed: list[str]
-    before: bytes | None  # learned_data.xml as it was
-
-
-@dataclass
-class Change:
-    """What one change of a store did."""
-
-    written: list[Path]  # the data files of the classes given, in their order
-    replaced: dict[str, int]  # classes whose model was replaced -> samples the model had
-    removed: list[str]  # classes removed
-    recognizer: Recognizer | None = None  # measured on the store as saved (None: not measured, or no class)
-    added: list[str] = field(default_factory=list)  # classes an undo brought back
+        fault_point("after-cleanup")
 
 
 def default_store() -> Path | None:

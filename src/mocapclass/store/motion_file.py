@@ -313,12 +313,18 @@ def load_model(path: str | os.PathLike, warnings: list[str] | None = None) -> Cl
     except UnicodeDecodeError as exc:
         raise MocapFormatError(path, None, f"cannot read: {exc}") from None
     try:
-        buffer = io.BytesIO()
-        np.savez(buffer, **_cache_arrays(model, digest))
-        write_atomic(cache, buffer.getvalue())
+        write_cache(path, model, data)
     except OSError:  # a folder this user cannot write (an installed store): parsed each time
         pass
     return model
+
+
+def write_cache(path: Path, model: ClassModel, data: bytes) -> Path:
+    """Write the binary copy of the data file ``path`` holding ``data`` (the text of ``model``)."""
+    buffer = io.BytesIO()
+    np.savez(buffer, **_cache_arrays(model, hashlib.sha256(data).hexdigest()))
+    write_atomic(cache_path(path), buffer.getvalue())
+    return cache_path(path)
 
 
 # --- the store --------------------------------------------------------------------------------------

@@ -50,11 +50,19 @@ def _document(path: str):
     import pygltflib
     try:
         with open(path, "rb") as f:
-            head = f.read(4)
+            head = f.read(20)
+        size = os.path.getsize(path)
+        if head[:4] == b"glTF" and len(head) >= 12:  # a cut anywhere, in its JSON chunk too, is said as a cut
+            declared = int.from_bytes(head[8:12], "little")
+            json_end = 20 + int.from_bytes(head[12:16], "little") if len(head) >= 16 else 12
+            if size < min(declared, json_end):
+                raise MocapFormatError(path, None, f"truncated: {size} bytes of the {declared} its header declares"
+                                       + (" (cut inside its JSON chunk)" if size < json_end else ""))
+        head = head[:4]
         with warnings.catch_warnings():  # its notes on odd chunks and versions: what we refuse says more
             warnings.simplefilter("ignore")
             doc = pygltflib.GLTF2().load_binary(path) if head == b"glTF" else pygltflib.GLTF2().load_json(path)
-    except OSError:
+    except (OSError, MocapFormatError):
         raise
     except Exception as exc:  # pygltflib's json, struct and dataclass errors alike: the file is not glTF
         message = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__

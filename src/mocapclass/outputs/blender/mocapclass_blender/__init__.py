@@ -31,6 +31,11 @@ import bpy
 import numpy as np
 from bpy.props import StringProperty
 
+try:  # the command of the mocapclass that wrote this add-on (mocapclass blender-addon)
+    from .installed import COMMAND as INSTALLED
+except ImportError:
+    INSTALLED = None
+
 CENTIMETRES = 100.0  # the take is written in centimetres of the scene's metres
 
 
@@ -57,10 +62,13 @@ def command_line(context) -> list:
     if given:
         return shlex.split(given)
     found = shutil.which("mocapclass")
-    if found is None:
-        raise MocapclassError("mocapclass is not on PATH: install it (pip install mocapclass) or set its command "
-                              "in the add-on's preferences")
-    return [found]
+    if found is not None:
+        return [found]
+    if INSTALLED and os.path.exists(INSTALLED[0]):  # the Python whose mocapclass wrote this add-on
+        return list(INSTALLED)
+    wrote = f" (this add-on was written by '{' '.join(INSTALLED)}', which is gone)" if INSTALLED else ""
+    raise MocapclassError(f"mocapclass is not on PATH{wrote}: set the command that runs it in the add-on's "
+                          "preferences, e.g. '/path/to/venv/bin/python -m mocapclass'")
 
 
 def active_armature(context):

@@ -1,0 +1,194 @@
+"""The second hour of a new user, through the CLI on real takes: a store that keeps its word when
+interrupted, grows from the shipped model, says what each change did and undoes it; answers that
+say why; outputs other tools can read; the commands that take folders alike."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT, run_cli, sample
+from mocapclass.store.learned import FAULT_ENV, LearnedStore
+
+WALKS = [sample("m21_walk.bvh"), sample("snu_wd2_WalkForwardNormal00.bvh")]
+RUNS = [sample("snu_wd2_1foot_contact_run.bvh"), sample("xia_angry_13_000.bvh")]
+NEW_WALK = [sample("xia_neutral_01_000.bvh"), sample("m21_female-walk.bvh")]
+
+
+def _files(store: Path) -> dict[str, str]:
+    """Every file of a store by name, its bytes' hash (the lock aside: it holds nothing)."""
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(store.iterdir()) if p.name != ".lock"}
+
+
+@pytest.fixture(scope="module")
+def template(tmp_path_factory) -> Path:
+    """A store of walk and run, learned through the CLI."""
+    store = tmp_path_factory.mktemp("second_hour") / "store"
+    for name, takes in (("walk", WALKS), ("run", RUNS)):
+        result = run_cli("learn", name, "--cyclic", "--store", store, *takes)
+        assert result.returncode == 0, result.stderr
+    return store
+
+
+def _copy(template: Path, to: Path) -> Path:
+    shutil.copytree(template, to)
+    return to
+
+
+def _classes(store: Path) -> list:
+    """A store's classes with their data files and figures, and the fitted file they were measured in."""
+    loaded = LearnedStore(store)
+    return [(n.path, n.data_file, n.leave_one_out) for n in loaded.flat()] + [loaded.saved_fit().key]
+
+
+def _is_whole(store: Path) -> bool:
+    """The store's figures are of its own models: what its last change measured reads back as the
+    fit of the classes it holds (nothing measured again)."""
+    loaded = LearnedStore(store)
+    recognizer = loaded.recognizer(keep=False)
+    return not loaded.damaged and not recognizer.remeasured_ and loaded.saved_fit() is not None
+
+
+# --- 1. an interrupted learn keeps its word --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("point, saved", [("measuring", False), ("after-data", True), ("after-cleanup", True)])
+def test_learn_interrupted_leaves_the_store_as_it_was_or_wholly_new_and_says_which(template, tmp_path, point, saved):
+    """Ctrl-C while the new store is measured (before anything is written), while it is written,
+    and after: the store byte for byte as it was, or the new version with its own figures."""
+    store = _copy(template, tmp_path / "store")
+    before = _files(store)
+    process = subprocess.Popen([sys.executable, "-m", "mocapclass", "learn", "walk", "--cyclic", "--store", str(store),
+                                *map(str, NEW_WALK)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, FAULT_ENV: f"{point}:pause"})
+    for line in process.stderr:  # the learn pauses at the point, saying so
+        if f"fault point {point}" in line:
+            break
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    if saved:
+        assert "interrupted after saving" in err and "holds the new version whole" in err, err
+        walk = LearnedStore(store).load()["walk"]
+        assert sorted(e.source for e in walk.exemplars) == sorted(map(str, NEW_WALK))
+        assert _is_whole(store)
+        assert run_cli("check", "--store", store).returncode == 0
+        assert run_cli("undo", "--store", store).returncode == 0
+        assert _classes(store) == _classes(template)  # the version before, whole (naming the undone one to redo)
+    else:
+        assert "interrupted: nothing saved" in err and "is as it was" in err, err
+        assert _files(store) == before
+
+
+def test_learn_interrupted_right_after_it_says_saved(template, tmp_path, shared):
+    """The issue's case: thirty Bandai-Namco walks, Ctrl-C as soon as 'saved to' is printed."""
+    store = _copy(template, tmp_path / "store")
+    takes = sorted((shared / "bandai1").glob("dataset-1_walk_*_001.bvh")) + sorted(
+        (shared / "bandai1").glob("dataset-1_walk-back_*_001.bvh"))
+    process = subprocess.Popen([sys.executable, "-m", "mocapclass", "learn", "walk", "--cyclic", "--store", str(store),
+                                *map(str, takes)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = ""
+    while "saved to" not in line and process.poll() is None:
+        line = process.stdout.readline()
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode in (0, 130), err
+    if process.returncode == 130:
+        assert "interrupted after saving" in err
+    assert len(LearnedStore(store).load()["walk"].exemplars) == len(takes)
+    assert _is_whole(store)
+    listing = run_cli("classes", "--store", store).stdout
+    assert "its 30 samples are all of one rig" in listing, listing  # not the old walk's figures
+
+
+# --- 2. a store that grows, each change said and undoable -------------------------------------------------
+
+
+def test_a_store_started_from_the_shipped_model_grows_a_class_and_undoes_it(tmp_path):
+    store = tmp_path / "mine"
+    started = run_cli("init", "--store", store)
+    assert started.returncode == 0 and "started from the shipped model (walk, run, jump)" in started.stdout
+    assert run_cli("init", "--store", store).returncode == 2  # never over a store
+    shipped = {n.path: n.data_file for n in LearnedStore(ROOT / "learned").flat()}
+    assert {n.path: n.data_file for n in LearnedStore(store).flat()} == shipped
+    take = sample("xia_old_13_000.bvh")
+    answer = run_cli("recognize", "--json", "--store", ROOT / "learned", take).stdout
+    assert run_cli("recognize", "--json", "--store", store, take).stdout.replace(str(store), "S") == \
+        answer.replace(str(ROOT / "learned"), "S")  # the same model: the same answer
+
+    hop = [sample("m21_jump-across.bvh"), sample("xia_neutral_16_000.bvh")]
+    learned = run_cli("learn", "hop", "--store", store, *hop)
+    assert learned.returncode == 0, learned.stderr
+    assert "  hop: a new class of 2 samples" in learned.stdout
+    assert "'mocapclass undo --store " in learned.stdout
+    assert [n.path for n in LearnedStore(store).flat()] == ["walk", "run", "jump", "hop"]
+
+    replaced = run_cli("learn", "hop", "--store", store, hop[0])
+    assert "  hop: replaced (it had 2 samples, now 1; " in replaced.stdout and "--add" in replaced.stdout
+    added = run_cli("learn", "hop", "--add", "--store", store, hop[1])
+    assert added.returncode == 0 and "  hop: 1 sample added to its 1" in added.stdout, added.stdout + added.stderr
+    grown = LearnedStore(store).load()["hop"]
+    assert [e.source for e in grown.exemplars] == [str(hop[0]), str(hop[1])]
+    at_once = LearnedStore(tmp_path / "at_once")
+    assert run_cli("learn", "hop", "--store", at_once.directory, *hop).returncode == 0
+    assert (grown.key_poses.shape == at_once.load()["hop"].key_poses.shape and
+            abs(grown.key_poses - at_once.load()["hop"].key_poses).max() < 1e-9)  # as learning both at once
+
+    undone = run_cli("undo", "--store", store)
+    assert undone.returncode == 0 and "hop as it was" in undone.stdout
+    assert len(LearnedStore(store).load()["hop"].exemplars) == 1
+    assert _is_whole(store)
+    assert run_cli("undo", "--store", store).returncode == 0  # undo again: the change undone comes back
+    assert len(LearnedStore(store).load()["hop"].exemplars) == 2
+    forgot = run_cli("forget", "hop", "--store", store)
+    assert forgot.stdout == "forgot hop\n" and "restores it" in forgot.stderr
+    assert run_cli("undo", "--store", store).returncode == 0 and "hop" in LearnedStore(store).load()
+    assert run_cli("check", "--store", store).stdout.count("unused") == 0
+
+
+def test_add_refuses_what_it_cannot_keep(tmp_path, template):
+    store = _copy(template, tmp_path / "store")
+    before = _files(store)
+    for args, says in ((["bow", "--add"], "no class 'bow' in"), (["walk", "--add", "--cyclic"], "--cyclic cannot be given"),
+                       (["walk", "--add", "--keyposes", "cluster"], "--keyposes cannot be given")):
+        result = run_cli("learn", *args, "--store", store, NEW_WALK[0])
+        assert result.returncode == 2 and says in result.stderr and result.stderr.count("\n") == 1, result.stderr
+    assert _files(store) == before
+    nothing = run_cli("undo", "--store", tmp_path / "fresh")
+    assert nothing.returncode == 2 and "no store at" in nothing.stderr
+
+
+def test_labels_of_one_corrected_take_say_they_replace_and_add_grows(tmp_path, template):
+    store = _copy(template, tmp_path / "store")
+    labels = tmp_path / "corrected.csv"  # a take's segments as recognize writes them, to correct in a spreadsheet
+    assert run_cli("recognize", NEW_WALK[0], "--store", store, "--labels", labels).returncode == 0
+    assert [line.split(",")[1] for line in labels.read_text().splitlines()[1:]] == ["walk"]
+    replaced = run_cli("learn", "--labels", labels, "--store", store)
+    assert replaced.returncode == 0, replaced.stderr
+    assert "  walk: replaced (it had 2 samples, now 1; " in replaced.stdout
+    assert run_cli("undo", "--store", store).returncode == 0
+    added = run_cli("learn", "--labels", labels, "--add", "--store", store)
+    assert added.returncode == 0 and "  walk: 1 sample added to its 2" in added.stdout, added.stdout + added.stderr
+    assert len(LearnedStore(store).load()["walk"].exemplars) == 3
+
+
+def test_a_new_store_in_the_working_folder_says_it_hides_the_shipped_model(tmp_path):
+    result = run_cli("learn", "hop", sample("m21_jump-across.bvh"), cwd=tmp_path)
+    assert result.returncode == 0
+    assert "recognize here now uses ./learned alone" in result.stderr and "mocapclass init" in result.stderr
+
+
+def test_classes_say_why_a_class_is_not_measured(tmp_path, template, shared):
+    store = _copy(template, tmp_path / "store")
+    bows = sorted((shared / "bandai1").glob("dataset-1_bow_*_001.bvh"))[:3]
+    assert run_cli("learn", "bow", "--store", store, *bows).returncode == 0
+    listing = run_cli("classes", "--store", store).stdout
+    bow = next(line for line in listing.splitlines() if line.startswith("bow"))
+    assert "its 3 samples are all of one rig, and this store leaves each rig's samples out at once" in bow, listing
