@@ -5,6 +5,7 @@ say why; outputs other tools can read; the commands that take folders alike."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import signal
@@ -192,3 +193,29 @@ def test_classes_say_why_a_class_is_not_measured(tmp_path, template, shared):
     listing = run_cli("classes", "--store", store).stdout
     bow = next(line for line in listing.splitlines() if line.startswith("bow"))
     assert "its 3 samples are all of one rig, and this store leaves each rig's samples out at once" in bow, listing
+
+
+def test_a_class_added_to_the_shipped_model_leaves_its_answers_where_it_is_not_found(tmp_path, shared):
+    """Grown by byebye (three Bandai-Namco takes), the shipped model answers its own classes' shared
+    takes as it did (the whole set: python benchmarks/bench_grown_store.py), and names a byebye."""
+    store = tmp_path / "grown"
+    assert run_cli("init", "--store", store).returncode == 0
+    byebyes = sorted((shared / "bandai1").glob("dataset-1_byebye_*_001.bvh"))
+    assert run_cli("learn", "byebye", "--store", store, *byebyes[:3]).returncode == 0
+    assert "started from walk, run, jump" in run_cli("classes", "--store", store).stdout
+    takes = [shared / "bandai1" / "dataset-1_walk_normal_001.bvh", shared / "bandai1" / "dataset-1_run_normal_001.bvh",
+             shared / "cmu" / "cmu_01_01_forward_jumps_turn_around.bvh", sample("snu_wd2_long_broad_jump.bvh")]
+    shipped = json_answers(ROOT / "learned", takes)
+    assert json_answers(store, takes) == shipped
+    verbose = run_cli("recognize", "-v", "--store", store, takes[0]).stdout
+    assert "by the classes the store started with, on their own" in verbose
+    named = json_answers(store, byebyes[3:5])
+    assert [r["best"]["class"] for r in named] == ["byebye", "byebye"], named
+    changed = run_cli("learn", "walk", "--add", "--store", store, NEW_WALK[0])  # a class it started with
+    assert "of the classes the store started with: changed, the store is one model now" in changed.stdout
+
+
+def json_answers(store, takes) -> list[dict]:
+    out = run_cli("recognize", "--json", "--store", store, *takes)
+    assert out.returncode == 0, out.stderr
+    return [{k: v for k, v in json.loads(line).items() if k != "store"} for line in out.stdout.splitlines()]

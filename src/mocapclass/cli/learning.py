@@ -139,6 +139,9 @@ def saved(store, models: dict, no_save: bool, grown: frozenset = frozenset()) ->
     elif shipped is not None and str(store.directory) == DEFAULT_STORE:
         print(f"  a new store: recognize here now uses ./{DEFAULT_STORE} alone, without the shipped walk, run and "
               f"jump ('mocapclass init' starts a store from them)", file=sys.stderr)
+    if change.base_changed:
+        print(f"  {', '.join(change.base_changed)}: of the classes the store started with: changed, the store is one "
+              f"model now, and its answers on their takes may change ('{undo_command(store)}' restores the one before)")
     recognizer = change.recognizer
     if recognizer is not None:
         print(f"  store: {measured(recognizer.leave_one_out(), recognizer.left_out())}, named by {recognizer.decider_}")
@@ -275,6 +278,10 @@ def cmd_classes(args) -> int:
               "leave-one-out not measured (a store written before it was; learn a class to measure it)")
         if reliable(scores):
             print(reliable(scores))
+        base, _ = store.base()
+        if base:
+            print(f"started from {', '.join(base)}: where no class added to them is found in a take, they answer on "
+                  "their own, as they did")
     return 0
 
 
@@ -355,24 +362,19 @@ def cmd_undo(args) -> int:
 
 def cmd_init(args) -> int:
     """``init``: a store started from the shipped walk/run/jump model, to grow with ``learn``."""
-    import shutil
     from ..store.learned import LearnedStore, shipped_store
-    store = LearnedStore(args.store)
-    if store.exists():
-        print_error(f"{store.xml_path}: a store is there already; kept (give another --store)")
-        return EXIT_BAD_INPUT
     source = shipped_store()
     if source is None:
         print_error("the shipped walk/run/jump model is not installed (pip install the package again)")
         return EXIT_BAD_INPUT
-    classes = [node.path for node in LearnedStore(source).flat()]
-    store.directory.mkdir(parents=True, exist_ok=True)
-    for name in (p.name for p in LearnedStore(source).directory.iterdir()):
-        if name.endswith((".motion", ".npz", ".dtd")) and not name.startswith("."):
-            shutil.copyfile(source / name, store.directory / name)
-    shutil.copyfile(source / "learned_data.xml", store.xml_path)  # last: the store exists once it is whole
-    print(f"{store.xml_path}: started from the shipped model ({', '.join(classes)}); "
-          f"'mocapclass learn CLASS FILE...{'' if args.store == DEFAULT_STORE else ' --store ' + args.store}' adds a class")
+    try:
+        classes = LearnedStore(args.store).start_from(source)
+    except FileExistsError as exc:
+        print_error(f"{exc} (give another --store)")
+        return EXIT_BAD_INPUT
+    print(f"{LearnedStore(args.store).xml_path}: started from the shipped model ({', '.join(classes)}); "
+          f"'mocapclass learn CLASS FILE...{'' if args.store == DEFAULT_STORE else ' --store ' + args.store}' adds a "
+          f"class, and where none added is found in a take, {', '.join(classes)} answer as they did")
     return 0
 
 

@@ -61,6 +61,10 @@ class SavedFit:
 
     arrays: Mapping[str, np.ndarray] | None = None
     rocket: Rocket | None = None
+    # a store grown from another (the shipped model): the fit of the classes it started with, which
+    # answer a take on their own wherever none of the classes added to them is found
+    base: "SavedFit | None" = None
+    base_classes: tuple[str, ...] = ()
 
     @property
     def key(self) -> str | None:

@@ -56,7 +56,7 @@ from .model import Background, ClassModel, class_parts, references
 from .naming import name_stretches
 from .results import Recognition, Segment, take_answer
 from .segments import (airborne, flown, flying, grounded_s, held_s, joined, moving_by_part, moving_frames, probabilities,
-                       runs, segment_details, segments_of, stepping)
+                       last_source_frame, runs, segment_details, segments_of, stepping)
 from .windows import Matches, Reuse, how_well, is_learned, which_one
 
 
@@ -147,7 +147,21 @@ class Recognizer:
         self.remeasured_ = self.fitted_ is None and saved is not None and saved.arrays is not None
         if self.fitted_ is None:
             self.fitted_ = fitting.measure(self, background, key, None if saved is None else saved.rocket)
+        self.base_ = self._base(models, background, saved)
         return self
+
+    def _base(self, models, background, saved: SavedFit | None) -> "Recognizer | None":
+        """The recognizer of the classes a grown store started with (``saved.base``), where those
+        are still as it measured them and classes were added to them; else None."""
+        if saved is None or saved.base is None:
+            return None
+        top = {name.split("/")[0] for name in models}
+        if not set(saved.base_classes) < top:
+            return None
+        own = {name: m for name, m in models.items() if name.split("/")[0] in saved.base_classes}
+        if fit_key(own, background, self.min_score, self.parameters_) != saved.base.key:
+            return None  # a class it started with changed: the store is one model now
+        return Recognizer(**self.get_params()).fit(own, background, saved.base)
 
     @property
     def limits_(self) -> dict[str, float]:
@@ -302,7 +316,56 @@ class Recognizer:
                                   f"moving frames, under {least:.0%} (best_coverage)")
         else:
             result.best_reason = "none: no class has a segment"
+        base = getattr(self, "base_", None)
+        if base is not None and not streamed and reuse is None:  # what the store started with answers as it did
+            result = self._grown(take, base.recognize(take, track=track), result, set(base.models_), moving)
         return result
+
+    def _grown(self, take: TakeFeatures, own: Recognition, whole: Recognition, started: set[str],
+               moving: float) -> Recognition:
+        """The answer of a store grown from another: the classes it ``started`` with answer on
+        their own (``own``) as they did, but over the frames where the whole store (``whole``)
+        finds a class added to them, which that segment has (their segments cut around it)."""
+        added = [s for s in whole.segments if s.class_path.split("/")[0] not in started]
+        tops = [s for s in added if "/" not in s.class_path]
+        if not tops:
+            return replace(own, best_reason=own.best_reason + "; by the classes the store started with, on their own "
+                           "(none of the classes added to them is found)")
+        fps = own.fps
+        kept = []
+        for s in own.segments:
+            pieces, first = [], s.first_feature
+            for a in sorted((t for t in tops if t.last_feature >= s.first_feature and t.first_feature <= s.last_feature),
+                            key=lambda t: t.first_feature):
+                if a.first_feature > first:
+                    pieces.append((first, a.first_feature - 1))
+                first = max(first, a.last_feature + 1)
+            if first <= s.last_feature:
+                pieces.append((first, s.last_feature))
+            for a, b in pieces:
+                if (a, b) == (s.first_feature, s.last_feature):
+                    kept.append(s)
+                    continue
+                start, end = int(take.source_frame(a)), last_source_frame(take, b)
+                piece = replace(s, start_frame=start, end_frame=end, start_s=start / fps, end_s=(end + 1) / fps,
+                                first_feature=a, last_feature=b)
+                if piece.end_s - piece.start_s >= self.parameters_.min_segment_s:
+                    kept.append(replace(piece, details=segment_details(take, piece, self.models_[s.class_path].cyclic)))
+        segments = sorted(kept + added, key=lambda s: (s.start_frame, s.class_path))
+        best, coverage = take_answer(segments, moving, self.parameters_.best_coverage)
+        covered = np.zeros(own.frames, dtype=bool)
+        for s in segments:
+            if "/" not in s.class_path:
+                covered[s.start_frame - own.first_frame:s.end_frame - own.first_frame + 1] = True
+        found = {s.class_path for s in segments}
+        named = sorted({s.class_path for s in tops})
+        return replace(own, segments=segments, best=best, coverage=coverage, unknown_frames=int((~covered).sum()),
+                       limits=whole.limits, class_scores={**whole.class_scores, **own.class_scores},
+                       probabilities={**whole.probabilities, **own.probabilities},
+                       reasons={n: text for n, text in {**own.reasons, **whole.reasons}.items() if n not in found},
+                       best_reason=(f"{best.cls}: covers {coverage[best.cls]:.0%} of the moving frames" if best else
+                                    "none") + f"; {', '.join(named)} (added to the classes the store started with) "
+                                              "found by the whole store, the rest as those classes answer on their own")
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,
                 composed: list[Segment] = (), whole: str | None = None) -> Recognition:

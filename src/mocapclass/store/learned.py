@@ -150,30 +150,74 @@ class LearnedStore:
 
     def saved_fit(self) -> SavedFit | None:
         """What the recognizer measured at the last learn (a store of format 3: its rocket
-        classifier alone), for :meth:`~mocapclass.recognition.recognizer.Recognizer.fit`; None where
-        nothing was saved. A file that does not read is a warning (:attr:`warnings`), and None."""
-        from ..recognition.fitting import SavedFit
+        classifier alone), for :meth:`~mocapclass.recognition.recognizer.Recognizer.fit`, with the
+        fit of the classes the store started with where it was grown from another (:meth:`base`);
+        None where nothing was saved. A file that does not read is a warning (:attr:`warnings`),
+        and None."""
+        from dataclasses import replace
 
         if not self.exists():
             return None
         with folder_lock(self.directory, exclusive=False):
             root = self._tree().getroot()
             attribute = "fitted" if root.get("fitted") is not None else "rocket"
-            name = root.get(attribute)
-            if name is None:
-                return None
-            path = self.directory / name
-            try:
-                if not FITTED_FILE.match(name) or not name.startswith(attribute):
-                    raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
-                with np.load(path, allow_pickle=False) as arrays:
-                    if attribute == "rocket":
-                        return SavedFit(rocket=Rocket.from_arrays(arrays))
-                    return SavedFit(arrays={key: arrays[key] for key in arrays.files})
-            except Exception as exc:  # a damaged zip raises its own errors: never trusted, measured again
-                self.warnings.append(f"{path}: what the last learn measured does not read ({exc}); ignored "
-                                     "(relearn a class or run 'mocapclass learn' again to measure it)")
-                return None
+            saved = self._fit_file(root.get(attribute), attribute)
+            classes, name = self.base()
+            base = self._fit_file(name, "fitted") if classes else None
+            return saved if saved is None or base is None else replace(saved, base=base, base_classes=classes)
+
+    def base(self) -> tuple[tuple[str, ...], str | None]:
+        """The classes a store grown from another started with (``mocapclass init``: the shipped
+        model's) and the file of their fit, which answer a take on their own wherever no class
+        added to them is found; ((), None) for a store that is one model."""
+        root = self._tree().getroot() if self.exists() else None
+        if root is None or not root.get("base") or not root.get("base_fitted"):
+            return (), None
+        return tuple(root.get("base").split(",")), root.get("base_fitted")
+
+    def _fit_file(self, name: str | None, attribute: str) -> SavedFit | None:
+        from ..recognition.fitting import SavedFit
+
+        if name is None:
+            return None
+        path = self.directory / name
+        try:
+            if not FITTED_FILE.match(name) or not name.startswith(attribute):
+                raise ValueError(f"not a {attribute}-HASH.npz file name in the store folder")
+            with np.load(path, allow_pickle=False) as arrays:
+                if attribute == "rocket":
+                    return SavedFit(rocket=Rocket.from_arrays(arrays))
+                return SavedFit(arrays={key: arrays[key] for key in arrays.files})
+        except Exception as exc:  # a damaged zip raises its own errors: never trusted, measured again
+            self.warnings.append(f"{path}: what the last learn measured does not read ({exc}); ignored "
+                                 "(relearn a class or run 'mocapclass learn' again to measure it)")
+            return None
+
+    def start_from(self, source: str | os.PathLike) -> list[str]:
+        """Make this (new) store a copy of the store ``source`` (the shipped model), whose classes
+        it starts with: classes added later are found beside them, and where none is, they answer
+        as they did (:meth:`base`). Returns the classes."""
+        import shutil
+
+        source = LearnedStore(source)
+        if self.exists():
+            raise FileExistsError(f"{self.xml_path}: a store is there already; kept")
+        tree = source._tree()
+        classes = [node.path for node in source.flat()]
+        self.directory.mkdir(parents=True, exist_ok=True)
+        root = tree.getroot()
+        names = {m.get("path") for m in root.iter("motion_object")} | {root.get(a) for a in ("fitted", "rocket") if root.get(a)}
+        for name in sorted(names):
+            shutil.copyfile(source.directory / name, self.directory / name)
+            if name.endswith(".motion") and cache_path(source.directory / name).exists():
+                shutil.copyfile(cache_path(source.directory / name), cache_path(self.directory / name))
+        root.attrib.pop("previous", None)
+        if root.get("fitted"):
+            root.set("base", ",".join(node.path for node in source.classes()))
+            root.set("base_fitted", root.get("fitted"))
+        with folder_lock(self.directory, exclusive=True):
+            self._commit(tree)  # last: the store is there once it is whole
+        return classes
 
     def recognizer(self, background: Background | None = None, *, models: dict[str, ClassModel] | None = None,
                    saved: SavedFit | None = None, keep: bool = True, **options) -> Recognizer:
@@ -260,7 +304,8 @@ class LearnedStore:
     def _referenced(self) -> set[str]:
         """The files this version and the one before it (kept for :meth:`undo`) name."""
         names = set()
-        for tree, own in ((self._tree(), ("fitted", "rocket", "previous")), (self._previous_tree(), ("fitted", "rocket"))):
+        for tree, own in ((self._tree(), ("fitted", "rocket", "previous", "base_fitted")),
+                          (self._previous_tree(), ("fitted", "rocket", "base_fitted"))):
             if tree is None:
                 continue
             root = tree.getroot()
@@ -351,7 +396,8 @@ class LearnedStore:
                 recognizer = self._measure(plan, parameters) if measure else None
             with uninterrupted():
                 self._apply(plan, recognizer, parameters)
-        return Change([self.directory / name for name in plan.written], plan.replaced, plan.removed, recognizer)
+        return Change([self.directory / name for name in plan.written], plan.replaced, plan.removed, recognizer,
+                      base_changed=plan.base_changed)
 
     def undo(self) -> Change:
         """Restore the version before the last change (learn, forget, undo): the version undone
@@ -396,6 +442,11 @@ class LearnedStore:
                 prefix = "/".join(removing)
                 removed = [n.path for n in self.flat(tree) if n.path == prefix or n.path.startswith(prefix + "/")]
                 element.getparent().remove(element)
+        base = set(tree.getroot().get("base", "").split(",")) - {""}
+        touched = base & ({parts[0] for parts, _ in items} | ({removing[0]} if removing else set()))
+        if touched:  # a class the store started with changes: the store is one model from now on
+            for attribute in ("base", "base_fitted"):
+                tree.getroot().attrib.pop(attribute, None)
         texts, written, given, replaced = {}, [], {}, {}
         for parts, model in items:
             text = model_text(model)
@@ -418,7 +469,7 @@ class LearnedStore:
         warnings = list(self.warnings)
         models = self._load(tree, given)
         self.warnings = warnings + [w for w in self.warnings if w not in warnings]
-        return Plan(tree, texts, written, models, replaced, removed, before, list(given))
+        return Plan(tree, texts, written, models, replaced, removed, before, list(given), sorted(touched))
 
     def _measure(self, plan: Plan, parameters: Parameters | None) -> Recognizer | None:
         from ..recognition.recognizer import Recognizer

@@ -177,6 +177,7 @@ class Plan:
     removed: list[str]
     before: bytes | None  # learned_data.xml as it was
     written_paths: list[str] = field(default_factory=list)  # the class paths of ``texts``, in its order
+    base_changed: list[str] = field(default_factory=list)  # classes the store started with that change
 
 
 @dataclass
@@ -188,3 +189,4 @@ class Change:
     removed: list[str]  # classes removed
     recognizer: Recognizer | None = None  # measured on the store as saved (None: not measured, or no class)
     added: list[str] = field(default_factory=list)  # classes an undo brought back
+    base_changed: list[str] = field(default_factory=list)  # classes the store started with, changed: one model now
