@@ -50,7 +50,7 @@ GESTURE_SAMPLES = ["bandai1/dataset-1_bye_normal_001.bvh", "bandai1/dataset-1_gu
 # (free for commercial use), so that a store of few or alike classes still has negative evidence.
 # Kick is left out because it is an unknown class of the open-set benchmarks; hops and jumping jacks
 # because they are classes a store of everyday actions learns (a learned hop lost to the background's:
-# the benchmarks' performer row 0.689 -> 0.733 on the report half without them, docs/experiments.md).
+# the benchmarks' performer row 0.689 -> 0.733 on the report half without them, docs/decisions.md).
 BACKGROUND = ["cmu/m21_box-1.bvh", "cmu/m21_box-2.bvh", "cmu/m21_box-3.bvh",
               "cmu/m21_dance.bvh", "cmu/m21_swim.bvh", "cmu/m21_wipe.bvh",
               "fbx/cmu_49_08.fbx", "fbx/cmu_55_01.fbx"]

@@ -15,7 +15,7 @@ Speeds are in leg lengths per second throughout (the features' unit,
 leave-one-out figures were measured with) and read back by every command that recognizes with
 the store, so a benchmark varies one (``--set merge_ratio=1.3``) without editing source. The
 defaults were chosen on the tune half of ``benchmarks/bench_generalize.py`` and
-``benchmarks/bench_vocabulary.py`` (docs/experiments.md says how).
+``benchmarks/bench_vocabulary.py`` (docs/decisions.md gives the figure behind each).
 """
 
 from __future__ import annotations
@@ -43,12 +43,12 @@ def _items(constants) -> list[tuple[str, object, str, str]]:
 class Parameters:
     """The operating point of a recognition (frozen: :meth:`with_` makes a changed copy)."""
 
-    # is a window a learned motion? (recognize.class_limit, background_level)
+    # is a window a learned motion? (recognition.fitting.class_limit, background_level)
     thesis_limit: float = _p(0.5, "score", "the limit of a class learned from one take (the thesis's)")
     limit_margin: float = _p(0.05, "score", "a class's limit below the lowest leave-one-out score of its own samples")
     lowest_limit: float = _p(0.3, "score", "no class's limit is lower")
     background_quantile: float = _p(0.9, "share", "of the background's window scores against a class: its negative evidence")
-    # which class? (Recognizer.which_one)
+    # which class? (recognition.windows.which_one)
     describe_s: float = _p(2.0, "s", "a window is described to the discriminant over at least this long")
     moving_lead: float = _p(0.5, "share", "a window this much more often moving than the other describes the key pose")
     still_share: float = _p(0.4, "share", "a run's end frames moving less than this share of its brisk (90th percentile) frames are still")
@@ -124,7 +124,7 @@ DEFAULT = Parameters()
 class Representation:
     """What takes are turned into and how classes are learned, compared and discovered (see the
     module): frozen, one instance :data:`REPRESENTATION`; measured as the comments beside their
-    first use say (docs/experiments.md)."""
+    first use say (docs/decisions.md)."""
 
     # moving and still (one name per meaning)
     moving_speed: float = _p(0.3, "leg lengths/s", "a frame (mean joint speed) or key pose (its motion) this fast moves; slower stands")

@@ -77,7 +77,7 @@ def lane_discriminant(r, lane: str, top_windows: dict[str, list]) -> Discriminan
 
 def lane_runs(r, take: TakeFeatures, segments: list[Segment], decided: int = -1) -> list[tuple[str, int, int]]:
     """(lane, first, last feature frame) of each run of top-level segments of classes in one lane
-    that a composition can hold (:meth:`_composed`), with gaps under ``gap_s`` between them
+    that a composition can hold (:func:`composed`), with gaps under ``gap_s`` between them
     bridged: a wave that starts in one walk segment and ends in the next is one wave."""
     runs: list[list] = []
     bridge = r.parameters_.gap_s * take.rate_hz
@@ -96,9 +96,9 @@ def composed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
               matched: dict[str, np.ndarray], decided: int = -1) -> list[Segment]:
     """Segments of classes on the other lane's parts during the found ones (walking while waving):
     in each run of top-level segments of classes in one lane (:data:`~mocapclass.body.layout.LANES`;
-    :meth:`_lane_runs`), the other lane's moving frames judged whole by that lane's classifier,
+    :func:`lane_runs`), the other lane's moving frames judged whole by that lane's classifier,
     on those parts alone, and a segment where it names a class (within its limit, nearer it than
-    what is none of them: :meth:`_lane_samples`; which one, by :meth:`_lane_discriminant` too).
+    what is none of them: :func:`lane_samples`; which one, by :func:`lane_discriminant` too).
     Classes on the same parts compete there as everywhere; a whole-body class composes with none."""
     out = []
     for lane, a, b in lane_runs(r, take, segments, decided):

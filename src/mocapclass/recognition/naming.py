@@ -60,11 +60,11 @@ def name_stretches(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Seg
                     reuse: Reuse | None = None) -> tuple[list[Segment], str | None]:
     """Each top-level segment takes the class its stretch is nearest, judged whole
     (:class:`~mocapclass.recognition.stretches.StretchClassifier`), then the take's moving part judged
-    whole where it is one motion (:meth:`_as_the_whole`); a take where no class reached its
+    whole where it is one motion (:func:`as_the_whole`); a take where no class reached its
     limit anywhere is judged whole over its moving part, and is one segment if that names a
     class (not when the user set ``min_score``). A segment moving in fewer than
     :data:`R.min_moving_frames` frames keeps its class (CMU 131_01's standing after the walk was
-    named walk). Moving stretches between the segments are judged too (:meth:`_name_gaps`).
+    named walk). Moving stretches between the segments are judged too (:func:`name_gaps`).
     Each segment named whole is scored by how sure the naming is and how many of the deciders
     agree (:func:`agreed`). Segments ending at source frame ``decided`` or before are left as the
     windows found them. Returns the segments and the class of the take's moving part judged whole
@@ -147,7 +147,7 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
     whole as near its class as the segments are to theirs (within ``whole_ratio``). A short stretch
     of a gesture holds less of it than the whole (a bow's straightening up is like a guide's
     lowering of the arm); a walk, a run and a jump laid end to end are nearer none of the three
-    whole. Standing before or after the motion keeps its class, as in :meth:`_name_stretches`.
+    whole. Standing before or after the motion keeps its class, as in :func:`name_stretches`.
     ``assessed``: the segments' :meth:`~mocapclass.recognition.stretches.StretchClassifier.assess` by
     feature frames, where known. Returns the whole's class where the take is one motion and the
     whole a learned one (within the limit, not nearer the background:

@@ -15,7 +15,7 @@ as one more class). Every training sample also counts mirrored (left for right,
 other; not those of a class that travels to one side (a walk to the left mirrored is a walk to the right).
 And every sample counts done slower and faster (``tempo_factors``). The numbers are the operating
 point's (:class:`~mocapclass.parameters.Parameters`), measured as the comments beside their
-defaults there and in docs/experiments.md say.
+defaults there and in docs/decisions.md say.
 """
 
 from __future__ import annotations
@@ -196,7 +196,7 @@ def agreed_score(confidence: float, agreement: float) -> float:
     bench_generalize.py and bench_vocabulary.py (every protocol, the best class's score against
     whether it was right): Brier score 0.160 (tune) / 0.147 (report) for the confidence alone,
     0.155 / 0.113 for the share alone, 0.141 / 0.110 for their mean; a constant, the share right,
-    0.154 / 0.124 (docs/experiments.md). Rounded to nine places, as :meth:`StretchClassifier.confidence`."""
+    0.154 / 0.124 (docs/decisions.md). Rounded to nine places, as :meth:`StretchClassifier.confidence`."""
     return round((float(confidence) + float(agreement)) / 2.0, 9)
 
 
