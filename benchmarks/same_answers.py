@@ -66,10 +66,11 @@ def _as_reference(line: str, reference: str) -> str:
 
 
 def _untimed(line: str) -> str:
-    """An answer line without its rate and seconds: what was recognized, not how it is timed."""
+    """An answer line without its rate and seconds (and the store's folder): what was recognized,
+    not how it is timed."""
     tag, _, text = line.partition(" ")
     record = json.loads(text)
-    for key in ("fps", "duration_s"):
+    for key in ("fps", "duration_s", "store"):  # the store's folder: where each run kept it
         record.pop(key, None)
     for segment in record.get("segments") or []:
         segment.pop("start_s", None)

@@ -9,6 +9,7 @@ import json
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -219,3 +220,102 @@ def json_answers(store, takes) -> list[dict]:
     out = run_cli("recognize", "--json", "--store", store, *takes)
     assert out.returncode == 0, out.stderr
     return [{k: v for k, v in json.loads(line).items() if k != "store"} for line in out.stdout.splitlines()]
+
+
+# --- 4. files other tools can read ---------------------------------------------------------------------
+
+
+def test_every_written_take_gets_the_mode_a_new_file_gets(tmp_path):
+    """convert (each format) and cut write through a temporary file: the result has the mode
+    open() gives a new file under the umask (0644 under 022), not mkstemp's 0600."""
+    umask = os.umask(0o022)
+    try:
+        for ext in (".glb", ".gltf", ".fbx", ".usda", ".bvh"):
+            target = tmp_path / f"walk{ext}"
+            assert run_cli("convert", WALKS[0], target).returncode == 0
+            assert stat.S_IMODE(target.stat().st_mode) == 0o644, ext
+        assert run_cli("cut", WALKS[0], "--out", tmp_path / "clips", "--store", ROOT / "learned").returncode == 0
+        clips = list((tmp_path / "clips").iterdir())
+        assert clips and all(stat.S_IMODE(c.stat().st_mode) == 0o644 for c in clips)
+    finally:
+        os.umask(umask)
+
+
+# --- 5. the commands alike ------------------------------------------------------------------------------
+
+
+def test_every_take_reading_command_takes_folders_alike(tmp_path):
+    folder = tmp_path / "takes"
+    (folder / "more").mkdir(parents=True)
+    for take in WALKS:
+        shutil.copy(take, folder / take.name)
+    shutil.copy(RUNS[0], folder / "more" / RUNS[0].name)
+    info = run_cli("info", folder, "--json")
+    assert info.returncode == 0 and len(info.stdout.splitlines()) == 2, info.stderr
+    assert len(run_cli("info", "-r", folder, "--json").stdout.splitlines()) == 3
+    empty = run_cli("info", tmp_path / "takes" / "more" / "..", tmp_path)
+    assert empty.returncode == 2 and "a folder holding no take" in empty.stderr and "-r takes those" in empty.stderr
+    assert run_cli("export", folder).returncode == 0  # annotations beside the takes
+    assert len(list(folder.glob("*.bvh.xml"))) == 2
+    shown = run_cli("recognize", "takes", "--store", ROOT / "learned", cwd=tmp_path).stdout
+    assert shown.startswith(f"takes/{WALKS[0].name}: walk") or shown.startswith(f"takes/{WALKS[1].name}: walk"), shown
+    assert str(tmp_path) not in shown  # an annotated take shown as given, not its full path
+    report = run_cli("report", folder, "--out", tmp_path / "pages", "--store", ROOT / "learned")
+    assert report.returncode == 0 and len(list((tmp_path / "pages").glob("*.html"))) == 3  # two takes and the index
+    cut = run_cli("cut", folder, "--out", tmp_path / "clips", "--store", ROOT / "learned")
+    assert cut.returncode == 0 and {p.name.rsplit("_walk_", 1)[0] for p in (tmp_path / "clips").iterdir()} == \
+        {t.stem for t in WALKS}  # a clip of an annotated take is named by the take
+    learned = run_cli("learn", "walk", folder, "--store", tmp_path / "store")
+    assert learned.returncode == 0 and "walk: a new class of 2 samples" in learned.stdout
+
+
+def test_cut_reads_takes_with_up():
+    """--up reaches cut as it reaches recognize: a walk told it lies on its side is cut into no walk."""
+    right = run_cli("cut", WALKS[0], "--out", "/nonexistent/never", "--store", ROOT / "learned", "--class", "jump")
+    assert right.returncode == 1  # no jump in a walk: nothing written, nothing to fail on
+    import tempfile
+    with tempfile.TemporaryDirectory() as out:
+        upright = run_cli("cut", WALKS[0], "--out", out, "--store", ROOT / "learned", "--class", "walk")
+        lying = run_cli("cut", WALKS[0], "--out", Path(out) / "lying", "--store", ROOT / "learned", "--class", "walk",
+                        "--up", "+X")
+    assert upright.returncode == 0 and lying.returncode == 1, (upright.stderr, lying.stderr)
+
+
+def test_a_glb_cut_inside_its_json_chunk_says_truncated(tmp_path):
+    glb = tmp_path / "walk.glb"
+    assert run_cli("convert", WALKS[0], glb).returncode == 0
+    (tmp_path / "cut.glb").write_bytes(glb.read_bytes()[:1000])
+    out = run_cli("info", tmp_path / "cut.glb")
+    assert out.returncode == 2 and "truncated" in out.stderr and "cut inside its JSON chunk" in out.stderr, out.stderr
+    assert "Expecting" not in out.stderr
+
+
+def test_the_first_command_after_install_says_it_compiles(tmp_path, monkeypatch, capsys):
+    """Where numba's cache holds none of a module's loops (a fresh install), compiling them is said
+    once; where it holds them, nothing is said."""
+    import types
+    from mocapclass.kernels import compiled
+    module = types.ModuleType("mocapclass.kernels.fresh")
+    module.__file__ = str(tmp_path / "fresh.py")
+    module._UNCOMPILED = []
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setattr(compiled, "_SAID", [])
+
+    def double(x):
+        return 2 * x
+    double.__module__ = module.__name__
+    wrapped = compiled.njit()(double)
+    assert wrapped(21) == 42
+    assert "compiling its numeric loops for this machine, once" in capsys.readouterr().err
+    import mocapclass.kernels.alignment as alignment
+    assert any(compiled._cached(alignment, f) for f, _ in alignment._UNCOMPILED) or not alignment._UNCOMPILED
+
+
+def test_the_blender_add_on_knows_the_mocapclass_that_wrote_it(tmp_path):
+    import zipfile
+    assert run_cli("blender-addon", tmp_path / "addon.zip").returncode == 0
+    with zipfile.ZipFile(tmp_path / "addon.zip") as archive:
+        installed = archive.read("mocapclass_blender/installed.py").decode()
+        code = archive.read("mocapclass_blender/__init__.py").decode()
+    assert repr([sys.executable, "-m", "mocapclass"]) in installed
+    assert "pip install mocapclass" not in code and "INSTALLED" in code
