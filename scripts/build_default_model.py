@@ -13,7 +13,6 @@ import os
 import sys
 from pathlib import Path
 
-from mocapclass.api import measure_store
 from mocapclass.store.learned import LearnedStore, shipped_background
 from mocapclass.library.pipeline import learn_class
 
@@ -27,22 +26,29 @@ def sample_files() -> dict[str, list[str]]:
     return {label: [f"data/samples/{r['file']}" for r in rows if r["class"] == label] for label in CLASSES}
 
 
+def _clear(folder: Path) -> None:
+    """A store folder emptied of a store (its XML, data files and their copies, fitted files, versions)."""
+    for pattern in ("learned_data.xml", "*.motion", "*.motion.npz", "fitted-*.npz", "rocket-*.npz", "previous-*.xml"):
+        for old in Path(folder).glob(pattern):
+            old.unlink()
+
+
 def main(store_dir: str, background_dir: Path = ROOT / "src" / "mocapclass" / "store" / "background") -> None:
     os.chdir(ROOT)  # exemplar sources are recorded relative to the repository
     background = sorted(f"data/samples/background/{p.name}" for p in (ROOT / "data" / "samples" / "background").glob("*.bvh"))
     model, _ = learn_class("background", background)
     target = Path(background_dir)
-    for old in target.glob("*.motion"):
-        old.unlink()
-    LearnedStore(target).save("background", model)
+    _clear(target)
+    LearnedStore(target).update({"background": model}, measure=False)  # a store of one version: nothing to undo
     shipped_background.cache_clear()  # the store is measured against this background
     print(f"background: {len(background)} takes, {sum(len(e.key_poses) for e in model.exemplars)} key poses")
     store = LearnedStore(store_dir)
+    _clear(store.directory)
+    models = {}
     for label, files in sample_files().items():
-        model, _ = learn_class(label, files, cyclic=CLASSES[label])
-        store.save(label, model)
-        print(f"{label}: {len(files)} takes, {model.length} key poses")
-    recognizer = measure_store(store)
+        models[label], _ = learn_class(label, files, cyclic=CLASSES[label])
+        print(f"{label}: {len(files)} takes, {models[label].length} key poses")
+    recognizer = store.update(models).recognizer  # one change, measured: the shipped store keeps no version before
     print(f"leave-one-out: {recognizer.leave_one_out()}, stretches named by {recognizer.decider_}")
 
 

@@ -36,7 +36,7 @@ def test_the_zip_holds_one_add_on_folder_blender_installs(tmp_path):
     with zipfile.ZipFile(tmp_path / "addon.zip") as archive:
         names = archive.namelist()
         source = archive.read("mocapclass_blender/__init__.py").decode()
-    assert names == ["mocapclass_blender/__init__.py"]
+    assert names == ["mocapclass_blender/__init__.py", "mocapclass_blender/installed.py"]
     assert "bl_info" in source and "def register" in source and "def unregister" in source
     assert run_cli("blender-addon", tmp_path / "addon.zip").returncode == 2  # kept without --force
 

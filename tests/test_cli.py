@@ -156,7 +156,9 @@ def test_recognize_text_json_and_exit_codes(tmp_path):
     assert records[0]["best"]["class"] == "walk" and "error" in records[2]
     assert "mocapclass: error:" in lines.stderr and "Traceback" not in lines.stderr
     assert run_cli("recognize", "--store", tmp_path / "none", take).returncode == 2
-    assert run_cli("recognize", "--store", ROOT / "learned", SAMPLES).returncode == 2  # a folder without -r
+    folder = run_cli("recognize", "--json", "--store", ROOT / "learned", SAMPLES)  # a folder: the takes in it
+    assert folder.returncode == 0 and len(folder.stdout.splitlines()) == len(list(SAMPLES.glob("*.bvh")))
+    assert run_cli("recognize", "--store", ROOT / "learned", tmp_path).returncode == 2  # one holding no take
 
 
 def test_recognize_defaults_to_the_shipped_model(tmp_path):

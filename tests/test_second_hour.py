@@ -319,3 +319,33 @@ def test_the_blender_add_on_knows_the_mocapclass_that_wrote_it(tmp_path):
         code = archive.read("mocapclass_blender/__init__.py").decode()
     assert repr([sys.executable, "-m", "mocapclass"]) in installed
     assert "pip install mocapclass" not in code and "INSTALLED" in code
+
+
+# --- 3. answers that say why ------------------------------------------------------------------------------
+
+
+def test_verbose_names_the_rule_that_decided_every_class(shared):
+    """A bow and a guide (standing, arms moving): no best class, and for each class of the
+    shipped model the rule or the figure that kept it out; a walk: the rule that named it."""
+    rules = ("no window reached its limit", "the discriminant named", "no step", "no flight", "shorter than",
+             "judged whole are nearer", "stay on the ground longer", "stands still")
+    for name in ("dataset-1_bow_active_001.bvh", "dataset-1_guide_active_001.bvh"):
+        out = run_cli("recognize", "-v", "--store", ROOT / "learned", shared / "bandai1" / name).stdout
+        assert ": unknown (" in out.splitlines()[0], out
+        why = [line for line in out.splitlines() if line.startswith("  not ")]
+        assert sorted(line.split(":")[0] for line in why) == ["  not jump", "  not run", "  not walk"], out
+        assert all(any(rule in line for rule in rules) for line in why), why
+        assert "  best: none: " in out
+    walk = run_cli("recognize", "-v", "--store", ROOT / "learned", WALKS[0]).stdout
+    assert "  best: walk: " in walk
+
+
+def test_the_readme_is_one_a_newcomer_reads_and_its_links_hold():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 400
+    import re
+    links = re.findall(r"\]\(([^)#]+)", text)
+    assert links and all((ROOT / link).exists() for link in links), [l for l in links if not (ROOT / l).exists()]
+    for page in (ROOT / "docs").glob("*.md"):
+        for link in re.findall(r"\]\(([^)#:]+)", page.read_text(encoding="utf-8")):
+            assert (page.parent / link).exists(), (page.name, link)

@@ -36,12 +36,13 @@ import numpy as np
 from lxml import etree
 
 from ..errors import MocapFormatError
-from ..io.files import ensure_dtd, folder_lock, read_valid_xml, sync_folder, uninterrupted, write_atomic
+from ..io.files import ensure_dtd, folder_lock, read_valid_xml, uninterrupted, write_atomic
 from ..recognition.model import Background, ClassModel, class_parts
 from .motion_file import cache_path, load_model, model_text, parse_model, write_cache
 from ..parameters import DEFAULT_STORE, Parameters
 from ..recognition.rocket import Rocket
-from .tree import (DATA_FILE, FAULT_ENV, FITTED_FILE, PREVIOUS_FILE, READABLE_STORES, STORE_DTD, STORE_FILE,
+from . import versions
+from .tree import (FAULT_ENV, FITTED_FILE, PREVIOUS_FILE, READABLE_STORES, STORE_DTD, STORE_FILE,
                    STORE_FORMAT, Change, Plan, StoredClass, fault_point, find_element, flatten, read_classes, set_measures,
                    split_class_path)
 
@@ -193,32 +194,6 @@ class LearnedStore:
                                  "(relearn a class or run 'mocapclass learn' again to measure it)")
             return None
 
-    def start_from(self, source: str | os.PathLike) -> list[str]:
-        """Make this (new) store a copy of the store ``source`` (the shipped model), whose classes
-        it starts with: classes added later are found beside them, and where none is, they answer
-        as they did (:meth:`base`). Returns the classes."""
-        import shutil
-
-        source = LearnedStore(source)
-        if self.exists():
-            raise FileExistsError(f"{self.xml_path}: a store is there already; kept")
-        tree = source._tree()
-        classes = [node.path for node in source.flat()]
-        self.directory.mkdir(parents=True, exist_ok=True)
-        root = tree.getroot()
-        names = {m.get("path") for m in root.iter("motion_object")} | {root.get(a) for a in ("fitted", "rocket") if root.get(a)}
-        for name in sorted(names):
-            shutil.copyfile(source.directory / name, self.directory / name)
-            if name.endswith(".motion") and cache_path(source.directory / name).exists():
-                shutil.copyfile(cache_path(source.directory / name), cache_path(self.directory / name))
-        root.attrib.pop("previous", None)
-        if root.get("fitted"):
-            root.set("base", ",".join(node.path for node in source.classes()))
-            root.set("base_fitted", root.get("fitted"))
-        with folder_lock(self.directory, exclusive=True):
-            self._commit(tree)  # last: the store is there once it is whole
-        return classes
-
     def recognizer(self, background: Background | None = None, *, models: dict[str, ClassModel] | None = None,
                    saved: SavedFit | None = None, keep: bool = True, **options) -> Recognizer:
         """A :class:`~mocapclass.recognition.recognizer.Recognizer` fit on the store's classes
@@ -301,40 +276,26 @@ class LearnedStore:
         name = self._tree().getroot().get("previous")
         return name if name and PREVIOUS_FILE.match(name) and (self.directory / name).exists() else None
 
+    def start_from(self, source: str | os.PathLike) -> list[str]:
+        """Make this (new) store a copy of the store ``source`` (the shipped model), whose classes
+        it starts with (:func:`~mocapclass.store.versions.start_from`). Returns the classes."""
+        return versions.start_from(self, LearnedStore(source))
+
+    def undo(self) -> Change:
+        """Restore the version before the last change (:func:`~mocapclass.store.versions.undo`)."""
+        return versions.undo(self)
+
     def _referenced(self) -> set[str]:
-        """The files this version and the one before it (kept for :meth:`undo`) name."""
-        names = set()
-        for tree, own in ((self._tree(), ("fitted", "rocket", "previous", "base_fitted")),
-                          (self._previous_tree(), ("fitted", "rocket", "base_fitted"))):
-            if tree is None:
-                continue
-            root = tree.getroot()
-            names |= {m.get("path") for m in root.iter("motion_object")}
-            names |= {root.get(a) for a in own if root.get(a)}
-        return names
+        return versions.referenced(self)
 
     def _previous_tree(self):
-        name = self.previous()
-        if name is None:
-            return None
-        try:
-            return read_valid_xml(self.directory / name, STORE_DTD)
-        except MocapFormatError:
-            return None  # damaged from outside: nothing to undo to, and nothing of it kept
+        return versions.previous_tree(self)
 
     def _cleanup(self) -> None:
-        """Delete the files neither this version nor the one before it names (data files and their
-        binary copies, fitted files, older versions)."""
-        referenced = self._referenced()
-        stale = [f for pattern in ("*.motion", "fitted-*.npz", "rocket-*.npz", "previous-*.xml")
-                 for f in self.directory.glob(pattern) if f.name not in referenced
-                 and (DATA_FILE.match(f.name) or FITTED_FILE.match(f.name) or PREVIOUS_FILE.match(f.name))]
-        for path in stale:
-            path.unlink(missing_ok=True)
-            if path.suffix == ".motion":
-                cache_path(path).unlink(missing_ok=True)
-        if stale:
-            sync_folder(self.directory)
+        versions.cleanup(self)
+
+    def _keep_version(self, data: bytes) -> Path:
+        return versions.keep_version(self, data)
 
     def _commit(self, tree) -> None:
         ensure_dtd(self.directory, STORE_DTD)
@@ -398,36 +359,6 @@ class LearnedStore:
                 self._apply(plan, recognizer, parameters)
         return Change([self.directory / name for name in plan.written], plan.replaced, plan.removed, recognizer,
                       base_changed=plan.base_changed)
-
-    def undo(self) -> Change:
-        """Restore the version before the last change (learn, forget, undo): the version undone
-        becomes the one before, so a second undo restores it. Raises ValueError where there is none."""
-        if not self.exists():
-            raise ValueError(f"no store at {self.directory}/")
-        with folder_lock(self.directory, exclusive=True):
-            current, name = self._bytes(), self.previous()
-            tree = self._previous_tree() if name else None
-            if tree is None:
-                raise ValueError(f"{self.xml_path}: no version before this one is kept (nothing to undo)")
-            old = {n.path: n for n in self.flat()}
-            new = {n.path: n for n in self.flat(tree)}
-            with uninterrupted():
-                kept = self._keep_version(current)
-                tree.getroot().set("previous", kept.name)
-                try:
-                    self._commit(tree)
-                except BaseException:
-                    kept.unlink(missing_ok=True)
-                    raise
-                self._cleanup()
-        changed = {p: 0 for p in new if p in old and old[p].data_file != new[p].data_file}
-        return Change([], changed, sorted(set(old) - set(new)), None, added=sorted(set(new) - set(old)))
-
-    def _keep_version(self, data: bytes) -> Path:
-        path = self.directory / f"previous-{hashlib.sha256(data).hexdigest()[:10]}.xml"
-        if not path.exists():
-            write_atomic(path, data)
-        return path
 
     def _plan(self, items: list[tuple[list[str], ClassModel]], removing: list[str] | None) -> Plan:
         """The store as it will be: its tree, the data files to write, its models in its order."""

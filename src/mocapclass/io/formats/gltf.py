@@ -52,9 +52,9 @@ def _document(path: str):
         with open(path, "rb") as f:
             head = f.read(20)
         size = os.path.getsize(path)
-        if head[:4] == b"glTF" and len(head) >= 12:  # a cut anywhere, in its JSON chunk too, is said as a cut
+        if head[:4] == b"glTF" and head[16:20] == b"JSON":  # a cut anywhere, in its JSON chunk too, is said as a cut
             declared = int.from_bytes(head[8:12], "little")
-            json_end = 20 + int.from_bytes(head[12:16], "little") if len(head) >= 16 else 12
+            json_end = 20 + int.from_bytes(head[12:16], "little")
             if size < min(declared, json_end):
                 raise MocapFormatError(path, None, f"truncated: {size} bytes of the {declared} its header declares"
                                        + (" (cut inside its JSON chunk)" if size < json_end else ""))
