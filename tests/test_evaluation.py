@@ -76,3 +76,27 @@ def test_cli(tmp_path):
     assert {"accuracy", "known_accuracy", "unknown_rate", "per_class", "confusion", "errors"} <= set(figures)
     bad = run_cli("evaluate", LABELS, "--group-by", "nope")
     assert bad.returncode == 2 and "no column 'nope'" in bad.stderr
+
+
+def test_learn_from_each_group_and_a_few_takes_a_class(rows):
+    """learn_from: each source learned alone, every other source's takes recognized (one performer
+    learned, the others named); per_class: each fold learns from its first N takes a class."""
+    seen = []
+
+    def method(train, labels, test, classes):
+        seen.append(([t.source for t in train], list(labels), [t.source for t in test]))
+        return [labels[0]] * len(test)
+
+    result = evaluate(rows, classes=["walk", "run", "jump"], learn_from="source", method=method)
+    sources = {r["path"]: r["source"] for r in rows}
+    assert result.folds == len(set(sources.values()))
+    for train, labels, test in seen:
+        assert len({sources[p] for p in train}) == 1 and sources[train[0]] not in {sources[p] for p in test}
+        assert len(train) + len(test) == 18
+    seen.clear()
+    evaluate(rows, classes=["walk", "run", "jump"], learn_from="source", per_class=1, method=method)
+    assert all(len(labels) == len(set(labels)) for _, labels, _ in seen)  # one take a class at most
+    with pytest.raises(ValueError, match="per_class"):
+        evaluate(rows, per_class=0, learn_from="source", method=method)
+    with pytest.raises(ValueError, match="no column 'actor'"):
+        evaluate(rows, learn_from="actor", method=method)

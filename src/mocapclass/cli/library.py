@@ -174,6 +174,7 @@ def cmd_evaluate(args) -> int:
     try:
         result = evaluate(rows, classes=names(args.classes) or None, unknown=names(args.unknown),
                           group_by=args.group_by, train_filter=args.train_filter, test_filter=args.test_filter,
+                          learn_from=args.learn_from_each, per_class=args.per_class,
                           cyclic=set(names(args.cyclic)), keyposes=args.keyposes, tau=args.tau,
                           delta=args.delta, jobs=args.jobs, progress=progress, scheduler=scheduler_of(args),
                           reading=reading(args))

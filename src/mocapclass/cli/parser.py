@@ -224,6 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--classes", metavar="A,B,...", help="the classes to learn and test (default: all)")
     p.add_argument("--unknown", metavar="A,B,...", help="classes never learned: their takes should come out unknown")
     p.add_argument("--group-by", metavar="COLUMN", help="leave one group out (e.g. detail = style)")
+    p.add_argument("--learn-from-each", metavar="COLUMN", help="learn from one group alone, recognize every other "
+                   "group's takes, for each group (e.g. actor: one performer learned, the others recognized)")
+    p.add_argument("--per-class", type=int, metavar="N", help="each fold learns from the first N takes of each class")
     p.add_argument("--train-filter", metavar="COLUMN=VALUE", help="train on these takes (shell patterns, | for or)")
     p.add_argument("--test-filter", metavar="COLUMN=VALUE", help="test on these takes")
     p.add_argument("--cyclic", metavar="A,B,...", help="classes to learn as cyclic (walk, run, ...)")

@@ -125,10 +125,15 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
              group_by: str | None = None, train_filter: str | None = None, test_filter: str | None = None,
              cyclic: Collection[str] = (), keyposes: str = "reversal", tau: float | None = None,
              delta: float | None = None, jobs: int = 1, progress=None, method=None, reading: Reading = AS_THEY_ARE,
-             scheduler: Scheduler | None = None, recognizer: dict | None = None) -> Evaluation:
+             scheduler: Scheduler | None = None, recognizer: dict | None = None, learn_from: str | None = None,
+             per_class: int | None = None) -> Evaluation:
     """Learn ``classes`` and recognize held-out takes, by leave-one-group-out or a fixed split.
 
-    Without ``group_by`` and filters every take is left out once (leave-one-out). Takes of the
+    ``group_by``: each group of the column left out in turn (learned from the others);
+    ``learn_from``: the other way round, each group of that column learned from alone and every
+    other group's takes recognized (one performer learned, the others recognized); ``per_class``:
+    each fold learns from the first N takes of each class only (in the rows' order).
+    Without ``group_by``, ``learn_from`` and filters every take is left out once (leave-one-out). Takes of the
     ``unknown`` classes are never learned and count as right when they come out unknown. ``jobs``
     worker processes run folds side by side (same results, in the same order). ``method``, if given,
     replaces learning and recognizing: ``method(train_takes, train_labels, test_takes, classes)``
@@ -136,6 +141,8 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     Takes are read as ``reading`` says (:class:`~mocapclass.io.reading.Reading`); with a
     Dask ``scheduler`` the folds run on its workers (the takes' features sent to each once).
     """
+    if per_class is not None and not (isinstance(per_class, int) and per_class >= 1):
+        raise ValueError(f"per_class: a whole number >= 1, got {per_class!r}")
     classes = classes or sorted({r["class"] for r in rows})
     unknown = unknown or []
     wanted = [r for r in rows if r["class"] in classes or r["class"] in unknown]
@@ -156,17 +163,23 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
     train_pool = [r for r in train_pool if r["path"] in features]
     test_pool = [r for r in test_pool if r["path"] in features]
 
+    for column in (group_by, learn_from):
+        if column and any(column not in r for r in wanted):
+            raise ValueError(f"no column {column!r} in the labels")
     if group_by:
-        if any(group_by not in r for r in wanted):
-            raise ValueError(f"no column {group_by!r} in the labels")
         folds = [([r for r in train_pool if r[group_by] != g], [r for r in test_pool if r[group_by] == g])
                  for g in sorted({r[group_by] for r in test_pool})]
+    elif learn_from:
+        folds = [([r for r in train_pool if r[learn_from] == g], [r for r in test_pool if r[learn_from] != g])
+                 for g in sorted({r[learn_from] for r in train_pool})]
     elif train_condition or test_condition:
         test_only = [r for r in test_pool if r not in train_pool]  # never test on a training take
         folds = [(train_pool, test_only)]
     else:
         folds = [([t for t in train_pool if t is not r], [r]) for r in test_pool]
 
+    if per_class is not None:
+        folds = [(_first_of_each(train, per_class), test) for train, test in folds]
     learner = ClassLearner(keyposes=keyposes, tau=tau, delta=delta, cyclic=set(cyclic))
     work = [(train, test) for train, test in folds if test]
     for train, test in work:
@@ -183,6 +196,17 @@ def evaluate(rows: list[dict], classes: list[str] | None = None, unknown: list[s
         if progress:
             progress(f"fold {number}/{len(work)}")
     return result
+
+
+def _first_of_each(rows: list[dict], count: int) -> list[dict]:
+    """The first ``count`` rows of each class, in their order."""
+    seen: dict[str, int] = {}
+    out = []
+    for row in rows:
+        seen[row["class"]] = seen.get(row["class"], 0) + 1
+        if seen[row["class"]] <= count:
+            out.append(row)
+    return out
 
 
 def _run_fold(fold) -> tuple[list[tuple[dict, str]], dict | None]:
