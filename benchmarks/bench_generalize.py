@@ -159,6 +159,9 @@ def main(make_protocols=None, description: str | None = None) -> None:
     for name, subset, options in (make_protocols or protocols)(rows, args.half, background):
         if args.only and name not in args.only:
             continue
+        if callable(subset):  # a row that is not whole takes through evaluate: it prints its own figures
+            print(subset(args, parameters), flush=True)
+            continue
         ours = None if args.no_recognizer else evaluate(
             subset, jobs=args.jobs, recognizer={"decider": args.decider, "parameters": parameters}, **options)
         plain = {k: v for k, v in options.items() if k != "cyclic"}
