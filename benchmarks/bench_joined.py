@@ -132,6 +132,23 @@ def sliding_nearest(train, labels, take) -> np.ndarray:
                      for k in range(len(per_frame))], dtype=object)
 
 
+def truth_frames(labels: list[str], starts: list[int], frames: int) -> np.ndarray:
+    """The label of each frame of a joined take: each part's from its first frame on."""
+    truth = np.empty(frames, dtype=object)
+    for label, first, last in zip(labels, starts, starts[1:] + [frames]):
+        truth[first:last] = label
+    return truth
+
+
+def predicted_frames(result, frames: int) -> np.ndarray:
+    """The class a recognition gives each frame (its top-level segments, composed ones aside), else unknown."""
+    predicted = np.full(frames, "unknown", dtype=object)
+    for s in result.segments:
+        if not s.composed and "/" not in s.class_path:
+            predicted[s.start_frame:s.end_frame + 1] = s.class_path
+    return predicted
+
+
 def score(truth: np.ndarray, predicted: np.ndarray, starts: list[int], frame_time: float, counts: dict,
           errors: list) -> None:
     """Add a take's frame counts per class (``counts``' classes) and its boundary errors (seconds)
@@ -194,14 +211,8 @@ def main() -> None:
             take = read_features(str(path))
             result = recognizer.recognize(take)
             frames = scene.motion.frame_count
-            truth = np.empty(frames, dtype=object)
-            for label, first, last in zip(order, starts, starts[1:] + [frames]):
-                truth[first:last] = label
-            predicted = np.full(frames, "unknown", dtype=object)
-            for s in result.segments:
-                if not s.composed and "/" not in s.class_path:
-                    predicted[s.start_frame:s.end_frame + 1] = s.class_path
-            score(truth, predicted, starts, scene.motion.frame_time_s, ours, our_errors)
+            truth = truth_frames(order, starts, frames)
+            score(truth, predicted_frames(result, frames), starts, scene.motion.frame_time_s, ours, our_errors)
             print(f"{test_style}: " + ", ".join(f"{s.class_path} {s.start_s:.1f}-{s.end_s:.1f}"
                                                  for s in result.segments if not s.composed))
             print("  truth: " + ", ".join(f"{label} {a * scene.motion.frame_time_s:.1f}-{b * scene.motion.frame_time_s:.1f}"

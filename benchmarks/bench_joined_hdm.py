@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import add_set_option, parameters_set  # noqa: E402
-from bench_joined import join, report, score, sliding_nearest  # noqa: E402
+from bench_joined import join, predicted_frames, report, score, sliding_nearest, truth_frames  # noqa: E402
 from bench_performers import CYCLIC, class_halves, hdm_rows  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
@@ -67,14 +67,8 @@ def joined(data: Path, half: str, parameters, takes: int = 2, baseline: bool = T
                 take = read_features(str(path))
                 result = recognizer.recognize(take)
                 frames, frame_time = scene.motion.frame_count, scene.motion.frame_time_s
-                truth = np.empty(frames, dtype=object)
-                for label, first, last in zip(order, starts, starts[1:] + [frames]):
-                    truth[first:last] = label
-                predicted = np.full(frames, "unknown", dtype=object)
-                for s in result.segments:
-                    if not s.composed and "/" not in s.class_path:
-                        predicted[s.start_frame:s.end_frame + 1] = s.class_path
-                score(truth, predicted, starts, frame_time, ours, our_errors)
+                truth = truth_frames(order, starts, frames)
+                score(truth, predicted_frames(result, frames), starts, frame_time, ours, our_errors)
                 count += 1
                 say(f"{actor} #{k}: " + ", ".join(f"{s.class_path} {s.start_s:.1f}-{s.end_s:.1f}"
                                                   for s in result.segments if not s.composed))

@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import add_set_option, parameters_set  # noqa: E402
-from bench_joined import join, report, score, sliding_nearest  # noqa: E402
+from bench_joined import join, predicted_frames, report, score, sliding_nearest, truth_frames  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
 from mocapclass.library.pipeline import read_features  # noqa: E402
@@ -100,13 +100,8 @@ def main() -> None:
             take = read_features(str(path))
             result = Recognizer(parameters=parameters).fit(models, shipped_background()).recognize(take)
             frames, frame_time = scene.motion.frame_count, scene.motion.frame_time_s
-            truth = np.empty(frames, dtype=object)
-            for (_, label), first, last in zip(parts, starts, starts[1:] + [frames]):
-                truth[first:last] = label
-            predicted = np.full(frames, "unknown", dtype=object)
-            for s in result.segments:
-                if not s.composed and "/" not in s.class_path:
-                    predicted[s.start_frame:s.end_frame + 1] = s.class_path
+            truth = truth_frames([label for _, label in parts], starts, frames)
+            predicted = predicted_frames(result, frames)
             score(truth, predicted, starts, frame_time, ours, our_errors)
             print(f"{half}, {title}: " + ", ".join(f"{s.class_path} {s.start_s:.1f}-{s.end_s:.1f} s"
                                                   for s in result.segments if not s.composed))
