@@ -1,7 +1,7 @@
 """A trial for issue 57's evidence: each member's class probabilities for a whole take, calibrated
 by a temperature, alone and combined, on the cross-performer suite's whole-take folds.
 
-Usage: python benchmarks/trials_evidence.py [--data DIR] [--only NAME...]
+Usage: python benchmarks/trials_evidence.py [--data DIR] [--only NAME...] [--none]
 
 Members, for each test take of each fold of bench_performers.py's whole-take protocols (both
 halves): ``nn``, the plain 1-NN DTW over the floor's posture channels (each class's nearest
@@ -12,7 +12,10 @@ temperatures, ``sure`` and the combinations' weights (log p = w log p_nn + (1 - 
 and the three members' weighted sum) are chosen on the tune half by the test takes' log-likelihood, then the
 report half is measured once with them. Printed per protocol and half: accuracy of each member
 and of each combination (closed set: the likeliest class), and the expected calibration error of
-each combination's top probability (10 bands). A trial, not the product: it says what a combination
+each combination's top probability (10 bands). ``--none``: bench_generalize.py's open set and
+performer rows instead, the shipped background's takes learned by both yardsticks as one more
+class, *none*, which the takes of other classes should get (the product's unknown counts as none).
+A trial, not the product: it says what a combination
 of the yardsticks' evidence is worth across performers before the recognizer is built on it.
 """
 
@@ -26,7 +29,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_generalize import protocols as generalize_protocols  # noqa: E402
 from bench_performers import protocols  # noqa: E402
+from mocapclass.library.pipeline import read_features  # noqa: E402
 from mocapclass.library.evaluation import UNKNOWN, evaluate, read_labels  # noqa: E402
 from mocapclass.recognition.compare import posture_distance  # noqa: E402
 from mocapclass.recognition.rocket import Rocket  # noqa: E402
@@ -35,6 +40,7 @@ ROOT = Path(__file__).resolve().parent.parent
 TEMPERATURES = np.geomspace(0.01, 100, 41)
 WEIGHTS = np.linspace(0, 1, 11)
 SURE = np.linspace(0.5, 0.99, 50)
+NONE = "none"  # the shipped background's takes as a class: motion that is none of the learned ones
 
 
 def answered(said: list[int], sizes: list[int], sure: float) -> list[np.ndarray]:
@@ -49,12 +55,14 @@ def answered(said: list[int], sizes: list[int], sure: float) -> list[np.ndarray]
     return out
 
 
-def evidence(records: list):
-    """An ``evaluate`` method that keeps, per test take, (true class index, nn distances, rocket
-    scores, classes) in ``records`` and answers the nearest neighbour's class."""
+def evidence(records: list, none: list | None = None):
+    """An ``evaluate`` method that keeps, per test take, the nn distances and rocket scores of
+    each class in ``records`` and answers the nearest neighbour's class; ``none``: the shipped
+    background's takes, learned as one more class, ``NONE``, last."""
 
     def method(train, labels, test, classes):
-        classes = list(classes)
+        classes = list(classes) + ([NONE] if none else [])
+        train, labels = list(train) + list(none or []), list(labels) + [NONE] * len(none or [])
         rocket = Rocket().fit([t.posture for t in train], list(labels)) if len(set(labels)) > 1 else None
         scores = rocket.decisions([t.posture for t in test]) if rocket else None
         out = []
@@ -101,33 +109,46 @@ def ece(logs, truth, bands: int = 10) -> float:
     return total
 
 
-def run_half(data: Path, half: str, only, background) -> dict:
+def run_half(data: Path, half: str, only, background, none: list | None = None) -> dict:
     rows = read_labels(data / "labels.csv")
     out = {}
-    for name, subset, options in protocols(rows, half, background):
+    for name, subset, options in (open_protocols if none else protocols)(rows, half, background):
         if callable(subset) or (only and name not in only):
             continue
         records: list = []
         plain = {k: v for k, v in options.items() if k != "cyclic"}
-        result = evaluate(subset, method=evidence(records), **plain)
-        classes = result.classes
-        truth = [classes.index(row["class"]) for row, _ in result.predictions]
+        result = evaluate(subset, method=evidence(records, none), **plain)
+        classes = result.classes + ([NONE] if none else [])
+        truth = [classes.index(row["class"] if row["class"] in classes else NONE) for row, _ in result.predictions]
         product = evaluate(subset, jobs=2, **options)  # the same folds in the same order
         said = [cls for _, cls in product.predictions]
         assert [r["path"] for r, _ in product.predictions] == [r["path"] for r, _ in result.predictions]
+        unknown = classes.index(NONE) if none else -1  # the product's unknown is none where none is a class
         out[name] = {"records": records, "truth": truth, "classes": classes,
-                     "said": [classes.index(c) if c != UNKNOWN else -1 for c in said]}
+                     "said": [classes.index(c) if c != UNKNOWN else unknown for c in said]}
     return out
+
+
+def open_protocols(rows, half, background):
+    """bench_generalize.py's open set (walk, run and jump learned from the CMU family, every other
+    class's takes to come out as none) and its performer row."""
+    for name, subset, options in generalize_protocols(rows, half, background):
+        if name in ("open", "performer"):
+            yield name, subset, options
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
     parser.add_argument("--only", nargs="*")
+    parser.add_argument("--none", action="store_true", help="the open set, the shipped background learned as none")
     args = parser.parse_args()
     with open(ROOT / "data" / "samples" / "background" / "labels.csv", newline="", encoding="utf-8") as f:
         background = {r["origin"] for r in csv.DictReader(f)}
-    halves = {half: run_half(args.data, half, args.only, background) for half in ("tune", "report")}
+    none = None
+    if args.none:
+        none = [read_features(str(p)) for p in sorted((ROOT / "data" / "samples" / "background").glob("*.bvh"))]
+    halves = {half: run_half(args.data, half, args.only, background, none) for half in ("tune", "report")}
     tune = halves["tune"]
     every = [r for p in tune.values() for r in p["records"]]
     truth = [t for p in tune.values() for t in p["truth"]]
@@ -156,7 +177,7 @@ def main() -> None:
             def accuracy(logs):
                 return float(np.mean([int(np.argmax(lp)) == t for lp, t in zip(logs, p["truth"])]))
             product = float(np.mean([s == t for s, t in zip(p["said"], p["truth"])]))
-            unknown = float(np.mean([s == -1 for s in p["said"]]))
+            unknown = float(np.mean([s == -1 or p["classes"][s] == NONE for s in p["said"]]))
             print(f"{half:7s} {name:13s} {len(p['truth']):5d} {product:8.3f} {unknown:9.3f} {accuracy(a):6.3f} "
                   f"{accuracy(b):7.3f} {accuracy(pair):10.3f} {ece(pair, p['truth']):6.3f} {accuracy(three):10.3f} "
                   f"{ece(three, p['truth']):6.3f}", flush=True)
