@@ -212,6 +212,14 @@ def test_a_class_added_to_the_shipped_model_leaves_its_answers_where_it_is_not_f
     assert "by the classes the store started with, on their own" in verbose
     named = json_answers(store, byebyes[3:5])
     assert [r["best"]["class"] for r in named] == ["byebye", "byebye"], named
+    import re  # the shipped classes' fit of another version (here: another fit's file): measured again, kept
+    xml = (store / "learned_data.xml").read_text()
+    whole, base = re.search(r' fitted="([^"]+)"', xml).group(1), re.search(r'base_fitted="([^"]+)"', xml).group(1)
+    (store / "learned_data.xml").write_text(xml.replace(f'base_fitted="{base}"', f'base_fitted="{whole}"'))
+    assert json_answers(store, takes[:2]) == shipped[:2]
+    again = re.search(r'base_fitted="([^"]+)"', (store / "learned_data.xml").read_text()).group(1)
+    assert again != whole  # the fit measured again was kept in a file of its own
+    assert not LearnedStore(store).recognizer(keep=False).base_.remeasured_
     changed = run_cli("learn", "walk", "--add", "--store", store, NEW_WALK[0])  # a class it started with
     assert "of the classes the store started with: changed, the store is one model now" in changed.stdout
 

@@ -151,17 +151,15 @@ class Recognizer:
         return self
 
     def _base(self, models, background, saved: SavedFit | None) -> "Recognizer | None":
-        """The recognizer of the classes a grown store started with (``saved.base``), where those
-        are still as it measured them and classes were added to them; else None."""
+        """The recognizer of the classes a grown store started with (``saved.base``: their fit,
+        measured again where it is not this version's), where classes were added to them; else None."""
         if saved is None or saved.base is None:
             return None
         top = {name.split("/")[0] for name in models}
         if not set(saved.base_classes) < top:
             return None
         own = {name: m for name, m in models.items() if name.split("/")[0] in saved.base_classes}
-        if fit_key(own, background, self.min_score, self.parameters_) != saved.base.key:
-            return None  # a class it started with changed: the store is one model now
-        return Recognizer(**self.get_params()).fit(own, background, saved.base)
+        return Recognizer(**self.get_params()).fit(own, background, saved.base)  # measured again where it changed
 
     @property
     def limits_(self) -> dict[str, float]:

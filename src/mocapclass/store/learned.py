@@ -213,13 +213,28 @@ class LearnedStore:
         recognizer = Recognizer(**{"parameters": parameters, **options}).fit(
             models, shipped_background() if background is None else background, saved)
         own = background is None and recognizer.get_params() == Recognizer(parameters=parameters).get_params()
-        if keep and own and recognizer.remeasured_ and not self.damaged and os.access(self.directory, os.W_OK):
-            try:
+        writable = keep and own and not self.damaged and os.access(self.directory, os.W_OK)
+        try:
+            if writable and recognizer.remeasured_:
                 self.save_measures(recognizer.decider_, recognizer.leave_one_out(), recognizer.fitted_.arrays(),
                                    left_out=recognizer.left_out())
-            except OSError:
-                pass  # a store another process holds or one on a read-only disk: measured again next time
+            if writable and recognizer.base_ is not None and recognizer.base_.remeasured_:
+                self._save_base_fit(recognizer.base_.fitted_.arrays())
+        except OSError:
+            pass  # a store another process holds or one on a read-only disk: measured again next time
         return recognizer
+
+    def _save_base_fit(self, fitted: dict[str, np.ndarray]) -> None:
+        """Keep the fit of the classes the store started with, measured again (another version's)."""
+        with folder_lock(self.directory, exclusive=True):
+            tree = self._tree()
+            data = io.BytesIO()
+            np.savez(data, **fitted)
+            name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
+            write_atomic(self.directory / name, data.getvalue())
+            tree.getroot().set("base_fitted", name)
+            self._commit(tree)
+            self._cleanup()
 
     def flat(self, tree: etree._ElementTree | None = None) -> list[StoredClass]:
         return flatten(self.classes(tree))
