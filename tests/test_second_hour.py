@@ -346,6 +346,9 @@ def test_verbose_names_the_rule_that_decided_every_class(shared):
         assert "  best: none: " in out
     walk = run_cli("recognize", "-v", "--store", ROOT / "learned", WALKS[0]).stdout
     assert "  best: walk: " in walk
+    assert "    (named whole by the fused decider, " in walk and "of the deciders name it so)" in walk  # each segment
+    joined = run_cli("recognize", "-v", "--store", ROOT / "learned", shared / "cmu" / "cmu_131_02_start_walk_stop.bvh").stdout
+    assert "but the take's moving part judged whole is one run" in joined  # a segment renamed to the whole's class
 
 
 def test_the_readme_is_one_a_newcomer_reads_and_its_links_hold():

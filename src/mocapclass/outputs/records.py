@@ -53,6 +53,8 @@ def text_lines(result: Recognition, verbose: bool = False) -> list[str]:
         parts = f", on {'+'.join(s.parts)}" if layered and s.parts and "/" not in s.class_path else ""
         lines.append(f"{indent}{s.class_path} from: {s.start_frame} to: {s.end_frame}  "
                      f"({s.start_s:.2f}-{s.end_s:.2f} s)  score {s.score:.2f}{steps}{parts}")
+        if verbose:
+            lines.append(f"{indent}  ({s.why or 'found by its windows: the score is their best over it'})")
     if verbose:
         lines.append("  per class: " + ", ".join(
             f"{n} best {result.class_scores[n]:.2f} limit {result.limits[n]:.2f} p {result.probabilities[n]:.2f}"

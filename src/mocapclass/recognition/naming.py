@@ -103,6 +103,7 @@ def _named(r, take, timeline, segments, top, matched, decided, assessed) -> tupl
             assessed[a, b] = distances, measured, replace(evidence, log_posteriors=stretch_posteriors(r, timeline, a, b))
         cls, distance = r.fitted_.stretches.likeliest(None, assessed[a, b][2].log_posteriors, assessed=assessed[a, b])
         if cls != segment.class_path:
+            segment.why = f"its windows said {segment.class_path}; "
             renamed(r, segment, take, cls, matched, distance)
         else:  # the stretch judged whole names it too: as sure as the surer of the two
             segment.score = max(segment.score, r.fitted_.stretches.confidence(distance, r.fitted_.limits[cls]))
@@ -135,7 +136,11 @@ def agreed(r, take: TakeFeatures, timeline: KeyPoses, segments: list[Segment],
         evidences.append(evidence if evidence.log_posteriors is not None else
                          replace(evidence, log_posteriors=stretch_posteriors(r, timeline, a, b)))
     for segment, shares in zip(scored, stretches.agreement(evidences)):
-        segment.score = agreed_score(segment.score, shares[stretches.classes_.index(segment.class_path)])
+        share = shares[stretches.classes_.index(segment.class_path)]
+        named = (segment.why if segment.why and not segment.why.endswith("; ") else
+                 f"{segment.why}named whole by the {stretches.decider_} decider, {segment.score:.2f} sure")
+        segment.why = f"{named}; {share:.0%} of the deciders name it so"
+        segment.score = agreed_score(segment.score, share)
 
 
 def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
@@ -186,7 +191,10 @@ def as_the_whole(r, take: TakeFeatures, timeline: KeyPoses, top: list[Segment],
             continue
         if d[names.index(whole)] <= r.parameters_.merge_ratio * d[names.index(segment.class_path)]:
             distances = assessed[segment.first_feature, segment.last_feature][0]
+            was = segment.class_path
             renamed(r, segment, take, whole, matched, float(distances[names.index(whole)]))
+            segment.why = (f"its stretch named {was}, but the take's moving part judged whole is one {whole} "
+                           f"and the stretch is within merge_ratio ({r.parameters_.merge_ratio:g}) as near it")
     known = (r.fitted_.stretches.is_known(track, float(whole_assessed[0][names.index(whole)]))
              and not is_none(r, timeline, first, last))
     return whole if known else None

@@ -32,6 +32,7 @@ class Segment:
     details: dict[str, float] = field(default_factory=dict)  # steps (cyclic classes), speeds
     parts: tuple[str, ...] = ()  # the body parts its class is about (mocapclass.recognition.model.class_parts)
     composed: bool = False  # found on the other lane's parts during another segment (walking while waving)
+    why: str = ""  # how it was named (recognize -v): by its stretch judged whole, or by its windows
 
     @property
     def frames(self) -> int:
