@@ -105,7 +105,7 @@ def main() -> None:
             print(f"- {a[:300]}\n+ {b[:300]}")
         if len(reference) != len(lines):
             print(f"{len(reference)} reference lines, {len(lines)} now")
-        retimed = [_time_change(a, b) for a, b in changed if _untimed(a) == _untimed(b)]
+        retimed = [t for t in (_time_change(a, b) for a, b in changed if _untimed(a) == _untimed(b)) if t > 0]
         print(f"{len(differ)} of {len(lines)} answers differ" + (
             f"; {len(retimed)} more only in their seconds (reported at the rate the file states since issue 44: "
             f"30 fps for Frame Time 0.0333333; at most {max(retimed):.6f} s)" if retimed else ""))
