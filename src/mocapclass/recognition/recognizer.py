@@ -77,6 +77,30 @@ def _lost(why: dict[str, str], before: list[str], after: list[Segment], reason: 
             why[name] = reason
 
 
+def _unknown_frames(segments: list[Segment], frames: int, first_frame: int) -> int:
+    """How many of a take's ``frames`` (from source frame ``first_frame``) no top-level segment covers."""
+    covered = np.zeros(frames, dtype=bool)
+    for s in segments:
+        if "/" not in s.class_path:
+            covered[s.start_frame - first_frame:s.end_frame - first_frame + 1] = True
+    return int((~covered).sum())
+
+
+def _best_reason(result: Recognition, whole: str | None, least: float) -> str:
+    """The rule that named a take's best class, or none (``whole``: the take's moving part judged
+    whole; ``least``: best_coverage)."""
+    if result.best is not None and result.best.cls == whole:
+        return f"{whole}: the take's moving part, judged whole, is one {whole} (a segment has it)"
+    if result.best is not None:
+        return (f"{result.best.cls}: covers {result.coverage[result.best.cls]:.0%} of the moving frames, the most, "
+                f"at least {least:.0%} (best_coverage)")
+    if result.coverage:
+        top = max(result.coverage, key=result.coverage.get)
+        return (f"none: the class covering most, {top}, covers {result.coverage[top]:.0%} of the moving frames, "
+                f"under {least:.0%} (best_coverage)")
+    return "none: no class has a segment"
+
+
 class Recognizer:
     """Finds learned classes in takes, estimator-style: options in ``__init__`` (only stored),
     :meth:`fit` on the models, then :meth:`recognize`."""
@@ -302,18 +326,7 @@ class Recognizer:
         moving = moving_frames(take, self.parameters_.standing_speed)
         result.reasons = {n: ("the take stands still: no frame moves at standing_speed or faster" if not moving else text)
                           for n, text in why.items() if n not in claimed}
-        least = self.parameters_.best_coverage
-        if result.best is not None and result.best.cls == whole:
-            result.best_reason = f"{whole}: the take's moving part, judged whole, is one {whole} (a segment has it)"
-        elif result.best is not None:
-            result.best_reason = (f"{result.best.cls}: covers {result.coverage[result.best.cls]:.0%} of the moving "
-                                  f"frames, the most, at least {least:.0%} (best_coverage)")
-        elif result.coverage:
-            top = max(result.coverage, key=result.coverage.get)
-            result.best_reason = (f"none: the class covering most, {top}, covers {result.coverage[top]:.0%} of the "
-                                  f"moving frames, under {least:.0%} (best_coverage)")
-        else:
-            result.best_reason = "none: no class has a segment"
+        result.best_reason = _best_reason(result, whole, self.parameters_.best_coverage)
         base = getattr(self, "base_", None)
         if base is not None and not streamed and reuse is None:  # what the store started with answers as it did
             result = self._grown(take, base.recognize(take, track=track), result, set(base.models_), moving)
@@ -351,19 +364,17 @@ class Recognizer:
                     kept.append(replace(piece, details=segment_details(take, piece, self.models_[s.class_path].cyclic)))
         segments = sorted(kept + added, key=lambda s: (s.start_frame, s.class_path))
         best, coverage = take_answer(segments, moving, self.parameters_.best_coverage)
-        covered = np.zeros(own.frames, dtype=bool)
-        for s in segments:
-            if "/" not in s.class_path:
-                covered[s.start_frame - own.first_frame:s.end_frame - own.first_frame + 1] = True
         found = {s.class_path for s in segments}
         named = sorted({s.class_path for s in tops})
-        return replace(own, segments=segments, best=best, coverage=coverage, unknown_frames=int((~covered).sum()),
+        return replace(own, segments=segments, best=best, coverage=coverage,
+                       unknown_frames=_unknown_frames(segments, own.frames, own.first_frame),
                        limits=whole.limits, class_scores={**whole.class_scores, **own.class_scores},
                        probabilities={**whole.probabilities, **own.probabilities},
                        reasons={n: text for n, text in {**own.reasons, **whole.reasons}.items() if n not in found},
-                       best_reason=(f"{best.cls}: covers {coverage[best.cls]:.0%} of the moving frames" if best else
-                                    "none") + f"; {', '.join(named)} (added to the classes the store started with) "
-                                              "found by the whole store, the rest as those classes answer on their own")
+                       best_reason=_best_reason(replace(own, best=best, coverage=coverage), None,
+                                                self.parameters_.best_coverage)
+                       + f"; {', '.join(named)} (added to the classes the store started with) found by the whole "
+                         "store, the rest as those classes answer on their own")
 
     def _result(self, take: TakeFeatures, matches: Matches, segments: list[Segment], track: bool,
                 composed: list[Segment] = (), whole: str | None = None) -> Recognition:
@@ -378,17 +389,13 @@ class Recognizer:
 
         segments, composed = [timed(s) for s in segments], [timed(s) for s in composed]
         total_frames = take.source_frame_count
-        covered = np.zeros(total_frames, dtype=bool)
-        for s in segments:
-            if "/" not in s.class_path:
-                covered[s.start_frame - take.first_source_frame:s.end_frame - take.first_source_frame + 1] = True
         best, coverage = take_answer(segments + list(composed), moving_frames(take, self.parameters_.standing_speed),
                                      self.parameters_.best_coverage, whole)
         scores, names, count = matches.scores, matches.names, len(matches.timeline)
         return Recognition(
             source=take.source, frames=total_frames, fps=fps, duration_s=total_frames / fps,
             segments=sorted(segments + list(composed), key=lambda s: (s.start_frame, s.class_path)) if composed else segments,
-            best=best, unknown_frames=int((~covered).sum()),
+            best=best, unknown_frames=_unknown_frames(segments, total_frames, take.first_source_frame),
             probabilities=probabilities(scores, names), limits=dict(self.limits_), key_poses=matches.timeline,
             first_frame=take.first_source_frame,
             class_scores={n: float(scores[n][0].max()) if len(scores[n][0]) else 0.0 for n in names},

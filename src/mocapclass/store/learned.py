@@ -119,14 +119,19 @@ class LearnedStore:
         arrays in their file; returns that file where it is new."""
         name, created = None, []
         if fitted is not None:
-            data = io.BytesIO()
-            np.savez(data, **fitted)
-            name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
-            if not (self.directory / name).exists():
-                created.append(self.directory / name)
-            write_atomic(self.directory / name, data.getvalue())
+            name, new = self._write_fitted(fitted)
+            created += [self.directory / name] if new else []
         set_measures(tree, decider, figures, name, parameters, left_out)
         return created
+
+    def _write_fitted(self, fitted: dict[str, np.ndarray]) -> tuple[str, bool]:
+        """Write what a recognizer measured as ``fitted-HASH.npz``: its name, and whether it is new."""
+        data = io.BytesIO()
+        np.savez(data, **fitted)
+        name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
+        new = not (self.directory / name).exists()
+        write_atomic(self.directory / name, data.getvalue())
+        return name, new
 
     def parameters(self) -> Parameters:
         """The operating point the store was measured with (the defaults where it names none: a
@@ -228,11 +233,7 @@ class LearnedStore:
         """Keep the fit of the classes the store started with, measured again (another version's)."""
         with folder_lock(self.directory, exclusive=True):
             tree = self._tree()
-            data = io.BytesIO()
-            np.savez(data, **fitted)
-            name = f"fitted-{hashlib.sha256(data.getvalue()).hexdigest()[:10]}.npz"
-            write_atomic(self.directory / name, data.getvalue())
-            tree.getroot().set("base_fitted", name)
+            tree.getroot().set("base_fitted", self._write_fitted(fitted)[0])
             self._commit(tree)
             self._cleanup()
 
