@@ -108,7 +108,7 @@ def keeping_word(store, work) -> int:
             print_error(f"interrupted: nothing saved; {store.directory}/ is as it was")
         else:
             print_error(f"interrupted after saving: {store.xml_path} holds the new version whole, measured "
-                        f"('mocapclass undo --store {store.directory}' restores the one before)")
+                        f"('{undo_command(store)}' restores the one before)")
         return 130
 
 

@@ -24,8 +24,7 @@ def start_from(store, source) -> list[str]:
     classes = [node.path for node in source.flat()]
     store.directory.mkdir(parents=True, exist_ok=True)
     root = tree.getroot()
-    names = {m.get("path") for m in root.iter("motion_object")} | {root.get(a) for a in ("fitted", "rocket") if root.get(a)}
-    for name in sorted(names):
+    for name in sorted(files_of(root, ("fitted", "rocket"))):
         shutil.copyfile(source.directory / name, store.directory / name)
         if name.endswith(".motion") and cache_path(source.directory / name).exists():
             shutil.copyfile(cache_path(source.directory / name), cache_path(store.directory / name))
@@ -37,17 +36,21 @@ def start_from(store, source) -> list[str]:
         store._commit(tree)  # last: the store is there once it is whole
     return classes
 
+
 def referenced(store) -> set[str]:
     """The files this version and the one before it (kept for :meth:`undo`) name."""
     names = set()
     for tree, own in ((store._tree(), ("fitted", "rocket", "previous", "base_fitted")),
                       (previous_tree(store), ("fitted", "rocket", "base_fitted"))):
-        if tree is None:
-            continue
-        root = tree.getroot()
-        names |= {m.get("path") for m in root.iter("motion_object")}
-        names |= {root.get(a) for a in own if root.get(a)}
+        if tree is not None:
+            names |= files_of(tree.getroot(), own)
     return names
+
+
+def files_of(root, attributes: tuple[str, ...]) -> set[str]:
+    """The files a version's tree names: its classes' data files and those of its ``attributes``."""
+    return {m.get("path") for m in root.iter("motion_object")} | {root.get(a) for a in attributes if root.get(a)}
+
 
 def previous_tree(store):
     name = store.previous()
@@ -57,6 +60,7 @@ def previous_tree(store):
         return read_valid_xml(store.directory / name, STORE_DTD)
     except MocapFormatError:
         return None  # damaged from outside: nothing to undo to, and nothing of it kept
+
 
 def cleanup(store) -> None:
     """Delete the files neither this version nor the one before it names (data files and their
@@ -71,6 +75,7 @@ def cleanup(store) -> None:
             cache_path(path).unlink(missing_ok=True)
     if stale:
         sync_folder(store.directory)
+
 
 def undo(store) -> Change:
     """Restore the version before the last change (learn, forget, undo): the version undone
@@ -95,6 +100,7 @@ def undo(store) -> Change:
             cleanup(store)
     changed = {p: 0 for p in new if p in old and old[p].data_file != new[p].data_file}
     return Change([], changed, sorted(set(old) - set(new)), None, added=sorted(set(new) - set(old)))
+
 
 def keep_version(store, data: bytes) -> Path:
     path = store.directory / f"previous-{hashlib.sha256(data).hexdigest()[:10]}.xml"
