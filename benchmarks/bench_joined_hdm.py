@@ -5,7 +5,7 @@ Usage: python benchmarks/bench_joined_hdm.py [--data DIR] [--half tune|report|al
                                              [--set NAME=VALUE]
 
 For each of the development actors (``DIR/hdm05_dev``: bd, bk, dg) in turn: the half's actions
-(bench_performers.py's ``class_halves``) learned from every cut of the two others, and ``--takes``
+(``class_halves``, which bench_performers.py's halves are) learned from every cut of the two others, and ``--takes``
 (default 2) joined takes of the actor's own cuts recognized, each one cut of every action joined
 end to end (bench_joined.py's join: the root continued, rotations cross-faded over 0.2 s; each
 cut converted to BVH first), in an order turned by one for each. Printed: per action frames named
@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import add_set_option, parameters_set  # noqa: E402
 from bench_joined import join, predicted_frames, report, score, sliding_nearest, truth_frames  # noqa: E402
-from bench_performers import CYCLIC, class_halves, hdm_rows  # noqa: E402
+from mocapclass.library.evaluation import read_labels  # noqa: E402
 from mocapclass import write_bvh  # noqa: E402
 from mocapclass.body.layout import FEATURE_RATE_HZ  # noqa: E402
 from mocapclass.io.formats import convert  # noqa: E402
@@ -35,6 +35,17 @@ from mocapclass.recognition.recognizer import Recognizer  # noqa: E402
 from mocapclass.store.learned import shipped_background  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+HDM = "hdm05_dev"
+CYCLIC = ("jogLeftCircle4StepsRstart", "sneak2StepsLStart")  # the actions that repeat a step
+
+
+def class_halves(classes: list[str]) -> dict[str, list[str]]:
+    ordered = sorted(classes)
+    return {"tune": ordered[0::2], "report": ordered[1::2], "all": ordered}
+
+
+def hdm_rows(data: Path) -> list[dict]:
+    return read_labels(data / HDM / "labels.csv")
 
 
 def joined(data: Path, half: str, parameters, takes: int = 2, baseline: bool = True, say=print) -> dict:

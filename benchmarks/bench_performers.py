@@ -31,21 +31,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_generalize import main as run_protocols, protocols as generalize_protocols  # noqa: E402
-from mocapclass.library.evaluation import read_labels  # noqa: E402
-
-HDM = "hdm05_dev"
-CYCLIC = ("jogLeftCircle4StepsRstart", "sneak2StepsLStart")  # the actions that repeat a step
-
-
-def class_halves(classes: list[str]) -> dict[str, list[str]]:
-    ordered = sorted(classes)
-    return {"tune": ordered[0::2], "report": ordered[1::2], "all": ordered}
-
-
-def hdm_rows(data: Path) -> list[dict]:
-    return read_labels(data / HDM / "labels.csv")
+from bench_joined_hdm import CYCLIC, class_halves, hdm_rows, joined, macro_f1  # noqa: E402
 
 
 def protocols(rows: list[dict], half: str, background: set[str]):
@@ -67,10 +57,7 @@ def protocols(rows: list[dict], half: str, background: set[str]):
 def _joined_row(args, parameters) -> str:
     """The joined row: macro frame F1 and boundary median, the product's and the sliding-window
     1-NN's (bench_joined_hdm.py prints the rest)."""
-    from bench_joined_hdm import joined, macro_f1
     found = joined(args.data, args.half, parameters, baseline=not args.no_baseline, say=lambda line: None)
-    import numpy as np
-
     def figure(part):
         counts, errors = part
         return f"{macro_f1(counts):.3f} (F1; boundary {np.median(errors):.2f} s)"
